@@ -1,0 +1,1 @@
+"""Emission of generated C: CasADi's code generator plus jinja2 templates. Never derives."""

@@ -1,0 +1,140 @@
+"""Emission: turn built CasADi Functions into the C tree for one model.
+
+CasADi's CodeGenerator writes the function bodies; jinja2 templates (StrictUndefined) write
+everything around them. Rendering is pure and deterministic: the same model and CasADi version
+give the same bytes. Nothing here derives: the Functions arrive built.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import casadi as ca
+import jinja2
+
+from derive.functions import FunctionSpec
+from tricept import __version__
+from tricept.model import Model
+
+
+def toolchain_version() -> str:
+    return __version__
+
+
+_ENV = jinja2.Environment(
+    loader=jinja2.PackageLoader("codegen", "templates"),
+    undefined=jinja2.StrictUndefined,
+    trim_blocks=True,
+    lstrip_blocks=True,
+    keep_trailing_newline=True,
+    autoescape=False,
+)
+
+# CasADi's fixed interface passes iw, w and mem to every function whether it uses them or not;
+# the casts keep -Wall -Wextra -Werror builds clean without a compiler-specific pragma.
+_STATIC_FN = re.compile(
+    r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+    r"casadi_int\* iw, casadi_real\* w, int mem\) \{\n)",
+    re.MULTILINE,
+)
+_RELEASE_FN = re.compile(r"^(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{\n)", re.MULTILINE)
+
+
+def _silence_unused(body: str, name: str) -> str:
+    body, n_static = _STATIC_FN.subn(r"\1  (void)arg; (void)res; (void)iw; (void)w; (void)mem;\n", body)
+    body, n_release = _RELEASE_FN.subn(r"\1  (void)mem;\n", body)
+    if n_static < 1 or n_release != 1:
+        # A CasADi whose output no longer has the expected shape must fail loudly, not warn.
+        raise RuntimeError(f"{name}: unexpected CasADi code layout ({n_static} bodies, {n_release} release)")
+    return body
+
+
+_WORK_SIZE = re.compile(r"if \(sz_(arg|res|iw|w)\) \*sz_\1 = (\d+);")
+
+
+def _work_sizes(body: str, name: str) -> dict[str, int]:
+    """The work sizes the generated C reports (``NAME_work``), which can differ from the
+    in-process Function's: generated code keeps scalars in locals instead of ``w``."""
+    start = body.index(f"int {name}_work(")
+    sizes = dict(_WORK_SIZE.findall(body[start:body.index("}", start)]))
+    if sorted(sizes) != ["arg", "iw", "res", "w"]:
+        raise RuntimeError(f"{name}: cannot read the work sizes from CasADi's code")
+    return {f"sz_{k}": int(v) for k, v in sizes.items()}
+
+
+def _function_body(function: ca.Function) -> str:
+    cg = ca.CodeGenerator(function.name(), {"with_header": False, "casadi_real": "double",
+                                            "casadi_int": "long long int"})
+    cg.add(function)
+    return _silence_unused(cg.dump().rstrip() + "\n", function.name())
+
+
+def _c_float(value: float) -> str:
+    text = repr(float(value))
+    return text if any(c in text for c in ".en") else text + ".0"
+
+
+def model_constants(model: Model) -> list[tuple[str, str]]:
+    """Model data the harness needs at compile time, as (MACRO suffix, C literal) pairs."""
+    g, lim = model.geometry, model.limits
+    out = [
+        ("WRIST_OFFSET", _c_float(g.wrist_offset)),
+        ("TOOL_OFFSET", _c_float(g.tool_offset)),
+        ("LEG_LENGTH_MIN", _c_float(lim.leg_length[0])),
+        ("LEG_LENGTH_MAX", _c_float(lim.leg_length[1])),
+        ("RADIAL_LENGTH_MIN", _c_float(lim.radial_length[0])),
+        ("RADIAL_LENGTH_MAX", _c_float(lim.radial_length[1])),
+    ]
+    for i, (lo, hi) in enumerate(lim.wrist):
+        out += [(f"Q{4 + i}_MIN", _c_float(lo)), (f"Q{4 + i}_MAX", _c_float(hi))]
+    out.append(("GRAVITY_INIT", "{" + ", ".join(_c_float(v) for v in model.gravity) + "}"))
+    out.append(("HOME_INIT", "{" + ", ".join(_c_float(v) for v in model.home) + "}"))
+    return out
+
+
+@dataclass(frozen=True)
+class _FunctionView:
+    name: str
+    NAME: str
+    doc: str
+    inputs: tuple
+    outputs: tuple
+    sz_arg: int
+    sz_res: int
+    sz_iw: int
+    sz_w: int
+
+
+def header_name(model: Model) -> str:
+    return f"{model.name}.h"
+
+
+def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]]) -> dict[str, str]:
+    """Render the whole tree: ``{file name: text}``, the header first."""
+    common = {
+        "toolchain_version": toolchain_version(),
+        "casadi_version": ca.__version__,
+        "model_name": model.name,
+        "model_sha256": model.sha256,
+    }
+    bodies = [_function_body(f) for _, f in built]
+    views = [
+        _FunctionView(f.name(), f.name().upper(), spec.doc, spec.inputs, spec.outputs,
+                      **_work_sizes(body, f.name()))
+        for (spec, f), body in zip(built, bodies)
+    ]
+    maxima = {k: max([1] + [getattr(v, k) for v in views]) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
+    header = header_name(model)
+    files = {
+        header: _ENV.get_template("header.h.j2").render(
+            filename=header, guard=f"{model.name.upper()}_GENERATED_H", NAME=model.name.upper(),
+            constants=model_constants(model), functions=views, max=maxima, **common,
+        )
+    }
+    for view, body in zip(views, bodies):
+        filename = f"{view.name}.c"
+        files[filename] = _ENV.get_template("source.c.j2").render(
+            filename=filename, header=header, function=view, body=body, **common,
+        )
+    return files

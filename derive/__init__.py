@@ -1,0 +1,1 @@
+"""Symbolic models of the Tricept class. Pure derivations: nothing here writes files."""

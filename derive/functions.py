@@ -1,0 +1,115 @@
+"""The spec's table of generated functions (section 5), as CasADi Functions of a model.
+
+Each entry fixes the public C name suffix, the input and output names and shapes. The order
+of :data:`KINEMATIC_FUNCTIONS` is the order of the generated header.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import casadi as ca
+
+from derive import kinematics as kin
+from tricept.model import Model
+
+
+@dataclass(frozen=True)
+class Port:
+    name: str
+    rows: int
+    cols: int = 1
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class FunctionSpec:
+    """One generated function: ``{model.name}_{suffix}(inputs) -> outputs``."""
+
+    suffix: str
+    inputs: tuple[Port, ...]
+    outputs: tuple[Port, ...]
+    build: Callable[..., list]  # (model, *input symbols) -> list of output expressions
+    doc: str
+
+
+def _ik(m: Model, x_p):
+    return [kin.leg_lengths(m, x_p)]
+
+
+def _jac_p_inv(m: Model, x_p):
+    return [kin.jac_p_inv(m, x_p)]
+
+
+def _jac_p(m: Model, x_p):
+    return [kin.jac_p(m, x_p)]
+
+
+def _ik_pose(m: Model, p_e, r_e):
+    return list(kin.ik_pose(m, p_e, r_e))
+
+
+def _fk(m: Model, x):
+    return list(kin.fk(m, x))
+
+
+def _jac_e(m: Model, x):
+    return [kin.jac_e(m, x)]
+
+
+def _jac_e_dot_xdot(m: Model, x, xdot):
+    return [kin.jac_e_dot_xdot(m, x, xdot)]
+
+
+def _rot_stiffness(m: Model, quat, k_o):
+    return [kin.rot_stiffness(quat, k_o)]
+
+
+X = Port("x", 6, doc="(alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad")
+XDOT = Port("xdot", 6, doc="time derivative of x")
+X_P = Port("x_p", 3, doc="(alpha, beta, r)")
+
+KINEMATIC_FUNCTIONS: tuple[FunctionSpec, ...] = (
+    FunctionSpec("ik", (X_P,), (Port("q_p", 3, doc="leg lengths, m"),), _ik,
+                 "Inverse kinematics of the parallel structure, q_p = k(x_p)."),
+    FunctionSpec("jac_p_inv", (X_P,), (Port("jac_p_inv", 3, 3),), _jac_p_inv,
+                 "Inverse Jacobian J_p^-1 = dk/dx_p: qdot_p = J_p^-1 xdot_p."),
+    FunctionSpec("jac_p", (X_P,), (Port("jac_p", 3, 3),), _jac_p,
+                 "Jacobian J_p = (J_p^-1)^-1: xdot_p = J_p qdot_p. Inf/NaN-free only off the singular set."),
+    FunctionSpec("ik_pose", (Port("p_e", 3, doc="tool point, m"), Port("R_e", 3, 3, doc="tool orientation")),
+                 (X, Port("q", 6, doc="(q1, q2, q3, q4, q5, q6)")), _ik_pose,
+                 "Closed-form pose inverse kinematics, branch cos(beta) > 0, q5 in [0, pi]."),
+    FunctionSpec("fk", (X,), (Port("p_e", 3), Port("R_e", 3, 3)), _fk,
+                 "Tool pose from x: p_e (m) and R_e, base frame."),
+    FunctionSpec("jac_e", (X,), (Port("jac_e", 6, 6),), _jac_e,
+                 "Geometric Jacobian: [pdot_e; omega_e] = J_e xdot, base frame, linear rows first."),
+    FunctionSpec("jac_e_dot_xdot", (X, XDOT), (Port("jac_e_dot_xdot", 6),), _jac_e_dot_xdot,
+                 "Jdot_e xdot, the velocity-product term of the tool acceleration."),
+    FunctionSpec("rot_stiffness", (Port("quat", 4, doc="(eta, eps_x, eps_y, eps_z)"), Port("K_o", 3, 3)),
+                 (Port("K_o_prime", 3, 3),), _rot_stiffness,
+                 "Geometrically consistent rotational stiffness K'_o = 2 E^T(eta, eps) K_o."),
+)
+
+
+def function_specs() -> tuple[FunctionSpec, ...]:
+    """Every function the toolchain generates, in header order."""
+    return KINEMATIC_FUNCTIONS
+
+
+def build_function(model: Model, spec: FunctionSpec) -> ca.Function:
+    """Build the SX Function ``{model.name}_{spec.suffix}``, with common subexpressions merged."""
+    syms = [ca.SX.sym(p.name, p.rows, p.cols) for p in spec.inputs]
+    outs = spec.build(model, *syms)
+    outs = [ca.densify(o) for o in ca.cse(outs)]
+    for port, out in zip(spec.outputs, outs):
+        if out.shape != (port.rows, port.cols):
+            raise AssertionError(f"{spec.suffix}.{port.name}: built {out.shape}, spec {(port.rows, port.cols)}")
+    return ca.Function(
+        f"{model.name}_{spec.suffix}", syms, outs,
+        [p.name for p in spec.inputs], [p.name for p in spec.outputs],
+    )
+
+
+def build_functions(model: Model) -> list[ca.Function]:
+    return [build_function(model, s) for s in function_specs()]

@@ -1,0 +1,78 @@
+"""Shared fixtures: the two models, their generated trees compiled into shared libraries."""
+
+from __future__ import annotations
+
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import pytest
+
+from derive.functions import build_function, function_specs
+from codegen.tree import write_tree
+from tricept.model import Model, load_model
+from tricept.pipeline import render_model
+
+ROOT = Path(__file__).resolve().parent.parent
+ASYMMETRIC = ROOT / "tests" / "models" / "asymmetric.toml"
+STRICT_CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
+
+
+def compile_shared(sources: list[Path], out: Path, extra: list[str] | None = None) -> Path:
+    cmd = ["cc", *STRICT_CFLAGS, "-O2", "-shared", "-fPIC", *map(str, sources), "-lm", "-o", str(out)]
+    cmd[1:1] = extra or []
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stderr}"
+    assert proc.stderr == "", f"compiler warnings:\n{proc.stderr}"
+    return out
+
+
+@dataclass
+class Compiled:
+    model: Model
+    tree: Path
+    library: Path
+    functions: dict  # suffix -> in-process casadi Function
+
+    def external(self, suffix: str) -> ca.Function:
+        return ca.external(f"{self.model.name}_{suffix}", str(self.library))
+
+
+def _compiled(model: Model, tree: Path, lib_dir: Path) -> Compiled:
+    lib = compile_shared(sorted(tree.glob("*.c")), lib_dir / f"lib{model.name}.so")
+    funcs = {s.suffix: build_function(model, s) for s in function_specs()}
+    return Compiled(model, tree, lib, funcs)
+
+
+@pytest.fixture(scope="session")
+def shipped_model() -> Model:
+    return load_model()
+
+
+@pytest.fixture(scope="session")
+def asymmetric_model() -> Model:
+    return load_model(ASYMMETRIC)
+
+
+@pytest.fixture(scope="session", params=["shipped", "asymmetric"])
+def model(request, shipped_model, asymmetric_model) -> Model:
+    return shipped_model if request.param == "shipped" else asymmetric_model
+
+
+@pytest.fixture(scope="session")
+def compiled_shipped(shipped_model, tmp_path_factory) -> Compiled:
+    """The committed generated_c/, compiled as a user would."""
+    return _compiled(shipped_model, ROOT / "generated_c", tmp_path_factory.mktemp("lib_shipped"))
+
+
+@pytest.fixture(scope="session")
+def compiled_asymmetric(asymmetric_model, tmp_path_factory) -> Compiled:
+    tree = tmp_path_factory.mktemp("gen_asym") / "out"
+    write_tree(render_model(asymmetric_model), tree)
+    return _compiled(asymmetric_model, tree, tmp_path_factory.mktemp("lib_asym"))
+
+
+@pytest.fixture(scope="session", params=["shipped", "asymmetric"])
+def compiled(request, compiled_shipped, compiled_asymmetric) -> Compiled:
+    return compiled_shipped if request.param == "shipped" else compiled_asymmetric
