@@ -11,7 +11,9 @@ from typing import Callable
 
 import casadi as ca
 
+from derive import dynamics as dyn
 from derive import kinematics as kin
+from derive import rnea
 from tricept.model import Model
 
 
@@ -66,6 +68,30 @@ def _rot_stiffness(m: Model, quat, k_o):
     return [kin.rot_stiffness(quat, k_o)]
 
 
+def _mass_matrix(m: Model, x):
+    return [rnea.mass_matrix_rnea(m, x)]
+
+
+def _coriolis(m: Model, x, xdot):
+    return [dyn.christoffel_coriolis(rnea.mass_matrix_rnea(m, x), x, xdot)]
+
+
+def _gravity(m: Model, x):
+    return [dyn.gravity_vector(m, x)]
+
+
+def _inverse_dynamics(m: Model, x, xdot, y):
+    return [rnea.inverse_dynamics_rnea(m, x, xdot, y)]
+
+
+def _energy(m: Model, x, xdot):
+    return list(dyn.energies(m, x, xdot))
+
+
+def _actuator_forces(m: Model, x, gamma):
+    return [dyn.actuator_forces(m, x, gamma)]
+
+
 X = Port("x", 6, doc="(alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad")
 XDOT = Port("xdot", 6, doc="time derivative of x")
 X_P = Port("x_p", 3, doc="(alpha, beta, r)")
@@ -92,9 +118,27 @@ KINEMATIC_FUNCTIONS: tuple[FunctionSpec, ...] = (
 )
 
 
+DYNAMIC_FUNCTIONS: tuple[FunctionSpec, ...] = (
+    FunctionSpec("mass_matrix", (X,), (Port("B", 6, 6, doc="kg, kg m, kg m^2 by entry"),), _mass_matrix,
+                 "Mass matrix B(x) = d2T/dxdot2 (formed from the chain's recursive structure)."),
+    FunctionSpec("coriolis", (X, XDOT), (Port("C", 6, 6),), _coriolis,
+                 "Coriolis/centrifugal matrix C(x, xdot) from the Christoffel symbols of B."),
+    FunctionSpec("gravity", (X,), (Port("g", 6, doc="N (r row), N m (angle rows)"),), _gravity,
+                 "Gravity vector g(x) = dU/dx."),
+    FunctionSpec("inverse_dynamics", (X, XDOT, Port("y", 6, doc="acceleration xddot")),
+                 (Port("gamma", 6, doc="generalized forces in x"),), _inverse_dynamics,
+                 "B y + C xdot + g by recursive Newton-Euler over the equivalent chain."),
+    FunctionSpec("energy", (X, XDOT), (Port("T", 1, doc="kinetic energy, J"),
+                                       Port("U", 1, doc="potential energy, J, zero at the base origin")),
+                 _energy, "Kinetic and potential energy of the approximate model."),
+    FunctionSpec("actuator_forces", (X, Port("gamma", 6)), (Port("tau", 6, doc="leg forces N, wrist torques N m"),),
+                 _actuator_forces, "Actuator forces tau = J^T gamma (tau_p = J_p^T gamma_p, solved, J_p never formed)."),
+)
+
+
 def function_specs() -> tuple[FunctionSpec, ...]:
-    """Every function the toolchain generates, in header order."""
-    return KINEMATIC_FUNCTIONS
+    """Every function the toolchain generates, in header order (the spec's table)."""
+    return KINEMATIC_FUNCTIONS + DYNAMIC_FUNCTIONS
 
 
 def build_function(model: Model, spec: FunctionSpec) -> ca.Function:

@@ -112,3 +112,32 @@ def platform_point_jacobian(leg: LegSymbols) -> sp.Matrix:
     """``d(p + R_p b_i)/dx_p`` (3x3): row i of J_p^{-1} is ``l_i^T`` times this over ``q_i``."""
     s_i = platform_origin() + platform_rotation() * leg.b
     return s_i.jacobian(X_P).applyfunc(sp.simplify)
+
+
+alpha_d, beta_d, r_d, q4_d, q5_d, q6_d = sp.symbols(
+    r"\dot{\alpha} \dot{\beta} \dot{r} \dot{q}_4 \dot{q}_5 \dot{q}_6", real=True)
+X_DOT = sp.Matrix([alpha_d, beta_d, r_d, q4_d, q5_d, q6_d])
+
+
+def body_angular_velocities() -> dict[str, sp.Matrix]:
+    """Angular velocity of each body of the spec's table, base frame: the sum of the unit axes
+    of the rotations that move it, times their rates."""
+    r_a = axis_rotation((1, 0, 0), alpha)
+    r_p = platform_rotation()
+    r_4 = r_p * axis_rotation((0, 0, 1), q4)
+    r_5 = r_4 * axis_rotation((0, 1, 0), q5)
+    r_e = r_5 * axis_rotation((0, 0, 1), q6)
+    w_sleeve = sp.Matrix([1, 0, 0]) * alpha_d + r_a[:, 1] * beta_d
+    w_1 = w_sleeve + r_p[:, 2] * q4_d
+    w_2 = w_1 + r_4[:, 1] * q5_d
+    w_3 = w_2 + r_e[:, 2] * q6_d
+    raw = {"gimbal": sp.Matrix([1, 0, 0]) * alpha_d, "sleeve": w_sleeve, "platform": w_sleeve,
+           "wrist1": w_1, "wrist2": w_2, "wrist3": w_3}
+    return {k: v.applyfunc(lambda e: sp.collect(sp.expand(sp.expand_trig(e)), list(X_DOT))) for k, v in raw.items()}
+
+
+def piston_velocity(i: int) -> sp.Matrix:
+    """Velocity of piston i's point mass at ``p + R_p b_i`` (base frame)."""
+    s_i = platform_origin() + platform_rotation() * leg_symbols(i).b
+    v = s_i.jacobian(X_P) * X_DOT[:3, :]
+    return v.applyfunc(lambda e: sp.collect(sp.expand(e), list(X_DOT)))

@@ -290,7 +290,199 @@ void tricept_rot_stiffness_casadi_version(int* major, int* minor, int* patch);
 int tricept_rot_stiffness_casadi_int_size(void);
 int tricept_rot_stiffness_casadi_real_size(void);
 
-#define TRICEPT_SZ_ARG_MAX 2
+/* tricept_mass_matrix: Mass matrix B(x) = d2T/dxdot2 (formed from the chain's recursive structure).
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   out 0 B [6x6] kg, kg m, kg m^2 by entry
+ */
+#define TRICEPT_MASS_MATRIX_N_IN 1
+#define TRICEPT_MASS_MATRIX_N_OUT 1
+#define TRICEPT_MASS_MATRIX_SZ_ARG 1
+#define TRICEPT_MASS_MATRIX_SZ_RES 1
+#define TRICEPT_MASS_MATRIX_SZ_IW 0
+#define TRICEPT_MASS_MATRIX_SZ_W 0
+#define TRICEPT_MASS_MATRIX_NNZ_IN_X 6
+#define TRICEPT_MASS_MATRIX_NNZ_OUT_B 36
+int tricept_mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_mass_matrix_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_mass_matrix_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_mass_matrix_checkout(void);
+void tricept_mass_matrix_release(int mem);
+void tricept_mass_matrix_incref(void);
+void tricept_mass_matrix_decref(void);
+casadi_int tricept_mass_matrix_n_in(void);
+casadi_int tricept_mass_matrix_n_out(void);
+casadi_real tricept_mass_matrix_default_in(casadi_int i);
+const char* tricept_mass_matrix_name_in(casadi_int i);
+const char* tricept_mass_matrix_name_out(casadi_int i);
+const casadi_int* tricept_mass_matrix_sparsity_in(casadi_int i);
+const casadi_int* tricept_mass_matrix_sparsity_out(casadi_int i);
+void tricept_mass_matrix_casadi_version(int* major, int* minor, int* patch);
+int tricept_mass_matrix_casadi_int_size(void);
+int tricept_mass_matrix_casadi_real_size(void);
+
+/* tricept_coriolis: Coriolis/centrifugal matrix C(x, xdot) from the Christoffel symbols of B.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   out 0 C [6x6]
+ */
+#define TRICEPT_CORIOLIS_N_IN 2
+#define TRICEPT_CORIOLIS_N_OUT 1
+#define TRICEPT_CORIOLIS_SZ_ARG 2
+#define TRICEPT_CORIOLIS_SZ_RES 1
+#define TRICEPT_CORIOLIS_SZ_IW 0
+#define TRICEPT_CORIOLIS_SZ_W 0
+#define TRICEPT_CORIOLIS_NNZ_IN_X 6
+#define TRICEPT_CORIOLIS_NNZ_IN_XDOT 6
+#define TRICEPT_CORIOLIS_NNZ_OUT_C 36
+int tricept_coriolis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_coriolis_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_coriolis_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_coriolis_checkout(void);
+void tricept_coriolis_release(int mem);
+void tricept_coriolis_incref(void);
+void tricept_coriolis_decref(void);
+casadi_int tricept_coriolis_n_in(void);
+casadi_int tricept_coriolis_n_out(void);
+casadi_real tricept_coriolis_default_in(casadi_int i);
+const char* tricept_coriolis_name_in(casadi_int i);
+const char* tricept_coriolis_name_out(casadi_int i);
+const casadi_int* tricept_coriolis_sparsity_in(casadi_int i);
+const casadi_int* tricept_coriolis_sparsity_out(casadi_int i);
+void tricept_coriolis_casadi_version(int* major, int* minor, int* patch);
+int tricept_coriolis_casadi_int_size(void);
+int tricept_coriolis_casadi_real_size(void);
+
+/* tricept_gravity: Gravity vector g(x) = dU/dx.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   out 0 g [6x1] N (r row), N m (angle rows)
+ */
+#define TRICEPT_GRAVITY_N_IN 1
+#define TRICEPT_GRAVITY_N_OUT 1
+#define TRICEPT_GRAVITY_SZ_ARG 1
+#define TRICEPT_GRAVITY_SZ_RES 1
+#define TRICEPT_GRAVITY_SZ_IW 0
+#define TRICEPT_GRAVITY_SZ_W 0
+#define TRICEPT_GRAVITY_NNZ_IN_X 6
+#define TRICEPT_GRAVITY_NNZ_OUT_G 6
+int tricept_gravity(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_gravity_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_gravity_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_gravity_checkout(void);
+void tricept_gravity_release(int mem);
+void tricept_gravity_incref(void);
+void tricept_gravity_decref(void);
+casadi_int tricept_gravity_n_in(void);
+casadi_int tricept_gravity_n_out(void);
+casadi_real tricept_gravity_default_in(casadi_int i);
+const char* tricept_gravity_name_in(casadi_int i);
+const char* tricept_gravity_name_out(casadi_int i);
+const casadi_int* tricept_gravity_sparsity_in(casadi_int i);
+const casadi_int* tricept_gravity_sparsity_out(casadi_int i);
+void tricept_gravity_casadi_version(int* major, int* minor, int* patch);
+int tricept_gravity_casadi_int_size(void);
+int tricept_gravity_casadi_real_size(void);
+
+/* tricept_inverse_dynamics: B y + C xdot + g by recursive Newton-Euler over the equivalent chain.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   in  2 y [6x1] acceleration xddot
+ *   out 0 gamma [6x1] generalized forces in x
+ */
+#define TRICEPT_INVERSE_DYNAMICS_N_IN 3
+#define TRICEPT_INVERSE_DYNAMICS_N_OUT 1
+#define TRICEPT_INVERSE_DYNAMICS_SZ_ARG 3
+#define TRICEPT_INVERSE_DYNAMICS_SZ_RES 1
+#define TRICEPT_INVERSE_DYNAMICS_SZ_IW 0
+#define TRICEPT_INVERSE_DYNAMICS_SZ_W 0
+#define TRICEPT_INVERSE_DYNAMICS_NNZ_IN_X 6
+#define TRICEPT_INVERSE_DYNAMICS_NNZ_IN_XDOT 6
+#define TRICEPT_INVERSE_DYNAMICS_NNZ_IN_Y 6
+#define TRICEPT_INVERSE_DYNAMICS_NNZ_OUT_GAMMA 6
+int tricept_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_inverse_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_inverse_dynamics_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_inverse_dynamics_checkout(void);
+void tricept_inverse_dynamics_release(int mem);
+void tricept_inverse_dynamics_incref(void);
+void tricept_inverse_dynamics_decref(void);
+casadi_int tricept_inverse_dynamics_n_in(void);
+casadi_int tricept_inverse_dynamics_n_out(void);
+casadi_real tricept_inverse_dynamics_default_in(casadi_int i);
+const char* tricept_inverse_dynamics_name_in(casadi_int i);
+const char* tricept_inverse_dynamics_name_out(casadi_int i);
+const casadi_int* tricept_inverse_dynamics_sparsity_in(casadi_int i);
+const casadi_int* tricept_inverse_dynamics_sparsity_out(casadi_int i);
+void tricept_inverse_dynamics_casadi_version(int* major, int* minor, int* patch);
+int tricept_inverse_dynamics_casadi_int_size(void);
+int tricept_inverse_dynamics_casadi_real_size(void);
+
+/* tricept_energy: Kinetic and potential energy of the approximate model.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   out 0 T [1x1] kinetic energy, J
+ *   out 1 U [1x1] potential energy, J, zero at the base origin
+ */
+#define TRICEPT_ENERGY_N_IN 2
+#define TRICEPT_ENERGY_N_OUT 2
+#define TRICEPT_ENERGY_SZ_ARG 2
+#define TRICEPT_ENERGY_SZ_RES 2
+#define TRICEPT_ENERGY_SZ_IW 0
+#define TRICEPT_ENERGY_SZ_W 0
+#define TRICEPT_ENERGY_NNZ_IN_X 6
+#define TRICEPT_ENERGY_NNZ_IN_XDOT 6
+#define TRICEPT_ENERGY_NNZ_OUT_T 1
+#define TRICEPT_ENERGY_NNZ_OUT_U 1
+int tricept_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_energy_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_energy_checkout(void);
+void tricept_energy_release(int mem);
+void tricept_energy_incref(void);
+void tricept_energy_decref(void);
+casadi_int tricept_energy_n_in(void);
+casadi_int tricept_energy_n_out(void);
+casadi_real tricept_energy_default_in(casadi_int i);
+const char* tricept_energy_name_in(casadi_int i);
+const char* tricept_energy_name_out(casadi_int i);
+const casadi_int* tricept_energy_sparsity_in(casadi_int i);
+const casadi_int* tricept_energy_sparsity_out(casadi_int i);
+void tricept_energy_casadi_version(int* major, int* minor, int* patch);
+int tricept_energy_casadi_int_size(void);
+int tricept_energy_casadi_real_size(void);
+
+/* tricept_actuator_forces: Actuator forces tau = J^T gamma (tau_p = J_p^T gamma_p, solved, J_p never formed).
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 gamma [6x1]
+ *   out 0 tau [6x1] leg forces N, wrist torques N m
+ */
+#define TRICEPT_ACTUATOR_FORCES_N_IN 2
+#define TRICEPT_ACTUATOR_FORCES_N_OUT 1
+#define TRICEPT_ACTUATOR_FORCES_SZ_ARG 2
+#define TRICEPT_ACTUATOR_FORCES_SZ_RES 1
+#define TRICEPT_ACTUATOR_FORCES_SZ_IW 0
+#define TRICEPT_ACTUATOR_FORCES_SZ_W 0
+#define TRICEPT_ACTUATOR_FORCES_NNZ_IN_X 6
+#define TRICEPT_ACTUATOR_FORCES_NNZ_IN_GAMMA 6
+#define TRICEPT_ACTUATOR_FORCES_NNZ_OUT_TAU 6
+int tricept_actuator_forces(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_actuator_forces_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_actuator_forces_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_actuator_forces_checkout(void);
+void tricept_actuator_forces_release(int mem);
+void tricept_actuator_forces_incref(void);
+void tricept_actuator_forces_decref(void);
+casadi_int tricept_actuator_forces_n_in(void);
+casadi_int tricept_actuator_forces_n_out(void);
+casadi_real tricept_actuator_forces_default_in(casadi_int i);
+const char* tricept_actuator_forces_name_in(casadi_int i);
+const char* tricept_actuator_forces_name_out(casadi_int i);
+const casadi_int* tricept_actuator_forces_sparsity_in(casadi_int i);
+const casadi_int* tricept_actuator_forces_sparsity_out(casadi_int i);
+void tricept_actuator_forces_casadi_version(int* major, int* minor, int* patch);
+int tricept_actuator_forces_casadi_int_size(void);
+int tricept_actuator_forces_casadi_real_size(void);
+
+#define TRICEPT_SZ_ARG_MAX 3
 #define TRICEPT_SZ_RES_MAX 2
 #define TRICEPT_SZ_IW_MAX 1
 #define TRICEPT_SZ_W_MAX 1

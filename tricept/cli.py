@@ -1,4 +1,4 @@
-"""Command line: ``tricept generate | docs | demo`` (spec section 6).
+"""Command line: ``tricept generate | docs | demo | bench`` (spec section 6).
 
 Exit status: 0 success, 1 a check found differences, 2 bad input (the one-line message names
 the file and the key), nothing written in that case.
@@ -48,8 +48,11 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 def _cmd_docs(args: argparse.Namespace) -> int:
     from codegen.docs import render_docs
     from codegen.tree import check_tree
+    from derive.structure import gravity_dependencies, mass_matrix_dependencies
+    from tricept.model import load_model
 
-    files = render_docs()
+    model = load_model(None)
+    files = render_docs(model.name, mass_matrix_dependencies(model), gravity_dependencies(model))
     out = Path(args.out)
     if args.check:
         problems = [p for p in check_tree(files, out) if "not produced" not in p]
@@ -74,6 +77,17 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         return EXIT_DIFF
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from tricept.bench import format_table, run_bench, write_json
+
+    result = run_bench(args.model, Path(args.work), with_pinocchio=not args.no_pinocchio,
+                       progress=lambda m: print(m, file=sys.stderr, flush=True))
+    print(format_table(result))
+    if args.json:
+        write_json(result, Path(args.json))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tricept", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"tricept {__version__}")
@@ -89,6 +103,13 @@ def build_parser() -> argparse.ArgumentParser:
     docs.add_argument("--out", metavar="DIR", default="docs")
     docs.add_argument("--check", action="store_true", help="exit 1 if the rendered docs are stale")
     docs.set_defaults(func=_cmd_docs)
+    bench = sub.add_parser("bench", help="time the generated code against Pinocchio (native, same flags)")
+    bench.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
+    bench.add_argument("--json", metavar="FILE", help="also write every figure as JSON")
+    bench.add_argument("--work", metavar="DIR", default="build/bench", help="build folder (default: build/bench)")
+    bench.add_argument("--no-pinocchio", action="store_true", help="skip the Pinocchio comparison")
+    bench.set_defaults(func=_cmd_bench)
+
     demo = sub.add_parser("demo", help="the main job end to end: derive, generate, build, run")
     demo.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
     demo.add_argument("--out", metavar="DIR", default="out", help="output folder (default: out)")

@@ -1,0 +1,123 @@
+"""Symbolic recursive Newton-Euler inverse dynamics over the equivalent open chain.
+
+Under the simplifying leg assumptions the approximate model is the dynamics of the chain
+``R_x(alpha) - R_y(beta) - P_z(r) - [d_w along z] - R_z(q4) - R_y(q5) - R_z(q6)`` with the
+pistons lumped into the platform body, so RNEA gives ``B y + C xdot + g`` exactly without
+forming B or C. Everything runs in body frames with inertias about the frame origins; the
+pistons are folded into the platform's inertia numerically, at derivation time, so the
+generated code carries one rigid body there. Gravity enters as a base acceleration ``-g``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from derive import kinematics as kin
+from derive.dynamics import APPROXIMATE, LegAssumptions, check_assumptions
+from tricept.model import Body, Model
+
+SX = ca.SX
+_ROT = {0: kin.rot_x, 1: kin.rot_y, 2: kin.rot_z}
+
+
+@dataclass(frozen=True)
+class ChainLink:
+    """One joint and the body it carries, in the parent body's frame."""
+
+    body: str
+    kind: str  # "R" revolute or "P" prismatic
+    axis: int  # 0, 1, 2: x, y, z of the joint frame
+    offset: tuple[float, float, float]  # joint frame origin in the parent frame at q = 0, m
+    mass: float  # kg
+    first_moment: np.ndarray  # m * com about the frame origin, kg m
+    inertia_origin: np.ndarray  # 3x3 rotational inertia about the frame origin, kg m^2
+
+
+def _about_origin(bodies: list[Body]) -> tuple[float, np.ndarray, np.ndarray]:
+    mass, moment, inertia = 0.0, np.zeros(3), np.zeros((3, 3))
+    for b in bodies:
+        c = np.array(b.com)
+        mass += b.mass
+        moment += b.mass * c
+        inertia += b.inertia_matrix() + b.mass * (c @ c * np.eye(3) - np.outer(c, c))
+    return mass, moment, inertia
+
+
+def chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
+    """The equivalent open chain of the model, pistons lumped into the platform."""
+    check_assumptions(assumptions)
+    pistons = [Body(model.legs.piston_mass, b, (0.0,) * 6) for b in model.geometry.platform_joints]  # type: ignore[arg-type]
+    layout = [("gimbal", "R", 0, (0.0, 0.0, 0.0)), ("sleeve", "R", 1, (0.0, 0.0, 0.0)),
+              ("platform", "P", 2, (0.0, 0.0, 0.0)), ("wrist1", "R", 2, (0.0, 0.0, model.geometry.wrist_offset)),
+              ("wrist2", "R", 1, (0.0, 0.0, 0.0)), ("wrist3", "R", 2, (0.0, 0.0, 0.0))]
+    links = []
+    for name, kind, axis, offset in layout:
+        carried = [model.body(name)] + (pistons if name == "platform" else [])
+        mass, moment, inertia = _about_origin(carried)
+        links.append(ChainLink(name, kind, axis, offset, mass, moment, inertia))
+    return links
+
+
+def _unit(axis: int) -> ca.DM:
+    e = ca.DM.zeros(3, 1)
+    e[axis] = 1
+    return e
+
+
+def inverse_dynamics_rnea(model: Model, x: SX, xdot: SX, y: SX, assumptions: LegAssumptions = APPROXIMATE,
+                          gravity: bool = True) -> SX:
+    """``gamma = B(x) y + C(x, xdot) xdot + g(x)`` by one forward and one backward pass."""
+    links = chain(model, assumptions)
+    omega, omega_dot = SX.zeros(3, 1), SX.zeros(3, 1)
+    acc = -ca.DM(model.gravity) if gravity else SX.zeros(3, 1)
+    frames = []  # (E_i parent->child rotation, p_i offset in parent frame) of each link
+    wrenches = []
+    for i, link in enumerate(links):
+        e = _unit(link.axis)
+        if link.kind == "R":
+            rot = _ROT[link.axis](x[i])
+            p = ca.DM(link.offset)
+        else:
+            rot = ca.DM.eye(3)
+            p = ca.DM(link.offset) + e * x[i]
+        # Origin acceleration from the parent's motion, then into this frame.
+        acc = ca.mtimes(rot.T, acc + ca.cross(omega_dot, p) + ca.cross(omega, ca.cross(omega, p)))
+        omega_parent = ca.mtimes(rot.T, omega)
+        omega_dot = ca.mtimes(rot.T, omega_dot)
+        if link.kind == "R":
+            omega = omega_parent + e * xdot[i]
+            omega_dot = omega_dot + e * y[i] + ca.cross(omega_parent, e * xdot[i])
+        else:
+            omega = omega_parent
+            acc = acc + e * y[i] + 2 * ca.cross(omega, e * xdot[i])
+        h, inertia = ca.DM(link.first_moment), ca.DM(link.inertia_origin)
+        force = link.mass * acc + ca.cross(omega_dot, h) + ca.cross(omega, ca.cross(omega, h))
+        moment = ca.mtimes(inertia, omega_dot) + ca.cross(omega, ca.mtimes(inertia, omega)) + ca.cross(h, acc)
+        frames.append((rot, p))
+        wrenches.append((force, moment))
+
+    gamma = [None] * len(links)
+    f_child, n_child = SX.zeros(3, 1), SX.zeros(3, 1)
+    for i in reversed(range(len(links))):
+        force, moment = wrenches[i]
+        if i + 1 < len(links):
+            rot, p = frames[i + 1]
+            f_in = ca.mtimes(rot, f_child)
+            force = force + f_in
+            moment = moment + ca.mtimes(rot, n_child) + ca.cross(p, f_in)
+        f_child, n_child = force, moment
+        gamma[i] = force[links[i].axis] if links[i].kind == "P" else moment[links[i].axis]
+    return ca.vertcat(*gamma)
+
+
+def mass_matrix_rnea(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:
+    """B(x) as the Jacobian of the gravity- and velocity-free RNEA with respect to y.
+
+    The same matrix as ``d2T/dxdot2`` (the tests check it), in about a third of the operations:
+    the chain's recursive structure is shared between the columns.
+    """
+    y = SX.sym("y", 6)
+    return ca.jacobian(inverse_dynamics_rnea(model, x, SX.zeros(6, 1), y, assumptions, gravity=False), y)

@@ -1,0 +1,95 @@
+// Times Pinocchio's RNEA and CRBA (and generalized gravity) on the model's equivalent open
+// chain, on the same input states as bench_generated.c. Benchmark only: never linked into the
+// toolchain's products. Prints "<name> <median ns per call>" lines.
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/multibody.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+extern "C" {
+#include "bench_timing.h"
+}
+
+namespace {
+constexpr int kPool = 256;
+constexpr int kStateLen = 49;  // same layout as bench_generated.c
+
+pinocchio::Inertia read_inertia(std::istream& in) {
+  double m, c[3], i[6];
+  in >> m >> c[0] >> c[1] >> c[2] >> i[0] >> i[1] >> i[2] >> i[3] >> i[4] >> i[5];
+  Eigen::Matrix3d inertia;
+  inertia << i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2];
+  return pinocchio::Inertia(m, Eigen::Vector3d(c[0], c[1], c[2]), inertia);
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 3) {
+    std::cerr << "usage: bench_pinocchio PARAMS_FILE STATES_FILE\n";
+    return 2;
+  }
+  std::ifstream params(argv[1]);
+  double g[3], d_w;
+  params >> g[0] >> g[1] >> g[2] >> d_w;
+  pinocchio::Model model;
+  model.gravity = pinocchio::Motion(Eigen::Vector3d(g[0], g[1], g[2]), Eigen::Vector3d::Zero());
+  const Eigen::Vector3d offsets[6] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
+                                      Eigen::Vector3d(0, 0, d_w), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+  pinocchio::JointIndex parent = 0;
+  for (int k = 0; k < 6; ++k) {
+    const pinocchio::SE3 placement(Eigen::Matrix3d::Identity(), offsets[k]);
+    const std::string name = "j" + std::to_string(k);
+    switch (k) {
+      case 0: parent = model.addJoint(parent, pinocchio::JointModelRX(), placement, name); break;
+      case 1: parent = model.addJoint(parent, pinocchio::JointModelRY(), placement, name); break;
+      case 2: parent = model.addJoint(parent, pinocchio::JointModelPZ(), placement, name); break;
+      case 3: parent = model.addJoint(parent, pinocchio::JointModelRZ(), placement, name); break;
+      case 4: parent = model.addJoint(parent, pinocchio::JointModelRY(), placement, name); break;
+      default: parent = model.addJoint(parent, pinocchio::JointModelRZ(), placement, name); break;
+    }
+    model.appendBodyToJoint(parent, read_inertia(params), pinocchio::SE3::Identity());
+    if (k == 2)
+      for (int p = 0; p < 3; ++p) model.appendBodyToJoint(parent, read_inertia(params), pinocchio::SE3::Identity());
+  }
+  if (!params) {
+    std::cerr << "bench_pinocchio: cannot read " << argv[1] << "\n";
+    return 2;
+  }
+  std::ifstream states(argv[2]);
+  std::vector<Eigen::VectorXd> q(kPool), v(kPool), a(kPool);
+  for (int i = 0; i < kPool; ++i) {
+    double s[kStateLen];
+    for (double& value : s) states >> value;
+    q[i] = Eigen::Map<Eigen::VectorXd>(s, 6);
+    v[i] = Eigen::Map<Eigen::VectorXd>(s + 6, 6);
+    a[i] = Eigen::Map<Eigen::VectorXd>(s + 12, 6);
+  }
+  if (!states) {
+    std::cerr << "bench_pinocchio: cannot read " << argv[2] << "\n";
+    return 2;
+  }
+  pinocchio::Data data(model);
+  volatile double sink = 0;
+  double ns;
+  BENCH_MEASURE(ns, {
+    const int s = static_cast<int>(it & (kPool - 1));
+    sink = sink + pinocchio::rnea(model, data, q[s], v[s], a[s])[0];
+  });
+  std::printf("pinocchio_rnea %.3f\n", ns);
+  BENCH_MEASURE(ns, {
+    const int s = static_cast<int>(it & (kPool - 1));
+    sink = sink + pinocchio::crba(model, data, q[s])(0, 0);
+  });
+  std::printf("pinocchio_crba %.3f\n", ns);
+  BENCH_MEASURE(ns, {
+    const int s = static_cast<int>(it & (kPool - 1));
+    sink = sink + pinocchio::computeGeneralizedGravity(model, data, q[s])[0];
+  });
+  std::printf("pinocchio_gravity %.3f\n", ns);
+  return 0;
+}

@@ -1,0 +1,247 @@
+"""``tricept bench``: speed and size of the generated code, against Pinocchio, in one run.
+
+Everything timed is native: the generated C and Pinocchio's C++ (header-only, so both are
+compiled here with the same flags) run on the same pool of input states. Timings are medians
+of several >= 0.2 s batches; only ratios measured in one run are meaningful on a noisy machine.
+No timing is ever asserted in tests.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sysconfig
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from codegen.emit import render
+from codegen.tree import write_tree
+from derive.functions import build_function, function_specs
+from tricept.model import Model, load_model
+from tricept.sampling import random_configurations
+
+BENCH_DIR = Path(__file__).resolve().parent.parent / "harness" / "bench"
+INCLUDE_DIR = Path(__file__).resolve().parent.parent / "harness" / "include"
+CFLAGS = ["-O3", "-march=native", "-std=c99", "-DNDEBUG"]
+CXXFLAGS = ["-O3", "-march=native", "-std=c++17", "-DNDEBUG"]
+# Pinocchio's exported compile definitions (its CMake config), without template instantiation
+# so that its algorithms are compiled here, with our flags, like the generated code.
+PINOCCHIO_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+                     "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
+POOL = 256
+
+_OPS = {
+    "add": ("OP_ADD", "OP_SUB", "OP_NEG"),
+    "mul": ("OP_MUL", "OP_SQ", "OP_TWICE"),
+    "div": ("OP_DIV", "OP_INV"),
+    "sqrt": ("OP_SQRT",),
+    "trig": ("OP_SIN", "OP_COS", "OP_TAN", "OP_ASIN", "OP_ACOS", "OP_ATAN", "OP_ATAN2"),
+}
+_NOT_FLOPS = ("OP_CONST", "OP_INPUT", "OP_OUTPUT", "OP_PARAMETER")
+
+
+@dataclass
+class FunctionFigures:
+    name: str
+    ns: float | None = None
+    instructions: int = 0
+    flops: dict = field(default_factory=dict)
+    work: dict = field(default_factory=dict)
+    object_bytes: int = 0
+
+
+def op_counts(f: ca.Function) -> dict[str, int]:
+    """Floating-point operations of an SX Function by kind; "other" is comparisons, if_else, ..."""
+    by_code = {getattr(ca, name): kind for kind, names in _OPS.items() for name in names if hasattr(ca, name)}
+    skip = {getattr(ca, n) for n in _NOT_FLOPS if hasattr(ca, n)}
+    counts = {k: 0 for k in (*_OPS, "other")}
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op in skip:
+            continue
+        counts[by_code.get(op, "other")] += 1
+    return counts
+
+
+def _run(cmd: list[str], **kw) -> subprocess.CompletedProcess:
+    proc = subprocess.run(cmd, capture_output=True, text=True, **kw)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(map(str, cmd))}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def _cmeel_prefix() -> Path | None:
+    prefix = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix"
+    return prefix if (prefix / "include" / "pinocchio").is_dir() else None
+
+
+def _states(model: Model, functions: dict[str, ca.Function]) -> np.ndarray:
+    rng = np.random.default_rng(42)
+    xs = random_configurations(model, POOL, rng, min_abs_sin_q5=0.1)
+    rows = []
+    for x in xs:
+        p, r = (np.array(v) for v in functions["fk"](x))
+        quat = rng.normal(size=4)
+        quat /= np.linalg.norm(quat)
+        a = rng.normal(size=(3, 3))
+        rows.append(np.concatenate([x, rng.uniform(-1, 1, 6), rng.uniform(-5, 5, 6), p.ravel(),
+                                    r.ravel(order="F"), quat, (a @ a.T + np.eye(3)).ravel(order="F"),
+                                    rng.uniform(-100, 100, 6)]))
+    return np.array(rows)
+
+
+def _pinocchio_params(model: Model) -> str:
+    lines = [" ".join(repr(v) for v in model.gravity), repr(model.geometry.wrist_offset)]
+    for name in ("gimbal", "sleeve", "platform"):
+        b = model.body(name)
+        lines.append(" ".join(repr(v) for v in (b.mass, *b.com, *b.inertia)))
+    for b in model.geometry.platform_joints:
+        lines.append(" ".join(repr(v) for v in (model.legs.piston_mass, *b, 0, 0, 0, 0, 0, 0)))
+    for name in ("wrist1", "wrist2", "wrist3"):
+        b = model.body(name)
+        lines.append(" ".join(repr(v) for v in (b.mass, *b.com, *b.inertia)))
+    return "\n".join(lines) + "\n"
+
+
+def _parse(stdout: str) -> dict[str, float]:
+    return {k: float(v) for k, v in (line.split() for line in stdout.splitlines() if line.strip())}
+
+
+def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, progress=print) -> dict:
+    work.mkdir(parents=True, exist_ok=True)
+    model = load_model(model_path)
+    t0 = time.perf_counter()
+    built = [(spec, build_function(model, spec)) for spec in function_specs()]
+    t_derive = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    files = render(model, built)
+    gen_dir = work / f"{model.name}_generated_c"
+    write_tree(files, gen_dir)
+    t_generate = time.perf_counter() - t0
+    progress(f"[bench] derived in {t_derive:.2f} s, generated in {t_generate:.2f} s; compiling (-O3 -march=native)")
+
+    obj_dir = work / "obj"
+    obj_dir.mkdir(exist_ok=True)
+    t0 = time.perf_counter()
+    sources = sorted(gen_dir.glob("*.c"))
+    # Both cores, as a user's build would: one compiler per source.
+    procs = [subprocess.Popen(["cc", *CFLAGS, "-c", str(s), "-o", str(obj_dir / (s.stem + ".o"))],
+                              stderr=subprocess.PIPE) for s in sources]
+    for p, s in zip(procs, sources):
+        if p.wait() != 0:
+            raise RuntimeError(f"compiling {s} failed: {p.stderr.read().decode()[-2000:]}")
+    t_compile = time.perf_counter() - t0
+
+    config = work / "tricept_model.h"
+    config.write_text((INCLUDE_DIR / "tricept_model.h.in").read_text()
+                      .replace("@TRICEPT_MODEL_NAME@", model.name)
+                      .replace("@TRICEPT_MODEL_NAME_UPPER@", model.name.upper()))
+    exe = work / "bench_generated"
+    _run(["cc", *CFLAGS, f"-I{work}", f"-I{gen_dir}", f"-I{BENCH_DIR}", str(BENCH_DIR / "bench_generated.c"),
+          *map(str, sorted(obj_dir.glob("*.o"))), "-lm", "-o", str(exe)])
+
+    fns = {spec.suffix: f for spec, f in built}
+    states_file = work / "states.txt"
+    np.savetxt(states_file, _states(model, fns), fmt="%.17g")
+    progress("[bench] timing the generated functions")
+    timings = _parse(_run([str(exe), str(states_file)]).stdout)
+
+    figures = []
+    header = files[f"{model.name}.h"]
+    for spec, f in built:
+        up = f.name().upper()
+        work_sizes = {k: int(_macro(header, f"{up}_SZ_{k.upper()}")) for k in ("arg", "res", "iw", "w")}
+        size_out = _run(["size", "--format=berkeley", str(obj_dir / f"{f.name()}.o")]).stdout.splitlines()[1]
+        figures.append(FunctionFigures(f.name(), timings.get(spec.suffix), f.n_instructions(), op_counts(f),
+                                       work_sizes, int(size_out.split()[0])))
+
+    result = {
+        "model": model.name, "model_sha256": model.sha256, "casadi": ca.__version__,
+        "machine": {"cpu": _cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
+                    "cc": _run(["cc", "--version"]).stdout.splitlines()[0]},
+        "flags": CFLAGS, "wall_s": {"derive": t_derive, "generate": t_generate, "compile": t_compile,
+                                    "total": t_derive + t_generate + t_compile},
+        "functions": [asdict(f) for f in figures], "pinocchio": {}, "ratios": {},
+    }
+    if with_pinocchio:
+        result["pinocchio"] = _bench_pinocchio(model, work, states_file, progress)
+    ours = {f.name.removeprefix(model.name + "_"): f.ns for f in figures}
+    pin = result["pinocchio"]
+    if pin:
+        result["ratios"] = {
+            "pinocchio_rnea / inverse_dynamics": pin["pinocchio_rnea"] / ours["inverse_dynamics"],
+            "pinocchio_crba / mass_matrix": pin["pinocchio_crba"] / ours["mass_matrix"],
+            "pinocchio_gravity / gravity": pin["pinocchio_gravity"] / ours["gravity"],
+        }
+    return result
+
+
+def _macro(header: str, name: str) -> str:
+    for line in header.splitlines():
+        if line.startswith(f"#define {name} "):
+            return line.split()[2]
+    raise KeyError(name)
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _bench_pinocchio(model: Model, work: Path, states_file: Path, progress) -> dict:
+    prefix = _cmeel_prefix()
+    if prefix is None or shutil.which("c++") is None:
+        progress("[bench] Pinocchio headers not found (pip install pin cmeel-eigen): skipping the comparison")
+        return {}
+    src = BENCH_DIR / "bench_pinocchio.cpp"
+    key = hashlib.sha256((src.read_text() + (BENCH_DIR / "bench_timing.h").read_text()
+                          + " ".join(CXXFLAGS + PINOCCHIO_DEFINES) + str(prefix)).encode()).hexdigest()[:16]
+    exe = work.parent / f"bench_pinocchio-{key}"
+    if not exe.exists():
+        progress("[bench] compiling the Pinocchio benchmark (once; about a minute)")
+        _run(["c++", *CXXFLAGS, *PINOCCHIO_DEFINES, f"-I{BENCH_DIR}", f"-I{prefix / 'include'}",
+              f"-I{prefix / 'include' / 'eigen3'}", str(src), "-o", str(exe), f"-L{prefix / 'lib'}",
+              "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}"])
+    params = work / "pinocchio_params.txt"
+    params.write_text(_pinocchio_params(model))
+    progress("[bench] timing Pinocchio")
+    return _parse(_run([str(exe), str(params), str(states_file)]).stdout)
+
+
+def format_table(result: dict) -> str:
+    lines = [f"tricept bench: model '{result['model']}', CasADi {result['casadi']}, {result['machine']['cpu']}",
+             f"  flags: {' '.join(result['flags'])}", "",
+             f"  {'function':<30} {'ns/call':>9} {'instr':>6} {'add':>5} {'mul':>5} {'div':>4} {'sqrt':>4} "
+             f"{'trig':>4} {'other':>5} {'w':>4} {'iw':>3} {'obj B':>7}"]
+    for f in result["functions"]:
+        o = f["flops"]
+        ns = f"{f['ns']:.1f}" if f["ns"] is not None else "-"
+        lines.append(f"  {f['name']:<30} {ns:>9} {f['instructions']:>6} {o['add']:>5} {o['mul']:>5} {o['div']:>4} "
+                     f"{o['sqrt']:>4} {o['trig']:>4} {o['other']:>5} {f['work']['w']:>4} {f['work']['iw']:>3} "
+                     f"{f['object_bytes']:>7}")
+    if result["pinocchio"]:
+        lines += ["", "  Pinocchio (same flags, same states):"]
+        lines += [f"  {k:<30} {v:>9.1f}" for k, v in result["pinocchio"].items()]
+        lines += ["", "  ratios (higher: the generated code is faster):"]
+        lines += [f"  {k:<40} {v:>6.2f}x" for k, v in result["ratios"].items()]
+    w = result["wall_s"]
+    lines += ["", f"  wall time: derive {w['derive']:.2f} s, generate {w['generate']:.2f} s, "
+                  f"compile {w['compile']:.2f} s, total {w['total']:.2f} s"]
+    return "\n".join(lines)
+
+
+def write_json(result: dict, path: Path) -> None:
+    path.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
