@@ -36,7 +36,27 @@ target_include_directories(tricept_generated PUBLIC "${TRICEPT_GENERATED_DIR}" "
                            "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(tricept_generated PUBLIC m)
 
+# The core: no heap, no global state (checked by the tests' link map and by ASan builds).
+add_library(tricept_core STATIC src/status.c src/th_model.c src/cldk.c src/path.c src/controller.c)
+target_include_directories(tricept_core PUBLIC include src)
+target_link_libraries(tricept_core PUBLIC tricept_generated)
+
+# Simulation only: plant, environment, closed loop.
+add_library(tricept_sim STATIC src/plant.c src/sim.c)
+target_link_libraries(tricept_sim PUBLIC tricept_core)
+
+# One shared library for the command line (ctypes), with the whole harness and model.
+add_library(tricept_harness SHARED src/status.c src/th_model.c src/cldk.c src/path.c src/controller.c
+            src/plant.c src/sim.c ${TRICEPT_GENERATED_SOURCES})
+target_include_directories(tricept_harness PRIVATE include src "${TRICEPT_GENERATED_DIR}" "${CMAKE_CURRENT_BINARY_DIR}")
+target_link_libraries(tricept_harness PRIVATE m)
+
 enable_testing()
 add_executable(test_generated tests/test_generated.c)
 target_link_libraries(test_generated tricept_generated)
 add_test(NAME generated COMMAND test_generated)
+foreach(t math cldk controller)
+  add_executable(test_${t} tests/test_${t}.c)
+  target_link_libraries(test_${t} tricept_sim)
+  add_test(NAME ${t} COMMAND test_${t})
+endforeach()

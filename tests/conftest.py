@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +17,7 @@ from tricept.pipeline import render_model
 
 ROOT = Path(__file__).resolve().parent.parent
 ASYMMETRIC = ROOT / "tests" / "models" / "asymmetric.toml"
+WIDE_STROKE = ROOT / "tests" / "models" / "wide_stroke.toml"
 STRICT_CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 
 
@@ -43,6 +45,18 @@ def _compiled(model: Model, tree: Path, lib_dir: Path) -> Compiled:
     lib = compile_shared(sorted(tree.glob("*.c")), lib_dir / f"lib{model.name}.so")
     funcs = {s.suffix: build_function(model, s) for s in function_specs()}
     return Compiled(model, tree, lib, funcs)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def isolated_harness_cache(tmp_path_factory):
+    """Harness builds of this test session go to a fresh cache (inherited by CLI subprocesses)."""
+    old = os.environ.get("TRICEPT_CACHE")
+    os.environ["TRICEPT_CACHE"] = str(tmp_path_factory.mktemp("tricept_cache"))
+    yield
+    if old is None:
+        del os.environ["TRICEPT_CACHE"]
+    else:
+        os.environ["TRICEPT_CACHE"] = old
 
 
 @pytest.fixture(scope="session")

@@ -9,3 +9,40 @@ def test_harness_builds_and_ctest_passes(compiled, tmp_path_factory):
     build = build_harness(compiled.model, compiled.tree, tmp_path_factory.mktemp("harness"))
     out = run_ctest(build)
     assert "100% tests passed" in out, out
+
+
+HEAP_FUNCTIONS = {"malloc", "calloc", "realloc", "free", "aligned_alloc", "posix_memalign", "strdup", "alloca"}
+
+
+def _sections(archive) -> dict[str, dict[str, int]]:
+    """{object: {section name: size}} of a static library, from readelf."""
+    import subprocess
+
+    out = subprocess.run(["readelf", "-S", "-W", str(archive)], capture_output=True, text=True, check=True).stdout
+    objects: dict[str, dict[str, int]] = {}
+    current = None
+    for line in out.splitlines():
+        if line.startswith("File: "):
+            current = line.split("(")[-1].rstrip(")")
+            objects[current] = {}
+        elif current and line.strip().startswith("[") and not line.strip().startswith("[Nr]"):
+            fields = line.split("]", 1)[1].split()
+            if len(fields) >= 5:
+                objects[current][fields[0]] = int(fields[4], 16)
+    return objects
+
+
+def test_core_has_no_heap_and_no_mutable_globals(compiled_shipped, tmp_path_factory):
+    """The core (CLDK, controller, path, model bindings) calls no allocator and has no writable
+    static data: every piece of state lives in structs the caller owns."""
+    import subprocess
+
+    build = build_harness(compiled_shipped.model, compiled_shipped.tree, tmp_path_factory.mktemp("core"))
+    archive = build / "libtricept_core.a"
+    undefined = subprocess.run(["nm", "-u", str(archive)], capture_output=True, text=True, check=True).stdout.split()
+    assert not HEAP_FUNCTIONS & set(undefined), HEAP_FUNCTIONS & set(undefined)
+    objects = _sections(archive)
+    assert {"cldk.c.o", "controller.c.o", "path.c.o", "th_model.c.o", "status.c.o"} <= set(objects)
+    for obj, sections in objects.items():
+        for name in (".data", ".bss"):
+            assert sections.get(name, 0) == 0, f"{obj} has {sections[name]} bytes of {name}"

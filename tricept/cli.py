@@ -1,6 +1,7 @@
-"""Command line: ``tricept generate | docs | demo | bench`` (spec section 6).
+"""Command line (spec section 6): ``tricept generate | docs | cldk | simulate | plot | demo | bench``.
 
-Exit status: 0 success, 1 a check found differences, 2 bad input (the one-line message names
+Exit status: 0 success, 1 a check found differences or a run failed (singular Jacobian, build
+error: the one line says which), 2 bad input (the one-line message names
 the file and the key), nothing written in that case.
 """
 
@@ -11,7 +12,7 @@ import sys
 from pathlib import Path
 
 from tricept import __version__
-from tricept.model import ModelError
+from tricept.errors import InputError
 
 EXIT_OK, EXIT_DIFF, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -66,15 +67,62 @@ def _cmd_docs(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _progress(message: str) -> None:
+    print(f"[tricept] {message}", file=sys.stderr, flush=True)
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from tricept.build import BuildError
     from tricept.demo import run_demo
 
-    try:
-        return run_demo(args.model, Path(args.out))
-    except BuildError as exc:
-        print(f"tricept demo: build failed: {exc}", file=sys.stderr)
-        return EXIT_DIFF
+    return run_demo(args.model, Path(args.out))
+
+
+def _cmd_cldk(args: argparse.Namespace) -> int:
+    from tricept.cldk_run import OUTPUT_HEADER, parse_x0, run_cldk
+    from tricept.csvio import write_csv
+    from tricept.harness_lib import load_harness
+    from tricept.model import load_model
+    from tricept.trajectory import load_trajectory
+
+    model = load_model(args.model)
+    traj, dt = load_trajectory(Path(args.trajectory), model)
+    x0 = parse_x0(args.x0, model)
+    if args.gain is not None and not args.gain > 0:
+        raise UsageError(f"--gain: must be positive, got {args.gain}")
+    harness = load_harness(model, _progress)
+    out = run_cldk(harness, traj, dt, args.variant, x0, args.gain, args.integrator)
+    write_csv(Path(args.out), OUTPUT_HEADER, out)
+    err = abs(out[:, 7:10]).max(axis=1)
+    print(f"{args.out}: {len(out)} rows, dt {dt:.6g} s, variant {args.variant}; leg error max {err.max():.3g} m, "
+          f"final {err[-1]:.3g} m")
+    return EXIT_OK
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from tricept.csvio import write_csv
+    from tricept.harness_lib import load_harness
+    from tricept.model import load_model
+    from tricept.scenario import load_scenario
+    from tricept.sim_run import run_simulation
+
+    model = load_model(args.model)
+    scenario = load_scenario(args.scenario, model)
+    harness = load_harness(model, _progress)
+    columns, rows = run_simulation(harness, scenario)
+    write_csv(Path(args.out), columns, rows)
+    c = {n: rows[:, i] for i, n in enumerate(columns)}
+    force = (c["fx"] ** 2 + c["fy"] ** 2 + c["fz"] ** 2) ** 0.5
+    print(f"{args.out}: {len(rows)} rows over {scenario.duration} s; contact force peak {force.max():.4g} N, "
+          f"final {force[-1]:.4g} N")
+    return EXIT_OK
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from tricept.plot import plot_result
+
+    paths = plot_result(Path(args.result), Path(args.out))
+    print("\n".join(str(p) for p in paths))
+    return EXIT_OK
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -110,7 +158,29 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-pinocchio", action="store_true", help="skip the Pinocchio comparison")
     bench.set_defaults(func=_cmd_bench)
 
-    demo = sub.add_parser("demo", help="the main job end to end: derive, generate, build, run")
+    cldk = sub.add_parser("cldk", help="closed-loop direct kinematics along a joint trajectory CSV")
+    cldk.add_argument("--trajectory", metavar="CSV", required=True,
+                      help="header t,q1..q6,qd1..qd6, uniform time step")
+    cldk.add_argument("--variant", choices=("inverse", "transpose"), required=True)
+    cldk.add_argument("--out", metavar="CSV", required=True)
+    cldk.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
+    cldk.add_argument("--x0", metavar="ALPHA,BETA,R,Q4,Q5,Q6", help="initial estimate (default: the home pose)")
+    cldk.add_argument("--gain", type=float, metavar="K", help="CLDK gain, 1/s (default: stable at the time step)")
+    cldk.add_argument("--integrator", choices=("euler", "heun"), default="euler")
+    cldk.set_defaults(func=_cmd_cldk)
+
+    simulate = sub.add_parser("simulate", help="closed-loop simulation of a scenario with the impedance controller")
+    simulate.add_argument("scenario", metavar="SCENARIO", help="scenario TOML, or a shipped one: push, free")
+    simulate.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
+    simulate.add_argument("--out", metavar="CSV", required=True)
+    simulate.set_defaults(func=_cmd_simulate)
+
+    plot = sub.add_parser("plot", help="PNG plots of a simulate or cldk result CSV")
+    plot.add_argument("result", metavar="RESULT.csv")
+    plot.add_argument("--out", metavar="DIR", required=True)
+    plot.set_defaults(func=_cmd_plot)
+
+    demo = sub.add_parser("demo", help="the main job end to end: derive, generate, build, CLDK, simulate, plot")
     demo.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
     demo.add_argument("--out", metavar="DIR", default="out", help="output folder (default: out)")
     demo.set_defaults(func=_cmd_demo)
@@ -118,12 +188,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from tricept.build import BuildError
+    from tricept.harness_lib import HarnessError
+
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ModelError, UsageError) as exc:
+    except (InputError, UsageError) as exc:
         print(f"tricept {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except HarnessError as exc:
+        print(f"tricept {args.command}: failed: {exc}", file=sys.stderr)
+        return EXIT_DIFF
+    except BuildError as exc:
+        print(f"tricept {args.command}: build failed: {exc}", file=sys.stderr)
+        return EXIT_DIFF
 
 
 if __name__ == "__main__":

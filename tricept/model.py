@@ -22,6 +22,14 @@ from typing import Any
 
 import numpy as np
 
+from tricept.errors import InputError
+from tricept.validate import ValidationError
+from tricept.validate import fail as _fail
+from tricept.validate import interval as _interval
+from tricept.validate import number as _number
+from tricept.validate import table as _table
+from tricept.validate import vector as _vector
+
 BODY_NAMES: tuple[str, ...] = ("gimbal", "sleeve", "platform", "wrist1", "wrist2", "wrist3")
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]{0,30}")
 SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "tricept.toml"
@@ -30,7 +38,7 @@ Vec3 = tuple[float, float, float]
 Interval = tuple[float, float]
 
 
-class ModelError(ValueError):
+class ModelError(InputError):
     """A model file that breaks the contract; the message names the key and the problem."""
 
 
@@ -87,47 +95,6 @@ class Model:
 # --------------------------------------------------------------------------- helpers
 
 
-def _fail(key: str, problem: str) -> ModelError:
-    return ModelError(f"{key}: {problem}")
-
-
-def _number(value: Any, key: str) -> float:
-    # bool is an int subclass in Python; a TOML `true` is never a length.
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(key, f"expected a number, got {type(value).__name__} {value!r}")
-    out = float(value)
-    if not math.isfinite(out):
-        raise _fail(key, f"expected a finite number, got {value!r}")
-    return out
-
-
-def _vector(value: Any, key: str, n: int) -> tuple[float, ...]:
-    if not isinstance(value, list) or len(value) != n:
-        got = f"{len(value)} entries" if isinstance(value, list) else type(value).__name__
-        raise _fail(key, f"expected a list of {n} numbers, got {got}")
-    return tuple(_number(v, f"{key}[{i}]") for i, v in enumerate(value))
-
-
-def _interval(value: Any, key: str) -> Interval:
-    lo, hi = _vector(value, key, 2)
-    if not lo < hi:
-        raise _fail(key, f"limits reversed or empty: [{lo}, {hi}] (need lower < upper)")
-    return (lo, hi)
-
-
-def _table(data: Any, key: str, required: set[str], optional: set[str] = frozenset()) -> dict:
-    if not isinstance(data, dict):
-        raise _fail(key or "<file>", f"expected a table, got {type(data).__name__}")
-    prefix = f"{key}." if key else ""
-    missing = sorted(required - data.keys())
-    if missing:
-        raise _fail(prefix + missing[0], "missing required key")
-    unknown = sorted(data.keys() - required - optional)
-    if unknown:
-        raise _fail(prefix + unknown[0], "unknown key")
-    return data
-
-
 def _non_collinear(points: tuple[Vec3, Vec3, Vec3], key: str) -> None:
     p = np.array(points)
     area2 = np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0]))
@@ -174,7 +141,9 @@ def leg_lengths(geom: Geometry, x_p: tuple[float, float, float]) -> np.ndarray:
 
 
 def parse_model(data: dict, sha256: str = "") -> Model:
-    """Validate an already parsed TOML document and build a :class:`Model`."""
+    """Validate an already parsed TOML document and build a :class:`Model`.
+
+    Raises :class:`tricept.validate.ValidationError` naming the key."""
     _table(data, "", {"name", "gravity", "geometry", "limits", "bodies", "legs"}, {"home"})
 
     name = data["name"]
@@ -250,6 +219,21 @@ def _check_home(home: tuple[float, ...], geometry: Geometry, limits: Limits) -> 
             raise _fail("home", f"leg {i + 1} length {qi:.6g} m outside limits.leg_length [{lo}, {hi}]")
 
 
+def check_within_limits(model: Model, x, key: str) -> None:
+    """Raise ValidationError naming ``key`` if x leaves the radial, wrist or leg limits."""
+    lim = model.limits
+    if not lim.radial_length[0] <= x[2] <= lim.radial_length[1]:
+        raise _fail(key, f"r = {x[2]:.6g} m outside the model's radial_length {list(lim.radial_length)}")
+    for i, (lo, hi) in enumerate(lim.wrist):
+        if not lo <= x[3 + i] <= hi:
+            raise _fail(key, f"q{4 + i} = {x[3 + i]:.6g} rad outside the model's wrist limits [{lo}, {hi}]")
+    q = leg_lengths(model.geometry, tuple(x[:3]))
+    lo, hi = lim.leg_length
+    for i, qi in enumerate(q):
+        if not lo <= qi <= hi:
+            raise _fail(key, f"leg {i + 1} length {qi:.6g} m outside the model's leg_length [{lo}, {hi}]")
+
+
 def load_model(path: str | Path | None = None) -> Model:
     """Read and validate a model file; ``None`` loads the shipped model.
 
@@ -268,5 +252,5 @@ def load_model(path: str | Path | None = None) -> Model:
         raise ModelError(f"{path}: invalid TOML: {exc}") from None
     try:
         return parse_model(data, hashlib.sha256(raw).hexdigest())
-    except ModelError as exc:
+    except (ModelError, ValidationError) as exc:
         raise ModelError(f"{path}: {exc}") from None

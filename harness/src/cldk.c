@@ -1,0 +1,113 @@
+/* Closed-loop direct kinematics of the parallel structure (the wrist is measured directly):
+ *   inverse:   xdot_p = J_p(x_p) (qdot_pd + K e),   e = q_pd - k(x_p)
+ *   transpose: xdot_p = J_p^-1(x_p)^T K e           (no inversion; usable near singularities)
+ * integrated with explicit Euler or Heun (predictor on the measurement extrapolated by qdot). */
+#include <math.h>
+
+#include "th.h"
+#include "th_math.h"
+#include "th_model.h"
+
+int th_cldk_default_options(int variant, double dt, th_cldk_options* opt) {
+  if (!opt) return TH_E_NULL;
+  if (!isfinite(dt)) return TH_E_NONFINITE;
+  if (!(dt > 0)) return TH_E_PARAM;
+  if (variant != TH_CLDK_INVERSE && variant != TH_CLDK_TRANSPOSE) return TH_E_PARAM;
+  opt->variant = variant;
+  opt->integrator = TH_INTEGRATOR_EULER;
+  opt->gain = 0.5 / dt;
+  opt->dt = dt;
+  opt->min_rcond = 1e-4;
+  opt->check_limits = 1;
+  return TH_OK;
+}
+
+int th_cldk_transpose_gain(const double x_p[3], double dt, double* gain) {
+  double jinv[9], fro = 0;
+  int i, st;
+  if (!x_p || !gain) return TH_E_NULL;
+  if (!th_all_finite(x_p, 3) || !isfinite(dt)) return TH_E_NONFINITE;
+  if (!(dt > 0)) return TH_E_PARAM;
+  if ((st = th_m_jac_p_inv(x_p, jinv)) != TH_OK) return st;
+  for (i = 0; i < 9; ++i) fro += jinv[i] * jinv[i];
+  if (!(fro > 0) || !isfinite(fro)) return TH_E_SINGULAR;
+  *gain = 0.5 / (dt * fro);
+  return TH_OK;
+}
+
+static int check_options(const th_cldk_options* o) {
+  if (!isfinite(o->gain) || !isfinite(o->dt) || !isfinite(o->min_rcond)) return TH_E_NONFINITE;
+  if (o->variant != TH_CLDK_INVERSE && o->variant != TH_CLDK_TRANSPOSE) return TH_E_PARAM;
+  if (o->integrator != TH_INTEGRATOR_EULER && o->integrator != TH_INTEGRATOR_HEUN) return TH_E_PARAM;
+  if (!(o->gain > 0) || !(o->dt > 0) || !(o->min_rcond >= 0) || o->min_rcond >= 1) return TH_E_PARAM;
+  return TH_OK;
+}
+
+int th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const double x_p0[3]) {
+  int st, i;
+  if (!s || !opt || !x_p0) return TH_E_NULL;
+  if ((st = check_options(opt)) != TH_OK) return st;
+  if (!th_all_finite(x_p0, 3)) return TH_E_NONFINITE;
+  if (x_p0[2] < TH_RADIAL_MIN || x_p0[2] > TH_RADIAL_MAX) return TH_E_RANGE;
+  s->opt = *opt;
+  for (i = 0; i < 3; ++i) {
+    s->x_p[i] = x_p0[i];
+    s->error[i] = 0;
+  }
+  s->steps = 0;
+  return TH_OK;
+}
+
+/* xdot_p for the estimate x_p against the measurement (q_pd, qdot_pd); e receives the error. */
+static int cldk_rate(const th_cldk_options* o, const double x_p[3], const double q_pd[3], const double qdot_pd[3],
+                     double xdot_p[3], double e[3]) {
+  double q[3], jinv[9], v[3];
+  int st, i;
+  if ((st = th_m_ik(x_p, q)) != TH_OK) return st;
+  for (i = 0; i < 3; ++i) e[i] = q_pd[i] - q[i];
+  if ((st = th_m_jac_p_inv(x_p, jinv)) != TH_OK) return st;
+  if (o->variant == TH_CLDK_TRANSPOSE) {
+    for (i = 0; i < 3; ++i) v[i] = o->gain * e[i];
+    th_mat3_tmul_vec(jinv, v, xdot_p);
+  } else {
+    double j[9];
+    if (th_rcond1(3, jinv) < o->min_rcond) return TH_E_SINGULAR;
+    if ((st = th_m_jac_p(x_p, j)) != TH_OK) return st;
+    for (i = 0; i < 3; ++i) v[i] = qdot_pd[i] + o->gain * e[i];
+    th_mat3_mul_vec(j, v, xdot_p);
+  }
+  return th_all_finite(xdot_p, 3) ? TH_OK : TH_E_DIVERGED;
+}
+
+int th_cldk_step(th_cldk_state* s, const double q_pd[3], const double qdot_pd[3], double x_p[3], double xdot_p[3]) {
+  const th_cldk_options* o;
+  double rate[3], e[3], next[3];
+  int st, i;
+  if (!s || !q_pd || !qdot_pd || !x_p || !xdot_p) return TH_E_NULL;
+  if (!th_all_finite(q_pd, 3) || !th_all_finite(qdot_pd, 3)) return TH_E_NONFINITE;
+  o = &s->opt;
+  if (o->check_limits)
+    for (i = 0; i < 3; ++i)
+      if (q_pd[i] < TH_LEG_MIN || q_pd[i] > TH_LEG_MAX) return TH_E_RANGE;
+  if ((st = cldk_rate(o, s->x_p, q_pd, qdot_pd, rate, e)) != TH_OK) return st;
+  if (o->integrator == TH_INTEGRATOR_HEUN) {
+    double pred[3], q_next[3], rate2[3], e2[3];
+    for (i = 0; i < 3; ++i) {
+      pred[i] = s->x_p[i] + o->dt * rate[i];
+      q_next[i] = q_pd[i] + o->dt * qdot_pd[i];
+    }
+    if ((st = cldk_rate(o, pred, q_next, qdot_pd, rate2, e2)) != TH_OK) return st;
+    for (i = 0; i < 3; ++i) next[i] = s->x_p[i] + 0.5 * o->dt * (rate[i] + rate2[i]);
+  } else {
+    for (i = 0; i < 3; ++i) next[i] = s->x_p[i] + o->dt * rate[i];
+  }
+  if (!th_all_finite(next, 3)) return TH_E_DIVERGED;
+  for (i = 0; i < 3; ++i) {
+    x_p[i] = s->x_p[i];
+    xdot_p[i] = rate[i];
+    s->error[i] = e[i];
+    s->x_p[i] = next[i];
+  }
+  s->steps++;
+  return TH_OK;
+}

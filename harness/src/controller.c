@@ -1,0 +1,217 @@
+/* Model-based 6-DOF impedance control (Caccavale, Siciliano, Villani), equations (10)-(21):
+ *   outer loop: M_p dp'' + D_p dp' + K_p dp = f,  dp = p_d - p_c;
+ *               M_o dw' + D_o dw + K'_o eps = mu (compliant frame c), K'_o = 2 E^T(eta, eps) K_o,
+ *               with (eta, eps) the quaternion of R_c^T R_d and dw = R_c^T (w_d - w_c);
+ *   inner loop: a_p = pdd_c + K_Dp (pd_c - pd_e) + K_Pp (p_c - p_e),
+ *               a_o = wd_c + K_Do (w_c - w_e) + K_Po eps_ec (quaternion of R_e^T R_c, base frame);
+ *   y = J_e^-1 (a - Jdot_e xdot),  gamma = B y + C xdot + g + J_e^T h,  tau = J^T gamma.
+ * The impedance state is the deviation of c from d, so with no wrench it stays exactly zero. */
+#include <math.h>
+#include <string.h>
+
+#include "th.h"
+#include "th_math.h"
+#include "th_model.h"
+
+static int check_positive3(const double* v) {
+  int i;
+  for (i = 0; i < 3; ++i)
+    if (!(v[i] > 0)) return 0;
+  return 1;
+}
+
+static int check_params(const th_ctrl_params* p) {
+  const double* all[10];
+  int i;
+  all[0] = p->kp_position;
+  all[1] = p->kd_position;
+  all[2] = p->kp_orientation;
+  all[3] = p->kd_orientation;
+  all[4] = p->mass;
+  all[5] = p->damping;
+  all[6] = p->stiffness;
+  all[7] = p->rot_mass;
+  all[8] = p->rot_damping;
+  all[9] = p->rot_stiffness;
+  for (i = 0; i < 10; ++i)
+    if (!th_all_finite(all[i], 3)) return TH_E_NONFINITE;
+  if (!isfinite(p->dt) || !isfinite(p->min_rcond) || !isfinite(p->damping_factor)) return TH_E_NONFINITE;
+  for (i = 0; i < 10; ++i)
+    if (!check_positive3(all[i])) return TH_E_PARAM;
+  if (!(p->dt > 0) || !(p->min_rcond >= 0) || !(p->min_rcond < 1)) return TH_E_PARAM;
+  if (p->singular_policy != TH_SINGULAR_REFUSE && p->singular_policy != TH_SINGULAR_DAMPED) return TH_E_PARAM;
+  if (p->singular_policy == TH_SINGULAR_DAMPED && !(p->damping_factor > 0)) return TH_E_PARAM;
+  return TH_OK;
+}
+
+static int check_motion(const th_frame_motion* m) {
+  if (!th_all_finite(m->p, 3) || !th_all_finite(m->v, 3) || !th_all_finite(m->a, 3) || !th_all_finite(m->quat, 4) ||
+      !th_all_finite(m->w, 3) || !th_all_finite(m->wdot, 3))
+    return TH_E_NONFINITE;
+  if (fabs(th_quat_norm(m->quat) - 1) > TH_UNIT_TOL) return TH_E_NOT_UNIT;
+  return TH_OK;
+}
+
+int th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_motion* desired) {
+  int st;
+  if (!s || !par || !desired) return TH_E_NULL;
+  if ((st = check_params(par)) != TH_OK) return st;
+  if ((st = check_motion(desired)) != TH_OK) return st;
+  memset(s, 0, sizeof *s);
+  s->par = *par;
+  s->q_dc[0] = 1;
+  s->c = *desired;
+  return TH_OK;
+}
+
+/* y = J^-1 b, or the damped least-squares J^T (J J^T + lambda^2 I)^-1 b as the policy says. */
+static int resolve(const th_ctrl_params* p, const double j[36], const double b[6], double y[6], double* rcond,
+                   int* damped) {
+  int i, k, st;
+  *rcond = th_rcond1(6, j);
+  *damped = 0;
+  if (*rcond >= p->min_rcond && *rcond > 0) {
+    double lu[36];
+    int piv[6];
+    memcpy(lu, j, sizeof lu);
+    if ((st = th_lu(6, lu, piv)) != TH_OK) return st;
+    memcpy(y, b, 6 * sizeof *y);
+    th_lu_solve(6, lu, piv, y);
+    return TH_OK;
+  }
+  if (p->singular_policy == TH_SINGULAR_REFUSE) return TH_E_SINGULAR;
+  {
+    double jjt[36], l[36], z[6];
+    const double lam2 = p->damping_factor * p->damping_factor;
+    for (i = 0; i < 6; ++i)
+      for (k = 0; k < 6; ++k) {
+        double acc = (i == k) ? lam2 : 0;
+        int m;
+        for (m = 0; m < 6; ++m) acc += j[i + 6 * m] * j[k + 6 * m];
+        jjt[i + 6 * k] = acc;
+      }
+    if ((st = th_cholesky(6, jjt, l)) != TH_OK) return st;
+    memcpy(z, b, sizeof z);
+    th_cholesky_solve(6, l, z);
+    for (i = 0; i < 6; ++i) {
+      double acc = 0;
+      for (k = 0; k < 6; ++k) acc += j[k + 6 * i] * z[k];
+      y[i] = acc;
+    }
+    *damped = 1;
+  }
+  return TH_OK;
+}
+
+int th_ctrl_step(th_ctrl_state* s, const double x[6], const double xdot[6], const double h[6],
+                 const th_frame_motion* d, double tau[6], th_ctrl_diag* diag) {
+  const th_ctrl_params* p;
+  double p_e[3], r_e[9], q_e[4], j[36], v_e[6], jdx[6];
+  double ddp[3], r_c[9], mu_c[3], kprime[9], k_o[9], dwdot[3], kpe[3], w_cc[3], tmp[3], tmp2[3];
+  double q_ec[4], eps_base[3], a[6], b[6], y[6], gamma[6], jth[6], out_tau[6], rcond;
+  th_frame_motion c;
+  double dv_next[3], dp_next[3], dw_next[3], qdc_next[4];
+  int i, k, st, damped;
+
+  if (!s || !x || !xdot || !h || !d || !tau) return TH_E_NULL;
+  if (!th_all_finite(x, 6) || !th_all_finite(xdot, 6) || !th_all_finite(h, 6)) return TH_E_NONFINITE;
+  if ((st = check_motion(d)) != TH_OK) return st;
+  p = &s->par;
+
+  /* Tool pose and velocity of the estimated state. */
+  if ((st = th_m_fk(x, p_e, r_e)) != TH_OK) return st;
+  th_rot_to_quat(r_e, q_e);
+  if ((st = th_m_jac_e(x, j)) != TH_OK) return st;
+  for (i = 0; i < 6; ++i) {
+    v_e[i] = 0;
+    for (k = 0; k < 6; ++k) v_e[i] += j[i + 6 * k] * xdot[k];
+  }
+  if ((st = th_m_jac_e_dot_xdot(x, xdot, jdx)) != TH_OK) return st;
+
+  /* Translational impedance (17)-(18): the compliant frame lags the desired one under f. */
+  for (i = 0; i < 3; ++i) {
+    ddp[i] = (h[i] - p->damping[i] * s->dv[i] - p->stiffness[i] * s->dp[i]) / p->mass[i];
+    c.p[i] = d->p[i] - s->dp[i];
+    c.v[i] = d->v[i] - s->dv[i];
+    c.a[i] = d->a[i] - ddp[i];
+  }
+
+  /* Rotational impedance (19)-(21) in the compliant frame. R_c = R_d (R_c^T R_d)^T. */
+  {
+    double q_cd_inv[4];
+    th_quat_conj(s->q_dc, q_cd_inv);
+    th_quat_mul(d->quat, q_cd_inv, c.quat);
+    th_quat_normalize(c.quat);
+  }
+  th_quat_to_rot(c.quat, r_c);
+  th_mat3_tmul_vec(r_c, h + 3, mu_c);
+  memset(k_o, 0, sizeof k_o);
+  for (i = 0; i < 3; ++i) k_o[i * 4] = p->rot_stiffness[i];
+  {
+    /* The shorter of the two signs: the stiffness never pulls the long way round. */
+    double q_short[4];
+    const double sign = s->q_dc[0] < 0 ? -1.0 : 1.0;
+    for (i = 0; i < 4; ++i) q_short[i] = sign * s->q_dc[i];
+    if ((st = th_m_rot_stiffness(q_short, k_o, kprime)) != TH_OK) return st;
+    th_mat3_mul_vec(kprime, q_short + 1, kpe);
+  }
+  for (i = 0; i < 3; ++i) dwdot[i] = (mu_c[i] - p->rot_damping[i] * s->dw[i] - kpe[i]) / p->rot_mass[i];
+  th_mat3_mul_vec(r_c, s->dw, tmp);
+  for (i = 0; i < 3; ++i) c.w[i] = d->w[i] - tmp[i];
+  th_mat3_tmul_vec(r_c, c.w, w_cc);
+  th_cross3(w_cc, s->dw, tmp);
+  for (i = 0; i < 3; ++i) tmp[i] += dwdot[i];
+  th_mat3_mul_vec(r_c, tmp, tmp2);
+  for (i = 0; i < 3; ++i) c.wdot[i] = d->wdot[i] - tmp2[i];
+
+  /* Inner motion loop (15)-(16). */
+  th_quat_between(q_e, c.quat, q_ec);
+  th_mat3_mul_vec(r_e, q_ec + 1, eps_base);
+  for (i = 0; i < 3; ++i) {
+    a[i] = c.a[i] + p->kd_position[i] * (c.v[i] - v_e[i]) + p->kp_position[i] * (c.p[i] - p_e[i]);
+    a[3 + i] = c.wdot[i] + p->kd_orientation[i] * (c.w[i] - v_e[3 + i]) + p->kp_orientation[i] * eps_base[i];
+  }
+  for (i = 0; i < 6; ++i) b[i] = a[i] - jdx[i];
+  if ((st = resolve(p, j, b, y, &rcond, &damped)) != TH_OK) return st;
+
+  /* Inverse dynamics with force compensation (10), then the actuator mapping. */
+  if ((st = th_m_inverse_dynamics(x, xdot, y, gamma)) != TH_OK) return st;
+  for (i = 0; i < 6; ++i) {
+    jth[i] = 0;
+    for (k = 0; k < 6; ++k) jth[i] += j[k + 6 * i] * h[k];
+    gamma[i] += jth[i];
+  }
+  if ((st = th_m_actuator_forces(x, gamma, out_tau)) != TH_OK) return st;
+  if (!th_all_finite(out_tau, 6) || !th_all_finite(y, 6)) return TH_E_DIVERGED;
+
+  /* Advance the impedance deviation (semi-implicit Euler; exact rotation update). */
+  for (i = 0; i < 3; ++i) {
+    dv_next[i] = s->dv[i] + p->dt * ddp[i];
+    dp_next[i] = s->dp[i] + p->dt * dv_next[i];
+    dw_next[i] = s->dw[i] + p->dt * dwdot[i];
+  }
+  memcpy(qdc_next, s->q_dc, sizeof qdc_next);
+  th_quat_integrate(qdc_next, dw_next, p->dt);
+  if (!th_all_finite(dp_next, 3) || !th_all_finite(dv_next, 3) || !th_all_finite(dw_next, 3) ||
+      !th_all_finite(qdc_next, 4))
+    return TH_E_DIVERGED;
+
+  memcpy(tau, out_tau, sizeof out_tau);
+  if (diag) {
+    memcpy(diag->gamma, gamma, sizeof gamma);
+    memcpy(diag->y, y, sizeof y);
+    memcpy(diag->p_e, p_e, sizeof p_e);
+    memcpy(diag->quat_e, q_e, sizeof q_e);
+    for (i = 0; i < 3; ++i) diag->pos_error[i] = c.p[i] - p_e[i];
+    memcpy(diag->ori_error, eps_base, sizeof eps_base);
+    diag->rcond_je = rcond;
+    diag->damped = damped;
+  }
+  s->c = c;
+  memcpy(s->dp, dp_next, sizeof dp_next);
+  memcpy(s->dv, dv_next, sizeof dv_next);
+  memcpy(s->dw, dw_next, sizeof dw_next);
+  memcpy(s->q_dc, qdc_next, sizeof qdc_next);
+  s->steps++;
+  return TH_OK;
+}

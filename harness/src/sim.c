@@ -1,0 +1,162 @@
+/* Closed-loop interaction simulation: plant -> ideal sensors -> CLDK -> controller -> plant.
+ * The controller sees only what a real one would: measured joint positions and rates (through
+ * the CLDK for the parallel structure) and the measured wrench. */
+#include <math.h>
+#include <string.h>
+
+#include "th.h"
+#include "th_math.h"
+#include "th_model.h"
+
+static const char* const column_names[TH_SIM_COLUMNS] = {
+    "t",         "px",        "py",    "pz",     "qw",      "qx",      "qy",      "qz",
+    "fx",        "fy",        "fz",    "mux",    "muy",     "muz",     "tau1",    "tau2",
+    "tau3",      "tau4",      "tau5",  "tau6",   "pdx",     "pdy",     "pdz",     "qdw",
+    "qdx",       "qdy",       "qdz",   "pcx",    "pcy",     "pcz",     "qcw",     "qcx",
+    "qcy",       "qcz",       "alpha", "beta",   "r",       "q4",      "q5",      "q6",
+    "alpha_hat", "beta_hat",  "r_hat", "cldk_e1", "cldk_e2", "cldk_e3", "rcond_je", "damped"};
+
+int th_sim_column_name(int i, const char** name) {
+  if (!name) return TH_E_NULL;
+  if (i < 0 || i >= TH_SIM_COLUMNS) return TH_E_PARAM;
+  *name = column_names[i];
+  return TH_OK;
+}
+
+int th_sim_rows(const th_sim_config* cfg, long* rows) {
+  if (!cfg || !rows) return TH_E_NULL;
+  if (!isfinite(cfg->duration) || !isfinite(cfg->dt)) return TH_E_NONFINITE;
+  if (!(cfg->dt > 0) || !(cfg->duration >= cfg->dt) || cfg->duration / cfg->dt > 1e9) return TH_E_PARAM;
+  *rows = (long)floor(cfg->duration / cfg->dt + 0.5) + 1;
+  return TH_OK;
+}
+
+typedef struct {
+  double x[6], xdot[6];
+} plant_state;
+
+static int plant_deriv(const plant_state* s, const double tau[6], const th_environment* env, double t,
+                       plant_state* ds) {
+  double p_e[3], r_e[9], j[36], pdot[3], h[6];
+  int i, k, st;
+  if ((st = th_m_fk(s->x, p_e, r_e)) != TH_OK) return st;
+  if ((st = th_m_jac_e(s->x, j)) != TH_OK) return st;
+  for (i = 0; i < 3; ++i) {
+    pdot[i] = 0;
+    for (k = 0; k < 6; ++k) pdot[i] += j[i + 6 * k] * s->xdot[k];
+  }
+  if ((st = th_contact_wrench(env, p_e, pdot, t, h)) != TH_OK) return st;
+  memcpy(ds->x, s->xdot, sizeof ds->x);
+  return th_plant_accel(s->x, s->xdot, tau, h, ds->xdot);
+}
+
+static void axpy(const plant_state* s, double a, const plant_state* d, plant_state* out) {
+  int i;
+  for (i = 0; i < 6; ++i) {
+    out->x[i] = s->x[i] + a * d->x[i];
+    out->xdot[i] = s->xdot[i] + a * d->xdot[i];
+  }
+}
+
+static int plant_rk4(plant_state* s, const double tau[6], const th_environment* env, double t, double h) {
+  plant_state k1, k2, k3, k4, tmp;
+  int i, st;
+  if ((st = plant_deriv(s, tau, env, t, &k1)) != TH_OK) return st;
+  axpy(s, 0.5 * h, &k1, &tmp);
+  if ((st = plant_deriv(&tmp, tau, env, t + 0.5 * h, &k2)) != TH_OK) return st;
+  axpy(s, 0.5 * h, &k2, &tmp);
+  if ((st = plant_deriv(&tmp, tau, env, t + 0.5 * h, &k3)) != TH_OK) return st;
+  axpy(s, h, &k3, &tmp);
+  if ((st = plant_deriv(&tmp, tau, env, t + h, &k4)) != TH_OK) return st;
+  for (i = 0; i < 6; ++i) {
+    s->x[i] += h / 6 * (k1.x[i] + 2 * k2.x[i] + 2 * k3.x[i] + k4.x[i]);
+    s->xdot[i] += h / 6 * (k1.xdot[i] + 2 * k2.xdot[i] + 2 * k3.xdot[i] + k4.xdot[i]);
+  }
+  return th_all_finite(s->x, 6) && th_all_finite(s->xdot, 6) ? TH_OK : TH_E_DIVERGED;
+}
+
+/* Ideal sensors: leg lengths and rates, wrist angles and rates, and the contact wrench. */
+static int measure(const plant_state* s, const th_environment* env, double t, double q_p[3], double qdot_p[3],
+                   double h[6], double p_e[3], double quat_e[4]) {
+  double jinv[9], r_e[9], j[36], pdot[3];
+  int i, k, st;
+  if ((st = th_m_ik(s->x, q_p)) != TH_OK) return st;
+  if ((st = th_m_jac_p_inv(s->x, jinv)) != TH_OK) return st;
+  th_mat3_mul_vec(jinv, s->xdot, qdot_p);
+  if ((st = th_m_fk(s->x, p_e, r_e)) != TH_OK) return st;
+  th_rot_to_quat(r_e, quat_e);
+  if ((st = th_m_jac_e(s->x, j)) != TH_OK) return st;
+  for (i = 0; i < 3; ++i) {
+    pdot[i] = 0;
+    for (k = 0; k < 6; ++k) pdot[i] += j[i + 6 * k] * s->xdot[k];
+  }
+  return th_contact_wrench(env, p_e, pdot, t, h);
+}
+
+int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* rows_done) {
+  long rows, k;
+  plant_state plant;
+  th_cldk_state cldk;
+  th_ctrl_state ctrl;
+  th_frame_motion desired;
+  double p0[3], r0[9], quat0[4];
+  int st, i;
+
+  if (!cfg || !out || !rows_done) return TH_E_NULL;
+  *rows_done = 0;
+  if ((st = th_sim_rows(cfg, &rows)) != TH_OK) return st;
+  if (capacity_rows < rows) return TH_E_CAPACITY;
+  if (cfg->substeps < 1 || cfg->substeps > 1000) return TH_E_PARAM;
+  if (!th_all_finite(cfg->x0, 6) || !th_all_finite(cfg->target_p, 3) || !th_all_finite(cfg->target_quat, 4))
+    return TH_E_NONFINITE;
+
+  memcpy(plant.x, cfg->x0, sizeof plant.x);
+  memset(plant.xdot, 0, sizeof plant.xdot);
+  if ((st = th_m_fk(cfg->x0, p0, r0)) != TH_OK) return st;
+  th_rot_to_quat(r0, quat0);
+  if ((st = th_cldk_init(&cldk, &cfg->cldk, cfg->x0)) != TH_OK) return st;
+  if ((st = th_path_eval(p0, quat0, cfg->target_p, cfg->target_quat, cfg->move_time, 0, &desired)) != TH_OK)
+    return st;
+  if ((st = th_ctrl_init(&ctrl, &cfg->ctrl, &desired)) != TH_OK) return st;
+
+  for (k = 0; k < rows; ++k) {
+    const double t = (double)k * cfg->dt;
+    double q_p[3], qdot_p[3], h[6], p_e[3], quat_e[4], x_hat[6], xdot_hat[6], tau[6];
+    th_ctrl_diag diag;
+    double* row = out + k * TH_SIM_COLUMNS;
+
+    if ((st = measure(&plant, &cfg->env, t, q_p, qdot_p, h, p_e, quat_e)) != TH_OK) return st;
+    if ((st = th_cldk_step(&cldk, q_p, qdot_p, x_hat, xdot_hat)) != TH_OK) return st;
+    for (i = 3; i < 6; ++i) {
+      x_hat[i] = plant.x[i];
+      xdot_hat[i] = plant.xdot[i];
+    }
+    if ((st = th_path_eval(p0, quat0, cfg->target_p, cfg->target_quat, cfg->move_time, t, &desired)) != TH_OK)
+      return st;
+    if ((st = th_ctrl_step(&ctrl, x_hat, xdot_hat, h, &desired, tau, &diag)) != TH_OK) return st;
+
+    row[0] = t;
+    memcpy(row + 1, p_e, 3 * sizeof *row);
+    memcpy(row + 4, quat_e, 4 * sizeof *row);
+    memcpy(row + 8, h, 6 * sizeof *row);
+    memcpy(row + 14, tau, 6 * sizeof *row);
+    memcpy(row + 20, desired.p, 3 * sizeof *row);
+    memcpy(row + 23, desired.quat, 4 * sizeof *row);
+    memcpy(row + 27, ctrl.c.p, 3 * sizeof *row);
+    memcpy(row + 30, ctrl.c.quat, 4 * sizeof *row);
+    memcpy(row + 34, plant.x, 6 * sizeof *row);
+    memcpy(row + 40, x_hat, 3 * sizeof *row);
+    memcpy(row + 43, cldk.error, 3 * sizeof *row);
+    row[46] = diag.rcond_je;
+    row[47] = diag.damped;
+    *rows_done = k + 1;
+
+    if (k + 1 < rows) {
+      const double hstep = cfg->dt / cfg->substeps;
+      int sub;
+      for (sub = 0; sub < cfg->substeps; ++sub)
+        if ((st = plant_rk4(&plant, tau, &cfg->env, t + sub * hstep, hstep)) != TH_OK) return st;
+    }
+  }
+  return TH_OK;
+}

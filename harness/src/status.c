@@ -1,0 +1,36 @@
+#include "th.h"
+
+int th_status_message(int status, const char** message) {
+  static const char* const text[] = {
+      "ok",
+      "a required pointer is NULL",
+      "an input is NaN or infinite",
+      "a leg length, r or wrist angle is outside the model's limits",
+      "the Jacobian is singular or below the conditioning threshold",
+      "an option, gain or time step is out of its valid range",
+      "a quaternion is not of unit norm",
+      "a generated function reported failure",
+      "the result came out non-finite",
+      "an output buffer or fixed-size table is too small",
+  };
+  if (!message) return TH_E_NULL;
+  if (status < 0 || status >= (int)(sizeof text / sizeof text[0])) {
+    *message = "unknown status";
+    return TH_E_PARAM;
+  }
+  *message = text[status];
+  return TH_OK;
+}
+
+int th_abi_sizes(long sizes[TH_ABI_STRUCTS]) {
+  if (!sizes) return TH_E_NULL;
+  sizes[0] = (long)sizeof(th_cldk_options);
+  sizes[1] = (long)sizeof(th_cldk_state);
+  sizes[2] = (long)sizeof(th_frame_motion);
+  sizes[3] = (long)sizeof(th_ctrl_params);
+  sizes[4] = (long)sizeof(th_ctrl_state);
+  sizes[5] = (long)sizeof(th_environment);
+  sizes[6] = (long)sizeof(th_sim_config);
+  sizes[7] = (long)sizeof(th_ctrl_diag);
+  return TH_OK;
+}

@@ -1,0 +1,101 @@
+/* CLDK: convergence with constant measurements, error codes, state unchanged on error. */
+#include <string.h>
+
+#include "check.h"
+#include "th.h"
+#include "th_math.h"
+#include "th_model.h"
+
+/* The most ill-conditioned J_p^-1 on a grid over the tilt box and the radial stroke. */
+static double find_near_singular(double x_p[3]) {
+  double best = 2, jinv[9], cand[3];
+  int a, b, c;
+  for (a = 0; a <= 60; ++a)
+    for (b = 0; b <= 60; ++b)
+      for (c = 0; c <= 4; ++c) {
+        cand[0] = -1.5 + 0.05 * a;
+        cand[1] = -1.5 + 0.05 * b;
+        cand[2] = TH_RADIAL_MIN + 0.25 * c * (TH_RADIAL_MAX - TH_RADIAL_MIN);
+        if (th_m_jac_p_inv(cand, jinv) == TH_OK && th_rcond1(3, jinv) < best) {
+          best = th_rcond1(3, jinv);
+          memcpy(x_p, cand, sizeof cand);
+        }
+      }
+  return best;
+}
+
+static double run_constant(int variant, const double x_true[3], const double x0[3], long steps, double* final_x) {
+  th_cldk_options opt;
+  th_cldk_state s;
+  double q[3], qd[3] = {0, 0, 0}, xp[3], xdp[3], err = 0;
+  long k;
+  int i;
+  th_m_ik(x_true, q);
+  CHECK(th_cldk_default_options(variant, 1e-3, &opt) == TH_OK, "options");
+  if (variant == TH_CLDK_TRANSPOSE) CHECK(th_cldk_transpose_gain(x_true, 1e-3, &opt.gain) == TH_OK, "gain");
+  CHECK(th_cldk_init(&s, &opt, x0) == TH_OK, "init");
+  for (k = 0; k < steps; ++k) CHECK(th_cldk_step(&s, q, qd, xp, xdp) == TH_OK, "step %ld", k);
+  for (i = 0; i < 3; ++i) {
+    final_x[i] = s.x_p[i];
+    if (fabs(s.x_p[i] - x_true[i]) > err) err = fabs(s.x_p[i] - x_true[i]);
+  }
+  return err;
+}
+
+int main(void) {
+  const double home[6] = TM_MACRO(HOME_INIT);
+  const double x_true[3] = {home[0] + 0.05, home[1] - 0.04, home[2] + 0.03};
+  const double x0[3] = {home[0], home[1], home[2]};
+  double fx[3], err;
+  th_cldk_options opt;
+  th_cldk_state s, before;
+  double q[3], qd[3] = {0, 0, 0}, xp[3] = {7, 7, 7}, xdp[3] = {7, 7, 7};
+  int i, st;
+
+  err = run_constant(TH_CLDK_INVERSE, x_true, x0, 200, fx);
+  CHECK(err < 1e-10, "inverse variant error %g", err);
+  err = run_constant(TH_CLDK_TRANSPOSE, x_true, x0, 20000, fx);
+  CHECK(err < 1e-10, "transpose variant error %g", err);
+
+  th_cldk_default_options(TH_CLDK_INVERSE, 1e-3, &opt);
+  CHECK(th_cldk_init(&s, &opt, x0) == TH_OK, "init");
+  th_m_ik(x0, q);
+  memcpy(&before, &s, sizeof s);
+  q[1] = NAN;
+  CHECK(th_cldk_step(&s, q, qd, xp, xdp) == TH_E_NONFINITE, "NaN measurement accepted");
+  th_m_ik(x0, q);
+  q[0] = TH_LEG_MAX + 0.01;
+  CHECK(th_cldk_step(&s, q, qd, xp, xdp) == TH_E_RANGE, "leg beyond limit accepted");
+  CHECK(memcmp(&s, &before, sizeof s) == 0, "state changed on error");
+  for (i = 0; i < 3; ++i) CHECK(xp[i] == 7 && xdp[i] == 7, "outputs touched on error");
+  CHECK(th_cldk_step(0, q, qd, xp, xdp) == TH_E_NULL, "NULL state accepted");
+
+  opt.gain = -1;
+  CHECK(th_cldk_init(&s, &opt, x0) == TH_E_PARAM, "negative gain accepted");
+  th_cldk_default_options(TH_CLDK_INVERSE, 1e-3, &opt);
+  opt.dt = 0;
+  CHECK(th_cldk_init(&s, &opt, x0) == TH_E_PARAM, "zero dt accepted");
+
+  {
+    /* Near a singularity of J_p (outside the shipped strokes, so limits are off here): the
+     * inverse variant refuses, the transpose variant takes a finite step. */
+    double near[3], jinv[9];
+    const double rcond = find_near_singular(near);
+    th_m_jac_p_inv(near, jinv);
+    printf("near-singular test point (%g, %g, %g), rcond %g\n", near[0], near[1], near[2], rcond);
+    th_cldk_default_options(TH_CLDK_INVERSE, 1e-3, &opt);
+    opt.check_limits = 0;
+    opt.min_rcond = 1e-3;
+    th_m_ik(near, q);
+    for (i = 0; i < 3; ++i) q[i] += 1e-3;
+    st = th_cldk_init(&s, &opt, near);
+    CHECK(st == TH_OK, "init near singularity: %d", st);
+    CHECK(th_rcond1(3, jinv) < opt.min_rcond, "test point not near a singularity (rcond %g)", th_rcond1(3, jinv));
+    CHECK(th_cldk_step(&s, q, qd, xp, xdp) == TH_E_SINGULAR, "singular J_p not reported");
+    opt.variant = TH_CLDK_TRANSPOSE;
+    th_cldk_init(&s, &opt, near);
+    CHECK(th_cldk_step(&s, q, qd, xp, xdp) == TH_OK, "transpose variant failed near singularity");
+    CHECK(th_all_finite(s.x_p, 3), "transpose estimate not finite");
+  }
+  CHECK_DONE("test_cldk");
+}

@@ -1,0 +1,68 @@
+"""Reading and writing the toolchain's CSV files."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from tricept.errors import InputError
+
+
+def write_csv(path: Path, header: list[str], rows: np.ndarray) -> None:
+    """Write atomically: a temporary file in the same folder, renamed into place when complete."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="\n") as fh:
+            fh.write(",".join(header) + "\n")
+            np.savetxt(fh, rows, delimiter=",", fmt="%.17g")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def read_numeric_csv(path: Path, header: list[str] | None = None) -> tuple[list[str], np.ndarray]:
+    """Parse a numeric CSV with a header line; errors name the row (1-based, header = 1) and column."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    if not raw.strip():
+        raise InputError(f"{path}: empty file")
+    if b"\x00" in raw:
+        raise InputError(f"{path}: not a text file (binary data)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a UTF-8 text file") from None
+    lines = [line for line in text.splitlines()]
+    names = [n.strip() for n in lines[0].split(",")]
+    if header is not None and names != header:
+        raise InputError(f"{path}: header must be '{','.join(header)}', got '{lines[0].strip()[:120]}'")
+    rows = []
+    for number, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        fields = line.split(",")
+        if len(fields) != len(names):
+            raise InputError(f"{path}: row {number}: {len(fields)} fields, the header has {len(names)}")
+        row = []
+        for name, value in zip(names, fields):
+            try:
+                v = float(value)
+            except ValueError:
+                raise InputError(f"{path}: row {number}, column {name}: not a number: {value.strip()[:40]!r}") from None
+            if not np.isfinite(v):
+                raise InputError(f"{path}: row {number}, column {name}: not a finite number ({value.strip()})")
+            row.append(v)
+        rows.append(row)
+    if not rows:
+        raise InputError(f"{path}: no data rows after the header")
+    return names, np.array(rows, dtype=float)

@@ -1,0 +1,176 @@
+"""ctypes binding of the C harness (harness/include/th.h) and its build cache.
+
+Python only orchestrates: every number of CLDK, control and simulation is computed in C. The
+struct mirrors below are checked against the library's own ``th_abi_sizes`` on load.
+"""
+
+from __future__ import annotations
+
+import ctypes as C
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from codegen.tree import write_tree
+from tricept import __version__
+from tricept.build import HARNESS_DIR, build_harness
+from tricept.model import Model
+from tricept.pipeline import render_model
+
+D3, D4, D6 = C.c_double * 3, C.c_double * 4, C.c_double * 6
+
+TH_OK, TH_E_SINGULAR = 0, 4
+TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE = 0, 1
+TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN = 0, 1
+TH_SINGULAR_REFUSE, TH_SINGULAR_DAMPED = 0, 1
+TH_MAX_PLANES = TH_MAX_DISTURBANCES = 8
+
+
+class CldkOptions(C.Structure):
+    _fields_ = [("variant", C.c_int), ("integrator", C.c_int), ("gain", C.c_double), ("dt", C.c_double),
+                ("min_rcond", C.c_double), ("check_limits", C.c_int)]
+
+
+class CldkState(C.Structure):
+    _fields_ = [("opt", CldkOptions), ("x_p", D3), ("error", D3), ("steps", C.c_long)]
+
+
+class FrameMotion(C.Structure):
+    _fields_ = [("p", D3), ("v", D3), ("a", D3), ("quat", D4), ("w", D3), ("wdot", D3)]
+
+
+class CtrlParams(C.Structure):
+    _fields_ = [(n, D3) for n in ("kp_position", "kd_position", "kp_orientation", "kd_orientation", "mass",
+                                  "damping", "stiffness", "rot_mass", "rot_damping", "rot_stiffness")] + [
+        ("dt", C.c_double), ("min_rcond", C.c_double), ("singular_policy", C.c_int), ("damping_factor", C.c_double)]
+
+
+class CtrlState(C.Structure):
+    _fields_ = [("par", CtrlParams), ("dp", D3), ("dv", D3), ("q_dc", D4), ("dw", D3), ("c", FrameMotion),
+                ("steps", C.c_long)]
+
+
+class CtrlDiag(C.Structure):
+    _fields_ = [("gamma", D6), ("y", D6), ("p_e", D3), ("quat_e", D4), ("pos_error", D3), ("ori_error", D3),
+                ("rcond_je", C.c_double), ("damped", C.c_int)]
+
+
+class Plane(C.Structure):
+    _fields_ = [("point", D3), ("normal", D3), ("stiffness", C.c_double), ("damping", C.c_double)]
+
+
+class Disturbance(C.Structure):
+    _fields_ = [("t_start", C.c_double), ("t_end", C.c_double), ("wrench", D6)]
+
+
+class Environment(C.Structure):
+    _fields_ = [("n_planes", C.c_int), ("planes", Plane * TH_MAX_PLANES), ("n_disturbances", C.c_int),
+                ("disturbances", Disturbance * TH_MAX_DISTURBANCES)]
+
+
+class SimConfig(C.Structure):
+    _fields_ = [("duration", C.c_double), ("dt", C.c_double), ("substeps", C.c_int), ("x0", D6),
+                ("target_p", D3), ("target_quat", D4), ("move_time", C.c_double), ("ctrl", CtrlParams),
+                ("cldk", CldkOptions), ("env", Environment)]
+
+
+_MIRRORS = (CldkOptions, CldkState, FrameMotion, CtrlParams, CtrlState, Environment, SimConfig, CtrlDiag)
+_P = C.POINTER
+
+
+class HarnessError(RuntimeError):
+    """A harness call returned an error status; ``status`` is the th_status code."""
+
+    def __init__(self, status: int, message: str):
+        super().__init__(message)
+        self.status = status
+
+
+@dataclass
+class Harness:
+    lib: C.CDLL
+    model: Model
+
+    def message(self, status: int) -> str:
+        text = C.c_char_p()
+        self.lib.th_status_message(status, C.byref(text))
+        return text.value.decode()
+
+    def check(self, status: int, what: str) -> None:
+        if status != TH_OK:
+            raise HarnessError(status, f"{what}: {self.message(status)} (status {status})")
+
+    def sim_columns(self) -> list[str]:
+        names = []
+        text = C.c_char_p()
+        while self.lib.th_sim_column_name(len(names), C.byref(text)) == TH_OK:
+            names.append(text.value.decode())
+        return names
+
+
+def _declare(lib: C.CDLL) -> None:
+    sigs = {
+        "th_status_message": [C.c_int, _P(C.c_char_p)],
+        "th_abi_sizes": [_P(C.c_long)],
+        "th_cldk_default_options": [C.c_int, C.c_double, _P(CldkOptions)],
+        "th_cldk_transpose_gain": [_P(C.c_double), C.c_double, _P(C.c_double)],
+        "th_cldk_init": [_P(CldkState), _P(CldkOptions), _P(C.c_double)],
+        "th_cldk_step": [_P(CldkState), _P(C.c_double), _P(C.c_double), _P(C.c_double), _P(C.c_double)],
+        "th_path_eval": [_P(C.c_double), _P(C.c_double), _P(C.c_double), _P(C.c_double), C.c_double, C.c_double,
+                         _P(FrameMotion)],
+        "th_ctrl_init": [_P(CtrlState), _P(CtrlParams), _P(FrameMotion)],
+        "th_ctrl_step": [_P(CtrlState), _P(C.c_double), _P(C.c_double), _P(C.c_double), _P(FrameMotion),
+                         _P(C.c_double), _P(CtrlDiag)],
+        "th_sim_column_name": [C.c_int, _P(C.c_char_p)],
+        "th_sim_rows": [_P(SimConfig), _P(C.c_long)],
+        "th_sim_run": [_P(SimConfig), _P(C.c_double), C.c_long, _P(C.c_long)],
+    }
+    for name, args in sigs.items():
+        fn = getattr(lib, name)
+        fn.argtypes = args
+        fn.restype = C.c_int
+
+
+def _harness_sources_hash() -> str:
+    h = hashlib.sha256()
+    for path in sorted(HARNESS_DIR.rglob("*")):
+        if path.is_file() and path.suffix in (".c", ".h", ".in", ".txt", ".cpp"):
+            h.update(path.relative_to(HARNESS_DIR).as_posix().encode())
+            h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def cache_root() -> Path:
+    """Where built harnesses are kept: $TRICEPT_CACHE, else ~/.cache/tricept."""
+    env = os.environ.get("TRICEPT_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "tricept"
+
+
+def load_harness(model: Model, progress=lambda message: None) -> Harness:
+    """The harness library built against ``model``'s generated code, built on first use and
+    cached by the model's hash, the toolchain version and the harness sources."""
+    key = f"{model.name}-{model.sha256[:12]}-{__version__}-{_harness_sources_hash()}"
+    root = cache_root() / key
+    lib_path = root / "build" / f"{model.name}-{model.sha256[:12]}-release" / "libtricept_harness.so"
+    if not lib_path.exists():
+        progress(f"building the harness for model '{model.name}' (cached in {root})")
+        generated = root / "generated_c"
+        write_tree(render_model(model), generated)
+        build_harness(model, generated, root / "build")
+    lib = C.CDLL(str(lib_path))
+    _declare(lib)
+    sizes = (C.c_long * len(_MIRRORS))()
+    lib.th_abi_sizes(sizes)
+    for mirror, size in zip(_MIRRORS, sizes):
+        if C.sizeof(mirror) != size:
+            raise RuntimeError(f"{lib_path}: {mirror.__name__} is {size} bytes in C, {C.sizeof(mirror)} in the binding")
+    return Harness(lib, model)
+
+
+def as_ptr(a: np.ndarray):
+    """A pointer to a contiguous float64 array's data (the array must outlive the call)."""
+    assert a.dtype == np.float64 and a.flags["C_CONTIGUOUS"]
+    return a.ctypes.data_as(_P(C.c_double))

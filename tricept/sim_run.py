@@ -1,0 +1,55 @@
+"""``tricept simulate``: a scenario run through the C harness's closed loop."""
+
+from __future__ import annotations
+
+import ctypes as C
+
+import numpy as np
+
+from tricept.cldk_run import cldk_options
+from tricept.harness_lib import (TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness, HarnessError, SimConfig,
+                                 as_ptr)
+from tricept.scenario import IMPEDANCE_KEYS, Scenario
+
+_POLICY = {"damped": TH_SINGULAR_DAMPED, "refuse": TH_SINGULAR_REFUSE}
+
+
+def sim_config(h: Harness, sc: Scenario) -> SimConfig:
+    cfg = SimConfig()
+    cfg.duration, cfg.dt, cfg.substeps, cfg.move_time = sc.duration, sc.dt, sc.substeps, sc.move_time
+    cfg.x0[:] = sc.x0
+    cfg.target_p[:] = sc.target_position
+    cfg.target_quat[:] = sc.target_orientation
+    for key, value in {**sc.gains, **sc.impedance}.items():
+        getattr(cfg.ctrl, key)[:] = value
+    assert set(IMPEDANCE_KEYS) <= set(sc.impedance)
+    cfg.ctrl.dt = sc.dt
+    cfg.ctrl.min_rcond = sc.min_rcond
+    cfg.ctrl.singular_policy = _POLICY[sc.singular_policy]
+    cfg.ctrl.damping_factor = sc.damping_factor
+    cfg.cldk = cldk_options(h, sc.cldk_variant, sc.dt, np.array(sc.x0), sc.cldk_gain, sc.cldk_integrator)
+    cfg.env.n_planes = len(sc.planes)
+    for i, pl in enumerate(sc.planes):
+        cfg.env.planes[i].point[:] = pl.point
+        cfg.env.planes[i].normal[:] = pl.normal
+        cfg.env.planes[i].stiffness, cfg.env.planes[i].damping = pl.stiffness, pl.damping
+    cfg.env.n_disturbances = len(sc.disturbances)
+    for i, d in enumerate(sc.disturbances):
+        cfg.env.disturbances[i].t_start, cfg.env.disturbances[i].t_end = d.start, d.end
+        cfg.env.disturbances[i].wrench[:] = (*d.force, *d.moment)
+    return cfg
+
+
+def run_simulation(h: Harness, sc: Scenario) -> tuple[list[str], np.ndarray]:
+    """(column names, rows); HarnessError names the time of a failure."""
+    cfg = sim_config(h, sc)
+    rows = C.c_long()
+    h.check(h.lib.th_sim_rows(C.byref(cfg), C.byref(rows)), "simulation size")
+    columns = h.sim_columns()
+    out = np.zeros((rows.value, len(columns)))
+    done = C.c_long()
+    st = h.lib.th_sim_run(C.byref(cfg), as_ptr(out), rows.value, C.byref(done))
+    if st != 0:
+        t = done.value * sc.dt
+        raise HarnessError(st, f"simulation stopped at t = {t:.6g} s (step {done.value}): {h.message(st)}")
+    return columns, out
