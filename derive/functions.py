@@ -12,6 +12,7 @@ from typing import Callable
 import casadi as ca
 
 from derive import dynamics as dyn
+from derive import fused
 from derive import kinematics as kin
 from derive import rnea
 from tricept.model import Model
@@ -69,15 +70,18 @@ def _rot_stiffness(m: Model, quat, k_o):
 
 
 def _mass_matrix(m: Model, x):
-    return [rnea.mass_matrix_rnea(m, x)]
+    return [rnea.mass_matrix_crba(m, x)]
 
 
 def _coriolis(m: Model, x, xdot):
-    return [dyn.christoffel_coriolis(rnea.mass_matrix_rnea(m, x), x, xdot)]
+    return [dyn.christoffel_coriolis(rnea.mass_matrix_crba(m, x), x, xdot)]
 
 
 def _gravity(m: Model, x):
-    return [dyn.gravity_vector(m, x)]
+    """The cheaper of two exact forms, dU/dx or the RNEA at rest, by instruction count."""
+    forms = [dyn.gravity_vector(m, x), rnea.inverse_dynamics_rnea(m, x, ca.SX.zeros(6, 1), ca.SX.zeros(6, 1))]
+    cost = [ca.Function("g", [x], [ca.cse(f)]).n_instructions() for f in forms]
+    return [forms[cost.index(min(cost))]]
 
 
 def _inverse_dynamics(m: Model, x, xdot, y):
@@ -120,7 +124,7 @@ KINEMATIC_FUNCTIONS: tuple[FunctionSpec, ...] = (
 
 DYNAMIC_FUNCTIONS: tuple[FunctionSpec, ...] = (
     FunctionSpec("mass_matrix", (X,), (Port("B", 6, 6, doc="kg, kg m, kg m^2 by entry"),), _mass_matrix,
-                 "Mass matrix B(x) = d2T/dxdot2 (formed from the chain's recursive structure)."),
+                 "Mass matrix B(x) = d2T/dxdot2 (by the composite-rigid-body algorithm on the chain)."),
     FunctionSpec("coriolis", (X, XDOT), (Port("C", 6, 6),), _coriolis,
                  "Coriolis/centrifugal matrix C(x, xdot) from the Christoffel symbols of B."),
     FunctionSpec("gravity", (X,), (Port("g", 6, doc="N (r row), N m (angle rows)"),), _gravity,
@@ -136,9 +140,32 @@ DYNAMIC_FUNCTIONS: tuple[FunctionSpec, ...] = (
 )
 
 
+Q_PD = Port("q_pd", 3, doc="measured leg lengths, m")
+GAIN = Port("gain", 1, doc="CLDK gain K, 1/s")
+
+# Extensions beyond the spec's table: fused passes for the control cycle (derive/fused.py).
+FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
+    FunctionSpec("cldk_inverse_rate", (X_P, Q_PD, Port("qdot_pd", 3, doc="measured leg rates, m/s"), GAIN),
+                 (Port("xdot_p", 3), Port("e", 3, doc="q_pd - k(x_p), m"),
+                  Port("rcond", 1, doc="reciprocal 1-norm condition of J_p^-1")),
+                 lambda m, *a: fused.cldk_inverse_rate(m, *a),
+                 "Inverse CLDK rate J_p (qdot_pd + K e) with the error and the conditioning of J_p^-1."),
+    FunctionSpec("cldk_transpose_rate", (X_P, Q_PD, GAIN), (Port("xdot_p", 3), Port("e", 3)),
+                 lambda m, *a: fused.cldk_transpose_rate(m, *a),
+                 "Transpose CLDK rate (J_p^-1)^T K e with the error."),
+    FunctionSpec("tool_kinematics", (X, XDOT), (Port("p_e", 3), Port("R_e", 3, 3), Port("jac_e", 6, 6),
+                                                Port("jac_e_dot_xdot", 6)),
+                 lambda m, *a: fused.tool_kinematics(m, *a), "fk, J_e and Jdot_e xdot in one pass."),
+    FunctionSpec("inverse_dynamics_tau", (X, XDOT, Port("y", 6), Port("gamma_ext", 6, doc="added to gamma")),
+                 (Port("gamma", 6), Port("tau", 6)), lambda m, *a: fused.inverse_dynamics_tau(m, *a),
+                 "gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma in one pass."),
+)
+
+
 def function_specs() -> tuple[FunctionSpec, ...]:
-    """Every function the toolchain generates, in header order (the spec's table)."""
-    return KINEMATIC_FUNCTIONS + DYNAMIC_FUNCTIONS
+    """Every function the toolchain generates, in header order: the spec's table, then the
+    fused extensions."""
+    return KINEMATIC_FUNCTIONS + DYNAMIC_FUNCTIONS + FUSED_FUNCTIONS
 
 
 def build_function(model: Model, spec: FunctionSpec) -> ca.Function:

@@ -121,3 +121,58 @@ def mass_matrix_rnea(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
     """
     y = SX.sym("y", 6)
     return ca.jacobian(inverse_dynamics_rnea(model, x, SX.zeros(6, 1), y, assumptions, gravity=False), y)
+
+
+def _link_frame(link: ChainLink, q: SX) -> tuple[SX, SX]:
+    """(E, p): rotation parent->child and child origin in the parent frame at coordinate q."""
+    if link.kind == "R":
+        return _ROT[link.axis](q), ca.DM(link.offset)
+    return ca.DM.eye(3), ca.DM(link.offset) + _unit(link.axis) * q
+
+
+def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:
+    """B(x) by the composite-rigid-body algorithm over the equivalent chain.
+
+    Backward pass: the subtree inertia of each link about its frame origin, (mass m, first
+    moment h, rotational inertia I), moved into the parent frame with
+    ``h' = E h + m p``, ``I' = E I E^T - S(p) S(E h) - S(E h) S(p) - m S(p)^2``. Then, for each
+    joint i, the wrench of a unit acceleration of joint i on its subtree is carried up the
+    chain; its projection on joint j's axis is ``B_ji``. Only the upper triangle is computed;
+    symmetry gives the rest.
+    """
+    links = chain(model, assumptions)
+    n = len(links)
+    frames = [_link_frame(link, x[i]) for i, link in enumerate(links)]
+    comp = [None] * n
+    m_c, h_c, i_c = 0.0, SX.zeros(3, 1), SX.zeros(3, 3)
+    for i in reversed(range(n)):
+        link = links[i]
+        m_c = m_c + link.mass
+        h_c = h_c + ca.DM(link.first_moment)
+        i_c = i_c + ca.DM(link.inertia_origin)
+        comp[i] = (m_c, h_c, i_c)
+        if i > 0:
+            rot, p = frames[i]
+            h_r = ca.mtimes(rot, h_c)
+            sp, sh = kin.skew(p), kin.skew(h_r)
+            i_c = (ca.mtimes([rot, i_c, rot.T]) - ca.mtimes(sp, sh) - ca.mtimes(sh, sp)
+                   - m_c * ca.mtimes(sp, sp))
+            h_c = h_r + m_c * p
+    b = [[None] * n for _ in range(n)]
+    for i in range(n):
+        m_i, h_i, i_i = comp[i]
+        e = _unit(links[i].axis)
+        if links[i].kind == "R":
+            f, nm = ca.cross(e, h_i), ca.mtimes(i_i, e)
+        else:
+            f, nm = m_i * e, ca.cross(h_i, e)
+        for j in range(i, -1, -1):
+            b[j][i] = nm[links[j].axis] if links[j].kind == "R" else f[links[j].axis]
+            if j > 0:
+                rot, p = frames[j]
+                f = ca.mtimes(rot, f)
+                nm = ca.mtimes(rot, nm) + ca.cross(p, f)
+    for i in range(n):
+        for j in range(i):
+            b[i][j] = b[j][i]
+    return ca.vertcat(*[ca.horzcat(*row) for row in b])

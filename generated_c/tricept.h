@@ -290,7 +290,7 @@ void tricept_rot_stiffness_casadi_version(int* major, int* minor, int* patch);
 int tricept_rot_stiffness_casadi_int_size(void);
 int tricept_rot_stiffness_casadi_real_size(void);
 
-/* tricept_mass_matrix: Mass matrix B(x) = d2T/dxdot2 (formed from the chain's recursive structure).
+/* tricept_mass_matrix: Mass matrix B(x) = d2T/dxdot2 (by the composite-rigid-body algorithm on the chain).
  *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
  *   out 0 B [6x6] kg, kg m, kg m^2 by entry
  */
@@ -482,8 +482,160 @@ void tricept_actuator_forces_casadi_version(int* major, int* minor, int* patch);
 int tricept_actuator_forces_casadi_int_size(void);
 int tricept_actuator_forces_casadi_real_size(void);
 
-#define TRICEPT_SZ_ARG_MAX 3
-#define TRICEPT_SZ_RES_MAX 2
+/* tricept_cldk_inverse_rate: Inverse CLDK rate J_p (qdot_pd + K e) with the error and the conditioning of J_p^-1.
+ *   in  0 x_p [3x1] (alpha, beta, r)
+ *   in  1 q_pd [3x1] measured leg lengths, m
+ *   in  2 qdot_pd [3x1] measured leg rates, m/s
+ *   in  3 gain [1x1] CLDK gain K, 1/s
+ *   out 0 xdot_p [3x1]
+ *   out 1 e [3x1] q_pd - k(x_p), m
+ *   out 2 rcond [1x1] reciprocal 1-norm condition of J_p^-1
+ */
+#define TRICEPT_CLDK_INVERSE_RATE_N_IN 4
+#define TRICEPT_CLDK_INVERSE_RATE_N_OUT 3
+#define TRICEPT_CLDK_INVERSE_RATE_SZ_ARG 4
+#define TRICEPT_CLDK_INVERSE_RATE_SZ_RES 3
+#define TRICEPT_CLDK_INVERSE_RATE_SZ_IW 0
+#define TRICEPT_CLDK_INVERSE_RATE_SZ_W 0
+#define TRICEPT_CLDK_INVERSE_RATE_NNZ_IN_X_P 3
+#define TRICEPT_CLDK_INVERSE_RATE_NNZ_IN_Q_PD 3
+#define TRICEPT_CLDK_INVERSE_RATE_NNZ_IN_QDOT_PD 3
+#define TRICEPT_CLDK_INVERSE_RATE_NNZ_IN_GAIN 1
+#define TRICEPT_CLDK_INVERSE_RATE_NNZ_OUT_XDOT_P 3
+#define TRICEPT_CLDK_INVERSE_RATE_NNZ_OUT_E 3
+#define TRICEPT_CLDK_INVERSE_RATE_NNZ_OUT_RCOND 1
+int tricept_cldk_inverse_rate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_cldk_inverse_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_cldk_inverse_rate_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_cldk_inverse_rate_checkout(void);
+void tricept_cldk_inverse_rate_release(int mem);
+void tricept_cldk_inverse_rate_incref(void);
+void tricept_cldk_inverse_rate_decref(void);
+casadi_int tricept_cldk_inverse_rate_n_in(void);
+casadi_int tricept_cldk_inverse_rate_n_out(void);
+casadi_real tricept_cldk_inverse_rate_default_in(casadi_int i);
+const char* tricept_cldk_inverse_rate_name_in(casadi_int i);
+const char* tricept_cldk_inverse_rate_name_out(casadi_int i);
+const casadi_int* tricept_cldk_inverse_rate_sparsity_in(casadi_int i);
+const casadi_int* tricept_cldk_inverse_rate_sparsity_out(casadi_int i);
+void tricept_cldk_inverse_rate_casadi_version(int* major, int* minor, int* patch);
+int tricept_cldk_inverse_rate_casadi_int_size(void);
+int tricept_cldk_inverse_rate_casadi_real_size(void);
+
+/* tricept_cldk_transpose_rate: Transpose CLDK rate (J_p^-1)^T K e with the error.
+ *   in  0 x_p [3x1] (alpha, beta, r)
+ *   in  1 q_pd [3x1] measured leg lengths, m
+ *   in  2 gain [1x1] CLDK gain K, 1/s
+ *   out 0 xdot_p [3x1]
+ *   out 1 e [3x1]
+ */
+#define TRICEPT_CLDK_TRANSPOSE_RATE_N_IN 3
+#define TRICEPT_CLDK_TRANSPOSE_RATE_N_OUT 2
+#define TRICEPT_CLDK_TRANSPOSE_RATE_SZ_ARG 3
+#define TRICEPT_CLDK_TRANSPOSE_RATE_SZ_RES 2
+#define TRICEPT_CLDK_TRANSPOSE_RATE_SZ_IW 0
+#define TRICEPT_CLDK_TRANSPOSE_RATE_SZ_W 0
+#define TRICEPT_CLDK_TRANSPOSE_RATE_NNZ_IN_X_P 3
+#define TRICEPT_CLDK_TRANSPOSE_RATE_NNZ_IN_Q_PD 3
+#define TRICEPT_CLDK_TRANSPOSE_RATE_NNZ_IN_GAIN 1
+#define TRICEPT_CLDK_TRANSPOSE_RATE_NNZ_OUT_XDOT_P 3
+#define TRICEPT_CLDK_TRANSPOSE_RATE_NNZ_OUT_E 3
+int tricept_cldk_transpose_rate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_cldk_transpose_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_cldk_transpose_rate_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_cldk_transpose_rate_checkout(void);
+void tricept_cldk_transpose_rate_release(int mem);
+void tricept_cldk_transpose_rate_incref(void);
+void tricept_cldk_transpose_rate_decref(void);
+casadi_int tricept_cldk_transpose_rate_n_in(void);
+casadi_int tricept_cldk_transpose_rate_n_out(void);
+casadi_real tricept_cldk_transpose_rate_default_in(casadi_int i);
+const char* tricept_cldk_transpose_rate_name_in(casadi_int i);
+const char* tricept_cldk_transpose_rate_name_out(casadi_int i);
+const casadi_int* tricept_cldk_transpose_rate_sparsity_in(casadi_int i);
+const casadi_int* tricept_cldk_transpose_rate_sparsity_out(casadi_int i);
+void tricept_cldk_transpose_rate_casadi_version(int* major, int* minor, int* patch);
+int tricept_cldk_transpose_rate_casadi_int_size(void);
+int tricept_cldk_transpose_rate_casadi_real_size(void);
+
+/* tricept_tool_kinematics: fk, J_e and Jdot_e xdot in one pass.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   out 0 p_e [3x1]
+ *   out 1 R_e [3x3]
+ *   out 2 jac_e [6x6]
+ *   out 3 jac_e_dot_xdot [6x1]
+ */
+#define TRICEPT_TOOL_KINEMATICS_N_IN 2
+#define TRICEPT_TOOL_KINEMATICS_N_OUT 4
+#define TRICEPT_TOOL_KINEMATICS_SZ_ARG 2
+#define TRICEPT_TOOL_KINEMATICS_SZ_RES 4
+#define TRICEPT_TOOL_KINEMATICS_SZ_IW 0
+#define TRICEPT_TOOL_KINEMATICS_SZ_W 0
+#define TRICEPT_TOOL_KINEMATICS_NNZ_IN_X 6
+#define TRICEPT_TOOL_KINEMATICS_NNZ_IN_XDOT 6
+#define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_P_E 3
+#define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_R_E 9
+#define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_JAC_E 36
+#define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_JAC_E_DOT_XDOT 6
+int tricept_tool_kinematics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_tool_kinematics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_tool_kinematics_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_tool_kinematics_checkout(void);
+void tricept_tool_kinematics_release(int mem);
+void tricept_tool_kinematics_incref(void);
+void tricept_tool_kinematics_decref(void);
+casadi_int tricept_tool_kinematics_n_in(void);
+casadi_int tricept_tool_kinematics_n_out(void);
+casadi_real tricept_tool_kinematics_default_in(casadi_int i);
+const char* tricept_tool_kinematics_name_in(casadi_int i);
+const char* tricept_tool_kinematics_name_out(casadi_int i);
+const casadi_int* tricept_tool_kinematics_sparsity_in(casadi_int i);
+const casadi_int* tricept_tool_kinematics_sparsity_out(casadi_int i);
+void tricept_tool_kinematics_casadi_version(int* major, int* minor, int* patch);
+int tricept_tool_kinematics_casadi_int_size(void);
+int tricept_tool_kinematics_casadi_real_size(void);
+
+/* tricept_inverse_dynamics_tau: gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma in one pass.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   in  2 y [6x1]
+ *   in  3 gamma_ext [6x1] added to gamma
+ *   out 0 gamma [6x1]
+ *   out 1 tau [6x1]
+ */
+#define TRICEPT_INVERSE_DYNAMICS_TAU_N_IN 4
+#define TRICEPT_INVERSE_DYNAMICS_TAU_N_OUT 2
+#define TRICEPT_INVERSE_DYNAMICS_TAU_SZ_ARG 4
+#define TRICEPT_INVERSE_DYNAMICS_TAU_SZ_RES 2
+#define TRICEPT_INVERSE_DYNAMICS_TAU_SZ_IW 0
+#define TRICEPT_INVERSE_DYNAMICS_TAU_SZ_W 0
+#define TRICEPT_INVERSE_DYNAMICS_TAU_NNZ_IN_X 6
+#define TRICEPT_INVERSE_DYNAMICS_TAU_NNZ_IN_XDOT 6
+#define TRICEPT_INVERSE_DYNAMICS_TAU_NNZ_IN_Y 6
+#define TRICEPT_INVERSE_DYNAMICS_TAU_NNZ_IN_GAMMA_EXT 6
+#define TRICEPT_INVERSE_DYNAMICS_TAU_NNZ_OUT_GAMMA 6
+#define TRICEPT_INVERSE_DYNAMICS_TAU_NNZ_OUT_TAU 6
+int tricept_inverse_dynamics_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_inverse_dynamics_tau_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_inverse_dynamics_tau_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_inverse_dynamics_tau_checkout(void);
+void tricept_inverse_dynamics_tau_release(int mem);
+void tricept_inverse_dynamics_tau_incref(void);
+void tricept_inverse_dynamics_tau_decref(void);
+casadi_int tricept_inverse_dynamics_tau_n_in(void);
+casadi_int tricept_inverse_dynamics_tau_n_out(void);
+casadi_real tricept_inverse_dynamics_tau_default_in(casadi_int i);
+const char* tricept_inverse_dynamics_tau_name_in(casadi_int i);
+const char* tricept_inverse_dynamics_tau_name_out(casadi_int i);
+const casadi_int* tricept_inverse_dynamics_tau_sparsity_in(casadi_int i);
+const casadi_int* tricept_inverse_dynamics_tau_sparsity_out(casadi_int i);
+void tricept_inverse_dynamics_tau_casadi_version(int* major, int* minor, int* patch);
+int tricept_inverse_dynamics_tau_casadi_int_size(void);
+int tricept_inverse_dynamics_tau_casadi_real_size(void);
+
+#define TRICEPT_SZ_ARG_MAX 4
+#define TRICEPT_SZ_RES_MAX 4
 #define TRICEPT_SZ_IW_MAX 1
 #define TRICEPT_SZ_W_MAX 1
 

@@ -28,6 +28,8 @@ def _inputs(compiled, spec, rng, x):
             out.append(x)
         elif port.name == "x_p":
             out.append(x[:3])
+        elif port.name == "q_pd":
+            out.append(np.array(compiled.functions["ik"](x[:3])).ravel())
         elif port.name == "quat":
             q = rng.normal(size=4)
             out.append(q / np.linalg.norm(q))

@@ -211,3 +211,51 @@ def test_power_balance(compiled, states):
         qd = np.concatenate([_a(jinv(x[:3])) @ xd[:3], xd[3:]])
         assert abs(tau @ qd - gamma @ xd) <= 1e-11 * np.abs(gamma).max() * max(1.0, np.abs(xd).max())
         assert np.all(tau[3:] == gamma[3:])
+
+
+def test_mass_matrix_forms_agree(compiled, states):
+    """The generated B (composite-rigid-body algorithm) equals the RNEA-Jacobian form and the
+    Lagrangian Hessian, built in-process: three derivations of one matrix."""
+    from derive import rnea
+
+    m = compiled.model
+    x_s = ca.SX.sym("x", 6)
+    hessian = ca.Function("b_hess", [x_s], [dyn.mass_matrix(m, x_s)])
+    rnea_jac = ca.Function("b_rnea", [x_s], [rnea.mass_matrix_rnea(m, x_s)])
+    bfun = compiled.external("mass_matrix")
+    xs, _, _ = states
+    for x in xs[:200]:
+        b = _a(bfun(x))
+        assert _rel(b, _a(hessian(x))) < 1e-12
+        assert _rel(b, _a(rnea_jac(x))) < 1e-12
+
+
+def test_fused_functions_equal_their_parts(compiled, states):
+    """Each fused extension equals the composition of the spec's functions."""
+    ext = {s: compiled.external(s) for s in ("ik", "jac_p_inv", "jac_p", "fk", "jac_e", "jac_e_dot_xdot",
+                                               "inverse_dynamics", "actuator_forces", "cldk_inverse_rate",
+                                               "cldk_transpose_rate", "tool_kinematics", "inverse_dynamics_tau")}
+    xs, xds, ys = states
+    rng = np.random.default_rng(17)
+    for x, xd, y in zip(xs[:200], xds[:200], ys[:200]):
+        q_pd = _a(ext["ik"](x[:3])).ravel() + rng.normal(scale=1e-3, size=3)
+        qd_pd = rng.normal(size=3)
+        gain = 500.0
+        jinv, jp = _a(ext["jac_p_inv"](x[:3])), _a(ext["jac_p"](x[:3]))
+        e = q_pd - _a(ext["ik"](x[:3])).ravel()
+        xdot_p, e_out, rcond = (_a(v) for v in ext["cldk_inverse_rate"](x[:3], q_pd, qd_pd, gain))
+        assert _rel(xdot_p.ravel(), jp @ (qd_pd + gain * e)) < 1e-12
+        assert np.max(np.abs(e_out.ravel() - e)) < 1e-15
+        exact = 1 / (np.linalg.norm(jinv, 1) * np.linalg.norm(np.linalg.inv(jinv), 1))
+        assert abs(rcond.item() - exact) < 1e-12 * exact
+        xdot_t, _ = (_a(v) for v in ext["cldk_transpose_rate"](x[:3], q_pd, gain))
+        assert _rel(xdot_t.ravel(), jinv.T @ (gain * e)) < 1e-12
+        p, r, j, jdx = (_a(v) for v in ext["tool_kinematics"](x, xd))
+        p0, r0 = (_a(v) for v in ext["fk"](x))
+        assert np.max(np.abs(p - p0)) < 1e-15 and np.max(np.abs(r - r0)) < 1e-15
+        assert _rel(j, _a(ext["jac_e"](x))) < 1e-14 and _rel(jdx, _a(ext["jac_e_dot_xdot"](x, xd))) < 1e-12
+        g_ext = rng.normal(size=6)
+        gamma, tau = (_a(v).ravel() for v in ext["inverse_dynamics_tau"](x, xd, y, g_ext))
+        gamma0 = _a(ext["inverse_dynamics"](x, xd, y)).ravel() + g_ext
+        assert _rel(gamma, gamma0) < 1e-12
+        assert _rel(tau, _a(ext["actuator_forces"](x, gamma0)).ravel()) < 1e-12

@@ -145,8 +145,11 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
                       .replace("@TRICEPT_MODEL_NAME@", model.name)
                       .replace("@TRICEPT_MODEL_NAME_UPPER@", model.name.upper()))
     exe = work / "bench_generated"
-    _run(["cc", *CFLAGS, f"-I{work}", f"-I{gen_dir}", f"-I{BENCH_DIR}", str(BENCH_DIR / "bench_generated.c"),
-          *map(str, sorted(obj_dir.glob("*.o"))), "-lm", "-o", str(exe)])
+    harness_src = BENCH_DIR.parent / "src"
+    core = [harness_src / f for f in ("status.c", "th_model.c", "cldk.c", "path.c", "controller.c")]
+    _run(["cc", *CFLAGS, f"-I{work}", f"-I{gen_dir}", f"-I{BENCH_DIR}", f"-I{INCLUDE_DIR}", f"-I{harness_src}",
+          str(BENCH_DIR / "bench_generated.c"), *map(str, core), *map(str, sorted(obj_dir.glob("*.o"))), "-lm",
+          "-o", str(exe)])
 
     fns = {spec.suffix: f for spec, f in built}
     states_file = work / "states.txt"
@@ -173,6 +176,7 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
     }
     if with_pinocchio:
         result["pinocchio"] = _bench_pinocchio(model, work, states_file, progress)
+    result["harness"] = {k: timings[k] for k in ("cldk_step_inverse", "cldk_step_transpose", "control_cycle")}
     ours = {f.name.removeprefix(model.name + "_"): f.ns for f in figures}
     pin = result["pinocchio"]
     if pin:
@@ -180,6 +184,7 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
             "pinocchio_rnea / inverse_dynamics": pin["pinocchio_rnea"] / ours["inverse_dynamics"],
             "pinocchio_crba / mass_matrix": pin["pinocchio_crba"] / ours["mass_matrix"],
             "pinocchio_gravity / gravity": pin["pinocchio_gravity"] / ours["gravity"],
+            "control_cycle / pinocchio_rnea": result["harness"]["control_cycle"] / pin["pinocchio_rnea"],
         }
     return result
 
@@ -232,10 +237,12 @@ def format_table(result: dict) -> str:
         lines.append(f"  {f['name']:<30} {ns:>9} {f['instructions']:>6} {o['add']:>5} {o['mul']:>5} {o['div']:>4} "
                      f"{o['sqrt']:>4} {o['trig']:>4} {o['other']:>5} {f['work']['w']:>4} {f['work']['iw']:>3} "
                      f"{f['object_bytes']:>7}")
+    lines += ["", "  harness (core compiled with the same flags):"]
+    lines += [f"  {k:<30} {v:>9.1f}" for k, v in result["harness"].items()]
     if result["pinocchio"]:
         lines += ["", "  Pinocchio (same flags, same states):"]
         lines += [f"  {k:<30} {v:>9.1f}" for k, v in result["pinocchio"].items()]
-        lines += ["", "  ratios (higher: the generated code is faster):"]
+        lines += ["", "  ratios (pinocchio / ours: higher is faster; control_cycle / rnea: lower is faster):"]
         lines += [f"  {k:<40} {v:>6.2f}x" for k, v in result["ratios"].items()]
     w = result["wall_s"]
     lines += ["", f"  wall time: derive {w['derive']:.2f} s, generate {w['generate']:.2f} s, "
@@ -245,3 +252,36 @@ def format_table(result: dict) -> str:
 
 def write_json(result: dict, path: Path) -> None:
     path.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+
+
+TARGETS = (
+    ("pinocchio_rnea / inverse_dynamics", ">=", 6.0),
+    ("pinocchio_crba / mass_matrix", ">=", 3.0),
+    ("control_cycle / pinocchio_rnea", "<", 1.5),
+)
+
+
+def format_markdown(result: dict) -> str:
+    """The figures as Markdown tables, for docs/performance.md."""
+    lines = [f"Model `{result['model']}` (sha256 {result['model_sha256'][:12]}), CasADi {result['casadi']}, "
+             f"{result['machine']['cpu']}, {result['machine']['cores']} cores, `{' '.join(result['flags'])}`.", "",
+             "| function | ns/call | instructions | add | mul | div | sqrt | trig | other | w | object bytes |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    for f in result["functions"]:
+        o = f["flops"]
+        lines.append(f"| `{f['name']}` | {f['ns']:.1f} | {f['instructions']} | {o['add']} | {o['mul']} | {o['div']} | "
+                     f"{o['sqrt']} | {o['trig']} | {o['other']} | {f['work']['w']} | {f['object_bytes']} |")
+    lines += ["", "| harness | ns |", "| --- | ---: |"]
+    lines += [f"| {k} | {v:.1f} |" for k, v in result["harness"].items()]
+    if result["pinocchio"]:
+        lines += ["", "| Pinocchio | ns |", "| --- | ---: |"]
+        lines += [f"| {k} | {v:.1f} |" for k, v in result["pinocchio"].items()]
+        lines += ["", "| ratio | measured | target |", "| --- | ---: | --- |"]
+        for name, op, bar in TARGETS:
+            lines.append(f"| {name} | {result['ratios'][name]:.2f} | {op} {bar} |")
+    cldk = result["harness"]["cldk_step_transpose"]
+    w = result["wall_s"]
+    lines += ["", f"CLDK step, transpose variant: {cldk:.1f} ns (target < 100 ns). Derive {w['derive']:.2f} s, "
+                  f"generate {w['generate']:.2f} s, compile {w['compile']:.2f} s: {w['total']:.2f} s in all "
+                  "(target < 30 s)."]
+    return "\n".join(lines) + "\n"

@@ -126,13 +126,15 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from tricept.bench import format_table, run_bench, write_json
+    from tricept.bench import format_markdown, format_table, run_bench, write_json
 
     result = run_bench(args.model, Path(args.work), with_pinocchio=not args.no_pinocchio,
                        progress=lambda m: print(m, file=sys.stderr, flush=True))
     print(format_table(result))
     if args.json:
         write_json(result, Path(args.json))
+    if args.markdown:
+        Path(args.markdown).write_text(format_markdown(result))
     return EXIT_OK
 
 
@@ -154,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="time the generated code against Pinocchio (native, same flags)")
     bench.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
     bench.add_argument("--json", metavar="FILE", help="also write every figure as JSON")
+    bench.add_argument("--markdown", metavar="FILE", help="also write the tables as Markdown")
     bench.add_argument("--work", metavar="DIR", default="build/bench", help="build folder (default: build/bench)")
     bench.add_argument("--no-pinocchio", action="store_true", help="skip the Pinocchio comparison")
     bench.set_defaults(func=_cmd_bench)

@@ -4,10 +4,14 @@
  * (written by `tricept bench`), cycling through them so that nothing can be hoisted.
  * Prints one line per function: "<suffix> <median ns per call>". */
 #include <stdio.h>
+#include <string.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "bench_timing.h"
+#include "th.h"
+#include "th_math.h"
+#include "th_model.h"
 #include "tricept_model.h"
 
 #define POOL 256
@@ -20,16 +24,67 @@ typedef struct {
   const char* suffix;
   casadi_fn fn;
   int n_in;
-  int in_offset[3];
+  int in_offset[4];
 } bench_entry;
 
 static casadi_real pool[POOL][STATE_LEN];
+/* Per pool entry: a CLDK state and a controller state prepared at that state, a measurement and
+ * a desired motion near it, so each timed call does the full work of a real cycle. */
+static th_cldk_state cldk_inv[POOL], cldk_tr[POOL];
+static th_ctrl_state ctrl[POOL];
+static th_frame_motion desired[POOL];
+static double meas_q[POOL][6], meas_qd[POOL][6], meas_h[POOL][6];
+
+static int prepare_harness(void) {
+  th_cldk_options oi, ot;
+  th_ctrl_params par;
+  int i, k;
+  memset(&par, 0, sizeof par);
+  for (k = 0; k < 3; ++k) {
+    par.kp_position[k] = par.kp_orientation[k] = 2500;
+    par.kd_position[k] = par.kd_orientation[k] = 100;
+    par.mass[k] = 5;
+    par.damping[k] = 300;
+    par.stiffness[k] = 1000;
+    par.rot_mass[k] = 0.5;
+    par.rot_damping[k] = 20;
+    par.rot_stiffness[k] = 50;
+  }
+  par.dt = 1e-3;
+  par.min_rcond = 1e-4;
+  par.singular_policy = TH_SINGULAR_DAMPED;
+  par.damping_factor = 0.05;
+  if (th_cldk_default_options(TH_CLDK_INVERSE, 1e-3, &oi) || th_cldk_default_options(TH_CLDK_TRANSPOSE, 1e-3, &ot))
+    return 1;
+  for (i = 0; i < POOL; ++i) {
+    const double* x = pool[i] + X;
+    double est[3], r_e[9], jinv[9];
+    for (k = 0; k < 3; ++k) est[k] = x[k] + 1e-3;
+    if (th_cldk_transpose_gain(x, 1e-3, &ot.gain) || th_cldk_init(&cldk_inv[i], &oi, est) ||
+        th_cldk_init(&cldk_tr[i], &ot, est))
+      return 1;
+    th_m_ik(x, meas_q[i]);
+    th_m_jac_p_inv(x, jinv);
+    th_mat3_mul_vec(jinv, pool[i] + XDOT, meas_qd[i]);
+    for (k = 3; k < 6; ++k) {
+      meas_q[i][k] = x[k];
+      meas_qd[i][k] = pool[i][XDOT + k];
+    }
+    memset(&desired[i], 0, sizeof desired[i]);
+    th_m_fk(x, desired[i].p, r_e);
+    th_rot_to_quat(r_e, desired[i].quat);
+    for (k = 0; k < 3; ++k) desired[i].p[k] += 1e-3;
+    for (k = 0; k < 6; ++k) meas_h[i][k] = pool[i][GAMMA + k] * 0.1;
+    if (th_ctrl_init(&ctrl[i], &par, &desired[i])) return 1;
+  }
+  return 0;
+}
 static casadi_real out[8][64];
 static volatile casadi_real sink;
 
 int main(int argc, char** argv) {
   const bench_entry table[] = {
-      {"ik", TM_FN(ik), 1, {X, 0, 0}},
+      {"ik", TM_FN(ik), 1, {X, 0, 0, 0}},
       {"jac_p_inv", TM_FN(jac_p_inv), 1, {X, 0, 0}},
       {"jac_p", TM_FN(jac_p), 1, {X, 0, 0}},
       {"ik_pose", TM_FN(ik_pose), 2, {P_E, R_E, 0}},
@@ -43,6 +98,10 @@ int main(int argc, char** argv) {
       {"inverse_dynamics", TM_FN(inverse_dynamics), 3, {X, XDOT, Y}},
       {"energy", TM_FN(energy), 2, {X, XDOT, 0}},
       {"actuator_forces", TM_FN(actuator_forces), 2, {X, GAMMA, 0}},
+      {"cldk_inverse_rate", TM_FN(cldk_inverse_rate), 4, {X, GAMMA, XDOT, Y}},
+      {"cldk_transpose_rate", TM_FN(cldk_transpose_rate), 3, {X, GAMMA, Y, 0}},
+      {"tool_kinematics", TM_FN(tool_kinematics), 2, {X, XDOT, 0, 0}},
+      {"inverse_dynamics_tau", TM_FN(inverse_dynamics_tau), 4, {X, XDOT, Y, GAMMA}},
   };
   const int n_table = (int)(sizeof table / sizeof table[0]);
   const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
@@ -81,6 +140,92 @@ int main(int argc, char** argv) {
       sink += out[0][0];
     });
     printf("%s %.3f\n", b->suffix, ns);
+  }
+  if (prepare_harness() != 0) {
+    fprintf(stderr, "bench_generated: cannot prepare the harness states\n");
+    return 2;
+  }
+  {
+    long failures = 0;
+    double ns;
+    th_cldk_state cs;
+    th_ctrl_state ct;
+    double xp[3], xdp[3], x[6], xd[6], tau[6];
+    BENCH_MEASURE(ns, {
+      const long s = it & (POOL - 1);
+      cs = cldk_inv[s];
+      failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], xp, xdp) != TH_OK;
+      sink += xp[0];
+    });
+    printf("cldk_step_inverse %.3f\n", ns);
+    BENCH_MEASURE(ns, {
+      const long s = it & (POOL - 1);
+      cs = cldk_tr[s];
+      failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], xp, xdp) != TH_OK;
+      sink += xp[0];
+    });
+    printf("cldk_step_transpose %.3f\n", ns);
+    /* The full cycle: measured q, qdot and h in, tau out. */
+    BENCH_MEASURE(ns, {
+      const long s = it & (POOL - 1);
+      cs = cldk_inv[s];
+      ct = ctrl[s];
+      failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], x, xd) != TH_OK;
+      for (k = 3; k < 6; ++k) {
+        x[k] = meas_q[s][k];
+        xd[k] = meas_qd[s][k];
+      }
+      failures += th_ctrl_step(&ct, x, xd, meas_h[s], &desired[s], tau, 0) != TH_OK;
+      sink += tau[0];
+    });
+    printf("control_cycle %.3f\n", ns);
+    if (failures) {
+      fprintf(stderr, "bench_generated: %ld harness calls failed\n", failures);
+      return 1;
+    }
+  }
+  if (prepare_harness() != 0) {
+    fprintf(stderr, "bench_generated: cannot prepare the harness states\n");
+    return 2;
+  }
+  {
+    long failures = 0;
+    double ns;
+    th_cldk_state cs;
+    th_ctrl_state ct;
+    double xp[3], xdp[3], x[6], xd[6], tau[6];
+    BENCH_MEASURE(ns, {
+      const long s = it & (POOL - 1);
+      cs = cldk_inv[s];
+      failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], xp, xdp) != TH_OK;
+      sink += xp[0];
+    });
+    printf("cldk_step_inverse %.3f\n", ns);
+    BENCH_MEASURE(ns, {
+      const long s = it & (POOL - 1);
+      cs = cldk_tr[s];
+      failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], xp, xdp) != TH_OK;
+      sink += xp[0];
+    });
+    printf("cldk_step_transpose %.3f\n", ns);
+    /* The full cycle: measured q, qdot and h in, tau out. */
+    BENCH_MEASURE(ns, {
+      const long s = it & (POOL - 1);
+      cs = cldk_inv[s];
+      ct = ctrl[s];
+      failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], x, xd) != TH_OK;
+      for (k = 3; k < 6; ++k) {
+        x[k] = meas_q[s][k];
+        xd[k] = meas_qd[s][k];
+      }
+      failures += th_ctrl_step(&ct, x, xd, meas_h[s], &desired[s], tau, 0) != TH_OK;
+      sink += tau[0];
+    });
+    printf("control_cycle %.3f\n", ns);
+    if (failures) {
+      fprintf(stderr, "bench_generated: %ld harness calls failed\n", failures);
+      return 1;
+    }
   }
   return 0;
 }

@@ -61,22 +61,16 @@ int th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const double x_p0
 /* xdot_p for the estimate x_p against the measurement (q_pd, qdot_pd); e receives the error. */
 static int cldk_rate(const th_cldk_options* o, const double x_p[3], const double q_pd[3], const double qdot_pd[3],
                      double xdot_p[3], double e[3]) {
-  double q[3], jinv[9], v[3];
-  int st, i;
-  if ((st = th_m_ik(x_p, q)) != TH_OK) return st;
-  for (i = 0; i < 3; ++i) e[i] = q_pd[i] - q[i];
-  if ((st = th_m_jac_p_inv(x_p, jinv)) != TH_OK) return st;
+  int st;
   if (o->variant == TH_CLDK_TRANSPOSE) {
-    for (i = 0; i < 3; ++i) v[i] = o->gain * e[i];
-    th_mat3_tmul_vec(jinv, v, xdot_p);
+    if ((st = th_m_cldk_transpose_rate(x_p, q_pd, o->gain, xdot_p, e)) != TH_OK) return st;
   } else {
-    double j[9];
-    if (th_rcond1(3, jinv) < o->min_rcond) return TH_E_SINGULAR;
-    if ((st = th_m_jac_p(x_p, j)) != TH_OK) return st;
-    for (i = 0; i < 3; ++i) v[i] = qdot_pd[i] + o->gain * e[i];
-    th_mat3_mul_vec(j, v, xdot_p);
+    double rcond;
+    if ((st = th_m_cldk_inverse_rate(x_p, q_pd, qdot_pd, o->gain, xdot_p, e, &rcond)) != TH_OK) return st;
+    /* Checked before the rate is used: near the singular set it is huge or not finite. */
+    if (!(rcond >= o->min_rcond) || !(rcond > 0)) return TH_E_SINGULAR;
   }
-  return th_all_finite(xdot_p, 3) ? TH_OK : TH_E_DIVERGED;
+  return th_all_finite(xdot_p, 3) && th_all_finite(e, 3) ? TH_OK : TH_E_DIVERGED;
 }
 
 int th_cldk_step(th_cldk_state* s, const double q_pd[3], const double qdot_pd[3], double x_p[3], double xdot_p[3]) {

@@ -68,15 +68,26 @@ int th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_mot
 static int resolve(const th_ctrl_params* p, const double j[36], const double b[6], double y[6], double* rcond,
                    int* damped) {
   int i, k, st;
-  *rcond = th_rcond1(6, j);
+  double lu[36], inv[36];
+  int piv[6];
   *damped = 0;
+  /* One factorisation serves both the exact condition number and the solve: the explicit
+   * inverse costs six triangular solves, and y = J^-1 b is then a product. */
+  memcpy(lu, j, sizeof lu);
+  *rcond = 0;
+  if (th_lu(6, lu, piv) == TH_OK) {
+    for (k = 0; k < 6; ++k) {
+      for (i = 0; i < 6; ++i) inv[i + 6 * k] = (i == k);
+      th_lu_solve(6, lu, piv, inv + 6 * k);
+    }
+    if (th_all_finite(inv, 36)) *rcond = 1.0 / (th_norm1(6, j) * th_norm1(6, inv));
+  }
   if (*rcond >= p->min_rcond && *rcond > 0) {
-    double lu[36];
-    int piv[6];
-    memcpy(lu, j, sizeof lu);
-    if ((st = th_lu(6, lu, piv)) != TH_OK) return st;
-    memcpy(y, b, 6 * sizeof *y);
-    th_lu_solve(6, lu, piv, y);
+    for (i = 0; i < 6; ++i) {
+      double acc = 0;
+      for (k = 0; k < 6; ++k) acc += inv[i + 6 * k] * b[k];
+      y[i] = acc;
+    }
     return TH_OK;
   }
   if (p->singular_policy == TH_SINGULAR_REFUSE) return TH_E_SINGULAR;
@@ -118,15 +129,13 @@ int th_ctrl_step(th_ctrl_state* s, const double x[6], const double xdot[6], cons
   if ((st = check_motion(d)) != TH_OK) return st;
   p = &s->par;
 
-  /* Tool pose and velocity of the estimated state. */
-  if ((st = th_m_fk(x, p_e, r_e)) != TH_OK) return st;
+  /* Tool pose and velocity of the estimated state, in one fused pass. */
+  if ((st = th_m_tool_kinematics(x, xdot, p_e, r_e, j, jdx)) != TH_OK) return st;
   th_rot_to_quat(r_e, q_e);
-  if ((st = th_m_jac_e(x, j)) != TH_OK) return st;
   for (i = 0; i < 6; ++i) {
     v_e[i] = 0;
     for (k = 0; k < 6; ++k) v_e[i] += j[i + 6 * k] * xdot[k];
   }
-  if ((st = th_m_jac_e_dot_xdot(x, xdot, jdx)) != TH_OK) return st;
 
   /* Translational impedance (17)-(18): the compliant frame lags the desired one under f. */
   for (i = 0; i < 3; ++i) {
@@ -174,14 +183,12 @@ int th_ctrl_step(th_ctrl_state* s, const double x[6], const double xdot[6], cons
   for (i = 0; i < 6; ++i) b[i] = a[i] - jdx[i];
   if ((st = resolve(p, j, b, y, &rcond, &damped)) != TH_OK) return st;
 
-  /* Inverse dynamics with force compensation (10), then the actuator mapping. */
-  if ((st = th_m_inverse_dynamics(x, xdot, y, gamma)) != TH_OK) return st;
+  /* Inverse dynamics with force compensation J_e^T h (10) and the actuator mapping, fused. */
   for (i = 0; i < 6; ++i) {
     jth[i] = 0;
     for (k = 0; k < 6; ++k) jth[i] += j[k + 6 * i] * h[k];
-    gamma[i] += jth[i];
   }
-  if ((st = th_m_actuator_forces(x, gamma, out_tau)) != TH_OK) return st;
+  if ((st = th_m_inverse_dynamics_tau(x, xdot, y, jth, gamma, out_tau)) != TH_OK) return st;
   if (!th_all_finite(out_tau, 6) || !th_all_finite(y, 6)) return TH_E_DIVERGED;
 
   /* Advance the impedance deviation (semi-implicit Euler; exact rotation update). */

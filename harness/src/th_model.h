@@ -21,6 +21,15 @@ int th_m_inverse_dynamics(const double x[6], const double xdot[6], const double 
 int th_m_actuator_forces(const double x[6], const double gamma[6], double tau[6]);
 int th_m_rot_stiffness(const double quat[4], const double k_o[9], double out[9]);
 
+/* Fused passes (generated extensions, see derive/fused.py). */
+int th_m_cldk_inverse_rate(const double x_p[3], const double q_pd[3], const double qdot_pd[3], double gain,
+                           double xdot_p[3], double e[3], double* rcond);
+int th_m_cldk_transpose_rate(const double x_p[3], const double q_pd[3], double gain, double xdot_p[3], double e[3]);
+int th_m_tool_kinematics(const double x[6], const double xdot[6], double p_e[3], double r_e[9], double j[36],
+                         double jdot_xdot[6]);
+int th_m_inverse_dynamics_tau(const double x[6], const double xdot[6], const double y[6], const double gamma_ext[6],
+                              double gamma[6], double tau[6]);
+
 /* Wrist limits of the model: lo[i], hi[i] for q4, q5, q6. */
 int th_m_wrist_limits(double lo[3], double hi[3]);
 
