@@ -105,6 +105,14 @@ CASES = [
     ("sc_disturbance_window", "scenario", PUSH + "\n[[disturbances]]\nstart = 2.0\nend = 1.0\n", [],
      "disturbances[0]: start (2.0) must be before end"),
     ("sc_toml_syntax", "scenario", PUSH + "\n[target\n", [], "invalid TOML"),
+    ("sc_output_every", "scenario", _scenario_edit("substeps = 4", "substeps = 4\noutput_every = 0"), [],
+     "simulation.output_every"),
+    ("sc_oscillation_frequency", "scenario", _scenario_edit("move_time = 1.5\n", "move_time = 1.5\n\n"
+                                                            "[target.oscillation]\nfrequency = -1.0\n"), [],
+     "target.oscillation.frequency: must be non-negative"),
+    ("sc_oscillation_rotation", "scenario", _scenario_edit("move_time = 1.5\n", "move_time = 1.5\n\n"
+                                                           "[target.oscillation]\nrotation = [2.0, 0.0, 0.0]\n"),
+     [], "target.oscillation.rotation: amplitude must stay below pi/2"),
     ("sc_empty", "scenario", "", [], "empty file"),
     ("sc_binary", "scenario", b"\x00\x01\x02\xff", [], "not a UTF-8 text file"),
     # model files, through simulate

@@ -154,3 +154,13 @@ def test_sympy_derivation_agrees(compiled):
         quat /= np.linalg.norm(quat)
         k_o = rng.normal(size=(3, 3))
         assert np.max(np.abs(_arr(kso(quat, k_o)) - np.array(kso_ref(quat, k_o)))) < 1e-13
+
+
+def test_jac_e_determinant_closed_form(compiled):
+    """det J_e = -(r + d_w)^2 cos(beta) sin(q5): J_e is singular exactly where the wrist is
+    (sin q5 = 0) or the spherical coordinates are (cos beta = 0, r + d_w = 0). docs/singularities.md."""
+    je = compiled.external("jac_e")
+    d_w = compiled.model.geometry.wrist_offset
+    for x in random_configurations(compiled.model, 200, np.random.default_rng(31)):
+        expected = -(x[2] + d_w) ** 2 * np.cos(x[1]) * np.sin(x[4])
+        assert abs(np.linalg.det(_arr(je(x))) - expected) < 1e-12

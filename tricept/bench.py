@@ -85,7 +85,8 @@ def _cmeel_prefix() -> Path | None:
 
 def _states(model: Model, functions: dict[str, ca.Function]) -> np.ndarray:
     rng = np.random.default_rng(42)
-    xs = random_configurations(model, POOL, rng, min_abs_sin_q5=0.1)
+    # A margin inside the limits: the harness states are set 1 mm off these configurations.
+    xs = random_configurations(model, POOL, rng, min_abs_sin_q5=0.1, margin=0.02)
     rows = []
     for x in xs:
         p, r = (np.array(v) for v in functions["fk"](x))

@@ -72,12 +72,19 @@ class Environment(C.Structure):
 
 
 class SimConfig(C.Structure):
-    _fields_ = [("duration", C.c_double), ("dt", C.c_double), ("substeps", C.c_int), ("x0", D6),
-                ("target_p", D3), ("target_quat", D4), ("move_time", C.c_double), ("ctrl", CtrlParams),
+    _fields_ = [("duration", C.c_double), ("dt", C.c_double), ("substeps", C.c_int), ("output_every", C.c_int),
+                ("x0", D6), ("target_p", D3), ("target_quat", D4), ("move_time", C.c_double),
+                ("osc_position", D3), ("osc_rotation", D3), ("osc_frequency", C.c_double), ("ctrl", CtrlParams),
                 ("cldk", CldkOptions), ("env", Environment)]
 
 
-_MIRRORS = (CldkOptions, CldkState, FrameMotion, CtrlParams, CtrlState, Environment, SimConfig, CtrlDiag)
+class SimStats(C.Structure):
+    _fields_ = [("cycles", C.c_long), ("max_quat_norm_error", C.c_double), ("reference_sign_flips", C.c_long),
+                ("cldk_error_early", C.c_double), ("cldk_error_late", C.c_double),
+                ("max_abs_tau_legs", C.c_double), ("max_abs_tau_wrist", C.c_double), ("damped_cycles", C.c_long)]
+
+
+_MIRRORS = (CldkOptions, CldkState, FrameMotion, CtrlParams, CtrlState, Environment, SimConfig, CtrlDiag, SimStats)
 _P = C.POINTER
 
 
@@ -126,7 +133,7 @@ def _declare(lib: C.CDLL) -> None:
                          _P(C.c_double), _P(CtrlDiag)],
         "th_sim_column_name": [C.c_int, _P(C.c_char_p)],
         "th_sim_rows": [_P(SimConfig), _P(C.c_long)],
-        "th_sim_run": [_P(SimConfig), _P(C.c_double), C.c_long, _P(C.c_long)],
+        "th_sim_run": [_P(SimConfig), _P(C.c_double), C.c_long, _P(C.c_long), _P(SimStats)],
     }
     for name, args in sigs.items():
         fn = getattr(lib, name)

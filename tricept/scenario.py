@@ -5,7 +5,10 @@ Beyond the spec's minimum keys, a scenario may set (defaults in brackets):
 ``controller.min_rcond`` [1e-4], ``controller.singular_policy`` ["damped"] or "refuse",
 ``controller.damping_factor`` [0.05]; ``[cldk]`` ``variant`` ["inverse"], ``gain`` [automatic],
 ``integrator`` ["euler"]; ``[[disturbances]]`` with ``start``, ``end`` (s) and ``force``,
-``moment`` [zeros]: a wrench added to h, the wrench the tool exerts on the environment.
+``moment`` [zeros]: a wrench added to h, the wrench the tool exerts on the environment;
+``simulation.output_every`` [1] to write every n-th cycle of a long run; ``[target.oscillation]``
+``position`` (m), ``rotation`` (rad, a rotation vector in the base frame, |.| < pi/2) and
+``frequency`` (Hz) [none]: a periodic motion added to the desired pose (see th_sim_config).
 """
 
 from __future__ import annotations
@@ -61,6 +64,10 @@ class Scenario:
     cldk_integrator: str
     planes: tuple[Plane, ...] = ()
     disturbances: tuple[Disturbance, ...] = field(default_factory=tuple)
+    output_every: int = 1
+    oscillation_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    oscillation_rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    oscillation_frequency: float = 0.0
 
 
 GAIN_KEYS = ("kp_position", "kd_position", "kp_orientation", "kd_orientation")
@@ -80,7 +87,7 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     """Validate a parsed scenario against ``model``; raises ValidationError naming the key."""
     table(data, "", {"simulation", "target", "controller", "impedance"},
           {"initial", "environment", "disturbances", "cldk"})
-    sim = table(data["simulation"], "simulation", {"duration", "dt"}, {"plant", "substeps"})
+    sim = table(data["simulation"], "simulation", {"duration", "dt"}, {"plant", "substeps", "output_every"})
     duration = positive(sim["duration"], "simulation.duration")
     dt = positive(sim["dt"], "simulation.dt")
     if dt > duration:
@@ -92,14 +99,26 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= 1000:
         raise fail("simulation.substeps", f"expected a whole number from 1 to 1000, got {substeps!r}")
 
+    output_every = sim.get("output_every", 1)
+    if isinstance(output_every, bool) or not isinstance(output_every, int) or not output_every >= 1:
+        raise fail("simulation.output_every", f"expected a whole number >= 1, got {output_every!r}")
+
     init = table(data.get("initial", {}), "initial", set(), {"x"})
     x0 = np.array(vector(init["x"], "initial.x", 6)) if "x" in init else np.array(model.home)
     _within_limits(model, x0, "initial.x")
 
-    tgt = table(data["target"], "target", {"position", "orientation", "move_time"})
+    tgt = table(data["target"], "target", {"position", "orientation", "move_time"}, {"oscillation"})
     position = vector(tgt["position"], "target.position", 3)
     orientation = _unit_quaternion(tgt["orientation"], "target.orientation")
     move_time = positive(tgt["move_time"], "target.move_time")
+    osc = table(tgt.get("oscillation", {}), "target.oscillation", set(), {"position", "rotation", "frequency"})
+    osc_position = vector(osc.get("position", [0.0, 0.0, 0.0]), "target.oscillation.position", 3)
+    osc_rotation = vector(osc.get("rotation", [0.0, 0.0, 0.0]), "target.oscillation.rotation", 3)
+    osc_frequency = number(osc.get("frequency", 0.0), "target.oscillation.frequency")
+    if osc_frequency < 0:
+        raise fail("target.oscillation.frequency", f"must be non-negative, got {osc_frequency}")
+    if np.linalg.norm(osc_rotation) >= np.pi / 2:
+        raise fail("target.oscillation.rotation", "amplitude must stay below pi/2 rad")
 
     ctl = table(data["controller"], "controller", set(GAIN_KEYS), {"min_rcond", "singular_policy", "damping_factor"})
     gains = {k: positive_vector(ctl[k], f"controller.{k}", 3) for k in GAIN_KEYS}
@@ -161,14 +180,31 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     p_check = np.array(fk["fk"](x_target)[0]).ravel()
     if not np.all(np.isfinite(x_target)) or np.linalg.norm(p_check - np.array(position)) > 1e-9:
         raise fail("target", "unreachable: no configuration puts the tool at this pose")
-    try:
-        _within_limits(model, x_target, "target")
-    except ValidationError as exc:
-        raise fail("target", f"unreachable within the limits: {str(exc).split(': ', 1)[1]}") from None
+    problems = []
+    for candidate in wrist_branches(x_target):
+        try:
+            _within_limits(model, candidate, "target")
+            break
+        except ValidationError as exc:
+            problems.append(str(exc).split(": ", 1)[1])
+    else:
+        raise fail("target", f"unreachable within the limits: {problems[0]}")
 
     return Scenario(duration, dt, plant, substeps, tuple(x0), position, orientation, move_time,  # type: ignore[arg-type]
                     gains, impedance, min_rcond, policy, damping_factor, variant, gain, integrator,
-                    tuple(planes), tuple(disturbances))
+                    tuple(planes), tuple(disturbances), output_every, osc_position, osc_rotation,  # type: ignore[arg-type]
+                    osc_frequency)
+
+
+def _wrap(angle: float) -> float:
+    return float((angle + np.pi) % (2 * np.pi) - np.pi)
+
+
+def wrist_branches(x: np.ndarray) -> list[np.ndarray]:
+    """The two wrist solutions of one pose: the IK's (q5 >= 0) and (q4 + pi, -q5, q6 + pi)."""
+    other = np.array(x, dtype=float)
+    other[3], other[4], other[5] = _wrap(x[3] + np.pi), -x[4], _wrap(x[5] + np.pi)
+    return [np.array(x, dtype=float), other]
 
 
 def _quat_to_rot(q: np.ndarray) -> np.ndarray:

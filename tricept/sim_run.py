@@ -8,7 +8,7 @@ import numpy as np
 
 from tricept.cldk_run import cldk_options
 from tricept.harness_lib import (TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness, HarnessError, SimConfig,
-                                 as_ptr)
+                                 SimStats, as_ptr)
 from tricept.scenario import IMPEDANCE_KEYS, Scenario
 
 _POLICY = {"damped": TH_SINGULAR_DAMPED, "refuse": TH_SINGULAR_REFUSE}
@@ -17,6 +17,10 @@ _POLICY = {"damped": TH_SINGULAR_DAMPED, "refuse": TH_SINGULAR_REFUSE}
 def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     cfg = SimConfig()
     cfg.duration, cfg.dt, cfg.substeps, cfg.move_time = sc.duration, sc.dt, sc.substeps, sc.move_time
+    cfg.output_every = sc.output_every
+    cfg.osc_position[:] = sc.oscillation_position
+    cfg.osc_rotation[:] = sc.oscillation_rotation
+    cfg.osc_frequency = sc.oscillation_frequency
     cfg.x0[:] = sc.x0
     cfg.target_p[:] = sc.target_position
     cfg.target_quat[:] = sc.target_orientation
@@ -40,16 +44,18 @@ def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     return cfg
 
 
-def run_simulation(h: Harness, sc: Scenario) -> tuple[list[str], np.ndarray]:
-    """(column names, rows); HarnessError names the time of a failure."""
+def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> tuple[list[str], np.ndarray]:
+    """(column names, rows); HarnessError names the time of a failure. ``stats``, if given, is
+    filled with the whole-run statistics."""
     cfg = sim_config(h, sc)
     rows = C.c_long()
     h.check(h.lib.th_sim_rows(C.byref(cfg), C.byref(rows)), "simulation size")
     columns = h.sim_columns()
     out = np.zeros((rows.value, len(columns)))
     done = C.c_long()
-    st = h.lib.th_sim_run(C.byref(cfg), as_ptr(out), rows.value, C.byref(done))
+    run_stats = stats if stats is not None else SimStats()
+    st = h.lib.th_sim_run(C.byref(cfg), as_ptr(out), rows.value, C.byref(done), C.byref(run_stats))
     if st != 0:
-        t = done.value * sc.dt
-        raise HarnessError(st, f"simulation stopped at t = {t:.6g} s (step {done.value}): {h.message(st)}")
+        t = run_stats.cycles * sc.dt
+        raise HarnessError(st, f"simulation stopped at t = {t:.6g} s (cycle {run_stats.cycles}): {h.message(st)}")
     return columns, out

@@ -33,9 +33,9 @@ typedef enum {
 int th_status_message(int status, const char** message);
 
 /* sizeof of the public structs, in the order th_cldk_options, th_cldk_state, th_frame_motion,
- * th_ctrl_params, th_ctrl_state, th_environment, th_sim_config, th_ctrl_diag: lets a binding
- * in another language check its mirror of the layout. */
-#define TH_ABI_STRUCTS 8
+ * th_ctrl_params, th_ctrl_state, th_environment, th_sim_config, th_ctrl_diag, th_sim_stats:
+ * lets a binding in another language check its mirror of the layout. */
+#define TH_ABI_STRUCTS 9
 int th_abi_sizes(long sizes[TH_ABI_STRUCTS]);
 
 /* ------------------------------------------------------------------ CLDK */
@@ -156,22 +156,40 @@ int th_plant_accel(const double x[6], const double xdot[6], const double tau[6],
 typedef struct {
   double duration, dt; /* s; the controller runs every dt */
   int substeps;        /* RK4 steps of the plant per control period */
+  int output_every;    /* write every n-th control cycle (1: all), for long runs */
   double x0[6];        /* initial state (at rest) */
   double target_p[3], target_quat[4], move_time;
+  /* Optional periodic motion added to the desired pose from t = 0 (zero amplitudes: none):
+   * position A (1 - cos 2 pi f t) / 2 and a rotation about the base-frame rotation vector's
+   * axis by |rot| (1 - cos 2 pi f t) / 2, applied on the left of the path's orientation. */
+  double osc_position[3], osc_rotation[3], osc_frequency;
   th_ctrl_params ctrl;
   th_cldk_options cldk;
   th_environment env;
 } th_sim_config;
 
+/* Whole-run statistics, gathered at every control cycle (not only the written rows). */
+typedef struct {
+  long cycles;
+  double max_quat_norm_error;   /* | |q| - 1 | over the measured tool, desired and compliant quaternions */
+  long reference_sign_flips;    /* cycles where the compliant frame's quaternion turned by more than 90 deg */
+  double cldk_error_early;      /* max |e| of the CLDK over the second tenth of the run */
+  double cldk_error_late;       /* max |e| of the CLDK over the last tenth of the run */
+  double max_abs_tau_legs, max_abs_tau_wrist;
+  long damped_cycles;           /* cycles where the damped inverse of J_e was used */
+} th_sim_stats;
+
 #define TH_SIM_COLUMNS 48
 /* Name of output column i (0 <= i < TH_SIM_COLUMNS). */
 int th_sim_column_name(int i, const char** name);
-/* Rows of the output for a configuration: floor(duration / dt + 0.5) + 1. */
+/* Rows of the output for a configuration: floor(cycles / output_every) + 1 with
+ * cycles = floor(duration / dt + 0.5). */
 int th_sim_rows(const th_sim_config* cfg, long* rows);
 /* Runs the closed loop: plant (RK4, substeps) -> ideal sensors (q, qdot, h) -> CLDK ->
- * controller -> tau (held over the period). out has rows * TH_SIM_COLUMNS doubles, row-major.
- * On an error at step k, *rows_done = k rows are valid and the status names the cause. */
-int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* rows_done);
+ * controller -> tau (held over the period). out has rows * TH_SIM_COLUMNS doubles, row-major;
+ * stats may be NULL. The output is a log: on an error, *rows_done rows are valid, the stats
+ * cover the cycles done, and the status names the cause. */
+int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* rows_done, th_sim_stats* stats);
 
 #ifdef __cplusplus
 }

@@ -127,6 +127,7 @@ int th_ctrl_step(th_ctrl_state* s, const double x[6], const double xdot[6], cons
   if (!s || !x || !xdot || !h || !d || !tau) return TH_E_NULL;
   if (!th_all_finite(x, 6) || !th_all_finite(xdot, 6) || !th_all_finite(h, 6)) return TH_E_NONFINITE;
   if ((st = check_motion(d)) != TH_OK) return st;
+  if ((st = th_m_check_limits(x)) != TH_OK) return st;
   p = &s->par;
 
   /* Tool pose and velocity of the estimated state, in one fused pass. */

@@ -18,7 +18,10 @@ int th_contact_wrench(const th_environment* env, const double p_e[3], const doub
   for (i = 0; i < env->n_planes; ++i) {
     const th_plane* pl = &env->planes[i];
     double rel[3], n = th_norm3(pl->normal), unit[3], depth, rate, lambda;
-    if (!(n > 0)) return TH_E_PARAM;
+    if (!th_all_finite(pl->point, 3) || !th_all_finite(pl->normal, 3) || !isfinite(pl->stiffness) ||
+        !isfinite(pl->damping))
+      return TH_E_NONFINITE;
+    if (!(n > 0) || pl->stiffness < 0 || pl->damping < 0) return TH_E_PARAM;
     for (k = 0; k < 3; ++k) {
       rel[k] = p_e[k] - pl->point[k];
       unit[k] = pl->normal[k] / n;
@@ -33,6 +36,7 @@ int th_contact_wrench(const th_environment* env, const double p_e[3], const doub
   }
   for (i = 0; i < env->n_disturbances; ++i) {
     const th_disturbance* dist = &env->disturbances[i];
+    if (!th_all_finite(dist->wrench, 6) || isnan(dist->t_start) || isnan(dist->t_end)) return TH_E_NONFINITE;
     if (t >= dist->t_start && t < dist->t_end)
       for (k = 0; k < 6; ++k) out[k] += dist->wrench[k];
   }

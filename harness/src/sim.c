@@ -8,6 +8,8 @@
 #include "th_math.h"
 #include "th_model.h"
 
+#define M_PI_VALUE 3.14159265358979323846
+
 static const char* const column_names[TH_SIM_COLUMNS] = {
     "t",         "px",        "py",    "pz",     "qw",      "qx",      "qy",      "qz",
     "fx",        "fy",        "fz",    "mux",    "muy",     "muz",     "tau1",    "tau2",
@@ -23,12 +25,48 @@ int th_sim_column_name(int i, const char** name) {
   return TH_OK;
 }
 
+static long sim_cycles(const th_sim_config* cfg) { return (long)floor(cfg->duration / cfg->dt + 0.5); }
+
 int th_sim_rows(const th_sim_config* cfg, long* rows) {
   if (!cfg || !rows) return TH_E_NULL;
   if (!isfinite(cfg->duration) || !isfinite(cfg->dt)) return TH_E_NONFINITE;
   if (!(cfg->dt > 0) || !(cfg->duration >= cfg->dt) || cfg->duration / cfg->dt > 1e9) return TH_E_PARAM;
-  *rows = (long)floor(cfg->duration / cfg->dt + 0.5) + 1;
+  if (cfg->output_every < 1) return TH_E_PARAM;
+  *rows = sim_cycles(cfg) / cfg->output_every + 1;
   return TH_OK;
+}
+
+/* The optional periodic motion, composed onto the path's desired motion d. */
+static void add_oscillation(const th_sim_config* cfg, double t, th_frame_motion* d) {
+  const double w = 2 * M_PI_VALUE * cfg->osc_frequency, c = cos(w * t), s = sin(w * t);
+  const double amp = th_norm3(cfg->osc_rotation);
+  double axis[3], q_osc[4], r_osc[9], rw[3], rwd[3], cr[3], qd[4];
+  int i;
+  for (i = 0; i < 3; ++i) {
+    d->p[i] += cfg->osc_position[i] * 0.5 * (1 - c);
+    d->v[i] += cfg->osc_position[i] * 0.5 * w * s;
+    d->a[i] += cfg->osc_position[i] * 0.5 * w * w * c;
+  }
+  if (!(amp > 0)) return;
+  for (i = 0; i < 3; ++i) axis[i] = cfg->osc_rotation[i] / amp;
+  {
+    const double theta = amp * 0.5 * (1 - c), theta_d = amp * 0.5 * w * s, theta_dd = amp * 0.5 * w * w * c;
+    q_osc[0] = cos(0.5 * theta);
+    for (i = 0; i < 3; ++i) q_osc[1 + i] = sin(0.5 * theta) * axis[i];
+    th_quat_to_rot(q_osc, r_osc);
+    /* R_d = R_osc R_path: w = w_osc + R_osc w_path, wdot = wdot_osc + R_osc wdot_path + w_osc x (R_osc w_path). */
+    th_mat3_mul_vec(r_osc, d->w, rw);
+    th_mat3_mul_vec(r_osc, d->wdot, rwd);
+    for (i = 0; i < 3; ++i) cr[i] = theta_d * axis[i];
+    th_cross3(cr, rw, cr);
+    for (i = 0; i < 3; ++i) {
+      d->w[i] = theta_d * axis[i] + rw[i];
+      d->wdot[i] = theta_dd * axis[i] + rwd[i] + cr[i];
+    }
+    th_quat_mul(q_osc, d->quat, qd);
+    th_quat_normalize(qd);
+    memcpy(d->quat, qd, sizeof qd);
+  }
 }
 
 typedef struct {
@@ -93,8 +131,22 @@ static int measure(const plant_state* s, const th_environment* env, double t, do
   return th_contact_wrench(env, p_e, pdot, t, h);
 }
 
-int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* rows_done) {
-  long rows, k;
+static double worst_norm_error(double worst, const double q[4]) {
+  const double e = fabs(th_quat_norm(q) - 1);
+  return e > worst ? e : worst;
+}
+
+static double max_abs(double worst, const double* v, int n) {
+  int i;
+  for (i = 0; i < n; ++i)
+    if (fabs(v[i]) > worst) worst = fabs(v[i]);
+  return worst;
+}
+
+int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* rows_done, th_sim_stats* stats) {
+  long rows, k, cycles;
+  th_sim_stats st_acc;
+  double prev_qc[4];
   plant_state plant;
   th_cldk_state cldk;
   th_ctrl_state ctrl;
@@ -104,11 +156,17 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
 
   if (!cfg || !out || !rows_done) return TH_E_NULL;
   *rows_done = 0;
+  memset(&st_acc, 0, sizeof st_acc);
+  if (stats) *stats = st_acc;
   if ((st = th_sim_rows(cfg, &rows)) != TH_OK) return st;
   if (capacity_rows < rows) return TH_E_CAPACITY;
   if (cfg->substeps < 1 || cfg->substeps > 1000) return TH_E_PARAM;
-  if (!th_all_finite(cfg->x0, 6) || !th_all_finite(cfg->target_p, 3) || !th_all_finite(cfg->target_quat, 4))
+  if (!th_all_finite(cfg->x0, 6) || !th_all_finite(cfg->target_p, 3) || !th_all_finite(cfg->target_quat, 4) ||
+      !th_all_finite(cfg->osc_position, 3) || !th_all_finite(cfg->osc_rotation, 3) || !isfinite(cfg->osc_frequency))
     return TH_E_NONFINITE;
+  if (cfg->osc_frequency < 0) return TH_E_PARAM;
+  cycles = sim_cycles(cfg);
+  if ((st = th_m_check_limits(cfg->x0)) != TH_OK) return st;
 
   memcpy(plant.x, cfg->x0, sizeof plant.x);
   memset(plant.xdot, 0, sizeof plant.xdot);
@@ -117,13 +175,15 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
   if ((st = th_cldk_init(&cldk, &cfg->cldk, cfg->x0)) != TH_OK) return st;
   if ((st = th_path_eval(p0, quat0, cfg->target_p, cfg->target_quat, cfg->move_time, 0, &desired)) != TH_OK)
     return st;
+  add_oscillation(cfg, 0, &desired);
   if ((st = th_ctrl_init(&ctrl, &cfg->ctrl, &desired)) != TH_OK) return st;
+  memcpy(prev_qc, desired.quat, sizeof prev_qc);
 
-  for (k = 0; k < rows; ++k) {
+  for (k = 0; k <= cycles; ++k) {
     const double t = (double)k * cfg->dt;
-    double q_p[3], qdot_p[3], h[6], p_e[3], quat_e[4], x_hat[6], xdot_hat[6], tau[6];
+    double q_p[3], qdot_p[3], h[6], p_e[3], quat_e[4], x_hat[6], xdot_hat[6], tau[6], e_max;
     th_ctrl_diag diag;
-    double* row = out + k * TH_SIM_COLUMNS;
+    double* row = out + (k / cfg->output_every) * TH_SIM_COLUMNS;
 
     if ((st = measure(&plant, &cfg->env, t, q_p, qdot_p, h, p_e, quat_e)) != TH_OK) return st;
     if ((st = th_cldk_step(&cldk, q_p, qdot_p, x_hat, xdot_hat)) != TH_OK) return st;
@@ -133,25 +193,43 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
     }
     if ((st = th_path_eval(p0, quat0, cfg->target_p, cfg->target_quat, cfg->move_time, t, &desired)) != TH_OK)
       return st;
+    add_oscillation(cfg, t, &desired);
     if ((st = th_ctrl_step(&ctrl, x_hat, xdot_hat, h, &desired, tau, &diag)) != TH_OK) return st;
 
-    row[0] = t;
-    memcpy(row + 1, p_e, 3 * sizeof *row);
-    memcpy(row + 4, quat_e, 4 * sizeof *row);
-    memcpy(row + 8, h, 6 * sizeof *row);
-    memcpy(row + 14, tau, 6 * sizeof *row);
-    memcpy(row + 20, desired.p, 3 * sizeof *row);
-    memcpy(row + 23, desired.quat, 4 * sizeof *row);
-    memcpy(row + 27, ctrl.c.p, 3 * sizeof *row);
-    memcpy(row + 30, ctrl.c.quat, 4 * sizeof *row);
-    memcpy(row + 34, plant.x, 6 * sizeof *row);
-    memcpy(row + 40, x_hat, 3 * sizeof *row);
-    memcpy(row + 43, cldk.error, 3 * sizeof *row);
-    row[46] = diag.rcond_je;
-    row[47] = diag.damped;
-    *rows_done = k + 1;
+    st_acc.cycles = k + 1;
+    st_acc.max_quat_norm_error = worst_norm_error(st_acc.max_quat_norm_error, quat_e);
+    st_acc.max_quat_norm_error = worst_norm_error(st_acc.max_quat_norm_error, desired.quat);
+    st_acc.max_quat_norm_error = worst_norm_error(st_acc.max_quat_norm_error, ctrl.c.quat);
+    if (prev_qc[0] * ctrl.c.quat[0] + prev_qc[1] * ctrl.c.quat[1] + prev_qc[2] * ctrl.c.quat[2] +
+            prev_qc[3] * ctrl.c.quat[3] < 0)
+      st_acc.reference_sign_flips++;
+    memcpy(prev_qc, ctrl.c.quat, sizeof prev_qc);
+    e_max = max_abs(0, cldk.error, 3);
+    if (k >= cycles / 10 && k < cycles / 5 && e_max > st_acc.cldk_error_early) st_acc.cldk_error_early = e_max;
+    if (k >= cycles - cycles / 10 && e_max > st_acc.cldk_error_late) st_acc.cldk_error_late = e_max;
+    st_acc.max_abs_tau_legs = max_abs(st_acc.max_abs_tau_legs, tau, 3);
+    st_acc.max_abs_tau_wrist = max_abs(st_acc.max_abs_tau_wrist, tau + 3, 3);
+    st_acc.damped_cycles += diag.damped != 0;
+    if (stats) *stats = st_acc;
+    if (k % cfg->output_every == 0) {
+      row[0] = t;
+      memcpy(row + 1, p_e, 3 * sizeof *row);
+      memcpy(row + 4, quat_e, 4 * sizeof *row);
+      memcpy(row + 8, h, 6 * sizeof *row);
+      memcpy(row + 14, tau, 6 * sizeof *row);
+      memcpy(row + 20, desired.p, 3 * sizeof *row);
+      memcpy(row + 23, desired.quat, 4 * sizeof *row);
+      memcpy(row + 27, ctrl.c.p, 3 * sizeof *row);
+      memcpy(row + 30, ctrl.c.quat, 4 * sizeof *row);
+      memcpy(row + 34, plant.x, 6 * sizeof *row);
+      memcpy(row + 40, x_hat, 3 * sizeof *row);
+      memcpy(row + 43, cldk.error, 3 * sizeof *row);
+      row[46] = diag.rcond_je;
+      row[47] = diag.damped;
+      *rows_done = k / cfg->output_every + 1;
+    }
 
-    if (k + 1 < rows) {
+    if (k < cycles) {
       const double hstep = cfg->dt / cfg->substeps;
       int sub;
       for (sub = 0; sub < cfg->substeps; ++sub)

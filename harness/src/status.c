@@ -32,5 +32,6 @@ int th_abi_sizes(long sizes[TH_ABI_STRUCTS]) {
   sizes[5] = (long)sizeof(th_environment);
   sizes[6] = (long)sizeof(th_sim_config);
   sizes[7] = (long)sizeof(th_ctrl_diag);
+  sizes[8] = (long)sizeof(th_sim_stats);
   return TH_OK;
 }

@@ -83,3 +83,16 @@ int th_m_wrist_limits(double lo[3], double hi[3]) {
   hi[2] = TM_MACRO(Q6_MAX);
   return TH_OK;
 }
+
+int th_m_check_limits(const double x[6]) {
+  double q[3], lo[3], hi[3];
+  int i, st;
+  if (x[2] < TH_RADIAL_MIN || x[2] > TH_RADIAL_MAX) return TH_E_RANGE;
+  th_m_wrist_limits(lo, hi);
+  for (i = 0; i < 3; ++i)
+    if (x[3 + i] < lo[i] || x[3 + i] > hi[i]) return TH_E_RANGE;
+  if ((st = th_m_ik(x, q)) != TH_OK) return st;
+  for (i = 0; i < 3; ++i)
+    if (!(q[i] >= TH_LEG_MIN && q[i] <= TH_LEG_MAX)) return TH_E_RANGE;
+  return TH_OK;
+}

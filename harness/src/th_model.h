@@ -33,4 +33,7 @@ int th_m_inverse_dynamics_tau(const double x[6], const double xdot[6], const dou
 /* Wrist limits of the model: lo[i], hi[i] for q4, q5, q6. */
 int th_m_wrist_limits(double lo[3], double hi[3]);
 
+/* TH_OK if x is inside every limit of the model (legs from k(x_p), r, wrist), else TH_E_RANGE. */
+int th_m_check_limits(const double x[6]);
+
 #endif

@@ -30,6 +30,8 @@ static double run_constant(int variant, const double x_true[3], const double x0[
   double q[3], qd[3] = {0, 0, 0}, xp[3], xdp[3], err = 0;
   long k;
   int i;
+  memset(&opt, 0, sizeof opt);
+  memset(&s, 0, sizeof s);
   th_m_ik(x_true, q);
   CHECK(th_cldk_default_options(variant, 1e-3, &opt) == TH_OK, "options");
   if (variant == TH_CLDK_TRANSPOSE) CHECK(th_cldk_transpose_gain(x_true, 1e-3, &opt.gain) == TH_OK, "gain");
@@ -51,6 +53,11 @@ int main(void) {
   th_cldk_state s, before;
   double q[3], qd[3] = {0, 0, 0}, xp[3] = {7, 7, 7}, xdp[3] = {7, 7, 7};
   int i, st;
+
+  /* Zeroed so that their padding is defined for the byte comparisons below. */
+  memset(&opt, 0, sizeof opt);
+  memset(&s, 0, sizeof s);
+  memset(&before, 0, sizeof before);
 
   err = run_constant(TH_CLDK_INVERSE, x_true, x0, 200, fx);
   CHECK(err < 1e-10, "inverse variant error %g", err);

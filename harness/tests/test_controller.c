@@ -41,6 +41,7 @@ int main(void) {
   int i, st;
 
   memset(&d, 0, sizeof d);
+  memset(&s, 0, sizeof s);
   th_m_fk(x, p_e, r_e);
   memcpy(d.p, p_e, sizeof p_e);
   th_rot_to_quat(r_e, d.quat);
