@@ -124,7 +124,7 @@ CASES = [
                                                                   "inertia = [0.01, 0.01, 0.04,", 1), [],
      "bodies.wrist1.inertia: violates the triangle inequality"),
     ("model_binary", "model", b"\x89PNG\r\n\x1a\n", [], "not a UTF-8 text file"),
-    ("model_empty", "model", "", [], "missing required key"),
+    ("model_empty", "model", "", [], "empty file"),
 ]
 
 

@@ -90,7 +90,7 @@ BAD_MODELS = [
     ("home_legs", _edit(r"^home = .*$", "home = [1.2, 0.0, 0.85, 0.0, 0.5, 0.0]"), "home", "leg"),
     # not a model file at all
     ("toml_syntax", SHIPPED_TEXT + "\n[geometry\n", "", "invalid TOML"),
-    ("empty_file", "", "bodies", "missing"),
+    ("empty_file", "", "", "empty file"),
 ]
 
 

@@ -1,6 +1,7 @@
 """``tricept demo``: the main job end to end on a model (shipped by default).
 
-Derive and generate the C, build the harness against it and run its C tests, run the CLDK
+Derive and generate the C (written to ``out/generated_c``), build the harness against the
+model's generated code (cached, see tricept.harness_lib) and run its C tests, run the CLDK
 (both variants) along a demo trajectory from an offset initial estimate, run the shipped
 interaction task, plot everything, and print a summary. Everything lands in ``out/``.
 """
@@ -15,10 +16,10 @@ import numpy as np
 from codegen.emit import render
 from codegen.tree import write_tree
 from derive.functions import build_function, function_specs
-from tricept.build import build_harness, run_ctest
+from tricept.build import run_ctest
 from tricept.cldk_run import OUTPUT_HEADER, run_cldk
 from tricept.csvio import write_csv
-from tricept.harness_lib import load_harness
+from tricept.harness_lib import ensure_built, load_harness
 from tricept.model import load_model
 from tricept.plot import plot_result
 from tricept.scenario import load_scenario
@@ -46,9 +47,10 @@ def run_demo(model_path: str | None, out: Path, scenario: str = "push") -> int:
     generated = out / "generated_c"
     write_tree(render(model, built), generated)
     clock.step(f"derived {len(built)} functions and wrote {generated}")
-    run_ctest(build_harness(model, generated, out / "build"))
+    progress = lambda m: print(f"[demo] {m}", flush=True)  # noqa: E731
+    run_ctest(ensure_built(model, progress))
     clock.step("built the harness with CMake and passed its C unit tests")
-    harness = load_harness(model, lambda m: print(f"[demo] {m}", flush=True))
+    harness = load_harness(model, progress)
 
     t, x, xdot = demo_motion(model, duration=6.0, dt=1e-3)
     traj = joint_trajectory(model, t, x, xdot)

@@ -156,17 +156,23 @@ def cache_root() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "tricept"
 
 
-def load_harness(model: Model, progress=lambda message: None) -> Harness:
-    """The harness library built against ``model``'s generated code, built on first use and
-    cached by the model's hash, the toolchain version and the harness sources."""
+def ensure_built(model: Model, progress=lambda message: None) -> Path:
+    """The CMake build folder of the harness for ``model``, built on first use and cached by the
+    model's hash, the toolchain version and the harness sources."""
     key = f"{model.name}-{model.sha256[:12]}-{__version__}-{_harness_sources_hash()}"
     root = cache_root() / key
-    lib_path = root / "build" / f"{model.name}-{model.sha256[:12]}-release" / "libtricept_harness.so"
-    if not lib_path.exists():
+    build = root / "build" / f"{model.name}-{model.sha256[:12]}-release"
+    if not (build / "libtricept_harness.so").exists():
         progress(f"building the harness for model '{model.name}' (cached in {root})")
         generated = root / "generated_c"
         write_tree(render_model(model), generated)
         build_harness(model, generated, root / "build")
+    return build
+
+
+def load_harness(model: Model, progress=lambda message: None) -> Harness:
+    """The harness library built against ``model``'s generated code (see ensure_built)."""
+    lib_path = ensure_built(model, progress) / "libtricept_harness.so"
     lib = C.CDLL(str(lib_path))
     _declare(lib)
     sizes = (C.c_long * len(_MIRRORS))()

@@ -15,7 +15,6 @@ from __future__ import annotations
 import hashlib
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from tricept.errors import InputError
-from tricept.validate import ValidationError
+from tricept.validate import ValidationError, read_toml
 from tricept.validate import fail as _fail
 from tricept.validate import interval as _interval
 from tricept.validate import number as _number
@@ -240,16 +239,7 @@ def load_model(path: str | Path | None = None) -> Model:
     Raises :class:`ModelError` with a one-line message naming the file and the key.
     """
     path = Path(path) if path is not None else SHIPPED_MODEL
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ModelError(f"{path}: cannot read model file: {exc.strerror or exc}") from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ModelError(f"{path}: not a UTF-8 text file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"{path}: invalid TOML: {exc}") from None
+    raw, data = read_toml(path, "model file", ModelError)
     try:
         return parse_model(data, hashlib.sha256(raw).hexdigest())
     except (ModelError, ValidationError) as exc:

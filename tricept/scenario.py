@@ -13,7 +13,6 @@ Beyond the spec's minimum keys, a scenario may set (defaults in brackets):
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,7 +21,8 @@ import numpy as np
 from derive.functions import build_function, function_specs
 from tricept.errors import InputError
 from tricept.model import Model, check_within_limits as _within_limits
-from tricept.validate import (ValidationError, choice, fail, number, positive, positive_vector, table, vector)
+from tricept.validate import (ValidationError, choice, fail, number, positive, positive_vector, read_toml, table,
+                              vector)
 
 SHIPPED_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
 UNIT_QUAT_TOL = 1e-6
@@ -225,18 +225,7 @@ def resolve_scenario_path(name: str) -> Path:
 
 def load_scenario(path: str | Path, model: Model) -> Scenario:
     path = resolve_scenario_path(str(path))
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read scenario: {exc.strerror or exc}") from None
-    if not raw.strip():
-        raise InputError(f"{path}: empty file")
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: invalid TOML: {exc}") from None
+    _, data = read_toml(path, "scenario")
     try:
         return parse_scenario(data, model)
     except ValidationError as exc:

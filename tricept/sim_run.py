@@ -9,7 +9,7 @@ import numpy as np
 from tricept.cldk_run import cldk_options
 from tricept.harness_lib import (TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness, HarnessError, SimConfig,
                                  SimStats, as_ptr)
-from tricept.scenario import IMPEDANCE_KEYS, Scenario
+from tricept.scenario import Scenario
 
 _POLICY = {"damped": TH_SINGULAR_DAMPED, "refuse": TH_SINGULAR_REFUSE}
 
@@ -26,7 +26,6 @@ def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     cfg.target_quat[:] = sc.target_orientation
     for key, value in {**sc.gains, **sc.impedance}.items():
         getattr(cfg.ctrl, key)[:] = value
-    assert set(IMPEDANCE_KEYS) <= set(sc.impedance)
     cfg.ctrl.dt = sc.dt
     cfg.ctrl.min_rcond = sc.min_rcond
     cfg.ctrl.singular_policy = _POLICY[sc.singular_policy]

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import math
+import tomllib
+from pathlib import Path
 from typing import Any
+
+from tricept.errors import InputError
 
 
 class ValidationError(ValueError):
@@ -70,3 +74,19 @@ def choice(value: Any, key: str, options: tuple[str, ...]) -> str:
     if not isinstance(value, str) or value not in options:
         raise fail(key, f"must be one of {', '.join(repr(o) for o in options)}, got {value!r}"[:200])
     return value
+
+
+def read_toml(path: Path, what: str, error: type[InputError] = InputError) -> tuple[bytes, dict]:
+    """(raw bytes, parsed document) of a TOML file; ``error`` names the file and what is wrong."""
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise error(f"{path}: cannot read {what}: {exc.strerror or exc}") from None
+    if not raw.strip():
+        raise error(f"{path}: empty file")
+    try:
+        return raw, tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise error(f"{path}: not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: invalid TOML: {exc}") from None

@@ -12,7 +12,6 @@
 static double out[ROWS * TH_SIM_COLUMNS];
 
 static void defaults(th_sim_config* cfg, const double x0[6]) {
-  int k;
   memset(cfg, 0, sizeof *cfg);
   cfg->duration = 2.0;
   cfg->dt = 1e-3;
@@ -20,20 +19,7 @@ static void defaults(th_sim_config* cfg, const double x0[6]) {
   cfg->output_every = 1;
   memcpy(cfg->x0, x0, 6 * sizeof *x0);
   cfg->move_time = 1.0;
-  for (k = 0; k < 3; ++k) {
-    cfg->ctrl.kp_position[k] = cfg->ctrl.kp_orientation[k] = 2500;
-    cfg->ctrl.kd_position[k] = cfg->ctrl.kd_orientation[k] = 100;
-    cfg->ctrl.mass[k] = 5;
-    cfg->ctrl.damping[k] = 300;
-    cfg->ctrl.stiffness[k] = 1000;
-    cfg->ctrl.rot_mass[k] = 0.5;
-    cfg->ctrl.rot_damping[k] = 20;
-    cfg->ctrl.rot_stiffness[k] = 50;
-  }
-  cfg->ctrl.dt = cfg->dt;
-  cfg->ctrl.min_rcond = 1e-4;
-  cfg->ctrl.singular_policy = TH_SINGULAR_DAMPED;
-  cfg->ctrl.damping_factor = 0.05;
+  th_ctrl_default_params(cfg->dt, &cfg->ctrl);
   th_cldk_default_options(TH_CLDK_INVERSE, cfg->dt, &cfg->cldk);
 }
 

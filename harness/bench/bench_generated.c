@@ -39,21 +39,7 @@ static int prepare_harness(void) {
   th_cldk_options oi, ot;
   th_ctrl_params par;
   int i, k;
-  memset(&par, 0, sizeof par);
-  for (k = 0; k < 3; ++k) {
-    par.kp_position[k] = par.kp_orientation[k] = 2500;
-    par.kd_position[k] = par.kd_orientation[k] = 100;
-    par.mass[k] = 5;
-    par.damping[k] = 300;
-    par.stiffness[k] = 1000;
-    par.rot_mass[k] = 0.5;
-    par.rot_damping[k] = 20;
-    par.rot_stiffness[k] = 50;
-  }
-  par.dt = 1e-3;
-  par.min_rcond = 1e-4;
-  par.singular_policy = TH_SINGULAR_DAMPED;
-  par.damping_factor = 0.05;
+  if (th_ctrl_default_params(1e-3, &par) != TH_OK) return 1;
   if (th_cldk_default_options(TH_CLDK_INVERSE, 1e-3, &oi) || th_cldk_default_options(TH_CLDK_TRANSPOSE, 1e-3, &ot))
     return 1;
   for (i = 0; i < POOL; ++i) {
@@ -151,20 +137,20 @@ int main(int argc, char** argv) {
     th_cldk_state cs;
     th_ctrl_state ct;
     double xp[3], xdp[3], x[6], xd[6], tau[6];
-    BENCH_MEASURE(ns, {
-      const long s = it & (POOL - 1);
-      cs = cldk_inv[s];
-      failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], xp, xdp) != TH_OK;
-      sink += xp[0];
-    });
-    printf("cldk_step_inverse %.3f\n", ns);
-    BENCH_MEASURE(ns, {
-      const long s = it & (POOL - 1);
-      cs = cldk_tr[s];
-      failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], xp, xdp) != TH_OK;
-      sink += xp[0];
-    });
-    printf("cldk_step_transpose %.3f\n", ns);
+    {
+      static const char* const names[2] = {"cldk_step_inverse", "cldk_step_transpose"};
+      const th_cldk_state* prepared[2] = {cldk_inv, cldk_tr};
+      int v;
+      for (v = 0; v < 2; ++v) {
+        BENCH_MEASURE(ns, {
+          const long s = it & (POOL - 1);
+          cs = prepared[v][s];
+          failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], xp, xdp) != TH_OK;
+          sink += xp[0];
+        });
+        printf("%s %.3f\n", names[v], ns);
+      }
+    }
     /* The full cycle: measured q, qdot and h in, tau out. */
     BENCH_MEASURE(ns, {
       const long s = it & (POOL - 1);

@@ -115,6 +115,10 @@ typedef struct {
   int damped;           /* nonzero if the damped inverse was used */
 } th_ctrl_diag;
 
+/* The spec's example gains (docs/spec.md section 7): inner loop kp 2500, kd 100; impedance
+ * mass 5, damping 300, stiffness 1000, rot_mass 0.5, rot_damping 20, rot_stiffness 50; damped
+ * inverse below rcond 1e-4 with lambda 0.05; control period dt. */
+int th_ctrl_default_params(double dt, th_ctrl_params* par);
 int th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_motion* desired);
 /* One control cycle on the estimated state (x, xdot) and measured wrench h, tracking desired:
  * writes the actuator forces tau (and diag, if not NULL), then advances the compliant frame. */

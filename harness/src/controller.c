@@ -52,6 +52,31 @@ static int check_motion(const th_frame_motion* m) {
   return TH_OK;
 }
 
+int th_ctrl_default_params(double dt, th_ctrl_params* par) {
+  th_ctrl_params p;
+  int i;
+  if (!par) return TH_E_NULL;
+  if (!isfinite(dt)) return TH_E_NONFINITE;
+  if (!(dt > 0)) return TH_E_PARAM;
+  memset(&p, 0, sizeof p);
+  for (i = 0; i < 3; ++i) {
+    p.kp_position[i] = p.kp_orientation[i] = 2500;
+    p.kd_position[i] = p.kd_orientation[i] = 100;
+    p.mass[i] = 5;
+    p.damping[i] = 300;
+    p.stiffness[i] = 1000;
+    p.rot_mass[i] = 0.5;
+    p.rot_damping[i] = 20;
+    p.rot_stiffness[i] = 50;
+  }
+  p.dt = dt;
+  p.min_rcond = 1e-4;
+  p.singular_policy = TH_SINGULAR_DAMPED;
+  p.damping_factor = 0.05;
+  *par = p;
+  return TH_OK;
+}
+
 int th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_motion* desired) {
   int st;
   if (!s || !par || !desired) return TH_E_NULL;

@@ -21,27 +21,6 @@ static int untouched(const double* v, int n) {
   return 1;
 }
 
-static th_ctrl_params params(void) {
-  th_ctrl_params p;
-  int i;
-  memset(&p, 0, sizeof p);
-  for (i = 0; i < 3; ++i) {
-    p.kp_position[i] = p.kp_orientation[i] = 2500;
-    p.kd_position[i] = p.kd_orientation[i] = 100;
-    p.mass[i] = 5;
-    p.damping[i] = 300;
-    p.stiffness[i] = 1000;
-    p.rot_mass[i] = 0.5;
-    p.rot_damping[i] = 20;
-    p.rot_stiffness[i] = 50;
-  }
-  p.dt = 1e-3;
-  p.min_rcond = 1e-4;
-  p.singular_policy = TH_SINGULAR_DAMPED;
-  p.damping_factor = 0.05;
-  return p;
-}
-
 int main(void) {
   const double home[6] = TM_MACRO(HOME_INIT);
   const double zero6[6] = {0, 0, 0, 0, 0, 0};
@@ -49,12 +28,13 @@ int main(void) {
   th_cldk_options opt;
   th_cldk_state cs, cs_before;
   th_ctrl_state ct, ct_before;
-  th_ctrl_params par = params();
+  th_ctrl_params par;
   th_frame_motion d, m;
   th_environment env;
   double p_e[3], r_e[9];
   int i, k;
 
+  th_ctrl_default_params(1e-3, &par);
   /* Zeroed so that their padding is defined for the byte comparisons below. */
   memset(&opt, 0, sizeof opt);
   memset(&cs, 0, sizeof cs);
@@ -136,6 +116,15 @@ int main(void) {
   }
 
   /* --- controller */
+  {
+    th_ctrl_params sentinel_p;
+    memset(&sentinel_p, 0x5a, sizeof sentinel_p);
+    memcpy(&ct_before, &sentinel_p, sizeof sentinel_p); /* reused as scratch */
+    CHECK(th_ctrl_default_params(NAN, &sentinel_p) == TH_E_NONFINITE, "NaN dt defaults");
+    CHECK(th_ctrl_default_params(0, &sentinel_p) == TH_E_PARAM, "zero dt defaults");
+    CHECK(memcmp(&sentinel_p, &ct_before, sizeof sentinel_p) == 0, "defaults written on error");
+    CHECK(th_ctrl_default_params(1e-3, 0) == TH_E_NULL, "NULL defaults");
+  }
   CHECK(th_ctrl_init(&ct, &par, &d) == TH_OK, "ctrl init");
   {
     th_ctrl_params bad = par;

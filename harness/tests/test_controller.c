@@ -7,39 +7,17 @@
 #include "th_math.h"
 #include "th_model.h"
 
-static th_ctrl_params default_params(void) {
-  th_ctrl_params p;
-  int i;
-  memset(&p, 0, sizeof p);
-  for (i = 0; i < 3; ++i) {
-    p.kp_position[i] = 2500;
-    p.kd_position[i] = 100;
-    p.kp_orientation[i] = 2500;
-    p.kd_orientation[i] = 100;
-    p.mass[i] = 5;
-    p.damping[i] = 300;
-    p.stiffness[i] = 1000;
-    p.rot_mass[i] = 0.5;
-    p.rot_damping[i] = 20;
-    p.rot_stiffness[i] = 50;
-  }
-  p.dt = 1e-3;
-  p.min_rcond = 1e-4;
-  p.singular_policy = TH_SINGULAR_DAMPED;
-  p.damping_factor = 0.05;
-  return p;
-}
-
 int main(void) {
   const double x[6] = TM_MACRO(HOME_INIT);
   const double zero6[6] = {0, 0, 0, 0, 0, 0};
   double p_e[3], r_e[9], g[6], tau[6], tau_g[6], jinv[9];
   th_frame_motion d;
-  th_ctrl_params par = default_params();
+  th_ctrl_params par;
   th_ctrl_state s, before;
   th_ctrl_diag diag;
   int i, st;
 
+  th_ctrl_default_params(1e-3, &par);
   memset(&d, 0, sizeof d);
   memset(&s, 0, sizeof s);
   th_m_fk(x, p_e, r_e);
@@ -80,7 +58,7 @@ int main(void) {
   }
   par.kp_position[1] = 0;
   CHECK(th_ctrl_init(&s, &par, &d) == TH_E_PARAM, "zero gain accepted");
-  par = default_params();
+  th_ctrl_default_params(1e-3, &par);
   par.singular_policy = 7;
   CHECK(th_ctrl_init(&s, &par, &d) == TH_E_PARAM, "unknown policy accepted");
   CHECK_DONE("test_controller");
