@@ -162,15 +162,8 @@ def actuator_forces(model: Model, x: SX, gamma: SX) -> SX:
 
     Virtual work fixes the mapping: with ``xdot = J qdot``, ``tau . qdot = gamma . xdot`` for all
     qdot gives ``tau = J^T gamma``. ``tau_p`` solves ``(J_p^{-1})^T tau_p = gamma_p`` in closed
-    form (Cramer's rule on the 3x3 ``J_p^{-1}``), so ``J_p`` is never formed. (The spec writes
+    form, ``tau_p = adj(J_p^{-1})^T gamma_p / det``, so ``J_p`` is never formed. (The spec writes
     ``(J_p^{-1})^T gamma_p``; that fails the power balance, see docs/conventions.md.)
     """
-    a_t = kin.jac_p_inv(model, x[:3]).T
-    g_p = gamma[:3]
-    det = ca.dot(a_t[:, 0], ca.cross(a_t[:, 1], a_t[:, 2]))
-    tau_p = ca.vertcat(
-        ca.dot(g_p, ca.cross(a_t[:, 1], a_t[:, 2])),
-        ca.dot(a_t[:, 0], ca.cross(g_p, a_t[:, 2])),
-        ca.dot(a_t[:, 0], ca.cross(a_t[:, 1], g_p)),
-    ) / det
-    return ca.vertcat(tau_p, gamma[3:])
+    adj, det = kin.adjugate_3x3(kin.jac_p_inv(model, x[:3]))
+    return ca.vertcat(ca.mtimes(adj.T, gamma[:3]) / det, gamma[3:])

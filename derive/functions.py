@@ -182,5 +182,10 @@ def build_function(model: Model, spec: FunctionSpec) -> ca.Function:
     )
 
 
-def build_functions(model: Model) -> list[ca.Function]:
-    return [build_function(model, s) for s in function_specs()]
+def build_named(model: Model, *suffixes: str) -> dict[str, ca.Function]:
+    """``{suffix: Function}`` for the named functions (all of them if none is named)."""
+    specs = {s.suffix: s for s in function_specs()}
+    unknown = [n for n in suffixes if n not in specs]
+    if unknown:
+        raise KeyError(f"no generated function '{unknown[0]}'")
+    return {n: build_function(model, specs[n]) for n in (suffixes or specs)}

@@ -28,8 +28,7 @@ def cldk_inverse_rate(model: Model, x_p: SX, q_pd: SX, qdot_pd: SX, gain: SX) ->
     """
     e = q_pd - kin.leg_lengths(model, x_p)
     a = kin.jac_p_inv(model, x_p)
-    adj = ca.horzcat(ca.cross(a[:, 1], a[:, 2]), ca.cross(a[:, 2], a[:, 0]), ca.cross(a[:, 0], a[:, 1])).T
-    det = ca.dot(a[:, 0], ca.cross(a[:, 1], a[:, 2]))
+    adj, det = kin.adjugate_3x3(a)
     denom = _norm1(a) * _norm1(adj)
     rcond = ca.if_else(denom > 0, ca.fabs(det) / denom, 0)
     xdot_p = ca.mtimes(adj, qdot_pd + gain * e) / det

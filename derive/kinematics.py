@@ -63,12 +63,18 @@ def jac_p_inv(model: Model, x_p: SX) -> SX:
     return ca.jacobian(leg_lengths(model, x_p), x_p)
 
 
-def inverse_3x3(m: SX) -> SX:
-    """Closed-form inverse by the adjugate: short straight-line code, no pivoting branches."""
+def adjugate_3x3(m: SX) -> tuple[SX, SX]:
+    """``(adj m, det m)`` in closed form: ``m^{-1} = adj m / det m``, short straight-line code
+    with no pivoting branches."""
     adj = ca.horzcat(
         ca.cross(m[:, 1], m[:, 2]), ca.cross(m[:, 2], m[:, 0]), ca.cross(m[:, 0], m[:, 1])
     ).T
-    det = ca.dot(m[:, 0], ca.cross(m[:, 1], m[:, 2]))
+    return adj, ca.dot(m[:, 0], ca.cross(m[:, 1], m[:, 2]))
+
+
+def inverse_3x3(m: SX) -> SX:
+    """Closed-form inverse by the adjugate."""
+    adj, det = adjugate_3x3(m)
     return adj / det
 
 

@@ -67,6 +67,13 @@ def _unit(axis: int) -> ca.DM:
     return e
 
 
+def _link_frame(link: ChainLink, q: SX) -> tuple[SX, SX]:
+    """(E, p): rotation parent->child and child origin in the parent frame at coordinate q."""
+    if link.kind == "R":
+        return _ROT[link.axis](q), ca.DM(link.offset)
+    return ca.DM.eye(3), ca.DM(link.offset) + _unit(link.axis) * q
+
+
 def inverse_dynamics_rnea(model: Model, x: SX, xdot: SX, y: SX, assumptions: LegAssumptions = APPROXIMATE,
                           gravity: bool = True) -> SX:
     """``gamma = B(x) y + C(x, xdot) xdot + g(x)`` by one forward and one backward pass."""
@@ -77,12 +84,7 @@ def inverse_dynamics_rnea(model: Model, x: SX, xdot: SX, y: SX, assumptions: Leg
     wrenches = []
     for i, link in enumerate(links):
         e = _unit(link.axis)
-        if link.kind == "R":
-            rot = _ROT[link.axis](x[i])
-            p = ca.DM(link.offset)
-        else:
-            rot = ca.DM.eye(3)
-            p = ca.DM(link.offset) + e * x[i]
+        rot, p = _link_frame(link, x[i])
         # Origin acceleration from the parent's motion, then into this frame.
         acc = ca.mtimes(rot.T, acc + ca.cross(omega_dot, p) + ca.cross(omega, ca.cross(omega, p)))
         omega_parent = ca.mtimes(rot.T, omega)
@@ -121,13 +123,6 @@ def mass_matrix_rnea(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
     """
     y = SX.sym("y", 6)
     return ca.jacobian(inverse_dynamics_rnea(model, x, SX.zeros(6, 1), y, assumptions, gravity=False), y)
-
-
-def _link_frame(link: ChainLink, q: SX) -> tuple[SX, SX]:
-    """(E, p): rotation parent->child and child origin in the parent frame at coordinate q."""
-    if link.kind == "R":
-        return _ROT[link.axis](q), ca.DM(link.offset)
-    return ca.DM.eye(3), ca.DM(link.offset) + _unit(link.axis) * q
 
 
 def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:

@@ -10,7 +10,7 @@ from pathlib import Path
 import casadi as ca
 import pytest
 
-from derive.functions import build_function, function_specs
+from derive.functions import build_named
 from codegen.tree import write_tree
 from tricept.model import Model, load_model
 from tricept.pipeline import render_model
@@ -43,7 +43,7 @@ class Compiled:
 
 def _compiled(model: Model, tree: Path, lib_dir: Path) -> Compiled:
     lib = compile_shared(sorted(tree.glob("*.c")), lib_dir / f"lib{model.name}.so")
-    funcs = {s.suffix: build_function(model, s) for s in function_specs()}
+    funcs = build_named(model)
     return Compiled(model, tree, lib, funcs)
 
 

@@ -8,7 +8,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from derive.functions import build_function, function_specs
+from derive.functions import build_named
 from tests.conftest import WIDE_STROKE
 from tricept.cldk_run import run_cldk
 from tricept.harness_lib import TH_E_SINGULAR, HarnessError, load_harness
@@ -24,7 +24,7 @@ def harness(model):
 
 
 def _functions(model):
-    return {s.suffix: build_function(model, s) for s in function_specs()}
+    return build_named(model)
 
 
 @pytest.mark.parametrize("integrator", ["euler", "heun"])

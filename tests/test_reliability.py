@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import codegen.tree as tree
-from derive.functions import build_function, function_specs
+from derive.functions import build_named
 from tests.conftest import ROOT
 from tricept.harness_lib import (TH_E_SINGULAR, TH_OK, CldkState, CtrlParams, CtrlState, FrameMotion, HarnessError,
                                  SimStats, load_harness)
@@ -37,7 +37,7 @@ def _quat(r: np.ndarray) -> list[float]:
 def _wrist_tilt(model, policy: str, q5_from: float = 0.3, q5_to: float = -0.3):
     """Tilt the tool about the platform's y axis from q5_from to the pose of q5_to. The default
     passes through sin q5 = 0, where J_e loses rank."""
-    fk = build_function(model, next(s for s in function_specs() if s.suffix == "fk"))
+    fk = build_named(model, "fk")["fk"]
     x0 = [0.0, 0.0, 0.85, 0.0, q5_from, 0.0]
     p1, r1 = (np.array(v) for v in fk([0.0, 0.0, 0.85, 0.0, q5_to, 0.0]))
     data = tomllib.loads((SHIPPED_SCENARIOS / "free.toml").read_text())
@@ -132,7 +132,7 @@ def test_controller_step_never_returns_nan(harness, dx, xd, h):
     state and outputs untouched. Offsets are applied around the home pose so many are valid."""
     model = harness.model
     x = np.array(model.home) + 0.2 * np.array(dx)
-    fk = build_function(model, next(s for s in function_specs() if s.suffix == "fk"))
+    fk = build_named(model, "fk")["fk"]
     p, r = (np.array(v) for v in fk(model.home))
     desired = FrameMotion()
     desired.p[:] = p.ravel()

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from tricept.errors import InputError
+from tricept.validate import decode_utf8, read_input_bytes
 
 
 def write_csv(path: Path, header: list[str], rows: np.ndarray) -> None:
@@ -30,19 +31,10 @@ def write_csv(path: Path, header: list[str], rows: np.ndarray) -> None:
 def read_numeric_csv(path: Path, header: list[str] | None = None) -> tuple[list[str], np.ndarray]:
     """Parse a numeric CSV with a header line; errors name the row (1-based, header = 1) and column."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    if not raw.strip():
-        raise InputError(f"{path}: empty file")
+    raw = read_input_bytes(path, "CSV file")
     if b"\x00" in raw:
         raise InputError(f"{path}: not a text file (binary data)")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a UTF-8 text file") from None
-    lines = [line for line in text.splitlines()]
+    lines = decode_utf8(raw, path).splitlines()
     names = [n.strip() for n in lines[0].split(",")]
     if header is not None and names != header:
         raise InputError(f"{path}: header must be '{','.join(header)}', got '{lines[0].strip()[:120]}'")

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from derive.functions import build_function, function_specs
+from derive.functions import build_named
 from tricept.errors import InputError
 from tricept.model import Model, check_within_limits as _within_limits
 from tricept.validate import (ValidationError, choice, fail, number, positive, positive_vector, read_toml, table,
@@ -136,7 +136,7 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     gain = positive(cl["gain"], "cldk.gain") if "gain" in cl else None
     integrator = choice(cl.get("integrator", "euler"), "cldk.integrator", ("euler", "heun"))
 
-    fk = {s.suffix: build_function(model, s) for s in function_specs() if s.suffix in ("fk", "ik_pose")}
+    fk = build_named(model, "fk", "ik_pose")
     p0 = np.array(fk["fk"](x0)[0]).ravel()
 
     env = table(data.get("environment", {}), "environment", set(), {"planes"})

@@ -7,7 +7,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from derive.functions import build_function, function_specs
+from derive.functions import build_named
 from tricept.csvio import read_numeric_csv
 from tricept.errors import InputError
 from tricept.model import Model
@@ -49,7 +49,7 @@ def load_trajectory(path: Path, model: Model) -> tuple[np.ndarray, float]:
 
 def joint_trajectory(model: Model, t: np.ndarray, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
     """Trajectory rows (t, q, qdot) of the motion x(t), xdot(t): q_p = k(x_p), qdot_p = J_p^-1 xdot_p."""
-    fns = {s.suffix: build_function(model, s) for s in function_specs() if s.suffix in ("ik", "jac_p_inv")}
+    fns = build_named(model, "ik", "jac_p_inv")
     ik = fns["ik"].map(len(t))
     jinv = fns["jac_p_inv"]
     q_p = np.array(ik(x[:, :3].T)).T

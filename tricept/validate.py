@@ -76,17 +76,28 @@ def choice(value: Any, key: str, options: tuple[str, ...]) -> str:
     return value
 
 
-def read_toml(path: Path, what: str, error: type[InputError] = InputError) -> tuple[bytes, dict]:
-    """(raw bytes, parsed document) of a TOML file; ``error`` names the file and what is wrong."""
+def read_input_bytes(path: Path, what: str, error: type[InputError] = InputError) -> bytes:
+    """The bytes of an input file that must not be empty; ``error`` names the file."""
     try:
         raw = Path(path).read_bytes()
     except OSError as exc:
         raise error(f"{path}: cannot read {what}: {exc.strerror or exc}") from None
     if not raw.strip():
         raise error(f"{path}: empty file")
+    return raw
+
+
+def decode_utf8(raw: bytes, path: Path, error: type[InputError] = InputError) -> str:
     try:
-        return raw, tomllib.loads(raw.decode("utf-8"))
+        return raw.decode("utf-8")
     except UnicodeDecodeError:
         raise error(f"{path}: not a UTF-8 text file") from None
+
+
+def read_toml(path: Path, what: str, error: type[InputError] = InputError) -> tuple[bytes, dict]:
+    """(raw bytes, parsed document) of a TOML file; ``error`` names the file and what is wrong."""
+    raw = read_input_bytes(path, what, error)
+    try:
+        return raw, tomllib.loads(decode_utf8(raw, path, error))
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: invalid TOML: {exc}") from None

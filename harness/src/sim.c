@@ -73,9 +73,10 @@ typedef struct {
   double x[6], xdot[6];
 } plant_state;
 
-static int plant_deriv(const plant_state* s, const double tau[6], const th_environment* env, double t,
-                       plant_state* ds) {
-  double p_e[3], r_e[9], j[36], pdot[3], h[6];
+/* The tool's pose and the contact wrench it meets, from the plant's state. */
+static int tool_contact(const plant_state* s, const th_environment* env, double t, double p_e[3], double r_e[9],
+                        double h[6]) {
+  double j[36], pdot[3];
   int i, k, st;
   if ((st = th_m_fk(s->x, p_e, r_e)) != TH_OK) return st;
   if ((st = th_m_jac_e(s->x, j)) != TH_OK) return st;
@@ -83,7 +84,14 @@ static int plant_deriv(const plant_state* s, const double tau[6], const th_envir
     pdot[i] = 0;
     for (k = 0; k < 6; ++k) pdot[i] += j[i + 6 * k] * s->xdot[k];
   }
-  if ((st = th_contact_wrench(env, p_e, pdot, t, h)) != TH_OK) return st;
+  return th_contact_wrench(env, p_e, pdot, t, h);
+}
+
+static int plant_deriv(const plant_state* s, const double tau[6], const th_environment* env, double t,
+                       plant_state* ds) {
+  double p_e[3], r_e[9], h[6];
+  int st;
+  if ((st = tool_contact(s, env, t, p_e, r_e, h)) != TH_OK) return st;
   memcpy(ds->x, s->xdot, sizeof ds->x);
   return th_plant_accel(s->x, s->xdot, tau, h, ds->xdot);
 }
@@ -116,19 +124,14 @@ static int plant_rk4(plant_state* s, const double tau[6], const th_environment* 
 /* Ideal sensors: leg lengths and rates, wrist angles and rates, and the contact wrench. */
 static int measure(const plant_state* s, const th_environment* env, double t, double q_p[3], double qdot_p[3],
                    double h[6], double p_e[3], double quat_e[4]) {
-  double jinv[9], r_e[9], j[36], pdot[3];
-  int i, k, st;
+  double jinv[9], r_e[9];
+  int st;
   if ((st = th_m_ik(s->x, q_p)) != TH_OK) return st;
   if ((st = th_m_jac_p_inv(s->x, jinv)) != TH_OK) return st;
   th_mat3_mul_vec(jinv, s->xdot, qdot_p);
-  if ((st = th_m_fk(s->x, p_e, r_e)) != TH_OK) return st;
+  if ((st = tool_contact(s, env, t, p_e, r_e, h)) != TH_OK) return st;
   th_rot_to_quat(r_e, quat_e);
-  if ((st = th_m_jac_e(s->x, j)) != TH_OK) return st;
-  for (i = 0; i < 3; ++i) {
-    pdot[i] = 0;
-    for (k = 0; k < 6; ++k) pdot[i] += j[i + 6 * k] * s->xdot[k];
-  }
-  return th_contact_wrench(env, p_e, pdot, t, h);
+  return TH_OK;
 }
 
 static double worst_norm_error(double worst, const double q[4]) {
