@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import casadi as ca
 import jinja2
 
+from codegen.fma import MACRO as FMA_MACRO
+from codegen.fma import fuse_multiply_add
 from derive.functions import FunctionSpec
 from tricept import __version__
 from tricept.model import Model
@@ -63,11 +65,12 @@ def _work_sizes(body: str, name: str) -> dict[str, int]:
     return {f"sz_{k}": int(v) for k, v in sizes.items()}
 
 
-def _function_body(function: ca.Function) -> str:
+def _function_body(function: ca.Function, fma: bool) -> str:
     cg = ca.CodeGenerator(function.name(), {"with_header": False, "casadi_real": "double",
                                             "casadi_int": "long long int"})
     cg.add(function)
-    return _silence_unused(cg.dump().rstrip() + "\n", function.name())
+    body = _silence_unused(cg.dump().rstrip() + "\n", function.name())
+    return fuse_multiply_add(body)[0] if fma else body
 
 
 def _c_float(value: float) -> str:
@@ -110,15 +113,20 @@ def header_name(model: Model) -> str:
     return f"{model.name}.h"
 
 
-def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]]) -> dict[str, str]:
-    """Render the whole tree: ``{file name: text}``, the header first."""
+def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]], fma: bool = True) -> dict[str, str]:
+    """Render the whole tree: ``{file name: text}``, the header first.
+
+    ``fma`` fuses each product that feeds a single add into ``TRICEPT_FMA`` (codegen.fma);
+    without it the bodies are CasADi's as written, which the fused code with
+    ``TRICEPT_NO_FMA`` defined reproduces bit for bit.
+    """
     common = {
         "toolchain_version": toolchain_version(),
         "casadi_version": ca.__version__,
         "model_name": model.name,
         "model_sha256": model.sha256,
     }
-    bodies = [_function_body(f) for _, f in built]
+    bodies = [_function_body(f, fma) for _, f in built]
     views = [
         _FunctionView(f.name(), f.name().upper(), spec.doc, spec.inputs, spec.outputs,
                       **_work_sizes(body, f.name()))
@@ -135,6 +143,7 @@ def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]]) -> dict[
     for view, body in zip(views, bodies):
         filename = f"{view.name}.c"
         files[filename] = _ENV.get_template("source.c.j2").render(
-            filename=filename, header=header, function=view, body=body, **common,
+            filename=filename, header=header, function=view, body=body, fma_macro=FMA_MACRO,
+            uses_fma=FMA_MACRO + "(" in body, **common,
         )
     return files

@@ -3,14 +3,16 @@
 Under the simplifying leg assumptions the approximate model is the dynamics of the chain
 ``R_x(alpha) - R_y(beta) - P_z(r) - [d_w along z] - R_z(q4) - R_y(q5) - R_z(q6)`` with the
 pistons lumped into the platform body, so RNEA gives ``B y + C xdot + g`` exactly without
-forming B or C. Everything runs in body frames with inertias about the frame origins; the
-pistons are folded into the platform's inertia numerically, at derivation time, so the
-generated code carries one rigid body there. Gravity enters as a base acceleration ``-g``.
+forming B or C. Everything runs in body frames; the pistons are folded into the platform's
+inertia numerically, at derivation time, so the generated code carries one rigid body there.
+Before the recursions see it, the chain's inertial parameters are regrouped into base
+parameters (:func:`regroup`): the same B, C and g from fewer non-zero parameters, hence fewer
+operations. Gravity enters as a base acceleration ``-g``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -34,12 +36,14 @@ class ChainLink:
     mass: float  # kg
     first_moment: np.ndarray  # m * com about the frame origin, kg m
     inertia_origin: np.ndarray  # 3x3 rotational inertia about the frame origin, kg m^2
+    point_mass: bool = False  # no rotational inertia about the centre of mass first_moment / mass
 
 
-def _about_origin(bodies: list[Body]) -> tuple[float, np.ndarray, np.ndarray]:
+def _about_origin(bodies: list[Body], origin: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(mass, first moment, rotational inertia) of the bodies about ``origin`` of their frame."""
     mass, moment, inertia = 0.0, np.zeros(3), np.zeros((3, 3))
     for b in bodies:
-        c = np.array(b.com)
+        c = np.array(b.com) - origin
         mass += b.mass
         moment += b.mass * c
         inertia += b.inertia_matrix() + b.mass * (c @ c * np.eye(3) - np.outer(c, c))
@@ -47,18 +51,76 @@ def _about_origin(bodies: list[Body]) -> tuple[float, np.ndarray, np.ndarray]:
 
 
 def chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
-    """The equivalent open chain of the model, pistons lumped into the platform."""
+    """The equivalent open chain of the model, pistons lumped into the platform.
+
+    The platform link's frame origin is put at the wrist centre, ``d_w`` along the radial axis
+    from the platform frame's, so that the prismatic joint's offset is ``r + d_w`` and the wrist
+    joints all sit at the origin of their parent: no lever arm is left to propagate in the wrist.
+    """
     check_assumptions(assumptions)
     pistons = [Body(model.legs.piston_mass, b, (0.0,) * 6) for b in model.geometry.platform_joints]  # type: ignore[arg-type]
+    wrist_centre = np.array([0.0, 0.0, model.geometry.wrist_offset])
     layout = [("gimbal", "R", 0, (0.0, 0.0, 0.0)), ("sleeve", "R", 1, (0.0, 0.0, 0.0)),
-              ("platform", "P", 2, (0.0, 0.0, 0.0)), ("wrist1", "R", 2, (0.0, 0.0, model.geometry.wrist_offset)),
+              ("platform", "P", 2, tuple(wrist_centre)), ("wrist1", "R", 2, (0.0, 0.0, 0.0)),
               ("wrist2", "R", 1, (0.0, 0.0, 0.0)), ("wrist3", "R", 2, (0.0, 0.0, 0.0))]
     links = []
     for name, kind, axis, offset in layout:
         carried = [model.body(name)] + (pistons if name == "platform" else [])
-        mass, moment, inertia = _about_origin(carried)
+        mass, moment, inertia = _about_origin(carried, wrist_centre if name == "platform" else np.zeros(3))
         links.append(ChainLink(name, kind, axis, offset, mass, moment, inertia))
     return links
+
+
+def regroup(links: list[ChainLink]) -> list[ChainLink]:
+    """The chain with its inertial parameters regrouped into base parameters.
+
+    Works from the tip down, moving into the parent whatever part of a body's inertia cannot
+    notice the body's own joint, so that the kinetic and potential energy, and hence ``B``, ``C``,
+    ``g`` and every joint force, are exactly those of ``links`` (Khalil and Kleinfinger's
+    regrouping, done numerically at derivation time):
+
+    - revolute joint about unit axis ``e`` through the frame origin: the mass, the first moment
+      along ``e`` and a rotational inertia ``a (1 - e e^T)`` are invariant under the joint's
+      rotation and blind to its rate, so they move rigidly to the parent; ``a`` is chosen to
+      zero one diagonal entry. The body left behind is massless, with a first moment normal to
+      ``e`` and five inertia entries;
+    - prismatic joint: the rotational inertia about the centre of mass sees only the parent's
+      angular velocity, so it moves to the parent; the body left behind is a point mass;
+    - what reaches the first link's parent, the fixed base, drops out.
+
+    The regrouped bodies need not be physical (a diagonal inertia entry may be negative); only
+    the joint projections of the wrenches computed with them are. Units as :class:`ChainLink`.
+    """
+    links = list(links)
+    for i in reversed(range(len(links))):
+        link = links[i]
+        mass, moment, inertia = link.mass, np.array(link.first_moment, float), np.array(link.inertia_origin, float)
+        if link.kind == "R":
+            e = np.eye(3)[link.axis]
+            normal = [k for k in range(3) if k != link.axis]
+            moved_inertia = inertia[normal[1], normal[1]] * (np.eye(3) - np.outer(e, e))
+            moved = (mass, moment @ e * e, moved_inertia)
+            links[i] = replace(link, mass=0.0, first_moment=moment - moved[1], inertia_origin=inertia - moved_inertia,
+                               point_mass=False)
+        else:
+            com = moment / mass if mass else np.zeros(3)
+            about_com = inertia - mass * (com @ com * np.eye(3) - np.outer(com, com))
+            moved = (0.0, np.zeros(3), about_com)
+            links[i] = replace(link, inertia_origin=inertia - about_com, point_mass=True)
+        if i > 0:
+            # Invariant under the joint's own motion, so the parent frame sees it at q = 0: a shift by the offset.
+            m, h, rot_inertia = moved
+            p = np.array(link.offset, float)
+            sp, sh = _skew(p), _skew(h)
+            parent = links[i - 1]
+            links[i - 1] = replace(parent, mass=parent.mass + m,
+                                   first_moment=parent.first_moment + h + m * p,
+                                   inertia_origin=parent.inertia_origin + rot_inertia - sp @ sh - sh @ sp - m * sp @ sp)
+    return links
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def _unit(axis: int) -> ca.DM:
@@ -76,10 +138,22 @@ def _link_frame(link: ChainLink, q: SX) -> tuple[SX, SX]:
 
 def inverse_dynamics_rnea(model: Model, x: SX, xdot: SX, y: SX, assumptions: LegAssumptions = APPROXIMATE,
                           gravity: bool = True) -> SX:
-    """``gamma = B(x) y + C(x, xdot) xdot + g(x)`` by one forward and one backward pass."""
-    links = chain(model, assumptions)
+    """``gamma = B(x) y + C(x, xdot) xdot + g(x)`` by one forward and one backward pass over the
+    regrouped chain (:func:`regroup`)."""
+    g = model.gravity if gravity else (0.0, 0.0, 0.0)
+    return newton_euler(regroup(chain(model, assumptions)), g, x, xdot, y)
+
+
+def newton_euler(links: list[ChainLink], gravity: tuple[float, float, float], x: SX, xdot: SX, y: SX) -> SX:
+    """Joint forces of the chain ``links`` by recursive Newton-Euler, in body frames.
+
+    Gravity ``gravity`` (m/s^2, base frame) enters as a base acceleration ``-g``. A link with
+    ``point_mass`` set is taken about its centre of mass (``f = m a_c``, ``n = c x f``); the others
+    about their frame origins. Only the projections of the wrenches on the joint axes are
+    physical when ``links`` is regrouped; the full wrenches are intermediate quantities.
+    """
     omega, omega_dot = SX.zeros(3, 1), SX.zeros(3, 1)
-    acc = -ca.DM(model.gravity) if gravity else SX.zeros(3, 1)
+    acc = -ca.DM(gravity)
     frames = []  # (E_i parent->child rotation, p_i offset in parent frame) of each link
     wrenches = []
     for i, link in enumerate(links):
@@ -95,11 +169,8 @@ def inverse_dynamics_rnea(model: Model, x: SX, xdot: SX, y: SX, assumptions: Leg
         else:
             omega = omega_parent
             acc = acc + e * y[i] + 2 * ca.cross(omega, e * xdot[i])
-        h, inertia = ca.DM(link.first_moment), ca.DM(link.inertia_origin)
-        force = link.mass * acc + ca.cross(omega_dot, h) + ca.cross(omega, ca.cross(omega, h))
-        moment = ca.mtimes(inertia, omega_dot) + ca.cross(omega, ca.mtimes(inertia, omega)) + ca.cross(h, acc)
+        wrenches.append(_body_wrench(link, omega, omega_dot, acc))
         frames.append((rot, p))
-        wrenches.append((force, moment))
 
     gamma = [None] * len(links)
     f_child, n_child = SX.zeros(3, 1), SX.zeros(3, 1)
@@ -113,6 +184,18 @@ def inverse_dynamics_rnea(model: Model, x: SX, xdot: SX, y: SX, assumptions: Leg
         f_child, n_child = force, moment
         gamma[i] = force[links[i].axis] if links[i].kind == "P" else moment[links[i].axis]
     return ca.vertcat(*gamma)
+
+
+def _body_wrench(link: ChainLink, omega: SX, omega_dot: SX, acc: SX) -> tuple[SX, SX]:
+    """(force, moment about the frame origin) the link's body needs for its motion."""
+    if link.point_mass:
+        c = ca.DM(link.first_moment / link.mass) if link.mass else ca.DM.zeros(3, 1)
+        force = link.mass * (acc + ca.cross(omega_dot, c) + ca.cross(omega, ca.cross(omega, c)))
+        return force, ca.cross(c, force)
+    h, inertia = ca.DM(link.first_moment), ca.DM(link.inertia_origin)
+    force = link.mass * acc + ca.cross(omega_dot, h) + ca.cross(omega, ca.cross(omega, h))
+    moment = ca.mtimes(inertia, omega_dot) + ca.cross(omega, ca.mtimes(inertia, omega)) + ca.cross(h, acc)
+    return force, moment
 
 
 def mass_matrix_rnea(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:
@@ -133,9 +216,9 @@ def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
     ``h' = E h + m p``, ``I' = E I E^T - S(p) S(E h) - S(E h) S(p) - m S(p)^2``. Then, for each
     joint i, the wrench of a unit acceleration of joint i on its subtree is carried up the
     chain; its projection on joint j's axis is ``B_ji``. Only the upper triangle is computed;
-    symmetry gives the rest.
+    symmetry gives the rest. The chain is regrouped (:func:`regroup`), which leaves B unchanged.
     """
-    links = chain(model, assumptions)
+    links = regroup(chain(model, assumptions))
     n = len(links)
     frames = [_link_frame(link, x[i]) for i, link in enumerate(links)]
     comp = [None] * n

@@ -4,6 +4,17 @@
 /* Transpose CLDK rate (J_p^-1)^T K e with the error. */
 #include "tricept.h"
 
+#include <math.h>
+
+/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
+ * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
+ * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
+#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
+#define TRICEPT_FMA(x, y, z) fma(x, y, z)
+#else
+#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
+#endif
+
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -80,7 +91,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=(a03*a00);
   a11=(a05*a11);
   a12=(a07-a11);
-  a12=(a10*a12);
   a13=(a00*a03);
   a14=(a13*a05);
   a07=(a07-a14);
@@ -91,14 +101,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a05*a16);
   a08=(a08+a16);
   a08=(a15*a08);
-  a12=(a12-a08);
+  a12=TRICEPT_FMA(a10,a12,-a08);
   a02=sin(a02);
   a08=(a02*a05);
-  a17=casadi_sq(a08);
   a07=casadi_sq(a07);
-  a17=(a17+a07);
-  a09=casadi_sq(a09);
-  a17=(a17+a09);
+  a17=TRICEPT_FMA(a08,a08,a07);
+  a17=TRICEPT_FMA(a09,a09,a17);
   a17=sqrt(a17);
   a09=(2.*a17);
   a12=(a12/a09);
@@ -106,43 +114,34 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a18=arg[1]? arg[1][0] : 0;
   a18=(a18-a17);
   a17=(a07*a18);
-  a12=(a12*a17);
   a19=-1.5588457268100001e-01;
   a20=(a00*a02);
-  a21=(a19*a20);
   a22=-8.9999999999999997e-02;
   a23=(a22*a01);
-  a21=(a21+a23);
+  a21=TRICEPT_FMA(a19,a20,a23);
   a21=(a21-a14);
   a24=-2.2500000000000001e-01;
   a21=(a21-a24);
   a25=(2.*a21);
   a26=(a02*a01);
-  a27=(a19*a26);
   a22=(a22*a00);
-  a27=(a27-a22);
+  a27=TRICEPT_FMA(a19,a26,-a22);
   a27=(a27-a16);
-  a27=(a25*a27);
   a01=(a01*a02);
-  a28=(a19*a01);
-  a28=(a22-a28);
+  a28=TRICEPT_FMA(-a19,a01,a22);
   a28=(a06+a28);
   a29=(2.*a28);
   a00=(a02*a00);
-  a30=(a19*a00);
-  a30=(a23+a30);
+  a30=TRICEPT_FMA(a19,a00,a23);
   a30=(a30-a11);
   a30=(a29*a30);
-  a27=(a27+a30);
-  a30=(a19*a03);
-  a30=(a08+a30);
+  a27=TRICEPT_FMA(a25,a27,a30);
+  a30=TRICEPT_FMA(a19,a03,a08);
   a31=-3.8971143170299999e-01;
   a30=(a30-a31);
-  a31=casadi_sq(a30);
   a21=casadi_sq(a21);
-  a31=(a31+a21);
-  a28=casadi_sq(a28);
-  a31=(a31+a28);
+  a31=TRICEPT_FMA(a30,a30,a21);
+  a31=TRICEPT_FMA(a28,a28,a31);
   a31=sqrt(a31);
   a28=(2.*a31);
   a27=(a27/a28);
@@ -150,109 +149,78 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=(a21-a31);
   a31=(a07*a21);
   a27=(a27*a31);
-  a12=(a12+a27);
+  a12=TRICEPT_FMA(a12,a17,a27);
   a27=1.5588457268100001e-01;
-  a32=(a27*a20);
-  a32=(a32+a23);
+  a32=TRICEPT_FMA(a27,a20,a23);
   a32=(a32-a14);
   a32=(a32-a24);
   a24=(2.*a32);
-  a26=(a27*a26);
-  a26=(a26-a22);
+  a26=TRICEPT_FMA(a27,a26,-a22);
   a26=(a26-a16);
-  a26=(a24*a26);
-  a16=(a27*a01);
-  a22=(a22-a16);
+  a22=TRICEPT_FMA(-a27,a01,a22);
   a06=(a06+a22);
   a22=(2.*a06);
-  a00=(a27*a00);
-  a23=(a23+a00);
+  a23=TRICEPT_FMA(a27,a00,a23);
   a23=(a23-a11);
   a23=(a22*a23);
-  a26=(a26+a23);
-  a23=(a27*a03);
-  a23=(a08+a23);
+  a26=TRICEPT_FMA(a24,a26,a23);
+  a23=TRICEPT_FMA(a27,a03,a08);
   a11=3.8971143170299999e-01;
   a23=(a23-a11);
-  a11=casadi_sq(a23);
   a32=casadi_sq(a32);
-  a11=(a11+a32);
-  a06=casadi_sq(a06);
-  a11=(a11+a06);
+  a11=TRICEPT_FMA(a23,a23,a32);
+  a11=TRICEPT_FMA(a06,a06,a11);
   a11=sqrt(a11);
   a06=(2.*a11);
   a26=(a26/a06);
   a32=arg[1]? arg[1][2] : 0;
   a32=(a32-a11);
   a07=(a07*a32);
-  a26=(a26*a07);
-  a12=(a12+a26);
+  a12=TRICEPT_FMA(a26,a07,a12);
   if (res[0]!=0) res[0][0]=a12;
   a08=(2.*a08);
   a03=(a05*a03);
-  a12=(a08*a03);
   a20=(a05*a20);
   a26=(a15*a20);
-  a12=(a12+a26);
+  a12=TRICEPT_FMA(a08,a03,a26);
   a05=(a05*a01);
-  a01=(a10*a05);
-  a12=(a12-a01);
+  a12=TRICEPT_FMA(-a10,a05,a12);
   a12=(a12/a09);
-  a12=(a12*a17);
   a30=(2.*a30);
-  a01=(a19*a02);
-  a01=(a03-a01);
-  a01=(a30*a01);
-  a26=(a19*a13);
-  a26=(a26+a20);
+  a01=TRICEPT_FMA(-a19,a02,a03);
+  a26=TRICEPT_FMA(a19,a13,a20);
   a26=(a25*a26);
-  a01=(a01+a26);
-  a19=(a19*a04);
-  a19=(a05+a19);
-  a19=(a29*a19);
-  a01=(a01-a19);
+  a01=TRICEPT_FMA(a30,a01,a26);
+  a19=TRICEPT_FMA(a19,a04,a05);
+  a01=TRICEPT_FMA(-a29,a19,a01);
   a01=(a01/a28);
   a01=(a01*a31);
-  a12=(a12+a01);
+  a12=TRICEPT_FMA(a12,a17,a01);
   a23=(2.*a23);
-  a01=(a27*a02);
-  a03=(a03-a01);
-  a03=(a23*a03);
-  a01=(a27*a13);
-  a01=(a01+a20);
+  a03=TRICEPT_FMA(-a27,a02,a03);
+  a01=TRICEPT_FMA(a27,a13,a20);
   a01=(a24*a01);
-  a03=(a03+a01);
-  a27=(a27*a04);
-  a05=(a05+a27);
-  a05=(a22*a05);
-  a03=(a03-a05);
+  a03=TRICEPT_FMA(a23,a03,a01);
+  a05=TRICEPT_FMA(a27,a04,a05);
+  a03=TRICEPT_FMA(-a22,a05,a03);
   a03=(a03/a06);
-  a03=(a03*a07);
-  a12=(a12+a03);
+  a12=TRICEPT_FMA(a03,a07,a12);
   if (res[0]!=0) res[0][1]=a12;
-  a08=(a08*a02);
   a15=(a15*a13);
-  a08=(a08-a15);
-  a10=(a10*a04);
-  a08=(a08+a10);
+  a08=TRICEPT_FMA(a08,a02,-a15);
+  a08=TRICEPT_FMA(a10,a04,a08);
   a08=(a08/a09);
-  a08=(a08*a17);
-  a30=(a30*a02);
   a25=(a25*a13);
-  a30=(a30-a25);
-  a29=(a29*a04);
-  a30=(a30+a29);
+  a30=TRICEPT_FMA(a30,a02,-a25);
+  a30=TRICEPT_FMA(a29,a04,a30);
   a30=(a30/a28);
   a30=(a30*a31);
-  a08=(a08+a30);
-  a23=(a23*a02);
+  a08=TRICEPT_FMA(a08,a17,a30);
   a24=(a24*a13);
-  a23=(a23-a24);
-  a22=(a22*a04);
-  a23=(a23+a22);
+  a23=TRICEPT_FMA(a23,a02,-a24);
+  a23=TRICEPT_FMA(a22,a04,a23);
   a23=(a23/a06);
-  a23=(a23*a07);
-  a08=(a08+a23);
+  a08=TRICEPT_FMA(a23,a07,a08);
   if (res[0]!=0) res[0][2]=a08;
   if (res[1]!=0) res[1][0]=a18;
   if (res[1]!=0) res[1][1]=a21;
@@ -337,4 +305,3 @@ CASADI_SYMBOL_EXPORT int tricept_cldk_transpose_rate_work_bytes(casadi_int *sz_a
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
-

@@ -4,6 +4,17 @@
 /* Tool pose from x: p_e (m) and R_e, base frame. */
 #include "tricept.h"
 
+#include <math.h>
+
+/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
+ * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
+ * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
+#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
+#define TRICEPT_FMA(x, y, z) fma(x, y, z)
+#else
+#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
+#endif
+
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -67,7 +78,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=arg[0]? arg[0][2] : 0;
   a03=2.0000000000000001e-01;
   a02=(a02+a03);
-  a03=(a01*a02);
   a04=1.4999999999999999e-01;
   a00=cos(a00);
   a05=arg[0]? arg[0][3] : 0;
@@ -75,90 +85,69 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=arg[0]? arg[0][4] : 0;
   a08=sin(a07);
   a09=(a06*a08);
-  a10=(a00*a09);
   a07=cos(a07);
   a11=(a01*a07);
-  a10=(a10+a11);
+  a10=TRICEPT_FMA(a00,a09,a11);
   a11=(a04*a10);
-  a03=(a03+a11);
+  a03=TRICEPT_FMA(a01,a02,a11);
   if (res[0]!=0) res[0][0]=a03;
   a03=arg[0]? arg[0][0] : 0;
   a11=sin(a03);
   a12=(a11*a01);
-  a13=(a12*a09);
   a03=cos(a03);
   a05=sin(a05);
   a14=(a05*a08);
   a15=(a03*a14);
-  a13=(a13+a15);
+  a13=TRICEPT_FMA(a12,a09,a15);
   a15=(a11*a00);
-  a16=(a15*a07);
-  a13=(a13-a16);
-  a16=(a04*a13);
+  a13=TRICEPT_FMA(-a15,a07,a13);
   a17=(a15*a02);
-  a16=(a16-a17);
+  a16=TRICEPT_FMA(a04,a13,-a17);
   if (res[0]!=0) res[0][1]=a16;
   a16=(a03*a00);
-  a02=(a16*a02);
-  a14=(a11*a14);
   a17=(a03*a01);
   a09=(a17*a09);
-  a14=(a14-a09);
-  a09=(a16*a07);
-  a14=(a14+a09);
+  a14=TRICEPT_FMA(a11,a14,-a09);
+  a14=TRICEPT_FMA(a16,a07,a14);
   a04=(a04*a14);
-  a02=(a02+a04);
+  a02=TRICEPT_FMA(a16,a02,a04);
   if (res[0]!=0) res[0][2]=a02;
   a02=(a06*a07);
   a04=arg[0]? arg[0][5] : 0;
   a09=cos(a04);
-  a18=(a02*a09);
   a04=sin(a04);
   a19=(a05*a04);
-  a18=(a18-a19);
-  a19=(a00*a18);
+  a18=TRICEPT_FMA(a02,a09,-a19);
   a20=(a08*a09);
   a21=(a01*a20);
-  a19=(a19-a21);
+  a19=TRICEPT_FMA(a00,a18,-a21);
   if (res[1]!=0) res[1][0]=a19;
-  a19=(a12*a18);
   a07=(a05*a07);
-  a21=(a07*a09);
   a22=(a06*a04);
-  a21=(a21+a22);
+  a21=TRICEPT_FMA(a07,a09,a22);
   a22=(a03*a21);
-  a19=(a19+a22);
-  a22=(a15*a20);
-  a19=(a19+a22);
+  a19=TRICEPT_FMA(a12,a18,a22);
+  a19=TRICEPT_FMA(a15,a20,a19);
   if (res[1]!=0) res[1][1]=a19;
-  a21=(a11*a21);
   a18=(a17*a18);
-  a21=(a21-a18);
-  a20=(a16*a20);
-  a21=(a21-a20);
+  a21=TRICEPT_FMA(a11,a21,-a18);
+  a21=TRICEPT_FMA(-a16,a20,a21);
   if (res[1]!=0) res[1][2]=a21;
   a08=(a08*a04);
-  a01=(a01*a08);
-  a02=(a02*a04);
   a05=(a05*a09);
-  a02=(a02+a05);
+  a02=TRICEPT_FMA(a02,a04,a05);
   a00=(a00*a02);
-  a01=(a01-a00);
+  a01=TRICEPT_FMA(a01,a08,-a00);
   if (res[1]!=0) res[1][3]=a01;
-  a06=(a06*a09);
   a07=(a07*a04);
-  a06=(a06-a07);
-  a03=(a03*a06);
+  a06=TRICEPT_FMA(a06,a09,-a07);
   a12=(a12*a02);
-  a03=(a03-a12);
-  a15=(a15*a08);
-  a03=(a03-a15);
+  a03=TRICEPT_FMA(a03,a06,-a12);
+  a03=TRICEPT_FMA(-a15,a08,a03);
   if (res[1]!=0) res[1][4]=a03;
-  a17=(a17*a02);
   a11=(a11*a06);
-  a17=(a17+a11);
-  a16=(a16*a08);
-  a17=(a17+a16);
+  a17=TRICEPT_FMA(a17,a02,a11);
+  a17=TRICEPT_FMA(a16,a08,a17);
   if (res[1]!=0) res[1][5]=a17;
   if (res[1]!=0) res[1][6]=a10;
   if (res[1]!=0) res[1][7]=a13;
@@ -239,4 +228,3 @@ CASADI_SYMBOL_EXPORT int tricept_fk_work_bytes(casadi_int *sz_arg, casadi_int* s
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
-

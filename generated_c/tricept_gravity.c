@@ -4,6 +4,17 @@
 /* Gravity vector g(x) = dU/dx. */
 #include "tricept.h"
 
+#include <math.h>
+
+/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
+ * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
+ * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
+#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
+#define TRICEPT_FMA(x, y, z) fma(x, y, z)
+#else
+#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
+#endif
+
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -57,86 +68,66 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18;
-  a00=arg[0]? arg[0][0] : 0;
-  a01=cos(a00);
-  a02=arg[0]? arg[0][3] : 0;
+  casadi_real a12, a13, a14, a15, a16;
+  a00=arg[0]? arg[0][1] : 0;
+  a01=sin(a00);
+  a02=arg[0]? arg[0][4] : 0;
   a03=sin(a02);
-  a04=1.0398600000000002e+01;
-  a05=arg[0]? arg[0][4] : 0;
+  a04=1.0600000000000001e+00;
+  a05=arg[0]? arg[0][3] : 0;
   a06=sin(a05);
-  a07=(a04*a06);
-  a08=(a03*a07);
-  a08=(a01*a08);
-  a00=sin(a00);
-  a09=arg[0]? arg[0][1] : 0;
-  a10=cos(a09);
-  a11=2.1581999999999999e+02;
-  a12=arg[0]? arg[0][2] : 0;
-  a13=2.0000000000000001e-01;
-  a13=(a12+a13);
-  a13=(a11*a13);
-  a14=(a10*a13);
-  a14=(a00*a14);
-  a08=(a08-a14);
-  a14=3.6297000000000003e+02;
-  a12=(a14*a12);
-  a15=(a10*a12);
-  a15=(a00*a15);
-  a08=(a08-a15);
+  a07=9.8100000000000005e+00;
+  a08=arg[0]? arg[0][0] : 0;
+  a09=cos(a08);
+  a09=(a07*a09);
+  a10=(a01*a09);
   a05=cos(a05);
-  a15=(a04*a05);
-  a16=4.9050000000000011e+00;
-  a15=(a15+a16);
-  a16=-8.5837499999999991e+01;
-  a15=(a15+a16);
-  a16=1.7658000000000001e+01;
-  a15=(a15+a16);
-  a16=(a10*a15);
-  a09=sin(a09);
+  a08=sin(a08);
+  a07=(a07*a08);
+  a12=(a05*a07);
+  a11=TRICEPT_FMA(a06,a10,a12);
+  a11=(a04*a11);
+  a12=(a03*a11);
+  a00=cos(a00);
+  a13=1.7658000000000001e+01;
+  a14=-1.5352650000000006e+02;
   a02=cos(a02);
-  a17=(a02*a07);
-  a18=(a09*a17);
-  a16=(a16-a18);
-  a16=(a00*a16);
-  a08=(a08-a16);
-  if (res[0]!=0) res[0][0]=a08;
-  a17=(a01*a17);
-  a17=(a10*a17);
-  a13=(a01*a13);
-  a13=(a09*a13);
-  a17=(a17+a13);
-  a12=(a01*a12);
-  a12=(a09*a12);
-  a17=(a17+a12);
-  a15=(a01*a15);
-  a15=(a09*a15);
-  a17=(a17+a15);
-  a17=(-a17);
-  if (res[0]!=0) res[0][1]=a17;
-  a10=(a01*a10);
-  a11=(a11*a10);
-  a14=(a14*a10);
-  a11=(a11+a14);
-  if (res[0]!=0) res[0][2]=a11;
-  a01=(a01*a09);
-  a09=(a01*a07);
-  a09=(a03*a09);
-  a07=(a00*a07);
-  a07=(a02*a07);
-  a09=(a09+a07);
-  if (res[0]!=0) res[0][3]=a09;
-  a00=(a00*a03);
-  a01=(a01*a02);
-  a00=(a00-a01);
-  a00=(a04*a00);
-  a05=(a05*a00);
-  a04=(a04*a10);
-  a06=(a06*a04);
-  a05=(a05-a06);
-  if (res[0]!=0) res[0][4]=a05;
-  a05=0.;
-  if (res[0]!=0) res[0][5]=a05;
+  a11=(a02*a11);
+  a16=(a05*a10);
+  a07=TRICEPT_FMA(a06,a07,-a16);
+  a09=(a00*a09);
+  a03=(a03*a09);
+  a02=TRICEPT_FMA(a02,a07,-a03);
+  a04=(a04*a02);
+  a02=(a06*a04);
+  a15=TRICEPT_FMA(a05,a11,a02);
+  a14=TRICEPT_FMA(a14,a08,a15);
+  a13=TRICEPT_FMA(a13,a08,a14);
+  a14=2.0000000000000001e-01;
+  a15=arg[0]? arg[0][2] : 0;
+  a14=(a14+a15);
+  a15=5.7879000000000008e+02;
+  a15=(a15*a08);
+  a13=TRICEPT_FMA(a14,a15,a13);
+  a00=(a00*a13);
+  a01=TRICEPT_FMA(a01,a12,-a00);
+  if (res[0]!=0) res[0][0]=a01;
+  a06=(a06*a11);
+  a05=TRICEPT_FMA(a05,a04,-a06);
+  a06=-1.5650000000000002e+01;
+  a05=TRICEPT_FMA(-a06,a10,a05);
+  a06=1.8000000000000000e+00;
+  a05=TRICEPT_FMA(-a06,a10,a05);
+  a06=59.;
+  a10=(a06*a10);
+  a05=TRICEPT_FMA(-a14,a10,a05);
+  if (res[0]!=0) res[0][1]=a05;
+  a06=(a06*a09);
+  if (res[0]!=0) res[0][2]=a06;
+  if (res[0]!=0) res[0][3]=a12;
+  if (res[0]!=0) res[0][4]=a04;
+  a04=0.;
+  if (res[0]!=0) res[0][5]=a04;
   return 0;
 }
 
@@ -211,4 +202,3 @@ CASADI_SYMBOL_EXPORT int tricept_gravity_work_bytes(casadi_int *sz_arg, casadi_i
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
-

@@ -4,6 +4,17 @@
 /* Geometric Jacobian: [pdot_e; omega_e] = J_e xdot, base frame, linear rows first. */
 #include "tricept.h"
 
+#include <math.h>
+
+/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
+ * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
+ * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
+#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
+#define TRICEPT_FMA(x, y, z) fma(x, y, z)
+#else
+#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
+#endif
+
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -73,63 +84,51 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=arg[0]? arg[0][0] : 0;
   a10=cos(a09);
   a11=(a08*a10);
-  a11=(a06*a11);
   a02=sin(a02);
   a12=(a02*a05);
   a09=sin(a09);
   a13=(a12*a09);
-  a11=(a11-a13);
+  a11=TRICEPT_FMA(a06,a11,-a13);
   a04=cos(a04);
   a07=cos(a07);
   a13=(a07*a10);
-  a14=(a04*a13);
-  a11=(a11-a14);
-  a11=(a01*a11);
+  a11=TRICEPT_FMA(-a04,a13,a11);
   a14=arg[0]? arg[0][2] : 0;
   a15=2.0000000000000001e-01;
   a14=(a14+a15);
   a13=(a14*a13);
-  a11=(a11-a13);
+  a11=TRICEPT_FMA(a01,a11,-a13);
   if (res[0]!=0) res[0][1]=a11;
-  a12=(a12*a10);
   a11=(a08*a09);
   a11=(a06*a11);
-  a12=(a12+a11);
+  a12=TRICEPT_FMA(a12,a10,a11);
   a11=(a07*a09);
-  a13=(a04*a11);
-  a12=(a12-a13);
-  a12=(a01*a12);
+  a12=TRICEPT_FMA(-a04,a11,a12);
   a11=(a14*a11);
-  a12=(a12-a11);
+  a12=TRICEPT_FMA(a01,a12,-a11);
   if (res[0]!=0) res[0][2]=a12;
   a12=1.;
   if (res[0]!=0) res[0][3]=a12;
   if (res[0]!=0) res[0][4]=a00;
   if (res[0]!=0) res[0][5]=a00;
-  a12=(a14*a07);
-  a11=(a04*a07);
   a13=(a06*a08);
-  a11=(a11-a13);
+  a11=TRICEPT_FMA(a04,a07,-a13);
   a11=(a01*a11);
-  a12=(a12+a11);
+  a12=TRICEPT_FMA(a14,a07,a11);
   if (res[0]!=0) res[0][6]=a12;
   a12=(a09*a07);
-  a11=(a06*a12);
   a13=(a09*a08);
   a15=(a04*a13);
-  a11=(a11+a15);
-  a11=(a01*a11);
+  a11=TRICEPT_FMA(a06,a12,a15);
   a15=(a14*a13);
-  a11=(a11+a15);
+  a11=TRICEPT_FMA(a01,a11,a15);
   if (res[0]!=0) res[0][7]=a11;
   a11=(a10*a08);
-  a14=(a14*a11);
   a15=(a10*a07);
-  a06=(a06*a15);
   a16=(a04*a11);
-  a06=(a06+a16);
+  a06=TRICEPT_FMA(a06,a15,a16);
   a06=(a01*a06);
-  a14=(a14+a06);
+  a14=TRICEPT_FMA(a14,a11,a06);
   a14=(-a14);
   if (res[0]!=0) res[0][8]=a14;
   if (res[0]!=0) res[0][9]=a00;
@@ -148,72 +147,58 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(-a16);
   if (res[0]!=0) res[0][18]=a16;
   a16=(a05*a03);
-  a17=(a10*a16);
   a18=(a13*a06);
-  a17=(a17-a18);
+  a17=TRICEPT_FMA(a10,a16,-a18);
   a17=(a01*a17);
   if (res[0]!=0) res[0][19]=a17;
-  a16=(a09*a16);
   a06=(a11*a06);
-  a16=(a16+a06);
+  a16=TRICEPT_FMA(a09,a16,a06);
   a16=(a01*a16);
   if (res[0]!=0) res[0][20]=a16;
   if (res[0]!=0) res[0][21]=a08;
   if (res[0]!=0) res[0][22]=a14;
   if (res[0]!=0) res[0][23]=a15;
   a14=(a03*a04);
-  a16=(a07*a14);
   a06=(a08*a05);
-  a16=(a16-a06);
+  a16=TRICEPT_FMA(a07,a14,-a06);
   a16=(a01*a16);
   if (res[0]!=0) res[0][24]=a16;
-  a16=(a13*a14);
   a06=(a02*a04);
   a17=(a10*a06);
-  a16=(a16+a17);
-  a17=(a12*a05);
-  a16=(a16+a17);
+  a16=TRICEPT_FMA(a13,a14,a17);
+  a16=TRICEPT_FMA(a12,a05,a16);
   a16=(a01*a16);
   if (res[0]!=0) res[0][25]=a16;
-  a06=(a09*a06);
   a14=(a11*a14);
-  a06=(a06-a14);
-  a14=(a15*a05);
-  a06=(a06-a14);
+  a06=TRICEPT_FMA(a09,a06,-a14);
+  a06=TRICEPT_FMA(-a15,a05,a06);
   a01=(a01*a06);
   if (res[0]!=0) res[0][26]=a01;
   a01=(a07*a02);
   a01=(-a01);
   if (res[0]!=0) res[0][27]=a01;
-  a01=(a10*a03);
   a06=(a13*a02);
-  a01=(a01-a06);
+  a01=TRICEPT_FMA(a10,a03,-a06);
   if (res[0]!=0) res[0][28]=a01;
-  a01=(a11*a02);
   a06=(a09*a03);
-  a01=(a01+a06);
+  a01=TRICEPT_FMA(a11,a02,a06);
   if (res[0]!=0) res[0][29]=a01;
   if (res[0]!=0) res[0][30]=a00;
   if (res[0]!=0) res[0][31]=a00;
   if (res[0]!=0) res[0][32]=a00;
   a07=(a07*a03);
-  a07=(a07*a05);
   a08=(a08*a04);
-  a07=(a07+a08);
+  a07=TRICEPT_FMA(a07,a05,a08);
   if (res[0]!=0) res[0][33]=a07;
-  a13=(a13*a03);
   a10=(a10*a02);
-  a13=(a13+a10);
-  a13=(a13*a05);
+  a13=TRICEPT_FMA(a13,a03,a10);
   a12=(a12*a04);
-  a13=(a13-a12);
+  a13=TRICEPT_FMA(a13,a05,-a12);
   if (res[0]!=0) res[0][34]=a13;
-  a09=(a09*a02);
   a11=(a11*a03);
-  a09=(a09-a11);
-  a09=(a09*a05);
+  a09=TRICEPT_FMA(a09,a02,-a11);
   a15=(a15*a04);
-  a09=(a09+a15);
+  a09=TRICEPT_FMA(a09,a05,a15);
   if (res[0]!=0) res[0][35]=a09;
   return 0;
 }
@@ -289,4 +274,3 @@ CASADI_SYMBOL_EXPORT int tricept_jac_e_work_bytes(casadi_int *sz_arg, casadi_int
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
-

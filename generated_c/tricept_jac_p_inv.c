@@ -4,6 +4,17 @@
 /* Inverse Jacobian J_p^-1 = dk/dx_p: qdot_p = J_p^-1 xdot_p. */
 #include "tricept.h"
 
+#include <math.h>
+
+/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
+ * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
+ * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
+#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
+#define TRICEPT_FMA(x, y, z) fma(x, y, z)
+#else
+#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
+#endif
+
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -80,7 +91,6 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=(a03*a00);
   a11=(a05*a11);
   a12=(a07-a11);
-  a12=(a10*a12);
   a13=(a00*a03);
   a14=(a13*a05);
   a07=(a07-a14);
@@ -91,148 +101,112 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a05*a16);
   a08=(a08+a16);
   a08=(a15*a08);
-  a12=(a12-a08);
+  a12=TRICEPT_FMA(a10,a12,-a08);
   a02=sin(a02);
   a08=(a02*a05);
-  a17=casadi_sq(a08);
   a07=casadi_sq(a07);
-  a17=(a17+a07);
-  a09=casadi_sq(a09);
-  a17=(a17+a09);
+  a17=TRICEPT_FMA(a08,a08,a07);
+  a17=TRICEPT_FMA(a09,a09,a17);
   a17=sqrt(a17);
   a17=(2.*a17);
   a12=(a12/a17);
   if (res[0]!=0) res[0][0]=a12;
   a12=-1.5588457268100001e-01;
   a09=(a00*a02);
-  a07=(a12*a09);
   a18=-8.9999999999999997e-02;
   a19=(a18*a01);
-  a07=(a07+a19);
+  a07=TRICEPT_FMA(a12,a09,a19);
   a07=(a07-a14);
   a20=-2.2500000000000001e-01;
   a07=(a07-a20);
   a21=(2.*a07);
   a22=(a02*a01);
-  a23=(a12*a22);
   a18=(a18*a00);
-  a23=(a23-a18);
+  a23=TRICEPT_FMA(a12,a22,-a18);
   a23=(a23-a16);
-  a23=(a21*a23);
   a01=(a01*a02);
-  a24=(a12*a01);
-  a24=(a18-a24);
+  a24=TRICEPT_FMA(-a12,a01,a18);
   a24=(a06+a24);
   a25=(2.*a24);
   a00=(a02*a00);
-  a26=(a12*a00);
-  a26=(a19+a26);
+  a26=TRICEPT_FMA(a12,a00,a19);
   a26=(a26-a11);
   a26=(a25*a26);
-  a23=(a23+a26);
-  a26=(a12*a03);
-  a26=(a08+a26);
+  a23=TRICEPT_FMA(a21,a23,a26);
+  a26=TRICEPT_FMA(a12,a03,a08);
   a27=-3.8971143170299999e-01;
   a26=(a26-a27);
-  a27=casadi_sq(a26);
   a07=casadi_sq(a07);
-  a27=(a27+a07);
-  a24=casadi_sq(a24);
-  a27=(a27+a24);
+  a27=TRICEPT_FMA(a26,a26,a07);
+  a27=TRICEPT_FMA(a24,a24,a27);
   a27=sqrt(a27);
   a27=(2.*a27);
   a23=(a23/a27);
   if (res[0]!=0) res[0][1]=a23;
   a23=1.5588457268100001e-01;
-  a24=(a23*a09);
-  a24=(a24+a19);
+  a24=TRICEPT_FMA(a23,a09,a19);
   a24=(a24-a14);
   a24=(a24-a20);
   a20=(2.*a24);
-  a22=(a23*a22);
-  a22=(a22-a18);
+  a22=TRICEPT_FMA(a23,a22,-a18);
   a22=(a22-a16);
-  a22=(a20*a22);
-  a16=(a23*a01);
-  a18=(a18-a16);
+  a18=TRICEPT_FMA(-a23,a01,a18);
   a06=(a06+a18);
   a18=(2.*a06);
-  a00=(a23*a00);
-  a19=(a19+a00);
+  a19=TRICEPT_FMA(a23,a00,a19);
   a19=(a19-a11);
   a19=(a18*a19);
-  a22=(a22+a19);
-  a19=(a23*a03);
-  a19=(a08+a19);
+  a22=TRICEPT_FMA(a20,a22,a19);
+  a19=TRICEPT_FMA(a23,a03,a08);
   a11=3.8971143170299999e-01;
   a19=(a19-a11);
-  a11=casadi_sq(a19);
   a24=casadi_sq(a24);
-  a11=(a11+a24);
-  a06=casadi_sq(a06);
-  a11=(a11+a06);
+  a11=TRICEPT_FMA(a19,a19,a24);
+  a11=TRICEPT_FMA(a06,a06,a11);
   a11=sqrt(a11);
   a11=(2.*a11);
   a22=(a22/a11);
   if (res[0]!=0) res[0][2]=a22;
   a08=(2.*a08);
   a03=(a05*a03);
-  a22=(a08*a03);
   a09=(a05*a09);
   a06=(a15*a09);
-  a22=(a22+a06);
+  a22=TRICEPT_FMA(a08,a03,a06);
   a05=(a05*a01);
-  a01=(a10*a05);
-  a22=(a22-a01);
+  a22=TRICEPT_FMA(-a10,a05,a22);
   a22=(a22/a17);
   if (res[0]!=0) res[0][3]=a22;
   a26=(2.*a26);
-  a22=(a12*a02);
-  a22=(a03-a22);
-  a22=(a26*a22);
-  a01=(a12*a13);
-  a01=(a01+a09);
+  a22=TRICEPT_FMA(-a12,a02,a03);
+  a01=TRICEPT_FMA(a12,a13,a09);
   a01=(a21*a01);
-  a22=(a22+a01);
-  a12=(a12*a04);
-  a12=(a05+a12);
-  a12=(a25*a12);
-  a22=(a22-a12);
+  a22=TRICEPT_FMA(a26,a22,a01);
+  a12=TRICEPT_FMA(a12,a04,a05);
+  a22=TRICEPT_FMA(-a25,a12,a22);
   a22=(a22/a27);
   if (res[0]!=0) res[0][4]=a22;
   a19=(2.*a19);
-  a22=(a23*a02);
-  a03=(a03-a22);
-  a03=(a19*a03);
-  a22=(a23*a13);
-  a22=(a22+a09);
+  a03=TRICEPT_FMA(-a23,a02,a03);
+  a22=TRICEPT_FMA(a23,a13,a09);
   a22=(a20*a22);
-  a03=(a03+a22);
-  a23=(a23*a04);
-  a05=(a05+a23);
-  a05=(a18*a05);
-  a03=(a03-a05);
+  a03=TRICEPT_FMA(a19,a03,a22);
+  a05=TRICEPT_FMA(a23,a04,a05);
+  a03=TRICEPT_FMA(-a18,a05,a03);
   a03=(a03/a11);
   if (res[0]!=0) res[0][5]=a03;
-  a08=(a08*a02);
   a15=(a15*a13);
-  a08=(a08-a15);
-  a10=(a10*a04);
-  a08=(a08+a10);
+  a08=TRICEPT_FMA(a08,a02,-a15);
+  a08=TRICEPT_FMA(a10,a04,a08);
   a08=(a08/a17);
   if (res[0]!=0) res[0][6]=a08;
-  a26=(a26*a02);
   a21=(a21*a13);
-  a26=(a26-a21);
-  a25=(a25*a04);
-  a26=(a26+a25);
+  a26=TRICEPT_FMA(a26,a02,-a21);
+  a26=TRICEPT_FMA(a25,a04,a26);
   a26=(a26/a27);
   if (res[0]!=0) res[0][7]=a26;
-  a19=(a19*a02);
   a20=(a20*a13);
-  a19=(a19-a20);
-  a18=(a18*a04);
-  a19=(a19+a18);
+  a19=TRICEPT_FMA(a19,a02,-a20);
+  a19=TRICEPT_FMA(a18,a04,a19);
   a19=(a19/a11);
   if (res[0]!=0) res[0][8]=a19;
   return 0;
@@ -309,4 +283,3 @@ CASADI_SYMBOL_EXPORT int tricept_jac_p_inv_work_bytes(casadi_int *sz_arg, casadi
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
-

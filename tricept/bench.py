@@ -37,6 +37,9 @@ CXXFLAGS = ["-O3", "-march=native", "-std=c++17", "-DNDEBUG"]
 PINOCCHIO_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
                      "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12"]
 POOL = 256
+# The benchmark's own C is held to the harness's standard: any warning fails the run.
+WARNINGS = ["-Wall", "-Wextra", "-pedantic"]
+HARNESS_CORE = ("status.c", "th_model.c", "cldk.c", "path.c", "controller.c")
 
 _OPS = {
     "add": ("OP_ADD", "OP_SUB", "OP_NEG"),
@@ -75,6 +78,13 @@ def _run(cmd: list[str], **kw) -> subprocess.CompletedProcess:
     proc = subprocess.run(cmd, capture_output=True, text=True, **kw)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(map(str, cmd))}\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def _run_clean(cmd: list[str]) -> subprocess.CompletedProcess:
+    proc = _run(cmd)
+    if proc.stderr.strip():
+        raise RuntimeError(f"{' '.join(map(str, cmd))}: warnings\n{proc.stderr[-3000:]}")
     return proc
 
 
@@ -145,12 +155,20 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
     config.write_text((INCLUDE_DIR / "tricept_model.h.in").read_text()
                       .replace("@TRICEPT_MODEL_NAME@", model.name)
                       .replace("@TRICEPT_MODEL_NAME_UPPER@", model.name.upper()))
-    exe = work / "bench_generated"
+    # The timed subjects (generated code, harness core, bench_subjects.c) are compiled once and
+    # linked into both programs, so that the paired ratios time exactly the same machine code.
     harness_src = BENCH_DIR.parent / "src"
-    core = [harness_src / f for f in ("status.c", "th_model.c", "cldk.c", "path.c", "controller.c")]
-    _run(["cc", *CFLAGS, f"-I{work}", f"-I{gen_dir}", f"-I{BENCH_DIR}", f"-I{INCLUDE_DIR}", f"-I{harness_src}",
-          str(BENCH_DIR / "bench_generated.c"), *map(str, core), *map(str, sorted(obj_dir.glob("*.o"))), "-lm",
-          "-o", str(exe)])
+    includes = [f"-I{work}", f"-I{gen_dir}", f"-I{BENCH_DIR}", f"-I{INCLUDE_DIR}", f"-I{harness_src}"]
+    subjects = [obj_dir / (src.stem + ".o") for src in sources]
+    subject_dir = work / "subjects"
+    subject_dir.mkdir(exist_ok=True)
+    for src in [BENCH_DIR / "bench_subjects.c", *(harness_src / f for f in HARNESS_CORE)]:
+        obj = subject_dir / (src.stem + ".o")
+        _run_clean(["cc", *CFLAGS, *WARNINGS, *includes, "-c", str(src), "-o", str(obj)])
+        subjects.append(obj)
+    exe = work / "bench_generated"
+    _run_clean(["cc", *CFLAGS, *WARNINGS, *includes, str(BENCH_DIR / "bench_generated.c"), *map(str, subjects), "-lm",
+                "-o", str(exe)])
 
     fns = {spec.suffix: f for spec, f in built}
     states_file = work / "states.txt"
@@ -173,19 +191,18 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
                     "cc": _run(["cc", "--version"]).stdout.splitlines()[0]},
         "flags": CFLAGS, "wall_s": {"derive": t_derive, "generate": t_generate, "compile": t_compile,
                                     "total": t_derive + t_generate + t_compile},
-        "functions": [asdict(f) for f in figures], "pinocchio": {}, "ratios": {},
+        "functions": [asdict(f) for f in figures], "pinocchio": {}, "pairs": [], "ratios": {},
     }
     if with_pinocchio:
-        result["pinocchio"] = _bench_pinocchio(model, work, states_file, progress)
+        result["pinocchio"], result["pairs"] = _bench_pinocchio(model, work, states_file, subjects, progress)
     result["harness"] = {k: timings[k] for k in ("cldk_step_inverse", "cldk_step_transpose", "control_cycle")}
-    ours = {f.name.removeprefix(model.name + "_"): f.ns for f in figures}
-    pin = result["pinocchio"]
-    if pin:
+    if result["pinocchio"]:
+        pairs = {(p["ours"], p["pinocchio"]): p["ratio"] for p in result["pairs"]}
         result["ratios"] = {
-            "pinocchio_rnea / inverse_dynamics": pin["pinocchio_rnea"] / ours["inverse_dynamics"],
-            "pinocchio_crba / mass_matrix": pin["pinocchio_crba"] / ours["mass_matrix"],
-            "pinocchio_gravity / gravity": pin["pinocchio_gravity"] / ours["gravity"],
-            "control_cycle / pinocchio_rnea": result["harness"]["control_cycle"] / pin["pinocchio_rnea"],
+            "pinocchio_rnea / inverse_dynamics": pairs[("inverse_dynamics", "pinocchio_rnea")],
+            "pinocchio_crba / mass_matrix": pairs[("mass_matrix", "pinocchio_crba")],
+            "pinocchio_gravity / gravity": pairs[("gravity", "pinocchio_gravity")],
+            "control_cycle / pinocchio_rnea": 1.0 / pairs[("control_cycle", "pinocchio_rnea")],
         }
     return result
 
@@ -207,24 +224,38 @@ def _cpu_name() -> str:
     return platform.processor() or "unknown"
 
 
-def _bench_pinocchio(model: Model, work: Path, states_file: Path, progress) -> dict:
+def _bench_pinocchio(model: Model, work: Path, states_file: Path, subjects: list[Path], progress) -> tuple[dict, list]:
+    """Pinocchio's figures alone, and the interleaved pairs with the generated code."""
     prefix = _cmeel_prefix()
     if prefix is None or shutil.which("c++") is None:
         progress("[bench] Pinocchio headers not found (pip install pin cmeel-eigen): skipping the comparison")
-        return {}
+        return {}, []
     src = BENCH_DIR / "bench_pinocchio.cpp"
-    key = hashlib.sha256((src.read_text() + (BENCH_DIR / "bench_timing.h").read_text()
-                          + " ".join(CXXFLAGS + PINOCCHIO_DEFINES) + str(prefix)).encode()).hexdigest()[:16]
-    exe = work.parent / f"bench_pinocchio-{key}"
-    if not exe.exists():
+    key = hashlib.sha256("".join((BENCH_DIR / f).read_text() for f in (src.name, "bench_timing.h", "bench_subjects.h"))
+                         .encode() + " ".join(CXXFLAGS + PINOCCHIO_DEFINES + [str(prefix)]).encode()).hexdigest()[:16]
+    # Pinocchio's templates take about a minute to compile: the object is shared by every model.
+    obj = work.parent / f"bench_pinocchio-{key}.o"
+    if not obj.exists():
         progress("[bench] compiling the Pinocchio benchmark (once; about a minute)")
+        tmp = obj.with_suffix(".o.tmp")
         _run(["c++", *CXXFLAGS, *PINOCCHIO_DEFINES, f"-I{BENCH_DIR}", f"-I{prefix / 'include'}",
-              f"-I{prefix / 'include' / 'eigen3'}", str(src), "-o", str(exe), f"-L{prefix / 'lib'}",
-              "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}"])
+              f"-I{prefix / 'include' / 'eigen3'}", "-c", str(src), "-o", str(tmp)])
+        tmp.replace(obj)
+    exe = work / "bench_pinocchio"
+    _run(["c++", *CXXFLAGS, str(obj), *map(str, subjects), "-o", str(exe), f"-L{prefix / 'lib'}",
+          "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}", "-lm"])
     params = work / "pinocchio_params.txt"
     params.write_text(_pinocchio_params(model))
-    progress("[bench] timing Pinocchio")
-    return _parse(_run([str(exe), str(params), str(states_file)]).stdout)
+    progress("[bench] timing Pinocchio, alone and interleaved with the generated code")
+    out = _run([str(exe), str(params), str(states_file)]).stdout
+    alone = _parse("\n".join(line for line in out.splitlines() if not line.startswith("pair ")))
+    pairs = []
+    for line in out.splitlines():
+        if line.startswith("pair "):
+            _, ours, pin, ratio, ours_ns, pin_ns = line.split()
+            pairs.append({"ours": ours, "pinocchio": pin, "ratio": float(ratio), "ours_ns": float(ours_ns),
+                          "pinocchio_ns": float(pin_ns)})
+    return alone, pairs
 
 
 def format_table(result: dict) -> str:
@@ -243,6 +274,9 @@ def format_table(result: dict) -> str:
     if result["pinocchio"]:
         lines += ["", "  Pinocchio (same flags, same states):"]
         lines += [f"  {k:<30} {v:>9.1f}" for k, v in result["pinocchio"].items()]
+        lines += ["", "  interleaved pairs (alternating batches, median of per-round ratios):"]
+        lines += [f"  {p['ours']:<18} {p['ours_ns']:>7.1f} ns  vs {p['pinocchio']:<18} {p['pinocchio_ns']:>7.1f} ns"
+                  f"  {p['ratio']:>6.2f}x" for p in result["pairs"]]
         lines += ["", "  ratios (pinocchio / ours: higher is faster; control_cycle / rnea: lower is faster):"]
         lines += [f"  {k:<40} {v:>6.2f}x" for k, v in result["ratios"].items()]
     w = result["wall_s"]
@@ -277,7 +311,10 @@ def format_markdown(result: dict) -> str:
     if result["pinocchio"]:
         lines += ["", "| Pinocchio | ns |", "| --- | ---: |"]
         lines += [f"| {k} | {v:.1f} |" for k, v in result["pinocchio"].items()]
-        lines += ["", "| ratio | measured | target |", "| --- | ---: | --- |"]
+        lines += ["", "| pair (interleaved) | ours ns | Pinocchio ns | Pinocchio / ours |", "| --- | ---: | ---: | ---: |"]
+        lines += [f"| {p['ours']} vs {p['pinocchio']} | {p['ours_ns']:.1f} | {p['pinocchio_ns']:.1f} | {p['ratio']:.2f} |"
+                  for p in result["pairs"]]
+        lines += ["", "| ratio (from the pairs) | measured | target |", "| --- | ---: | --- |"]
         for name, op, bar in TARGETS:
             lines.append(f"| {name} | {result['ratios'][name]:.2f} | {op} {bar} |")
     cldk = result["harness"]["cldk_step_transpose"]

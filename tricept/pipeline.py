@@ -9,9 +9,10 @@ from derive.functions import build_function, function_specs
 from tricept.model import Model, load_model
 
 
-def render_model(model: Model) -> dict[str, str]:
-    """Derive every function of the spec's table for ``model`` and render its C tree."""
-    return render(model, [(spec, build_function(model, spec)) for spec in function_specs()])
+def render_model(model: Model, fma: bool = True) -> dict[str, str]:
+    """Derive every function of the spec's table for ``model`` and render its C tree
+    (``fma``: see :func:`codegen.emit.render`)."""
+    return render(model, [(spec, build_function(model, spec)) for spec in function_specs()], fma=fma)
 
 
 def render_model_file(path: str | Path | None) -> tuple[Model, dict[str, str]]:

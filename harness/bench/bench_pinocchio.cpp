@@ -1,6 +1,8 @@
 // Times Pinocchio's RNEA and CRBA (and generalized gravity) on the model's equivalent open
-// chain, on the same input states as bench_generated.c. Benchmark only: never linked into the
-// toolchain's products. Prints "<name> <median ns per call>" lines.
+// chain, on the same input states as bench_generated.c, alone and then interleaved with the
+// generated counterparts (bench_subjects.h) for the ratios. Benchmark only: never linked into
+// the toolchain's products. Prints "<name> <median ns per call>" lines, then one line
+// "pair <ours> <pinocchio> <median ratio pinocchio/ours> <ours ns> <pinocchio ns>" per pair.
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
@@ -11,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_subjects.h"
 extern "C" {
 #include "bench_timing.h"
 }
@@ -33,6 +36,7 @@ int main(int argc, char** argv) {
     std::cerr << "usage: bench_pinocchio PARAMS_FILE STATES_FILE\n";
     return 2;
   }
+  if (bench_subjects_load(argv[2]) != 0) return 2;
   std::ifstream params(argv[1]);
   double g[3], d_w;
   params >> g[0] >> g[1] >> g[2] >> d_w;
@@ -91,5 +95,31 @@ int main(int argc, char** argv) {
     sink = sink + pinocchio::computeGeneralizedGravity(model, data, q[s])[0];
   });
   std::printf("pinocchio_gravity %.3f\n", ns);
+
+  double ratio, ours_ns, pin_ns;
+  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_inverse_dynamics(it), {
+    const int s = static_cast<int>(it & (kPool - 1));
+    sink = sink + pinocchio::rnea(model, data, q[s], v[s], a[s])[0];
+  });
+  std::printf("pair inverse_dynamics pinocchio_rnea %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
+  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_mass_matrix(it), {
+    const int s = static_cast<int>(it & (kPool - 1));
+    sink = sink + pinocchio::crba(model, data, q[s])(0, 0);
+  });
+  std::printf("pair mass_matrix pinocchio_crba %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
+  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_gravity(it), {
+    const int s = static_cast<int>(it & (kPool - 1));
+    sink = sink + pinocchio::computeGeneralizedGravity(model, data, q[s])[0];
+  });
+  std::printf("pair gravity pinocchio_gravity %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
+  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_control_cycle(it), {
+    const int s = static_cast<int>(it & (kPool - 1));
+    sink = sink + pinocchio::rnea(model, data, q[s], v[s], a[s])[0];
+  });
+  std::printf("pair control_cycle pinocchio_rnea %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
+  if (bench_failures() != 0) {
+    std::cerr << "bench_pinocchio: " << bench_failures() << " harness calls failed\n";
+    return 1;
+  }
   return 0;
 }

@@ -1,5 +1,8 @@
 /* Timing discipline shared by the C and C++ benchmarks: warm up, grow the iteration count
- * until one batch takes >= 0.2 s, then report the median of several batches in ns per call. */
+ * until one batch takes >= 0.2 s, then report the median of several batches in ns per call.
+ * Ratios come from BENCH_PAIRED, which interleaves the two subjects' batches so that both
+ * see the same machine: on a shared VM the speed drifts by 10-20 % within a minute, which
+ * separate measurements turn into ratio errors of the same size. */
 #ifndef BENCH_TIMING_H
 #define BENCH_TIMING_H
 
@@ -23,19 +26,29 @@ static void bench_sort(double* v, int n) {
   }
 }
 
+/* BENCH_CALIBRATE(n, seconds, body): after a warm-up, the iteration count n for which one batch of
+ * `body` takes at least `seconds`. */
+#define BENCH_CALIBRATE(n, seconds, body)                                \
+  do {                                                                   \
+    long it;                                                             \
+    double t0_, dt_;                                                     \
+    (n) = 1000;                                                          \
+    for (it = 0; it < (n); ++it) { body; }                               \
+    for (;;) {                                                           \
+      t0_ = bench_now();                                                 \
+      for (it = 0; it < (n); ++it) { body; }                             \
+      dt_ = bench_now() - t0_;                                           \
+      if (dt_ >= (seconds)) break;                                       \
+      (n) = (long)((n) * (dt_ > 1e-4 ? 1.2 * (seconds) / dt_ : 10.0)) + 1; \
+    }                                                                    \
+  } while (0)
+
 /* BENCH_MEASURE(result_ns, body): `body` runs once per iteration with `it` the iteration index. */
 #define BENCH_MEASURE(result_ns, body)                                   \
   do {                                                                   \
-    long n_ = 1000, it, rep_;                                            \
-    double t0_, dt_, samples_[BENCH_REPEATS];                            \
-    for (it = 0; it < n_; ++it) { body; }                                \
-    for (;;) {                                                           \
-      t0_ = bench_now();                                                 \
-      for (it = 0; it < n_; ++it) { body; }                              \
-      dt_ = bench_now() - t0_;                                           \
-      if (dt_ >= BENCH_MIN_BATCH_S) break;                               \
-      n_ = (long)(n_ * (dt_ > 1e-4 ? 1.2 * BENCH_MIN_BATCH_S / dt_ : 10.0)) + 1; \
-    }                                                                    \
+    long n_, it, rep_;                                                   \
+    double t0_, samples_[BENCH_REPEATS];                                 \
+    BENCH_CALIBRATE(n_, BENCH_MIN_BATCH_S, body);                        \
     for (rep_ = 0; rep_ < BENCH_REPEATS; ++rep_) {                       \
       t0_ = bench_now();                                                 \
       for (it = 0; it < n_; ++it) { body; }                              \
@@ -43,6 +56,42 @@ static void bench_sort(double* v, int n) {
     }                                                                    \
     bench_sort(samples_, BENCH_REPEATS);                                 \
     (result_ns) = samples_[BENCH_REPEATS / 2];                           \
+  } while (0)
+
+#define BENCH_PAIR_BATCH_S 0.05
+#define BENCH_PAIR_ROUNDS 21
+
+/* BENCH_PAIRED(ratio, ns_a, ns_b, body_a, body_b): a and b run in alternating batches of
+ * about BENCH_PAIR_BATCH_S, the order swapped every round; `ratio` is the median over the
+ * rounds of (ns per call of b) / (ns per call of a), ns_a and ns_b the medians of each. */
+#define BENCH_PAIRED(ratio, ns_a, ns_b, body_a, body_b)                  \
+  do {                                                                   \
+    long na_, nb_, it, r_;                                               \
+    double t0_, ta_[BENCH_PAIR_ROUNDS], tb_[BENCH_PAIR_ROUNDS], q_[BENCH_PAIR_ROUNDS]; \
+    BENCH_CALIBRATE(na_, BENCH_PAIR_BATCH_S, body_a);                    \
+    BENCH_CALIBRATE(nb_, BENCH_PAIR_BATCH_S, body_b);                    \
+    for (r_ = 0; r_ < BENCH_PAIR_ROUNDS; ++r_) {                         \
+      if (r_ % 2 == 0) {                                                 \
+        t0_ = bench_now();                                               \
+        for (it = 0; it < na_; ++it) { body_a; }                         \
+        ta_[r_] = (bench_now() - t0_) / (double)na_ * 1e9;               \
+      }                                                                  \
+      t0_ = bench_now();                                                 \
+      for (it = 0; it < nb_; ++it) { body_b; }                           \
+      tb_[r_] = (bench_now() - t0_) / (double)nb_ * 1e9;                 \
+      if (r_ % 2 == 1) {                                                 \
+        t0_ = bench_now();                                               \
+        for (it = 0; it < na_; ++it) { body_a; }                         \
+        ta_[r_] = (bench_now() - t0_) / (double)na_ * 1e9;               \
+      }                                                                  \
+      q_[r_] = tb_[r_] / ta_[r_];                                        \
+    }                                                                    \
+    bench_sort(ta_, BENCH_PAIR_ROUNDS);                                  \
+    bench_sort(tb_, BENCH_PAIR_ROUNDS);                                  \
+    bench_sort(q_, BENCH_PAIR_ROUNDS);                                   \
+    (ns_a) = ta_[BENCH_PAIR_ROUNDS / 2];                                 \
+    (ns_b) = tb_[BENCH_PAIR_ROUNDS / 2];                                 \
+    (ratio) = q_[BENCH_PAIR_ROUNDS / 2];                                 \
   } while (0)
 
 #endif

@@ -1,0 +1,133 @@
+/* See bench_subjects.h. */
+#include "bench_subjects.h"
+
+#include <stdio.h>
+#include <string.h>
+
+#include "th.h"
+#include "th_math.h"
+#include "th_model.h"
+#include "tricept_model.h"
+
+static casadi_real pool[BENCH_POOL][BENCH_STATE_LEN];
+/* Per pool entry: a CLDK state and a controller state prepared at that state, a measurement and
+ * a desired motion near it, so each timed call does the full work of a real cycle. */
+static th_cldk_state cldk_prepared[2][BENCH_POOL];
+static th_ctrl_state ctrl[BENCH_POOL];
+static th_frame_motion desired[BENCH_POOL];
+static double meas_q[BENCH_POOL][6], meas_qd[BENCH_POOL][6], meas_h[BENCH_POOL][6];
+static long failures;
+
+/* Calls a generated function with work arrays of the sizes its header states. */
+#define CALL_GENERATED(fn, arg, res)              \
+  do {                                            \
+    casadi_int iw_[TM_MACRO(SZ_IW_MAX)];          \
+    casadi_real w_[TM_MACRO(SZ_W_MAX)];           \
+    TM_FN(fn)((arg), (res), iw_, w_, 0);          \
+  } while (0)
+
+static int prepare_harness(void) {
+  th_cldk_options oi, ot;
+  th_ctrl_params par;
+  int i, k;
+  if (th_ctrl_default_params(1e-3, &par) != TH_OK) return 1;
+  if (th_cldk_default_options(TH_CLDK_INVERSE, 1e-3, &oi) || th_cldk_default_options(TH_CLDK_TRANSPOSE, 1e-3, &ot))
+    return 1;
+  for (i = 0; i < BENCH_POOL; ++i) {
+    const double* x = pool[i] + BENCH_X;
+    double est[3], r_e[9], jinv[9];
+    for (k = 0; k < 3; ++k) est[k] = x[k] + 1e-3;
+    if (th_cldk_transpose_gain(x, 1e-3, &ot.gain) || th_cldk_init(&cldk_prepared[0][i], &oi, est) ||
+        th_cldk_init(&cldk_prepared[1][i], &ot, est))
+      return 1;
+    th_m_ik(x, meas_q[i]);
+    th_m_jac_p_inv(x, jinv);
+    th_mat3_mul_vec(jinv, pool[i] + BENCH_XDOT, meas_qd[i]);
+    for (k = 3; k < 6; ++k) {
+      meas_q[i][k] = x[k];
+      meas_qd[i][k] = pool[i][BENCH_XDOT + k];
+    }
+    memset(&desired[i], 0, sizeof desired[i]);
+    th_m_fk(x, desired[i].p, r_e);
+    th_rot_to_quat(r_e, desired[i].quat);
+    for (k = 0; k < 3; ++k) desired[i].p[k] += 1e-3;
+    for (k = 0; k < 6; ++k) meas_h[i][k] = pool[i][BENCH_GAMMA + k] * 0.1;
+    if (th_ctrl_init(&ctrl[i], &par, &desired[i])) return 1;
+  }
+  return 0;
+}
+
+int bench_subjects_load(const char* states_file) {
+  FILE* f = fopen(states_file, "r");
+  int i, k;
+  if (!f) {
+    fprintf(stderr, "bench: cannot open %s\n", states_file);
+    return 2;
+  }
+  for (i = 0; i < BENCH_POOL; ++i)
+    for (k = 0; k < BENCH_STATE_LEN; ++k)
+      if (fscanf(f, "%lf", &pool[i][k]) != 1) {
+        fprintf(stderr, "bench: %s: expected %d x %d numbers\n", states_file, BENCH_POOL, BENCH_STATE_LEN);
+        fclose(f);
+        return 2;
+      }
+  fclose(f);
+  if (prepare_harness() != 0) {
+    fprintf(stderr, "bench: cannot prepare the harness states\n");
+    return 2;
+  }
+  return 0;
+}
+
+const double* bench_state(long i) { return pool[i & (BENCH_POOL - 1)]; }
+
+double bench_inverse_dynamics(long it) {
+  const double* s = bench_state(it);
+  const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
+  casadi_real gamma[6], *res[TM_MACRO(SZ_RES_MAX)];
+  arg[0] = s + BENCH_X;
+  arg[1] = s + BENCH_XDOT;
+  arg[2] = s + BENCH_Y;
+  res[0] = gamma;
+  CALL_GENERATED(inverse_dynamics, arg, res);
+  return gamma[0];
+}
+
+/* A subject calling a generated function of x alone, returning its first output entry. */
+#define SUBJECT_OF_X(name, fn, n_out)                \
+  double name(long it) {                             \
+    const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];    \
+    casadi_real out[n_out], *res[TM_MACRO(SZ_RES_MAX)]; \
+    arg[0] = bench_state(it) + BENCH_X;              \
+    res[0] = out;                                    \
+    CALL_GENERATED(fn, arg, res);                    \
+    return out[0];                                   \
+  }
+
+SUBJECT_OF_X(bench_mass_matrix, mass_matrix, 36)
+SUBJECT_OF_X(bench_gravity, gravity, 6)
+
+double bench_cldk_step(int variant, long it) {
+  const long s = it & (BENCH_POOL - 1);
+  th_cldk_state cs = cldk_prepared[variant][s];
+  double xp[3], xdp[3];
+  failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], xp, xdp) != TH_OK;
+  return xp[0];
+}
+
+double bench_control_cycle(long it) {
+  const long s = it & (BENCH_POOL - 1);
+  th_cldk_state cs = cldk_prepared[0][s];
+  th_ctrl_state ct = ctrl[s];
+  double x[6], xd[6], tau[6];
+  int k;
+  failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], x, xd) != TH_OK;
+  for (k = 3; k < 6; ++k) {
+    x[k] = meas_q[s][k];
+    xd[k] = meas_qd[s][k];
+  }
+  failures += th_ctrl_step(&ct, x, xd, meas_h[s], &desired[s], tau, 0) != TH_OK;
+  return tau[0];
+}
+
+long bench_failures(void) { return failures; }
