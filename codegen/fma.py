@@ -25,6 +25,7 @@ _MUL = re.compile(rf"^\(({_OPERAND})\*({_OPERAND})\)$")
 _SQ = re.compile(rf"^casadi_sq\(({_VAR})\)$")
 _ADD = re.compile(rf"^\(({_OPERAND})([+-])({_OPERAND})\)$")
 _READS = re.compile(rf"\b{_VAR}\b")
+_IS_VAR = re.compile(rf"^{_VAR}$")
 
 
 def _product(expr: str) -> tuple[str, str] | None:
@@ -70,13 +71,13 @@ def fuse_multiply_add(code: str) -> tuple[str, int]:
     dead = set()
     fused = 0
     for i, m in enumerate(parsed):
-        if not m or i in dead:
+        if not m:
             continue
         product = _product(m.group(2))
         if product is None:
             continue
         var = m.group(1)
-        factors = {f for f in product if re.fullmatch(_VAR, f)}
+        factors = {f for f in product if _IS_VAR.match(f)}
         # aN=(aN*aY) is fine too: with the product's line gone, aN still holds the factor at j.
         j = i + 1
         while (j < len(lines) and not ends[j] and var not in reads[j] and writes[j] not in factors

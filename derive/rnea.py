@@ -46,8 +46,13 @@ def _about_origin(bodies: list[Body], origin: np.ndarray) -> tuple[float, np.nda
         c = np.array(b.com) - origin
         mass += b.mass
         moment += b.mass * c
-        inertia += b.inertia_matrix() + b.mass * (c @ c * np.eye(3) - np.outer(c, c))
+        inertia += b.inertia_matrix() + _point_inertia(b.mass, c)
     return mass, moment, inertia
+
+
+def _point_inertia(mass: float, point: np.ndarray) -> np.ndarray:
+    """Rotational inertia of a point mass about the origin (the parallel-axis term)."""
+    return mass * (point @ point * np.eye(3) - np.outer(point, point))
 
 
 def chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
@@ -103,24 +108,19 @@ def regroup(links: list[ChainLink]) -> list[ChainLink]:
             links[i] = replace(link, mass=0.0, first_moment=moment - moved[1], inertia_origin=inertia - moved_inertia,
                                point_mass=False)
         else:
-            com = moment / mass if mass else np.zeros(3)
-            about_com = inertia - mass * (com @ com * np.eye(3) - np.outer(com, com))
-            moved = (0.0, np.zeros(3), about_com)
-            links[i] = replace(link, inertia_origin=inertia - about_com, point_mass=True)
+            point = _point_inertia(mass, moment / mass if mass else np.zeros(3))
+            moved = (0.0, np.zeros(3), inertia - point)
+            links[i] = replace(link, inertia_origin=point, point_mass=True)
         if i > 0:
             # Invariant under the joint's own motion, so the parent frame sees it at q = 0: a shift by the offset.
             m, h, rot_inertia = moved
             p = np.array(link.offset, float)
-            sp, sh = _skew(p), _skew(h)
+            sp, sh = (np.array(kin.skew(ca.DM(v))) for v in (p, h))
             parent = links[i - 1]
             links[i - 1] = replace(parent, mass=parent.mass + m,
                                    first_moment=parent.first_moment + h + m * p,
                                    inertia_origin=parent.inertia_origin + rot_inertia - sp @ sh - sh @ sp - m * sp @ sp)
     return links
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def _unit(axis: int) -> ca.DM:

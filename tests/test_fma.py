@@ -5,6 +5,7 @@ nothing beyond round-off with it.
 
 from __future__ import annotations
 
+import re
 import subprocess
 
 import casadi as ca
@@ -21,7 +22,7 @@ from tricept.sampling import random_configurations
 
 
 def _body(*statements: str) -> str:
-    decl = sorted({v for s in statements for v in __import__("re").findall(r"\ba\d+\b", s)})
+    decl = sorted({v for s in statements for v in re.findall(r"\ba\d+\b", s)})
     return "\n".join(["static int casadi_f0(void) {", f"  casadi_real {', '.join(decl)};",
                       *[f"  {s}" for s in statements], "  return 0;", "}", ""])
 

@@ -247,14 +247,15 @@ def _bench_pinocchio(model: Model, work: Path, states_file: Path, subjects: list
     params = work / "pinocchio_params.txt"
     params.write_text(_pinocchio_params(model))
     progress("[bench] timing Pinocchio, alone and interleaved with the generated code")
-    out = _run([str(exe), str(params), str(states_file)]).stdout
-    alone = _parse("\n".join(line for line in out.splitlines() if not line.startswith("pair ")))
-    pairs = []
-    for line in out.splitlines():
+    alone, pairs = {}, []
+    for line in _run([str(exe), str(params), str(states_file)]).stdout.splitlines():
         if line.startswith("pair "):
             _, ours, pin, ratio, ours_ns, pin_ns = line.split()
             pairs.append({"ours": ours, "pinocchio": pin, "ratio": float(ratio), "ours_ns": float(ours_ns),
                           "pinocchio_ns": float(pin_ns)})
+        elif line.strip():
+            name, ns = line.split()
+            alone[name] = float(ns)
     return alone, pairs
 
 

@@ -79,43 +79,30 @@ int main(int argc, char** argv) {
   }
   pinocchio::Data data(model);
   volatile double sink = 0;
+  const auto rnea = [&](long it) {
+    const int s = static_cast<int>(it & (kPool - 1));
+    return pinocchio::rnea(model, data, q[s], v[s], a[s])[0];
+  };
+  const auto crba = [&](long it) { return pinocchio::crba(model, data, q[it & (kPool - 1)])(0, 0); };
+  const auto gravity = [&](long it) {
+    return pinocchio::computeGeneralizedGravity(model, data, q[it & (kPool - 1)])[0];
+  };
   double ns;
-  BENCH_MEASURE(ns, {
-    const int s = static_cast<int>(it & (kPool - 1));
-    sink = sink + pinocchio::rnea(model, data, q[s], v[s], a[s])[0];
-  });
+  BENCH_MEASURE(ns, sink = sink + rnea(it));
   std::printf("pinocchio_rnea %.3f\n", ns);
-  BENCH_MEASURE(ns, {
-    const int s = static_cast<int>(it & (kPool - 1));
-    sink = sink + pinocchio::crba(model, data, q[s])(0, 0);
-  });
+  BENCH_MEASURE(ns, sink = sink + crba(it));
   std::printf("pinocchio_crba %.3f\n", ns);
-  BENCH_MEASURE(ns, {
-    const int s = static_cast<int>(it & (kPool - 1));
-    sink = sink + pinocchio::computeGeneralizedGravity(model, data, q[s])[0];
-  });
+  BENCH_MEASURE(ns, sink = sink + gravity(it));
   std::printf("pinocchio_gravity %.3f\n", ns);
 
   double ratio, ours_ns, pin_ns;
-  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_inverse_dynamics(it), {
-    const int s = static_cast<int>(it & (kPool - 1));
-    sink = sink + pinocchio::rnea(model, data, q[s], v[s], a[s])[0];
-  });
+  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_inverse_dynamics(it), sink = sink + rnea(it));
   std::printf("pair inverse_dynamics pinocchio_rnea %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
-  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_mass_matrix(it), {
-    const int s = static_cast<int>(it & (kPool - 1));
-    sink = sink + pinocchio::crba(model, data, q[s])(0, 0);
-  });
+  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_mass_matrix(it), sink = sink + crba(it));
   std::printf("pair mass_matrix pinocchio_crba %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
-  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_gravity(it), {
-    const int s = static_cast<int>(it & (kPool - 1));
-    sink = sink + pinocchio::computeGeneralizedGravity(model, data, q[s])[0];
-  });
+  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_gravity(it), sink = sink + gravity(it));
   std::printf("pair gravity pinocchio_gravity %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
-  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_control_cycle(it), {
-    const int s = static_cast<int>(it & (kPool - 1));
-    sink = sink + pinocchio::rnea(model, data, q[s], v[s], a[s])[0];
-  });
+  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_control_cycle(it), sink = sink + rnea(it));
   std::printf("pair control_cycle pinocchio_rnea %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
   if (bench_failures() != 0) {
     std::cerr << "bench_pinocchio: " << bench_failures() << " harness calls failed\n";

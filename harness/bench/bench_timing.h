@@ -43,17 +43,23 @@ static void bench_sort(double* v, int n) {
     }                                                                    \
   } while (0)
 
+/* BENCH_BATCH(result_ns, n, body): ns per call of one batch of n runs of `body`. */
+#define BENCH_BATCH(result_ns, n, body)                                  \
+  do {                                                                   \
+    long it;                                                             \
+    double t0_ = bench_now();                                            \
+    for (it = 0; it < (n); ++it) { body; }                               \
+    (result_ns) = (bench_now() - t0_) / (double)(n) * 1e9;               \
+  } while (0)
+
 /* BENCH_MEASURE(result_ns, body): `body` runs once per iteration with `it` the iteration index. */
 #define BENCH_MEASURE(result_ns, body)                                   \
   do {                                                                   \
-    long n_, it, rep_;                                                   \
-    double t0_, samples_[BENCH_REPEATS];                                 \
+    long n_, rep_;                                                       \
+    double samples_[BENCH_REPEATS];                                      \
     BENCH_CALIBRATE(n_, BENCH_MIN_BATCH_S, body);                        \
-    for (rep_ = 0; rep_ < BENCH_REPEATS; ++rep_) {                       \
-      t0_ = bench_now();                                                 \
-      for (it = 0; it < n_; ++it) { body; }                              \
-      samples_[rep_] = (bench_now() - t0_) / (double)n_ * 1e9;           \
-    }                                                                    \
+    for (rep_ = 0; rep_ < BENCH_REPEATS; ++rep_)                         \
+      BENCH_BATCH(samples_[rep_], n_, body);                             \
     bench_sort(samples_, BENCH_REPEATS);                                 \
     (result_ns) = samples_[BENCH_REPEATS / 2];                           \
   } while (0)
@@ -66,24 +72,14 @@ static void bench_sort(double* v, int n) {
  * rounds of (ns per call of b) / (ns per call of a), ns_a and ns_b the medians of each. */
 #define BENCH_PAIRED(ratio, ns_a, ns_b, body_a, body_b)                  \
   do {                                                                   \
-    long na_, nb_, it, r_;                                               \
-    double t0_, ta_[BENCH_PAIR_ROUNDS], tb_[BENCH_PAIR_ROUNDS], q_[BENCH_PAIR_ROUNDS]; \
+    long na_, nb_, r_;                                                   \
+    double ta_[BENCH_PAIR_ROUNDS], tb_[BENCH_PAIR_ROUNDS], q_[BENCH_PAIR_ROUNDS]; \
     BENCH_CALIBRATE(na_, BENCH_PAIR_BATCH_S, body_a);                    \
     BENCH_CALIBRATE(nb_, BENCH_PAIR_BATCH_S, body_b);                    \
     for (r_ = 0; r_ < BENCH_PAIR_ROUNDS; ++r_) {                         \
-      if (r_ % 2 == 0) {                                                 \
-        t0_ = bench_now();                                               \
-        for (it = 0; it < na_; ++it) { body_a; }                         \
-        ta_[r_] = (bench_now() - t0_) / (double)na_ * 1e9;               \
-      }                                                                  \
-      t0_ = bench_now();                                                 \
-      for (it = 0; it < nb_; ++it) { body_b; }                           \
-      tb_[r_] = (bench_now() - t0_) / (double)nb_ * 1e9;                 \
-      if (r_ % 2 == 1) {                                                 \
-        t0_ = bench_now();                                               \
-        for (it = 0; it < na_; ++it) { body_a; }                         \
-        ta_[r_] = (bench_now() - t0_) / (double)na_ * 1e9;               \
-      }                                                                  \
+      if (r_ % 2 == 0) BENCH_BATCH(ta_[r_], na_, body_a);                \
+      BENCH_BATCH(tb_[r_], nb_, body_b);                                 \
+      if (r_ % 2 == 1) BENCH_BATCH(ta_[r_], na_, body_a);                \
       q_[r_] = tb_[r_] / ta_[r_];                                        \
     }                                                                    \
     bench_sort(ta_, BENCH_PAIR_ROUNDS);                                  \
