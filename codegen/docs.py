@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from derive import sympy_reference as ref
+from tricept.derive import sympy_reference as ref
 
 
 def _eq(lhs: str, rhs: sp.Basic) -> str:

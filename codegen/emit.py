@@ -13,11 +13,12 @@ from dataclasses import dataclass
 import casadi as ca
 import jinja2
 
-from codegen.fma import MACRO as FMA_MACRO
-from codegen.fma import fuse_multiply_add
-from derive.functions import FunctionSpec
-from tricept import __version__
+from tricept.codegen.config import CodegenConfig
+from tricept.codegen.fma import MACRO as FMA_MACRO
+from tricept.codegen.fma import fuse_multiply_add
+from tricept.codegen.table import FunctionSpec
 from tricept.model import Model
+from tricept.version import __version__
 
 
 def toolchain_version() -> str:
@@ -25,7 +26,7 @@ def toolchain_version() -> str:
 
 
 _ENV = jinja2.Environment(
-    loader=jinja2.PackageLoader("codegen", "templates"),
+    loader=jinja2.PackageLoader("tricept.codegen", "templates"),
     undefined=jinja2.StrictUndefined,
     trim_blocks=True,
     lstrip_blocks=True,
@@ -65,12 +66,12 @@ def _work_sizes(body: str, name: str) -> dict[str, int]:
     return {f"sz_{k}": int(v) for k, v in sizes.items()}
 
 
-def _function_body(function: ca.Function, fma: bool) -> str:
-    cg = ca.CodeGenerator(function.name(), {"with_header": False, "casadi_real": "double",
-                                            "casadi_int": "long long int"})
+def _function_body(function: ca.Function, config: CodegenConfig) -> str:
+    cg = ca.CodeGenerator(function.name(), {"with_header": False, "casadi_real": config.scalar,
+                                            "casadi_int": config.integer})
     cg.add(function)
     body = _silence_unused(cg.dump().rstrip() + "\n", function.name())
-    return fuse_multiply_add(body)[0] if fma else body
+    return fuse_multiply_add(body)[0] if config.fma else body
 
 
 def _c_float(value: float) -> str:
@@ -113,20 +114,24 @@ def header_name(model: Model) -> str:
     return f"{model.name}.h"
 
 
-def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]], fma: bool = True) -> dict[str, str]:
+def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]],
+           config: CodegenConfig | None = None) -> dict[str, str]:
     """Render the whole tree: ``{file name: text}``, the header first.
 
-    ``fma`` fuses each product that feeds a single add into ``TRICEPT_FMA`` (codegen.fma);
-    without it the bodies are CasADi's as written, which the fused code with
+    ``config.fma`` fuses each product that feeds a single add into ``TRICEPT_FMA``
+    (codegen.fma); without it the bodies are CasADi's as written, which the fused code with
     ``TRICEPT_NO_FMA`` defined reproduces bit for bit.
     """
+    config = config or CodegenConfig()
     common = {
         "toolchain_version": toolchain_version(),
         "casadi_version": ca.__version__,
         "model_name": model.name,
         "model_sha256": model.sha256,
+        "scalar": config.scalar,
+        "integer": config.integer,
     }
-    bodies = [_function_body(f, fma) for _, f in built]
+    bodies = [_function_body(f, config) for _, f in built]
     views = [
         _FunctionView(f.name(), f.name().upper(), spec.doc, spec.inputs, spec.outputs,
                       **_work_sizes(body, f.name()))
@@ -144,6 +149,8 @@ def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]], fma: boo
         filename = f"{view.name}.c"
         files[filename] = _ENV.get_template("source.c.j2").render(
             filename=filename, header=header, function=view, body=body, fma_macro=FMA_MACRO,
+            fma_function="fmaf" if config.scalar == "float" else "fma",
+            fma_fast="FP_FAST_FMAF" if config.scalar == "float" else "FP_FAST_FMA",
             uses_fma=FMA_MACRO + "(" in body, **common,
         )
     return files

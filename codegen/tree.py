@@ -20,7 +20,7 @@ class TreeError(RuntimeError):
     """The output folder cannot be (over)written safely; the message names the path."""
 
 
-def _foreign_files(out_dir: Path) -> list[Path]:
+def foreign_files(out_dir: Path) -> list[Path]:
     foreign = []
     for path in sorted(out_dir.iterdir()):
         if not path.is_file():
@@ -41,7 +41,7 @@ def write_tree(files: dict[str, str], out_dir: Path) -> None:
     if out_dir.exists():
         if not out_dir.is_dir():
             raise TreeError(f"{out_dir}: exists and is not a folder")
-        foreign = _foreign_files(out_dir)
+        foreign = foreign_files(out_dir)
         if foreign:
             raise TreeError(f"{out_dir}: holds {foreign[0].name}, which tricept did not generate; "
                             "choose an empty or generated folder")

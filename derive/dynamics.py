@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from derive import kinematics as kin
+from tricept.derive import kinematics as kin
 from tricept.model import Body, Model
 
 SX = ca.SX

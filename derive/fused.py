@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import casadi as ca
 
-from derive import dynamics as dyn
-from derive import kinematics as kin
-from derive import rnea
+from tricept.derive import dynamics as dyn
+from tricept.derive import kinematics as kin
+from tricept.derive import rnea
 from tricept.model import Model
 
 SX = ca.SX

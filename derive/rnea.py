@@ -17,8 +17,8 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
-from derive import kinematics as kin
-from derive.dynamics import APPROXIMATE, LegAssumptions, check_assumptions
+from tricept.derive import kinematics as kin
+from tricept.derive.dynamics import APPROXIMATE, LegAssumptions, check_assumptions
 from tricept.model import Body, Model
 
 SX = ca.SX

@@ -10,8 +10,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from derive import dynamics as dyn
-from derive import rnea
+from tricept.derive import dynamics as dyn
+from tricept.derive import rnea
 from tricept.model import Model
 from tricept.sampling import random_configurations
 

@@ -10,15 +10,26 @@ from pathlib import Path
 import casadi as ca
 import pytest
 
-from derive.functions import build_named
-from codegen.tree import write_tree
+from tricept.codegen.table import build_named
+from tricept.codegen.tree import write_tree
+from tricept.codegen.config import CodegenConfig
+from tricept.codegen.generate import generate
 from tricept.model import Model, load_model
-from tricept.pipeline import render_model
 
 ROOT = Path(__file__).resolve().parent.parent
 ASYMMETRIC = ROOT / "tests" / "models" / "asymmetric.toml"
 WIDE_STROKE = ROOT / "tests" / "models" / "wide_stroke.toml"
 STRICT_CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
+
+
+def render_model(model: Model, fma: bool = True) -> dict[str, str]:
+    """The generated tree of ``model`` (the default configuration, FMA optional)."""
+    return generate(model, CodegenConfig(fma=fma)).files
+
+
+def render_model(model: Model, fma: bool = True) -> dict[str, str]:
+    """The generated tree of ``model`` (the default configuration, FMA optional)."""
+    return generate(model, CodegenConfig(fma=fma)).files
 
 
 def compile_shared(sources: list[Path], out: Path, extra: list[str] | None = None) -> Path:

@@ -67,7 +67,7 @@ CASES = [
     ("x0_shape", "traj", GOOD_TRAJ, ["--x0", "0,0,0.85"], "--x0: expected 6 finite"),
     ("x0_nan", "traj", GOOD_TRAJ, ["--x0", "0,0,nan,0,0.5,0"], "--x0: expected 6 finite"),
     ("x0_text", "traj", GOOD_TRAJ, ["--x0", "a,b,c,d,e,f"], "--x0: expected 6 comma-separated"),
-    ("x0_radial", "traj", GOOD_TRAJ, ["--x0", "0,0,5,0,0.5,0"], "--x0: r = 5 m outside the model's radial_length"),
+    ("x0_radial", "traj", GOOD_TRAJ, ["--x0", "0,0,5,0,0.5,0"], "--x0: r = 5 m above limits.radial_length max 1.1"),
     ("gain_negative", "traj", GOOD_TRAJ, ["--gain", "-3"], "--gain: must be positive"),
     ("gain_nan", "traj", GOOD_TRAJ, ["--gain", "nan"], "--gain: must be positive"),
     ("traj_missing", "none", None, [], "cannot read"),
@@ -100,7 +100,7 @@ CASES = [
      [], "target: unreachable"),
     ("sc_initial_out_of_limits", "scenario", _scenario_edit("x = [0.0, 0.0, 0.85, 0.0, 0.5, 0.0]",
                                                             "x = [0.0, 0.0, 0.85, 0.0, 2.5, 0.0]"), [],
-     "initial.x: q5 = 2.5 rad outside"),
+     "initial.x: q5 = 2.5 rad above limits.wrist[1] max 2"),
     ("sc_variant", "scenario", _scenario_edit('variant = "inverse"', 'variant = "pseudo"'), [], "cldk.variant"),
     ("sc_disturbance_window", "scenario", PUSH + "\n[[disturbances]]\nstart = 2.0\nend = 1.0\n", [],
      "disturbances[0]: start (2.0) must be before end"),
@@ -128,12 +128,17 @@ CASES = [
 ]
 
 
+# Cases that break more than one rule, and so give one line for each: r = 5 m also makes all
+# three legs too long.
+LINES = {"x0_radial": 4}
+
+
 def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "tricept.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
-@pytest.mark.parametrize("kind,content,extra,phrase", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
-def test_bad_input_is_refused_cleanly(tmp_path, kind, content, extra, phrase):
+@pytest.mark.parametrize("case,kind,content,extra,phrase", CASES, ids=[c[0] for c in CASES])
+def test_bad_input_is_refused_cleanly(tmp_path, case, kind, content, extra, phrase):
     bad = tmp_path / ("bad.csv" if kind in ("traj", "none") else "bad.toml")
     if content is not None:
         bad.write_bytes(content if isinstance(content, bytes) else content.encode())
@@ -150,7 +155,8 @@ def test_bad_input_is_refused_cleanly(tmp_path, kind, content, extra, phrase):
     assert proc.returncode == 2, (proc.returncode, proc.stderr)
     assert proc.stdout == ""
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert len(lines) == LINES.get(case, 1) and "Traceback" not in proc.stderr, proc.stderr
+    assert all(line.startswith(f"tricept {args[0]}: error: ") for line in lines), lines
     assert phrase in lines[0], lines[0]
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".result")]

@@ -6,7 +6,7 @@ import json
 import subprocess
 import sys
 
-from derive.functions import function_specs
+from tricept.codegen.table import function_specs
 from tests.conftest import ROOT
 
 

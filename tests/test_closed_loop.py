@@ -8,7 +8,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from derive.functions import build_named
+from tricept.codegen.table import build_named
 from tests.conftest import WIDE_STROKE
 from tricept.cldk_run import run_cldk
 from tricept.harness_lib import TH_E_SINGULAR, HarnessError, load_harness

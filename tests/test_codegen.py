@@ -11,10 +11,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.tree import TreeError, check_tree, write_tree
-from derive.functions import function_specs
+from tricept.codegen.tree import TreeError, check_tree, write_tree
+from tricept.codegen.table import function_specs
 from tests.conftest import ASYMMETRIC, ROOT, STRICT_CFLAGS
-from tricept.pipeline import render_model
+from tests.conftest import render_model
 from tricept.sampling import random_configurations
 
 

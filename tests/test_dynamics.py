@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from derive import dynamics as dyn
+from tricept.derive import dynamics as dyn
 from tests import pinocchio_reference
 from tricept.sampling import random_configurations
 
@@ -181,8 +181,8 @@ def test_unforced_motion_conserves_energy(compiled, with_gravity, tmp_path_facto
         from dataclasses import replace
 
         from tests.conftest import _compiled
-        from codegen.tree import write_tree
-        from tricept.pipeline import render_model
+        from tricept.codegen.tree import write_tree
+        from tests.conftest import render_model
 
         model = replace(compiled.model, gravity=(0.0, 0.0, 0.0), name=compiled.model.name + "_g0")
         tree = tmp_path_factory.mktemp("g0") / "out"
@@ -216,7 +216,7 @@ def test_power_balance(compiled, states):
 def test_mass_matrix_forms_agree(compiled, states):
     """The generated B (composite-rigid-body algorithm) equals the RNEA-Jacobian form and the
     Lagrangian Hessian, built in-process: three derivations of one matrix."""
-    from derive import rnea
+    from tricept.derive import rnea
 
     m = compiled.model
     x_s = ca.SX.sym("x", 6)

@@ -12,12 +12,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.fma import fuse_multiply_add
-from codegen.tree import write_tree
-from derive.functions import function_specs
+from tricept.codegen.fma import fuse_multiply_add
+from tricept.codegen.tree import write_tree
+from tricept.codegen.table import function_specs
 from tests.conftest import compile_shared
 from tests.test_codegen import _inputs
-from tricept.pipeline import render_model
+from tests.conftest import render_model
 from tricept.sampling import random_configurations
 
 

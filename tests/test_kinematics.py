@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from derive import sympy_reference
+from tricept.derive import sympy_reference
 from tricept.sampling import random_configurations
 
 H = 1e-5

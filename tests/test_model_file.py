@@ -100,8 +100,12 @@ def test_bad_model_is_refused_naming_the_key(tmp_path, text, key, problem):
     path.write_text(text)
     with pytest.raises(ModelError) as info:
         load_model(path)
-    message = str(info.value)
-    assert "\n" not in message
+    lines = str(info.value).splitlines()
+    # One line per problem, each naming the file; the first names the key. Only a home pose
+    # outside the radial limit breaks more than one rule (its legs are then too long as well).
+    assert len(lines) == (4 if key == "home[2]" else 1), lines
+    assert all(line.startswith(f"{path}: ") for line in lines), lines
+    message = lines[0]
     assert message.startswith(f"{path}: {key}") if key else str(path) in message, message
     assert problem in message, message
 

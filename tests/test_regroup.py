@@ -10,7 +10,7 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
-from derive import rnea
+from tricept.derive import rnea
 from tricept.sampling import random_configurations
 
 

@@ -11,14 +11,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import codegen.tree as tree
-from derive.functions import build_named
+import tricept.codegen.tree as tree
+from tricept.codegen.table import build_named
 from tests.conftest import ROOT
 from tricept.harness_lib import (TH_E_SINGULAR, TH_OK, CldkState, CtrlParams, CtrlState, FrameMotion, HarnessError,
                                  SimStats, load_harness)
 from tricept.cldk_run import cldk_options
 from tricept.model import load_model
-from tricept.pipeline import render_model
+from tests.conftest import render_model
 from tricept.scenario import SHIPPED_SCENARIOS, parse_scenario
 from tricept.sim_run import run_simulation
 

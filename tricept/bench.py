@@ -22,14 +22,13 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from codegen.emit import render
-from codegen.tree import write_tree
-from derive.functions import build_function, function_specs
+from tricept.build import harness_dir
+from tricept.codegen.generate import generate
+from tricept.codegen.table import build_function, function_specs
+from tricept.codegen.tree import write_tree
+from tricept.errors import RunError
 from tricept.model import Model, load_model
 from tricept.sampling import random_configurations
-
-BENCH_DIR = Path(__file__).resolve().parent.parent / "harness" / "bench"
-INCLUDE_DIR = Path(__file__).resolve().parent.parent / "harness" / "include"
 CFLAGS = ["-O3", "-march=native", "-std=c99", "-DNDEBUG"]
 CXXFLAGS = ["-O3", "-march=native", "-std=c++17", "-DNDEBUG"]
 # Pinocchio's exported compile definitions (its CMake config), without template instantiation
@@ -74,17 +73,24 @@ def op_counts(f: ca.Function) -> dict[str, int]:
     return counts
 
 
+class BenchError(RunError):
+    """A benchmark step (compiler, benchmark program) failed; the message names the command."""
+
+
 def _run(cmd: list[str], **kw) -> subprocess.CompletedProcess:
-    proc = subprocess.run(cmd, capture_output=True, text=True, **kw)
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, **kw)
+    except OSError as exc:
+        raise BenchError(f"cannot run {cmd[0]}: {exc.strerror or exc}") from None
     if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(map(str, cmd))}\n{proc.stderr[-3000:]}")
+        raise BenchError(f"{' '.join(map(str, cmd))} exited with {proc.returncode}: {proc.stderr.strip()[-3000:]}")
     return proc
 
 
 def _run_clean(cmd: list[str]) -> subprocess.CompletedProcess:
     proc = _run(cmd)
     if proc.stderr.strip():
-        raise RuntimeError(f"{' '.join(map(str, cmd))}: warnings\n{proc.stderr[-3000:]}")
+        raise BenchError(f"{' '.join(map(str, cmd))}: warnings\n{proc.stderr[-3000:]}")
     return proc
 
 
@@ -127,13 +133,19 @@ def _parse(stdout: str) -> dict[str, float]:
 
 
 def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, progress=print) -> dict:
-    work.mkdir(parents=True, exist_ok=True)
     model = load_model(model_path)
+    try:
+        work.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BenchError(f"--work {work}: cannot create the build folder: {exc.strerror or exc}") from None
+    bench_dir, include_dir = harness_dir() / "bench", harness_dir() / "include"
     t0 = time.perf_counter()
-    built = [(spec, build_function(model, spec)) for spec in function_specs()]
+    functions = {spec.suffix: build_function(model, spec) for spec in function_specs()}
     t_derive = time.perf_counter() - t0
     t0 = time.perf_counter()
-    files = render(model, built)
+    code = generate(model, functions=functions)
+    files = code.files
+    built = [(spec, functions[spec.suffix]) for spec in function_specs()]
     gen_dir = work / f"{model.name}_generated_c"
     write_tree(files, gen_dir)
     t_generate = time.perf_counter() - t0
@@ -148,26 +160,26 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
                               stderr=subprocess.PIPE) for s in sources]
     for p, s in zip(procs, sources):
         if p.wait() != 0:
-            raise RuntimeError(f"compiling {s} failed: {p.stderr.read().decode()[-2000:]}")
+            raise BenchError(f"compiling {s} failed: {p.stderr.read().decode()[-2000:]}")
     t_compile = time.perf_counter() - t0
 
     config = work / "tricept_model.h"
-    config.write_text((INCLUDE_DIR / "tricept_model.h.in").read_text()
+    config.write_text((include_dir / "tricept_model.h.in").read_text()
                       .replace("@TRICEPT_MODEL_NAME@", model.name)
                       .replace("@TRICEPT_MODEL_NAME_UPPER@", model.name.upper()))
     # The timed subjects (generated code, harness core, bench_subjects.c) are compiled once and
     # linked into both programs, so that the paired ratios time exactly the same machine code.
-    harness_src = BENCH_DIR.parent / "src"
-    includes = [f"-I{work}", f"-I{gen_dir}", f"-I{BENCH_DIR}", f"-I{INCLUDE_DIR}", f"-I{harness_src}"]
+    harness_src = bench_dir.parent / "src"
+    includes = [f"-I{work}", f"-I{gen_dir}", f"-I{bench_dir}", f"-I{include_dir}", f"-I{harness_src}"]
     subjects = [obj_dir / (src.stem + ".o") for src in sources]
     subject_dir = work / "subjects"
     subject_dir.mkdir(exist_ok=True)
-    for src in [BENCH_DIR / "bench_subjects.c", *(harness_src / f for f in HARNESS_CORE)]:
+    for src in [bench_dir / "bench_subjects.c", *(harness_src / f for f in HARNESS_CORE)]:
         obj = subject_dir / (src.stem + ".o")
         _run_clean(["cc", *CFLAGS, *WARNINGS, *includes, "-c", str(src), "-o", str(obj)])
         subjects.append(obj)
     exe = work / "bench_generated"
-    _run_clean(["cc", *CFLAGS, *WARNINGS, *includes, str(BENCH_DIR / "bench_generated.c"), *map(str, subjects), "-lm",
+    _run_clean(["cc", *CFLAGS, *WARNINGS, *includes, str(bench_dir / "bench_generated.c"), *map(str, subjects), "-lm",
                 "-o", str(exe)])
 
     fns = {spec.suffix: f for spec, f in built}
@@ -230,15 +242,16 @@ def _bench_pinocchio(model: Model, work: Path, states_file: Path, subjects: list
     if prefix is None or shutil.which("c++") is None:
         progress("[bench] Pinocchio headers not found (pip install pin cmeel-eigen): skipping the comparison")
         return {}, []
-    src = BENCH_DIR / "bench_pinocchio.cpp"
-    key = hashlib.sha256("".join((BENCH_DIR / f).read_text() for f in (src.name, "bench_timing.h", "bench_subjects.h"))
+    bench_dir = harness_dir() / "bench"
+    src = bench_dir / "bench_pinocchio.cpp"
+    key = hashlib.sha256("".join((bench_dir / f).read_text() for f in (src.name, "bench_timing.h", "bench_subjects.h"))
                          .encode() + " ".join(CXXFLAGS + PINOCCHIO_DEFINES + [str(prefix)]).encode()).hexdigest()[:16]
     # Pinocchio's templates take about a minute to compile: the object is shared by every model.
     obj = work.parent / f"bench_pinocchio-{key}.o"
     if not obj.exists():
         progress("[bench] compiling the Pinocchio benchmark (once; about a minute)")
         tmp = obj.with_suffix(".o.tmp")
-        _run(["c++", *CXXFLAGS, *PINOCCHIO_DEFINES, f"-I{BENCH_DIR}", f"-I{prefix / 'include'}",
+        _run(["c++", *CXXFLAGS, *PINOCCHIO_DEFINES, f"-I{bench_dir}", f"-I{prefix / 'include'}",
               f"-I{prefix / 'include' / 'eigen3'}", "-c", str(src), "-o", str(tmp)])
         tmp.replace(obj)
     exe = work / "bench_pinocchio"

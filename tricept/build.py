@@ -1,49 +1,143 @@
 """Building the C harness against one model's generated code with CMake.
 
-Builds are cached under ``build_root/<model name>-<model hash>-<flavour>``, so switching models
-or flavours never mixes objects, and an unchanged model is not rebuilt.
+The harness sources travel with the package: ``tricept/harness`` in an installed wheel, the
+top-level ``harness/`` folder in a source checkout. Builds are cached by content (see
+:func:`build_key`): the generated files, the harness sources, the compiler and the flags, so
+that a changed derivation, template, CasADi, harness or compiler rebuilds, and nothing else does.
 """
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import os
 import shutil
 import subprocess
+from contextlib import contextmanager
+from functools import lru_cache
 from pathlib import Path
 
+from tricept.codegen.generate import GeneratedCode
+from tricept.codegen.tree import write_tree
+from tricept.errors import RunError
 from tricept.model import Model
 
-HARNESS_DIR = Path(__file__).resolve().parent.parent / "harness"
+HARNESS_SUFFIXES = (".c", ".h", ".in", ".txt", ".cpp")
 
 
-class BuildError(RuntimeError):
-    """CMake or the compiler failed; the message carries their output."""
+class BuildError(RunError):
+    """CMake or the compiler failed, or is missing; the message carries their output."""
+
+
+def harness_dir() -> Path:
+    """The folder of the harness's CMakeLists.txt: inside the installed package, or beside it in
+    a source checkout."""
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "harness", here.parent / "harness"):
+        if (candidate / "CMakeLists.txt").is_file():
+            return candidate
+    raise BuildError(f"the C harness sources are missing (looked in {here / 'harness'} and {here.parent / 'harness'}):"
+                     " reinstall tricept")
 
 
 def _run(cmd: list[str], cwd: Path | None = None) -> str:
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    try:
+        proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
+    except OSError as exc:
+        raise BuildError(f"cannot run {cmd[0]}: {exc.strerror or exc}") from None
     if proc.returncode != 0:
         raise BuildError(f"{' '.join(cmd)} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}")
     return proc.stdout + proc.stderr
 
 
+def harness_sources_hash() -> str:
+    h = hashlib.sha256()
+    root = harness_dir()
+    for path in sorted(root.rglob("*")):
+        if path.is_file() and path.suffix in HARNESS_SUFFIXES:
+            h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+@lru_cache(maxsize=None)
+def _tool_identity(tool: str) -> str:
+    path = shutil.which(tool)
+    if path is None:
+        raise BuildError(f"'{tool}' not found on PATH (apt-get install build-essential cmake)")
+    return f"{os.path.realpath(path)}\n{_run([tool, '--version'])}"
+
+
+def toolchain_identity() -> str:
+    """What CMake will compile with: the C compiler ($CC or cc) and its version, CMake's version,
+    and the flags the environment adds ($CFLAGS, $LDFLAGS)."""
+    cc = os.environ.get("CC", "cc")
+    return "\n".join([_tool_identity(cc), _tool_identity("cmake"),
+                      f"CFLAGS={os.environ.get('CFLAGS', '')}", f"LDFLAGS={os.environ.get('LDFLAGS', '')}"])
+
+
+def cmake_flags(model: Model, build_type: str, sanitize: bool) -> list[str]:
+    return [f"-DTRICEPT_MODEL_NAME={model.name}", f"-DCMAKE_BUILD_TYPE={build_type}",
+            f"-DTRICEPT_SANITIZE={'ON' if sanitize else 'OFF'}"]
+
+
+def build_key(generated: GeneratedCode, build_type: str = "Release", sanitize: bool = False) -> str:
+    """SHA-256 of everything a harness build depends on: the rendered generated files, the
+    harness sources, the compiler and the flags."""
+    h = hashlib.sha256()
+    for part in (generated.content_hash(), harness_sources_hash(), toolchain_identity(),
+                 " ".join(cmake_flags(generated.model, build_type, sanitize))):
+        h.update(part.encode() + b"\0")
+    return h.hexdigest()
+
+
 def build_harness(model: Model, generated_dir: Path, build_root: Path, sanitize: bool = False,
                   build_type: str = "Release") -> Path:
-    """Configure and build the harness for ``model``; returns the build folder."""
-    if shutil.which("cmake") is None:
-        raise BuildError("cmake not found on PATH")
-    flavour = ("asan" if sanitize else build_type.lower())
+    """Configure and build the harness for ``model`` from the generated C in ``generated_dir``
+    into a folder of ``build_root``; returns that folder."""
+    flavour = "asan" if sanitize else build_type.lower()
     build = Path(build_root) / f"{model.name}-{model.sha256[:12]}-{flavour}"
-    _run([
-        "cmake", "-S", str(HARNESS_DIR), "-B", str(build),
-        f"-DTRICEPT_GENERATED_DIR={Path(generated_dir).resolve()}",
-        f"-DTRICEPT_MODEL_NAME={model.name}",
-        f"-DCMAKE_BUILD_TYPE={build_type}",
-        f"-DTRICEPT_SANITIZE={'ON' if sanitize else 'OFF'}",
-    ])
+    _run(["cmake", "-S", str(harness_dir()), "-B", str(build),
+          f"-DTRICEPT_GENERATED_DIR={Path(generated_dir).resolve()}", *cmake_flags(model, build_type, sanitize)])
     _run(["cmake", "--build", str(build), "--parallel", str(os.cpu_count() or 2)])
     return build
 
 
 def run_ctest(build: Path) -> str:
     return _run(["ctest", "--test-dir", str(build), "--output-on-failure"])
+
+
+def cache_root() -> Path:
+    """Where built harnesses are kept: $TRICEPT_CACHE, else ~/.cache/tricept."""
+    env = os.environ.get("TRICEPT_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "tricept"
+
+
+@contextmanager
+def _locked(path: Path):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def ensure_built(generated: GeneratedCode, progress=lambda message: None) -> Path:
+    """The CMake build folder of the harness for ``generated``, built on first use and cached
+    under :func:`cache_root` by :func:`build_key`. A build that was interrupted is redone."""
+    if not generated.config.complete:
+        raise BuildError(f"the harness needs every group of generated functions; this code has only "
+                         f"{', '.join(sorted(generated.config.groups))}")
+    model = generated.model
+    root = cache_root() / f"{model.name}-{build_key(generated)[:20]}"
+    done = root / "complete"
+    with _locked(root.with_name(root.name + ".lock")):
+        if not done.exists():
+            progress(f"building the harness for model '{model.name}' (cached in {root})")
+            if root.exists():
+                shutil.rmtree(root)
+            write_tree(generated.files, root / "generated_c")
+            build_harness(model, root / "generated_c", root / "build")
+            done.write_text("built\n")
+    return root / "build" / f"{model.name}-{model.sha256[:12]}-release"

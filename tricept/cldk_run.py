@@ -6,11 +6,13 @@ import ctypes as C
 
 import numpy as np
 
+from tricept import pose
 from tricept.errors import InputError
-from tricept.model import Model, check_within_limits
+from tricept.harness_lib import (TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE, TH_E_RANGE, TH_E_SINGULAR, TH_INTEGRATOR_EULER,
+                                 TH_INTEGRATOR_HEUN, CldkOptions, CldkState, Harness, HarnessError)
+from tricept.model import Model, limit_problems
+from tricept.scenario import check_cldk_gain
 from tricept.validate import ValidationError
-from tricept.harness_lib import (TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE, TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN,
-                                 CldkOptions, CldkState, Harness, HarnessError)
 
 VARIANTS = {"inverse": TH_CLDK_INVERSE, "transpose": TH_CLDK_TRANSPOSE}
 INTEGRATORS = {"euler": TH_INTEGRATOR_EULER, "heun": TH_INTEGRATOR_HEUN}
@@ -34,9 +36,29 @@ def cldk_options(h: Harness, variant: str, dt: float, x0: np.ndarray, gain: floa
     return opt
 
 
+def failure_detail(model: Model, status: int, x: np.ndarray, x_hat: np.ndarray | None = None) -> str:
+    """What a failed step broke, as a phrase ending in "; " (or "" if nothing more is known):
+    the limits that the state ``x`` (or the estimate ``x_hat``) is outside, or the conditioning
+    of J_p there."""
+    if status == TH_E_RANGE:
+        found = limit_problems(model, x)
+        if not found and x_hat is not None:
+            found = [f"{p} (in the CLDK estimate)" for p in limit_problems(model, x_hat)]
+        return "; ".join(found) + "; " if found else ""
+    if status == TH_E_SINGULAR:
+        x_p = (x if x_hat is None else x_hat)[:3]
+        jinv = pose.jac_p_inv(model.geometry, x_p)
+        rcond = 1.0 / (np.linalg.norm(jinv, 1) * np.linalg.norm(np.linalg.inv(jinv), 1)) \
+            if abs(np.linalg.det(jinv)) > 0 else 0.0
+        return (f"J_p^-1 at x_p = ({x_p[0]:.4g}, {x_p[1]:.4g}, {x_p[2]:.4g}) has reciprocal condition "
+                f"{rcond:.2g}; ")
+    return ""
+
+
 def run_cldk(h: Harness, traj: np.ndarray, dt: float, variant: str, x0: np.ndarray, gain: float | None = None,
              integrator: str = "euler") -> np.ndarray:
-    """Output rows (OUTPUT_HEADER) for every trajectory row; HarnessError names the row on failure."""
+    """Output rows (OUTPUT_HEADER) for every trajectory row; HarnessError names the row, the time
+    and what was broken on failure."""
     opt = cldk_options(h, variant, dt, x0, gain, integrator)
     state = CldkState()
     h.check(h.lib.th_cldk_init(C.byref(state), C.byref(opt), (C.c_double * 3)(*x0[:3])), "cldk init")
@@ -48,9 +70,23 @@ def run_cldk(h: Harness, traj: np.ndarray, dt: float, variant: str, x0: np.ndarr
         qd[:] = row[7:10]
         st = h.lib.th_cldk_step(C.byref(state), q, qd, x_p, xd_p)
         if st != 0:
-            raise HarnessError(st, f"row {k + 2} (t = {row[0]:.6g} s): {h.message(st)}")
+            estimate = np.array([*state.x_p, *row[4:7]])
+            raise HarnessError(st, f"row {k + 2} (t = {row[0]:.6g} s): "
+                                   f"{failure_detail(h.model, st, estimate)}{h.describe(st)}")
         out[k] = [row[0], *x_p, *row[4:7], *state.error, *xd_p, *row[10:13]]
     return out
+
+
+def check_gain(gain: float | None, dt: float, variant: str, model: Model, x0: np.ndarray) -> None:
+    """Refuse a --gain that is not positive or whose error dynamics are unstable at dt."""
+    if gain is None:
+        return
+    if not gain > 0:
+        raise InputError(f"--gain: must be positive, got {gain}")
+    try:
+        check_cldk_gain(gain, dt, variant, model, x0, "--gain")
+    except ValidationError as exc:
+        raise InputError(*exc.problems) from None
 
 
 def parse_x0(text: str | None, model: Model) -> np.ndarray:
@@ -63,8 +99,7 @@ def parse_x0(text: str | None, model: Model) -> np.ndarray:
         raise InputError(f"--x0: expected 6 comma-separated numbers alpha,beta,r,q4,q5,q6, got {text!r}") from None
     if len(values) != 6 or not np.all(np.isfinite(values)):
         raise InputError(f"--x0: expected 6 finite comma-separated numbers, got {text!r}")
-    try:
-        check_within_limits(model, values, "--x0")
-    except ValidationError as exc:
-        raise InputError(str(exc)) from None
+    problems = limit_problems(model, values)
+    if problems:
+        raise InputError(*(f"--x0: {p}" for p in problems))
     return np.array(values)

@@ -1,8 +1,8 @@
 """Command line (spec section 6): ``tricept generate | docs | cldk | simulate | plot | demo | bench``.
 
-Exit status: 0 success, 1 a check found differences or a run failed (singular Jacobian, build
-error: the one line says which), 2 bad input (the one-line message names
-the file and the key), nothing written in that case.
+Exit status: 0 success; 1 ``--check`` found differences; 2 bad input (each line names the file
+and the key, nothing is written); 3 a run that failed (each line says what failed, where and
+when: the harness status, the time or row, and the joint, limit or quantity).
 """
 
 from __future__ import annotations
@@ -11,24 +11,45 @@ import argparse
 import sys
 from pathlib import Path
 
-from tricept import __version__
-from tricept.errors import InputError
+from tricept.errors import EXIT_BAD_INPUT, EXIT_DIFF, EXIT_OK, EXIT_RUN_FAILED, InputError, TriceptError
+from tricept.version import __version__
 
-EXIT_OK, EXIT_DIFF, EXIT_BAD_INPUT = 0, 1, 2
+SHIPPED = "the shipped model"
 
 
-class UsageError(Exception):
-    """A bad argument or input: reported as one line, exit status 2."""
+class UsageError(InputError):
+    """A bad argument: reported as one line, exit status 2."""
+
+
+def _progress(message: str) -> None:
+    print(f"[tricept] {message}", file=sys.stderr, flush=True)
+
+
+def _warn(command: str, message: str | None) -> None:
+    if message:
+        print(f"tricept {command}: warning: {message}", file=sys.stderr, flush=True)
+
+
+def _model_given(args: argparse.Namespace) -> str:
+    return f"--model {args.model}" if args.model else SHIPPED
+
+
+def _codegen_config(args: argparse.Namespace):
+    from tricept.codegen.config import CodegenConfig
+
+    return CodegenConfig(scalar=args.scalar, fma=not args.no_fma)
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
-    from codegen.tree import TreeError, check_tree, write_tree
-    from tricept.pipeline import render_model_file
+    from tricept.codegen.generate import generate
+    from tricept.codegen.tree import TreeError, check_tree, write_tree
+    from tricept.model import load_model
 
-    model, files = render_model_file(args.model)
+    model = load_model(args.model)
+    code = generate(model, _codegen_config(args))
     out = Path(args.out)
     if args.check:
-        problems = check_tree(files, out)
+        problems = check_tree(code.files, out)
         if problems:
             print(f"tricept generate --check: {out} differs from a fresh derivation of model "
                   f"'{model.name}' ({len(problems)} file(s)):", file=sys.stderr)
@@ -36,20 +57,20 @@ def _cmd_generate(args: argparse.Namespace) -> int:
                 print("  " + p, file=sys.stderr)
             print("Run `tricept generate` to update it.", file=sys.stderr)
             return EXIT_DIFF
-        print(f"{out}: up to date with model '{model.name}' ({len(files)} files)")
+        print(f"{out}: up to date with model '{model.name}' ({len(code.files)} files)")
         return EXIT_OK
     try:
-        write_tree(files, out)
+        write_tree(code.files, out)
     except TreeError as exc:
-        raise UsageError(str(exc)) from None
-    print(f"{out}: wrote {len(files)} files for model '{model.name}' (sha256 {model.sha256[:12]})")
+        raise UsageError(f"--out {exc}") from None
+    print(f"{out}: wrote {len(code.files)} files for model '{model.name}' (sha256 {model.sha256[:12]})")
     return EXIT_OK
 
 
 def _cmd_docs(args: argparse.Namespace) -> int:
-    from codegen.docs import render_docs
-    from codegen.tree import check_tree
-    from derive.structure import gravity_dependencies, mass_matrix_dependencies
+    from tricept.codegen.docs import render_docs
+    from tricept.codegen.tree import check_tree
+    from tricept.derive.structure import gravity_dependencies, mass_matrix_dependencies
     from tricept.model import load_model
 
     model = load_model(None)
@@ -67,10 +88,6 @@ def _cmd_docs(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _progress(message: str) -> None:
-    print(f"[tricept] {message}", file=sys.stderr, flush=True)
-
-
 def _cmd_demo(args: argparse.Namespace) -> int:
     from tricept.demo import run_demo
 
@@ -78,20 +95,22 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_cldk(args: argparse.Namespace) -> int:
-    from tricept.cldk_run import OUTPUT_HEADER, parse_x0, run_cldk
+    from tricept.cldk_run import OUTPUT_HEADER, check_gain, parse_x0, run_cldk
     from tricept.csvio import write_csv
     from tricept.harness_lib import load_harness
     from tricept.model import load_model
+    from tricept.provenance import model_mismatch, write_sidecar
     from tricept.trajectory import load_trajectory
 
     model = load_model(args.model)
     traj, dt = load_trajectory(Path(args.trajectory), model)
     x0 = parse_x0(args.x0, model)
-    if args.gain is not None and not args.gain > 0:
-        raise UsageError(f"--gain: must be positive, got {args.gain}")
+    check_gain(args.gain, dt, args.variant, model, x0)
+    _warn("cldk", model_mismatch(Path(args.trajectory), model, _model_given(args)))
     harness = load_harness(model, _progress)
     out = run_cldk(harness, traj, dt, args.variant, x0, args.gain, args.integrator)
     write_csv(Path(args.out), OUTPUT_HEADER, out)
+    write_sidecar(Path(args.out), model, trajectory=str(args.trajectory))
     err = abs(out[:, 7:10]).max(axis=1)
     print(f"{args.out}: {len(out)} rows, dt {dt:.6g} s, variant {args.variant}; leg error max {err.max():.3g} m, "
           f"final {err[-1]:.3g} m")
@@ -102,7 +121,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from tricept.csvio import write_csv
     from tricept.harness_lib import load_harness
     from tricept.model import load_model
-    from tricept.scenario import load_scenario
+    from tricept.provenance import write_sidecar
+    from tricept.scenario import load_scenario, resolve_scenario_path
     from tricept.sim_run import run_simulation
 
     model = load_model(args.model)
@@ -110,6 +130,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     harness = load_harness(model, _progress)
     columns, rows = run_simulation(harness, scenario)
     write_csv(Path(args.out), columns, rows)
+    write_sidecar(Path(args.out), model, scenario=str(resolve_scenario_path(args.scenario)))
     c = {n: rows[:, i] for i, n in enumerate(columns)}
     force = (c["fx"] ** 2 + c["fy"] ** 2 + c["fz"] ** 2) ** 0.5
     print(f"{args.out}: {len(rows)} rows over {scenario.duration} s; contact force peak {force.max():.4g} N, "
@@ -119,7 +140,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from tricept.plot import plot_result
+    from tricept.provenance import model_mismatch
 
+    if args.model:
+        from tricept.model import load_model
+
+        _warn("plot", model_mismatch(Path(args.result), load_model(args.model), _model_given(args)))
     paths = plot_result(Path(args.result), Path(args.out))
     print("\n".join(str(p) for p in paths))
     return EXIT_OK
@@ -138,74 +164,112 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+MODEL_HELP = "model TOML file (default: the shipped model, tricept/models/tricept.toml)"
+
+
+def _sub(sub, name: str, help: str, examples: list[str], func) -> argparse.ArgumentParser:
+    epilog = "examples:\n" + "\n".join(f"  {e}" for e in examples)
+    parser = sub.add_parser(name, help=help, description=help[:1].upper() + help[1:] + ".", epilog=epilog,
+                            formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.set_defaults(func=func)
+    return parser
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tricept", description=__doc__.splitlines()[0])
-    parser.add_argument("--version", action="version", version=f"tricept {__version__}")
+    parser = argparse.ArgumentParser(
+        prog="tricept", description=__doc__.split("\n\n")[0],
+        epilog="exit status: 0 ok, 1 --check found differences, 2 bad input (nothing written), "
+               "3 a run failed. Docs: docs/spec.md (contract), docs/python.md (Python API).")
+    parser.add_argument("--version", action="version", version=f"tricept {__version__}",
+                        help="print the version and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    gen = sub.add_parser("generate", help="derive the model and write (or --check) its generated C")
-    gen.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
-    gen.add_argument("--out", metavar="DIR", default="generated_c", help="output folder (default: generated_c)")
-    gen.add_argument("--check", action="store_true", help="exit 1 with a diff summary if DIR is stale")
-    gen.set_defaults(func=_cmd_generate)
+    gen = _sub(sub, "generate", "derive the model and write (or --check) its generated C",
+               ["tricept generate", "tricept generate --model my_robot.toml --out my_robot_c",
+                "tricept generate --check", "tricept generate --model my_robot.toml --scalar float --out c_float"],
+               _cmd_generate)
+    gen.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    gen.add_argument("--out", metavar="DIR", default="generated_c",
+                     help="output folder, replaced whole; it may hold only generated files (default: generated_c)")
+    gen.add_argument("--check", action="store_true", help="write nothing; exit 1 with a diff summary if DIR is stale")
+    gen.add_argument("--scalar", choices=("double", "float"), default="double",
+                     help="casadi_real, the C floating-point type (default: double)")
+    gen.add_argument("--no-fma", action="store_true",
+                     help="emit CasADi's bodies as written, without TRICEPT_FMA fused multiply-adds")
 
-    docs = sub.add_parser("docs", help="render the symbolic equations (sympy) as Markdown into docs/")
-    docs.add_argument("--out", metavar="DIR", default="docs")
-    docs.add_argument("--check", action="store_true", help="exit 1 if the rendered docs are stale")
-    docs.set_defaults(func=_cmd_docs)
-    bench = sub.add_parser("bench", help="time the generated code against Pinocchio (native, same flags)")
-    bench.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
+    docs = _sub(sub, "docs", "render the symbolic equations (sympy) as Markdown into docs/",
+                ["tricept docs", "tricept docs --check"], _cmd_docs)
+    docs.add_argument("--out", metavar="DIR", default="docs", help="output folder (default: docs)")
+    docs.add_argument("--check", action="store_true", help="write nothing; exit 1 if the rendered docs are stale")
+
+    bench = _sub(sub, "bench", "time the generated code against Pinocchio (native, same flags)",
+                 ["tricept bench", "tricept bench --model tests/models/asymmetric.toml --json asym.json",
+                  "tricept bench --no-pinocchio --markdown bench.md"], _cmd_bench)
+    bench.add_argument("--model", metavar="FILE", help=MODEL_HELP)
     bench.add_argument("--json", metavar="FILE", help="also write every figure as JSON")
     bench.add_argument("--markdown", metavar="FILE", help="also write the tables as Markdown")
     bench.add_argument("--work", metavar="DIR", default="build/bench", help="build folder (default: build/bench)")
     bench.add_argument("--no-pinocchio", action="store_true", help="skip the Pinocchio comparison")
-    bench.set_defaults(func=_cmd_bench)
 
-    cldk = sub.add_parser("cldk", help="closed-loop direct kinematics along a joint trajectory CSV")
+    cldk = _sub(sub, "cldk", "closed-loop direct kinematics along a joint trajectory CSV",
+                ["tricept cldk --trajectory out/demo_trajectory.csv --variant inverse --out x.csv",
+                 "tricept cldk --trajectory t.csv --variant transpose --gain 200 --out x.csv --model my_robot.toml",
+                 "tricept cldk --trajectory t.csv --variant inverse --x0 0.05,0,0.9,0,0.5,0 --integrator heun "
+                 "--out x.csv"], _cmd_cldk)
     cldk.add_argument("--trajectory", metavar="CSV", required=True,
-                      help="header t,q1..q6,qd1..qd6, uniform time step")
-    cldk.add_argument("--variant", choices=("inverse", "transpose"), required=True)
-    cldk.add_argument("--out", metavar="CSV", required=True)
-    cldk.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
+                      help="joint trajectory with header t,q1..q6,qd1..qd6 (m, rad, m/s, rad/s), uniform time step")
+    cldk.add_argument("--variant", choices=("inverse", "transpose"), required=True,
+                      help="inverse: J_p (qdot + K e); transpose: (J_p^-1)^T K e, no inversion")
+    cldk.add_argument("--out", metavar="CSV", required=True, help="result CSV (and its NAME.meta.json sidecar)")
+    cldk.add_argument("--model", metavar="FILE", help=MODEL_HELP)
     cldk.add_argument("--x0", metavar="ALPHA,BETA,R,Q4,Q5,Q6", help="initial estimate (default: the home pose)")
-    cldk.add_argument("--gain", type=float, metavar="K", help="CLDK gain, 1/s (default: stable at the time step)")
-    cldk.add_argument("--integrator", choices=("euler", "heun"), default="euler")
-    cldk.set_defaults(func=_cmd_cldk)
+    cldk.add_argument("--gain", type=float, metavar="K",
+                      help="CLDK gain K, 1/s; refused if unstable at the trajectory's time step "
+                           "(default: inverse 0.5/dt, transpose 0.5/(dt ||J_p^-1(x0)||_F^2))")
+    cldk.add_argument("--integrator", choices=("euler", "heun"), default="euler",
+                      help="integration of the estimate (default: euler)")
 
-    simulate = sub.add_parser("simulate", help="closed-loop simulation of a scenario with the impedance controller")
-    simulate.add_argument("scenario", metavar="SCENARIO", help="scenario TOML, or a shipped one: push, free")
-    simulate.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
-    simulate.add_argument("--out", metavar="CSV", required=True)
-    simulate.set_defaults(func=_cmd_simulate)
+    simulate = _sub(sub, "simulate", "closed-loop simulation of a scenario with the impedance controller",
+                    ["tricept simulate push --out push.csv", "tricept simulate free --out free.csv",
+                     "tricept simulate my_task.toml --model my_robot.toml --out task.csv"], _cmd_simulate)
+    simulate.add_argument("scenario", metavar="SCENARIO",
+                          help="scenario TOML (spec section 7), or a shipped one: push, free")
+    simulate.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    simulate.add_argument("--out", metavar="CSV", required=True, help="result CSV (and its NAME.meta.json sidecar)")
 
-    plot = sub.add_parser("plot", help="PNG plots of a simulate or cldk result CSV")
-    plot.add_argument("result", metavar="RESULT.csv")
-    plot.add_argument("--out", metavar="DIR", required=True)
-    plot.set_defaults(func=_cmd_plot)
+    plot = _sub(sub, "plot", "PNG plots of a simulate or cldk result CSV",
+                ["tricept plot push.csv --out plots", "tricept plot x.csv --out plots --model my_robot.toml"],
+                _cmd_plot)
+    plot.add_argument("result", metavar="RESULT.csv", help="a CSV written by tricept simulate or tricept cldk")
+    plot.add_argument("--out", metavar="DIR", required=True, help="folder for the PNG files")
+    plot.add_argument("--model", metavar="FILE",
+                      help="the model you expect the result to come from: warn if its sidecar names another")
 
-    demo = sub.add_parser("demo", help="the main job end to end: derive, generate, build, CLDK, simulate, plot")
-    demo.add_argument("--model", metavar="FILE", help="model TOML (default: the shipped model)")
-    demo.add_argument("--out", metavar="DIR", default="out", help="output folder (default: out)")
-    demo.set_defaults(func=_cmd_demo)
+    demo = _sub(sub, "demo", "the main job end to end: derive, generate, build, CLDK, simulate, plot",
+                ["tricept demo", "tricept demo --model tests/models/asymmetric.toml --out out_asym"], _cmd_demo)
+    demo.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    demo.add_argument("--out", metavar="DIR", default="out",
+                      help="output folder; written only when every step succeeded (default: out)")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    from tricept.build import BuildError
-    from tricept.harness_lib import HarnessError
-
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (InputError, UsageError) as exc:
-        print(f"tricept {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except HarnessError as exc:
-        print(f"tricept {args.command}: failed: {exc}", file=sys.stderr)
-        return EXIT_DIFF
-    except BuildError as exc:
-        print(f"tricept {args.command}: build failed: {exc}", file=sys.stderr)
-        return EXIT_DIFF
+    except TriceptError as exc:
+        word = "error" if exc.exit_code == EXIT_BAD_INPUT else "failed"
+        for line in exc.lines():
+            print(f"tricept {args.command}: {word}: {line}", file=sys.stderr)
+        return exc.exit_code
+    except OSError as exc:
+        # Writing a result can still fail (disk full, permissions): one line, not a traceback.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"tricept {args.command}: failed: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    except KeyboardInterrupt:
+        print(f"tricept {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -1,32 +1,48 @@
 """``tricept demo``: the main job end to end on a model (shipped by default).
 
-Derive and generate the C (written to ``out/generated_c``), build the harness against the
-model's generated code (cached, see tricept.harness_lib) and run its C tests, run the CLDK
-(both variants) along a demo trajectory from an offset initial estimate, run the shipped
-interaction task, plot everything, and print a summary. Everything lands in ``out/``.
+Derive and generate the C once (written to ``out/generated_c``), build the harness against it
+(cached by content, see tricept.build) and run its C tests, run the CLDK (both variants) along a
+demo trajectory from an offset initial estimate, run an interaction task placed from the
+model's own home pose and workspace, plot everything, and print a summary.
+
+Everything is written to a staging folder beside ``out`` and moved into ``out`` only when every
+step has succeeded: a failed demo writes nothing.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import shutil
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from codegen.emit import render
-from codegen.tree import write_tree
-from derive.functions import build_function, function_specs
-from tricept.build import run_ctest
+from tricept import pose
+from tricept.build import ensure_built, run_ctest
 from tricept.cldk_run import OUTPUT_HEADER, run_cldk
+from tricept.codegen.generate import generate
+from tricept.codegen.tree import TreeError, foreign_files, write_tree
 from tricept.csvio import write_csv
-from tricept.harness_lib import ensure_built, load_harness
-from tricept.model import load_model
+from tricept.errors import InputError
+from tricept.harness_lib import load_harness
+from tricept.model import Model, limit_problems, load_model
 from tricept.plot import plot_result
-from tricept.scenario import load_scenario
+from tricept.provenance import write_sidecar
+from tricept.scenario import SHIPPED_SCENARIOS, Scenario, parse_scenario
 from tricept.sim_run import run_simulation
-from tricept.trajectory import HEADER, demo_motion, joint_trajectory
+from tricept.trajectory import DEMO_FREQUENCY, HEADER, demo_motion, joint_trajectory
+from tricept.validate import ValidationError, read_toml
 
-DEMO_OFFSET = np.array([0.04, -0.03, 0.02, 0.0, 0.0, 0.0])  # initial CLDK estimate error
+# Initial CLDK estimate error, as a fraction of the demo motion's amplitude in (alpha, beta, r).
+DEMO_OFFSET = np.array([0.27, -0.25, 0.25, 0.0, 0.0, 0.0])
+# The interaction task, as fractions of the radial stroke: the surface this far ahead of the
+# tool along the radial direction, the target this far beyond the surface.
+GAP, DEPTH, LATERAL = 0.08, 0.1, 0.06
+TURN = 0.2  # rad, about the radial direction
+PUSH_TEMPLATE = SHIPPED_SCENARIOS / "push.toml"
 
 
 class _Clock:
@@ -39,54 +55,144 @@ class _Clock:
         self.t = now
 
 
-def run_demo(model_path: str | None, out: Path, scenario: str = "push") -> int:
+def _quat_about(axis: np.ndarray, angle: float) -> np.ndarray:
+    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis / np.linalg.norm(axis)])
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.concatenate([[a[0] * b[0] - a[1:] @ b[1:]], a[0] * b[1:] + b[0] * a[1:] + np.cross(a[1:], b[1:])])
+
+
+def _lateral(direction: np.ndarray) -> np.ndarray:
+    side = np.cross(direction, [1.0, 0.0, 0.0])
+    if np.linalg.norm(side) < 0.3:
+        side = np.cross(direction, [0.0, 1.0, 0.0])
+    return side / np.linalg.norm(side)
+
+
+def push_scenario(model: Model) -> Scenario:
+    """The shipped push task (gains, impedance, surface stiffness, timing) placed for ``model``:
+    from its home pose the tool moves along the radial direction, a little sideways and turning
+    about that direction, onto a plane across its path; the target lies beyond the plane.
+
+    Distances scale with the model's radial stroke; they shrink (by half at a time) until the
+    target is inside every limit, and the task is tried retracting if extending cannot work."""
+    _, template = read_toml(PUSH_TEMPLATE, "scenario")
+    home = np.array(model.home)
+    p0, r0 = pose.tool_pose(model.geometry, home)
+    q0 = pose.rot_to_quat(r0)
+    stroke = model.limits.radial_length[1] - model.limits.radial_length[0]
+    radial = pose.platform_rotation(home[:3])[:, 2]
+    last = "no candidate"
+    for sign in (1.0, -1.0):
+        direction = sign * radial
+        for k in range(8):
+            scale = stroke * 0.5 ** k
+            surface = p0 + GAP * scale * direction
+            target = surface + DEPTH * scale * direction + LATERAL * scale * _lateral(direction)
+            quat = _quat_mul(_quat_about(direction, TURN * 0.5 ** k), q0)
+            x_target = pose.pose_ik(model.geometry, target, pose.quat_to_rot(quat))
+            problems = [limit_problems(model, b) for b in pose.wrist_branches(x_target)]
+            if all(problems):
+                last = problems[0][0]
+                continue
+            data = dict(template)
+            data["initial"] = {"x": home.tolist()}
+            data["target"] = {**template["target"], "position": target.tolist(), "orientation": quat.tolist()}
+            data["environment"] = {"planes": [{**template["environment"]["planes"][0], "point": surface.tolist(),
+                                               "normal": (-direction).tolist()}]}
+            try:
+                return parse_scenario(data, model)
+            except ValidationError as exc:
+                last = exc.problems[0]
+    raise InputError(f"model '{model.name}': cannot place the demo's interaction task about the home pose "
+                     f"{tuple(model.home)}: {last}")
+
+
+def _stage(out: Path) -> Path:
+    """An empty staging folder beside ``out`` (on the same file system, so moves are renames)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(prefix=f".{out.name}.demo-", dir=out.parent))
+
+
+def _publish(staging: Path, out: Path) -> None:
+    """Move every item of ``staging`` into ``out``, replacing items of the same name."""
+    out.mkdir(parents=True, exist_ok=True)
+    for item in sorted(staging.iterdir()):
+        target = out / item.name
+        if target.is_dir() and not target.is_symlink():
+            shutil.rmtree(target)
+        elif target.exists() or target.is_symlink():
+            target.unlink()
+        os.replace(item, target)
+
+
+def run_demo(model_path: str | None, out: Path) -> int:
     clock = _Clock()
-    print("[demo] deriving the model symbolically (CasADi) and generating C", flush=True)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder")
+    if (out / "generated_c").is_dir() and foreign_files(out / "generated_c"):
+        raise InputError(f"--out {out}: {out / 'generated_c'} holds files that tricept did not generate")
     model = load_model(model_path)
-    built = [(spec, build_function(model, spec)) for spec in function_specs()]
-    generated = out / "generated_c"
-    write_tree(render(model, built), generated)
-    clock.step(f"derived {len(built)} functions and wrote {generated}")
-    progress = lambda m: print(f"[demo] {m}", flush=True)  # noqa: E731
-    run_ctest(ensure_built(model, progress))
-    clock.step("built the harness with CMake and passed its C unit tests")
-    harness = load_harness(model, progress)
-
+    # Everything the demo will run is checked before anything is derived or written.
+    scenario = push_scenario(model)
     t, x, xdot = demo_motion(model, duration=6.0, dt=1e-3)
-    traj = joint_trajectory(model, t, x, xdot)
-    write_csv(out / "demo_trajectory.csv", HEADER, traj)
-    x0 = np.array(model.home) + DEMO_OFFSET
-    cldk_summary = {}
-    for variant in ("inverse", "transpose"):
-        rows = run_cldk(harness, traj, 1e-3, variant, x0)
-        write_csv(out / f"cldk_{variant}.csv", OUTPUT_HEADER, rows)
-        est_err = np.abs(rows[:, 1:4] - x[:, :3]).max(axis=1)
-        cldk_summary[variant] = (est_err[len(est_err) // 2:].max(), np.abs(rows[:, 7:10]).max(axis=1)[-1])
-    clock.step("ran the CLDK along the demo trajectory (both variants)")
+    x0 = np.array(model.home) + DEMO_OFFSET * xdot[0] / (2 * np.pi * DEMO_FREQUENCY)
 
-    sc = load_scenario(scenario, model)
-    columns, rows = run_simulation(harness, sc)
-    write_csv(out / f"{scenario}.csv", columns, rows)
-    clock.step(f"simulated the '{scenario}' interaction task ({len(rows)} control cycles)")
-    plots = []
-    for csv in (out / f"{scenario}.csv", out / "cldk_inverse.csv", out / "cldk_transpose.csv"):
-        plots += plot_result(csv, out / "plots")
-    clock.step(f"wrote {len(plots)} plots to {out / 'plots'}")
+    staging = _stage(out)
+    try:
+        print("[demo] deriving the model symbolically (CasADi) and generating C", flush=True)
+        generated = generate(model)
+        write_tree(generated.files, staging / "generated_c")
+        clock.step(f"derived {len(generated.functions)} functions and wrote {out / 'generated_c'}")
+        progress = lambda m: print(f"[demo] {m}", flush=True)  # noqa: E731
+        build = ensure_built(generated, progress)
+        run_ctest(build)
+        clock.step("built the harness with CMake and passed its C unit tests")
+        harness = load_harness(generated, progress)
+
+        traj = joint_trajectory(model, t, x, xdot)
+        write_csv(staging / "demo_trajectory.csv", HEADER, traj)
+        write_sidecar(staging / "demo_trajectory.csv", model)
+        cldk_summary = {}
+        for variant in ("inverse", "transpose"):
+            rows = run_cldk(harness, traj, 1e-3, variant, x0)
+            write_csv(staging / f"cldk_{variant}.csv", OUTPUT_HEADER, rows)
+            write_sidecar(staging / f"cldk_{variant}.csv", model)
+            est_err = np.abs(rows[:, 1:4] - x[:, :3]).max(axis=1)
+            cldk_summary[variant] = (est_err[len(est_err) // 2:].max(), np.abs(rows[:, 7:10]).max(axis=1)[-1])
+        clock.step("ran the CLDK along the demo trajectory (both variants)")
+
+        columns, rows = run_simulation(harness, scenario)
+        write_csv(staging / "push.csv", columns, rows)
+        write_sidecar(staging / "push.csv", model)
+        clock.step(f"simulated the push interaction task ({len(rows)} control cycles)")
+        plots = []
+        for csv in ("push.csv", "cldk_inverse.csv", "cldk_transpose.csv"):
+            plots += plot_result(staging / csv, staging / "plots")
+        clock.step(f"wrote {len(plots)} plots to {out / 'plots'}")
+        _publish(staging, out)
+    except TreeError as exc:
+        raise InputError(str(exc)) from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
 
     c = {n: rows[:, i] for i, n in enumerate(columns)}
     force = np.sqrt(c["fx"] ** 2 + c["fy"] ** 2 + c["fz"] ** 2)
-    tangential = np.hypot(c["fx"][-1], c["fy"][-1])
-    p_err = np.abs(np.array([c["px"][-1], c["py"][-1], c["pz"][-1]]) - np.array(sc.target_position))
+    p_err = np.linalg.norm(np.array([c["px"][-1], c["py"][-1], c["pz"][-1]]) - np.array(scenario.target_position))
     print(f"\nModel '{model.name}' (sha256 {model.sha256[:12]}), results in {out}/")
     for variant, (est, leg) in cldk_summary.items():
         print(f"  CLDK {variant:<9}: estimate error over the second half {est:.2e} (rad, m); final leg error {leg:.2e} m")
-    if sc.planes:
-        pl = sc.planes[0]
-        k = sc.impedance["stiffness"][2]
-        depth = float(np.dot(np.array(pl.point) - np.array(sc.target_position), np.array(pl.normal)))
-        expected = k * pl.stiffness * depth / (k + pl.stiffness)
-        print(f"  contact force: peak {force.max():.3f} N, final {force[-1]:.4f} N "
-              f"(springs in series predict {expected:.4f} N), final tangential {tangential:.1e} N")
-    print(f"  final tool position offset from the target: {p_err.max():.3e} m (the surface holds it back)")
+    pl = scenario.planes[0]
+    normal = np.array(pl.normal)
+    k = float(normal @ np.diag(scenario.impedance["stiffness"]) @ normal)
+    depth = float(np.dot(np.array(pl.point) - np.array(scenario.target_position), normal))
+    expected = k * pl.stiffness * depth / (k + pl.stiffness)
+    normal_force = -np.array([c["fx"][-1], c["fy"][-1], c["fz"][-1]]) @ normal
+    tangential = np.linalg.norm(np.array([c["fx"][-1], c["fy"][-1], c["fz"][-1]]) + normal_force * normal)
+    print(f"  contact force: peak {force.max():.3f} N, final normal {normal_force:.4f} N "
+          f"(springs in series predict {expected:.4f} N), final tangential {tangential:.1e} N")
+    print(f"  final tool position offset from the target: {p_err:.3e} m (the surface holds it back)")
     print(f"  peak actuator forces: legs {np.abs(rows[:, 14:17]).max():.1f} N, wrist {np.abs(rows[:, 17:20]).max():.2f} N m")
     return 0

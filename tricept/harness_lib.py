@@ -7,22 +7,20 @@ struct mirrors below are checked against the library's own ``th_abi_sizes`` on l
 from __future__ import annotations
 
 import ctypes as C
-import hashlib
-import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from codegen.tree import write_tree
-from tricept import __version__
-from tricept.build import HARNESS_DIR, build_harness
+from tricept.build import ensure_built
+from tricept.codegen.generate import GeneratedCode, generate
+from tricept.errors import RunError
 from tricept.model import Model
-from tricept.pipeline import render_model
 
 D3, D4, D6 = C.c_double * 3, C.c_double * 4, C.c_double * 6
 
-TH_OK, TH_E_SINGULAR = 0, 4
+TH_OK, TH_E_RANGE, TH_E_SINGULAR = 0, 3, 4
+STATUS_NAMES = ("TH_OK", "TH_E_NULL", "TH_E_NONFINITE", "TH_E_RANGE", "TH_E_SINGULAR", "TH_E_PARAM",
+                "TH_E_NOT_UNIT", "TH_E_GENERATED", "TH_E_DIVERGED", "TH_E_CAPACITY")
 TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE = 0, 1
 TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN = 0, 1
 TH_SINGULAR_REFUSE, TH_SINGULAR_DAMPED = 0, 1
@@ -81,19 +79,28 @@ class SimConfig(C.Structure):
 class SimStats(C.Structure):
     _fields_ = [("cycles", C.c_long), ("max_quat_norm_error", C.c_double), ("reference_sign_flips", C.c_long),
                 ("cldk_error_early", C.c_double), ("cldk_error_late", C.c_double),
-                ("max_abs_tau_legs", C.c_double), ("max_abs_tau_wrist", C.c_double), ("damped_cycles", C.c_long)]
+                ("max_abs_tau_legs", C.c_double), ("max_abs_tau_wrist", C.c_double), ("damped_cycles", C.c_long),
+                ("t_last", C.c_double), ("x_last", D6), ("x_hat_last", D6)]
 
 
 _MIRRORS = (CldkOptions, CldkState, FrameMotion, CtrlParams, CtrlState, Environment, SimConfig, CtrlDiag, SimStats)
 _P = C.POINTER
 
 
-class HarnessError(RuntimeError):
+class HarnessError(RunError):
     """A harness call returned an error status; ``status`` is the th_status code."""
 
     def __init__(self, status: int, message: str):
         super().__init__(message)
         self.status = status
+
+
+class AbiError(RunError):
+    """The built library's structs do not match the binding's mirrors (a stale or foreign build)."""
+
+
+def status_name(status: int) -> str:
+    return STATUS_NAMES[status] if 0 <= status < len(STATUS_NAMES) else f"status {status}"
 
 
 @dataclass
@@ -106,9 +113,13 @@ class Harness:
         self.lib.th_status_message(status, C.byref(text))
         return text.value.decode()
 
+    def describe(self, status: int) -> str:
+        """``message (TH_E_NAME, status N)``."""
+        return f"{self.message(status)} ({status_name(status)}, status {status})"
+
     def check(self, status: int, what: str) -> None:
         if status != TH_OK:
-            raise HarnessError(status, f"{what}: {self.message(status)} (status {status})")
+            raise HarnessError(status, f"{what}: {self.describe(status)}")
 
     def sim_columns(self) -> list[str]:
         names = []
@@ -141,46 +152,23 @@ def _declare(lib: C.CDLL) -> None:
         fn.restype = C.c_int
 
 
-def _harness_sources_hash() -> str:
-    h = hashlib.sha256()
-    for path in sorted(HARNESS_DIR.rglob("*")):
-        if path.is_file() and path.suffix in (".c", ".h", ".in", ".txt", ".cpp"):
-            h.update(path.relative_to(HARNESS_DIR).as_posix().encode())
-            h.update(path.read_bytes())
-    return h.hexdigest()[:12]
-
-
-def cache_root() -> Path:
-    """Where built harnesses are kept: $TRICEPT_CACHE, else ~/.cache/tricept."""
-    env = os.environ.get("TRICEPT_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "tricept"
-
-
-def ensure_built(model: Model, progress=lambda message: None) -> Path:
-    """The CMake build folder of the harness for ``model``, built on first use and cached by the
-    model's hash, the toolchain version and the harness sources."""
-    key = f"{model.name}-{model.sha256[:12]}-{__version__}-{_harness_sources_hash()}"
-    root = cache_root() / key
-    build = root / "build" / f"{model.name}-{model.sha256[:12]}-release"
-    if not (build / "libtricept_harness.so").exists():
-        progress(f"building the harness for model '{model.name}' (cached in {root})")
-        generated = root / "generated_c"
-        write_tree(render_model(model), generated)
-        build_harness(model, generated, root / "build")
-    return build
-
-
-def load_harness(model: Model, progress=lambda message: None) -> Harness:
-    """The harness library built against ``model``'s generated code (see ensure_built)."""
-    lib_path = ensure_built(model, progress) / "libtricept_harness.so"
-    lib = C.CDLL(str(lib_path))
+def load_harness(source: Model | GeneratedCode, progress=lambda message: None) -> Harness:
+    """The harness library built against a model's generated code (see build.ensure_built); a
+    Model is generated first."""
+    generated = source if isinstance(source, GeneratedCode) else generate(source)
+    lib_path = ensure_built(generated, progress) / "libtricept_harness.so"
+    try:
+        lib = C.CDLL(str(lib_path))
+    except OSError as exc:
+        raise AbiError(f"{lib_path}: cannot load the harness library: {exc}") from None
     _declare(lib)
     sizes = (C.c_long * len(_MIRRORS))()
     lib.th_abi_sizes(sizes)
     for mirror, size in zip(_MIRRORS, sizes):
         if C.sizeof(mirror) != size:
-            raise RuntimeError(f"{lib_path}: {mirror.__name__} is {size} bytes in C, {C.sizeof(mirror)} in the binding")
-    return Harness(lib, model)
+            raise AbiError(f"{lib_path}: {mirror.__name__} is {size} bytes in C, {C.sizeof(mirror)} in the binding "
+                           "(a stale build: remove the cache folder and run again)")
+    return Harness(lib, generated.model)
 
 
 def as_ptr(a: np.ndarray):

@@ -6,14 +6,15 @@ origin where the radial link's two rotation axes meet, z towards the mobile plat
 frame. Inertia tensors are about the body's centre of mass, in the body frame, written
 ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]``.
 
-Every rule of the spec's section 4 is checked here; a violation raises :class:`ModelError`
-whose message names the offending key. Nothing in this module writes files.
+Every rule of the spec's section 4 is checked here; a file that breaks any raises
+:class:`ModelError` with one line per problem, each naming the file and the key. This module is
+the bottom layer: it imports nothing from derive/, codegen/ or the application, and writes no
+files.
 """
 
 from __future__ import annotations
 
 import hashlib
-import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,13 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from tricept.errors import InputError
-from tricept.validate import ValidationError, read_toml
-from tricept.validate import fail as _fail
-from tricept.validate import interval as _interval
-from tricept.validate import number as _number
-from tricept.validate import table as _table
-from tricept.validate import vector as _vector
+from tricept import pose
+from tricept.errors import ModelError
+from tricept.validate import (Problems, Section, ValidationError, fail, file_problems, interval, number, read_toml,
+                              vector)
 
 BODY_NAMES: tuple[str, ...] = ("gimbal", "sleeve", "platform", "wrist1", "wrist2", "wrist3")
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]{0,30}")
@@ -35,10 +33,6 @@ SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "tricept.toml"
 
 Vec3 = tuple[float, float, float]
 Interval = tuple[float, float]
-
-
-class ModelError(InputError):
-    """A model file that breaks the contract; the message names the key and the problem."""
 
 
 @dataclass(frozen=True)
@@ -99,41 +93,72 @@ def _non_collinear(points: tuple[Vec3, Vec3, Vec3], key: str) -> None:
     area2 = np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0]))
     scale = max(np.linalg.norm(p[1] - p[0]), np.linalg.norm(p[2] - p[0]), 1e-300)
     if area2 <= 1e-9 * scale * scale:
-        raise _fail(key, "the three joints are collinear or coincide, so J_p is singular everywhere")
+        raise fail(key, "the three joints are collinear or coincide, so J_p is singular everywhere")
 
 
-def _body(data: Any, key: str) -> Body:
-    _table(data, key, {"mass", "com", "inertia"})
-    mass = _number(data["mass"], f"{key}.mass")
-    if mass < 0:
-        raise _fail(f"{key}.mass", f"mass must be non-negative, got {mass}")
-    com = _vector(data["com"], f"{key}.com", 3)
-    inertia = _vector(data["inertia"], f"{key}.inertia", 6)
-    body = Body(mass, com, inertia)  # type: ignore[arg-type]
-    eig = np.linalg.eigvalsh(body.inertia_matrix())
+def _name(value: Any, key: str) -> str:
+    if not isinstance(value, str) or not NAME_PATTERN.fullmatch(value):
+        raise fail(key, f"must match [a-z][a-z0-9_]{{0,30}} (it prefixes every C symbol), got {value!r}"[:200])
+    return value
+
+
+def _points(value: Any, key: str) -> tuple[Vec3, Vec3, Vec3]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise fail(key, "expected a list of 3 points [x, y, z]")
+    problems = Problems()
+    points = tuple(problems.take(vector, v, f"{key}[{i}]", 3) for i, v in enumerate(value))
+    problems.check()
+    _non_collinear(points, key)  # type: ignore[arg-type]
+    return points  # type: ignore[return-value]
+
+
+def _positive_interval(value: Any, key: str) -> Interval:
+    lo, hi = interval(value, key)
+    if lo <= 0:
+        raise fail(key, f"lower limit must be positive, got {lo}")
+    return (lo, hi)
+
+
+def _wrist_limits(value: Any, key: str) -> tuple[Interval, Interval, Interval]:
+    if not isinstance(value, list) or len(value) != 3:
+        raise fail(key, "expected a list of 3 intervals [lower, upper] for q4, q5, q6")
+    problems = Problems()
+    out = tuple(problems.take(interval, w, f"{key}[{i}]") for i, w in enumerate(value))
+    problems.check()
+    return out  # type: ignore[return-value]
+
+
+def _inertia(value: Any, key: str) -> tuple[float, ...]:
+    inertia = vector(value, key, 6)
+    eig = np.linalg.eigvalsh(Body(0.0, (0.0, 0.0, 0.0), inertia).inertia_matrix())  # type: ignore[arg-type]
     tol = 1e-12 * max(1.0, float(np.max(np.abs(eig))))
     if eig[0] < -tol:
-        raise _fail(f"{key}.inertia", f"not positive semi-definite (principal moments {eig.tolist()})")
+        raise fail(key, f"not positive semi-definite (principal moments {eig.tolist()})")
     # Physical inertias obey I_a + I_b >= I_c for the principal moments.
     if eig[0] + eig[1] < eig[2] - tol:
-        raise _fail(
-            f"{key}.inertia",
-            f"violates the triangle inequality: principal moments {eig[0]:.6g} + {eig[1]:.6g} < {eig[2]:.6g}",
-        )
-    return body
+        raise fail(key, f"violates the triangle inequality: principal moments {eig[0]:.6g} + {eig[1]:.6g} < "
+                        f"{eig[2]:.6g}")
+    return inertia
+
+
+def _mass(value: Any, key: str) -> float:
+    mass = number(value, key)
+    if mass < 0:
+        raise fail(key, f"mass must be non-negative, got {mass}")
+    return mass
+
+
+def _body(sec: Section, name: str) -> Body | None:
+    b = sec.section(name, {"mass", "com", "inertia"})
+    mass, com, inertia = b.get("mass", _mass), b.get("com", vector, 3), b.get("inertia", _inertia)
+    if mass is None or com is None or inertia is None:
+        return None
+    return Body(mass, com, inertia)  # type: ignore[arg-type]
 
 
 def leg_lengths(geom: Geometry, x_p: tuple[float, float, float]) -> np.ndarray:
     """Numeric q_p = k(x_p), for validation and sampling (the symbolic one is in derive/)."""
-    alpha, beta, r = x_p
-    ca, sa, cb, sb = math.cos(alpha), math.sin(alpha), math.cos(beta), math.sin(beta)
-    rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
-    ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
-    rp = rx @ ry
-    p = rp @ np.array([0.0, 0.0, r])
-    return np.array(
-        [np.linalg.norm(p + rp @ np.array(b) - np.array(a)) for a, b in zip(geom.base_joints, geom.platform_joints)]
-    )
+    return pose.leg_lengths(geom, x_p)
 
 
 # --------------------------------------------------------------------------- loader
@@ -142,105 +167,106 @@ def leg_lengths(geom: Geometry, x_p: tuple[float, float, float]) -> np.ndarray:
 def parse_model(data: dict, sha256: str = "") -> Model:
     """Validate an already parsed TOML document and build a :class:`Model`.
 
-    Raises :class:`tricept.validate.ValidationError` naming the key."""
-    _table(data, "", {"name", "gravity", "geometry", "limits", "bodies", "legs"}, {"home"})
+    Every key is checked; raises :class:`tricept.validate.ValidationError` with one
+    ``key: problem`` line for each problem found."""
+    p = Problems()
+    top = Section(p, data, "", {"name", "gravity", "geometry", "limits", "bodies", "legs"}, {"home"})
+    if not isinstance(data, dict):
+        p.check()
+    name = top.get("name", _name)
+    gravity = top.get("gravity", vector, 3)
 
-    name = data["name"]
-    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
-        raise _fail("name", f"must match [a-z][a-z0-9_]{{0,30}} (it prefixes every C symbol), got {name!r}")
-    gravity = _vector(data["gravity"], "gravity", 3)
+    g = top.section("geometry", {"base_joints", "platform_joints", "wrist_offset", "tool_offset"})
+    base, platform = g.get("base_joints", _points), g.get("platform_joints", _points)
+    wrist_offset, tool_offset = g.get("wrist_offset", number), g.get("tool_offset", number)
+    geometry = None
+    if None not in (base, platform, wrist_offset, tool_offset):
+        geometry = Geometry(base, platform, wrist_offset, tool_offset)  # type: ignore[arg-type]
 
-    g = _table(data["geometry"], "geometry", {"base_joints", "platform_joints", "wrist_offset", "tool_offset"})
-    joints = {}
-    for key in ("base_joints", "platform_joints"):
-        value = g[key]
-        if not isinstance(value, list) or len(value) != 3:
-            raise _fail(f"geometry.{key}", "expected a list of 3 points [x, y, z]")
-        joints[key] = tuple(_vector(v, f"geometry.{key}[{i}]", 3) for i, v in enumerate(value))
-        _non_collinear(joints[key], f"geometry.{key}")
-    geometry = Geometry(
-        base_joints=joints["base_joints"],  # type: ignore[arg-type]
-        platform_joints=joints["platform_joints"],  # type: ignore[arg-type]
-        wrist_offset=_number(g["wrist_offset"], "geometry.wrist_offset"),
-        tool_offset=_number(g["tool_offset"], "geometry.tool_offset"),
-    )
-
-    lim = _table(data["limits"], "limits", {"leg_length", "radial_length", "wrist"})
-    wrist = lim["wrist"]
-    if not isinstance(wrist, list) or len(wrist) != 3:
-        raise _fail("limits.wrist", "expected a list of 3 intervals [lower, upper] for q4, q5, q6")
-    limits = Limits(
-        leg_length=_interval(lim["leg_length"], "limits.leg_length"),
-        radial_length=_interval(lim["radial_length"], "limits.radial_length"),
-        wrist=tuple(_interval(w, f"limits.wrist[{i}]") for i, w in enumerate(wrist)),  # type: ignore[arg-type]
-    )
-    if limits.leg_length[0] <= 0:
-        raise _fail("limits.leg_length", f"lower limit must be positive, got {limits.leg_length[0]}")
-    if limits.radial_length[0] <= 0:
-        raise _fail("limits.radial_length", f"lower limit must be positive, got {limits.radial_length[0]}")
-    if limits.radial_length[0] + geometry.wrist_offset <= 0:
+    lim = top.section("limits", {"leg_length", "radial_length", "wrist"})
+    leg, radial, wrist = (lim.get("leg_length", _positive_interval), lim.get("radial_length", _positive_interval),
+                          lim.get("wrist", _wrist_limits))
+    limits = Limits(leg, radial, wrist) if None not in (leg, radial, wrist) else None  # type: ignore[arg-type]
+    if radial is not None and wrist_offset is not None and radial[0] + wrist_offset <= 0:
         # The pose IK takes the wrist centre on the positive radial half-line.
-        raise _fail("geometry.wrist_offset", "r + d_w must stay positive over limits.radial_length")
+        p.add("geometry.wrist_offset", "r + d_w must stay positive over limits.radial_length")
 
-    b = _table(data["bodies"], "bodies", set(BODY_NAMES))
-    bodies = {n: _body(b[n], f"bodies.{n}") for n in BODY_NAMES}
+    b = top.section("bodies", set(BODY_NAMES))
+    bodies = {n: _body(b, n) for n in BODY_NAMES}
 
-    legs_t = _table(data["legs"], "legs", {"piston_mass", "cylinder_mass"})
-    legs = Legs(
-        piston_mass=_number(legs_t["piston_mass"], "legs.piston_mass"),
-        cylinder_mass=_number(legs_t["cylinder_mass"], "legs.cylinder_mass"),
-    )
-    for key, m in (("legs.piston_mass", legs.piston_mass), ("legs.cylinder_mass", legs.cylinder_mass)):
-        if m < 0:
-            raise _fail(key, f"mass must be non-negative, got {m}")
+    legs_t = top.section("legs", {"piston_mass", "cylinder_mass"})
+    piston, cylinder = legs_t.get("piston_mass", _mass), legs_t.get("cylinder_mass", _mass)
 
-    if "home" in data:
-        home = _vector(data["home"], "home", 6)
-    else:
-        home = (0.0, 0.0, 0.5 * sum(limits.radial_length), 0.0, 0.0, 0.0)
-    _check_home(home, geometry, limits)
-
-    return Model(name, gravity, home, geometry, limits, bodies, legs, sha256)  # type: ignore[arg-type]
+    home = top.get("home", vector, 6)
+    if home is None and not top.has("home") and radial is not None:
+        home = (0.0, 0.0, 0.5 * sum(radial), 0.0, 0.0, 0.0)
+    if home is not None and geometry is not None and limits is not None:
+        p.take(_check_home, home, geometry, limits)
+    p.check()
+    return Model(name, gravity, home, geometry, limits, bodies, Legs(piston, cylinder), sha256)  # type: ignore[arg-type]
 
 
 def _check_home(home: tuple[float, ...], geometry: Geometry, limits: Limits) -> None:
+    p = Problems()
     lo, hi = limits.radial_length
     if not lo <= home[2] <= hi:
-        raise _fail("home[2]", f"r = {home[2]} outside limits.radial_length [{lo}, {hi}]")
+        p.add("home[2]", f"r = {home[2]} outside limits.radial_length [{lo}, {hi}]")
     for i in range(3):
         lo, hi = limits.wrist[i]
         if not lo <= home[3 + i] <= hi:
-            raise _fail(f"home[{3 + i}]", f"q{4 + i} = {home[3 + i]} outside limits.wrist[{i}] [{lo}, {hi}]")
-    q = leg_lengths(geometry, home[:3])  # type: ignore[arg-type]
+            p.add(f"home[{3 + i}]", f"q{4 + i} = {home[3 + i]} outside limits.wrist[{i}] [{lo}, {hi}]")
+    for problem in leg_limit_problems(geometry, limits, home):
+        p.add("home", problem)
+    p.check()
+
+
+def leg_limit_problems(geometry: Geometry, limits: Limits, x) -> list[str]:
+    """One line for each leg whose length at ``x`` is outside ``limits.leg_length``."""
     lo, hi = limits.leg_length
-    for i, qi in enumerate(q):
-        if not lo <= qi <= hi:
-            raise _fail("home", f"leg {i + 1} length {qi:.6g} m outside limits.leg_length [{lo}, {hi}]")
+    out = []
+    for i, qi in enumerate(pose.leg_lengths(geometry, x[:3])):
+        if qi > hi:
+            out.append(f"leg {i + 1} length {qi:.6g} m above limits.leg_length max {hi:g} "
+                       f"(by {qi - hi:.3g} m)")
+        elif qi < lo:
+            out.append(f"leg {i + 1} length {qi:.6g} m below limits.leg_length min {lo:g} "
+                       f"(by {lo - qi:.3g} m)")
+    return out
+
+
+def limit_problems(model: Model, x) -> list[str]:
+    """Every limit of the model that ``x`` breaks, one line each, naming the joint, the value,
+    the limit and the amount, e.g. ``leg 2 length 1.43 m above limits.leg_length max 1.4``."""
+    lim = model.limits
+    out = []
+    lo, hi = lim.radial_length
+    if not lo <= x[2] <= hi:
+        side, bound = ("above", f"max {hi:g}") if x[2] > hi else ("below", f"min {lo:g}")
+        out.append(f"r = {x[2]:.6g} m {side} limits.radial_length {bound} (by {max(x[2] - hi, lo - x[2]):.3g} m)")
+    for i, (lo, hi) in enumerate(lim.wrist):
+        v = x[3 + i]
+        if not lo <= v <= hi:
+            side, bound = ("above", f"max {hi:g}") if v > hi else ("below", f"min {lo:g}")
+            out.append(f"q{4 + i} = {v:.6g} rad {side} limits.wrist[{i}] {bound} (by {max(v - hi, lo - v):.3g} rad)")
+    return out + leg_limit_problems(model.geometry, lim, x)
 
 
 def check_within_limits(model: Model, x, key: str) -> None:
-    """Raise ValidationError naming ``key`` if x leaves the radial, wrist or leg limits."""
-    lim = model.limits
-    if not lim.radial_length[0] <= x[2] <= lim.radial_length[1]:
-        raise _fail(key, f"r = {x[2]:.6g} m outside the model's radial_length {list(lim.radial_length)}")
-    for i, (lo, hi) in enumerate(lim.wrist):
-        if not lo <= x[3 + i] <= hi:
-            raise _fail(key, f"q{4 + i} = {x[3 + i]:.6g} rad outside the model's wrist limits [{lo}, {hi}]")
-    q = leg_lengths(model.geometry, tuple(x[:3]))
-    lo, hi = lim.leg_length
-    for i, qi in enumerate(q):
-        if not lo <= qi <= hi:
-            raise _fail(key, f"leg {i + 1} length {qi:.6g} m outside the model's leg_length [{lo}, {hi}]")
+    """Raise ValidationError naming ``key``, one line per limit, if x leaves the radial, wrist or
+    leg limits."""
+    problems = limit_problems(model, x)
+    if problems:
+        raise ValidationError(*(f"{key}: {line}" for line in problems))
 
 
 def load_model(path: str | Path | None = None) -> Model:
     """Read and validate a model file; ``None`` loads the shipped model.
 
-    Raises :class:`ModelError` with a one-line message naming the file and the key.
+    Raises :class:`ModelError` with one line per problem, each naming the file and the key.
     """
     path = Path(path) if path is not None else SHIPPED_MODEL
     raw, data = read_toml(path, "model file", ModelError)
     try:
         return parse_model(data, hashlib.sha256(raw).hexdigest())
-    except (ModelError, ValidationError) as exc:
-        raise ModelError(f"{path}: {exc}") from None
+    except ValidationError as exc:
+        raise file_problems(path, exc, ModelError) from None

@@ -9,6 +9,10 @@ Beyond the spec's minimum keys, a scenario may set (defaults in brackets):
 ``simulation.output_every`` [1] to write every n-th cycle of a long run; ``[target.oscillation]``
 ``position`` (m), ``rotation`` (rad, a rotation vector in the base frame, |.| < pi/2) and
 ``frequency`` (Hz) [none]: a periodic motion added to the desired pose (see th_sim_config).
+
+Loading a scenario derives nothing: the checks against the model (initial state and target
+within the limits, tool outside the planes, stable time step and gains) use the numeric
+kinematics of :mod:`tricept.pose` and the bounds of :mod:`tricept.stability`.
 """
 
 from __future__ import annotations
@@ -18,11 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from derive.functions import build_named
-from tricept.errors import InputError
-from tricept.model import Model, check_within_limits as _within_limits
-from tricept.validate import (ValidationError, choice, fail, number, positive, positive_vector, read_toml, table,
-                              vector)
+from tricept import pose, stability
+from tricept.model import Model, limit_problems
+from tricept.validate import (Problems, Section, ValidationError, choice, fail, file_problems, non_negative, number,
+                              positive, positive_vector, read_toml, vector, whole)
 
 SHIPPED_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
 UNIT_QUAT_TOL = 1e-6
@@ -83,135 +86,184 @@ def _unit_quaternion(value, key: str) -> tuple[float, ...]:
     return quat
 
 
-def parse_scenario(data: dict, model: Model) -> Scenario:
-    """Validate a parsed scenario against ``model``; raises ValidationError naming the key."""
-    table(data, "", {"simulation", "target", "controller", "impedance"},
-          {"initial", "environment", "disturbances", "cldk"})
-    sim = table(data["simulation"], "simulation", {"duration", "dt"}, {"plant", "substeps", "output_every"})
-    duration = positive(sim["duration"], "simulation.duration")
-    dt = positive(sim["dt"], "simulation.dt")
-    if dt > duration:
-        raise fail("simulation.dt", f"time step {dt} s is longer than the simulation ({duration} s)")
-    if duration / dt > 2e7:
-        raise fail("simulation.duration", f"{duration / dt:.3g} control steps: more than 2e7")
-    plant = choice(sim.get("plant", "approximate"), "simulation.plant", ("approximate",))
-    substeps = sim.get("substeps", 4)
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or not 1 <= substeps <= 1000:
-        raise fail("simulation.substeps", f"expected a whole number from 1 to 1000, got {substeps!r}")
+def _rotation_amplitude(value, key: str) -> tuple[float, ...]:
+    rot = vector(value, key, 3)
+    if np.linalg.norm(rot) >= np.pi / 2:
+        raise fail(key, "amplitude must stay below pi/2 rad")
+    return rot
 
-    output_every = sim.get("output_every", 1)
-    if isinstance(output_every, bool) or not isinstance(output_every, int) or not output_every >= 1:
-        raise fail("simulation.output_every", f"expected a whole number >= 1, got {output_every!r}")
 
-    init = table(data.get("initial", {}), "initial", set(), {"x"})
-    x0 = np.array(vector(init["x"], "initial.x", 6)) if "x" in init else np.array(model.home)
-    _within_limits(model, x0, "initial.x")
+def _within_limits(model: Model, x, key: str) -> np.ndarray:
+    problems = limit_problems(model, x)
+    if problems:
+        raise ValidationError(*(f"{key}: {line}" for line in problems))
+    return np.asarray(x, dtype=float)
 
-    tgt = table(data["target"], "target", {"position", "orientation", "move_time"}, {"oscillation"})
-    position = vector(tgt["position"], "target.position", 3)
-    orientation = _unit_quaternion(tgt["orientation"], "target.orientation")
-    move_time = positive(tgt["move_time"], "target.move_time")
-    osc = table(tgt.get("oscillation", {}), "target.oscillation", set(), {"position", "rotation", "frequency"})
-    osc_position = vector(osc.get("position", [0.0, 0.0, 0.0]), "target.oscillation.position", 3)
-    osc_rotation = vector(osc.get("rotation", [0.0, 0.0, 0.0]), "target.oscillation.rotation", 3)
-    osc_frequency = number(osc.get("frequency", 0.0), "target.oscillation.frequency")
-    if osc_frequency < 0:
-        raise fail("target.oscillation.frequency", f"must be non-negative, got {osc_frequency}")
-    if np.linalg.norm(osc_rotation) >= np.pi / 2:
-        raise fail("target.oscillation.rotation", "amplitude must stay below pi/2 rad")
 
-    ctl = table(data["controller"], "controller", set(GAIN_KEYS), {"min_rcond", "singular_policy", "damping_factor"})
-    gains = {k: positive_vector(ctl[k], f"controller.{k}", 3) for k in GAIN_KEYS}
-    min_rcond = number(ctl.get("min_rcond", 1e-4), "controller.min_rcond")
-    if not 0 <= min_rcond < 1:
-        raise fail("controller.min_rcond", f"must be in [0, 1), got {min_rcond}")
-    policy = choice(ctl.get("singular_policy", "damped"), "controller.singular_policy", ("damped", "refuse"))
-    damping_factor = positive(ctl.get("damping_factor", 0.05), "controller.damping_factor")
+def _plane(sec: Section, p0: np.ndarray | None) -> Plane | None:
+    point, normal = sec.get("point", vector, 3), sec.get("normal", vector, 3)
+    stiffness, damping = sec.get("stiffness", positive), sec.get("damping", non_negative)
+    if normal is not None and not np.linalg.norm(normal) > 1e-12:
+        sec.problems.add(sec.dotted("normal"), "must be a nonzero vector (it points into free space)")
+        normal = None
+    if None in (point, normal, stiffness, damping):
+        return None
+    n = np.array(normal) / np.linalg.norm(normal)
+    if p0 is not None and np.dot(p0 - np.array(point), n) < 0:
+        sec.problems.add(sec.key, f"the tool starts inside this plane ({-np.dot(p0 - np.array(point), n):.4g} m deep)")
+        return None
+    return Plane(point, tuple(n), stiffness, damping)  # type: ignore[arg-type]
 
-    imp = table(data["impedance"], "impedance", set(IMPEDANCE_KEYS))
-    impedance = {k: positive_vector(imp[k], f"impedance.{k}", 3) for k in IMPEDANCE_KEYS}
 
-    cl = table(data.get("cldk", {}), "cldk", set(), {"variant", "gain", "integrator"})
-    variant = choice(cl.get("variant", "inverse"), "cldk.variant", ("inverse", "transpose"))
-    gain = positive(cl["gain"], "cldk.gain") if "gain" in cl else None
-    integrator = choice(cl.get("integrator", "euler"), "cldk.integrator", ("euler", "heun"))
+def _disturbance(sec: Section) -> Disturbance | None:
+    start, end = sec.get("start", number), sec.get("end", number)
+    force = sec.get("force", vector, 3, default=(0.0, 0.0, 0.0))
+    moment = sec.get("moment", vector, 3, default=(0.0, 0.0, 0.0))
+    if start is not None and end is not None and not start < end:
+        sec.problems.add(sec.key, f"start ({start}) must be before end ({end})")
+        return None
+    if None in (start, end, force, moment):
+        return None
+    return Disturbance(start, end, force, moment)  # type: ignore[arg-type]
 
-    fk = build_named(model, "fk", "ik_pose")
-    p0 = np.array(fk["fk"](x0)[0]).ravel()
 
-    env = table(data.get("environment", {}), "environment", set(), {"planes"})
-    planes_raw = env.get("planes", [])
-    if not isinstance(planes_raw, list) or len(planes_raw) > MAX_PLANES:
-        raise fail("environment.planes", f"expected at most {MAX_PLANES} [[environment.planes]] tables")
-    planes = []
-    for i, pl in enumerate(planes_raw):
-        key = f"environment.planes[{i}]"
-        table(pl, key, {"point", "normal", "stiffness", "damping"})
-        point = vector(pl["point"], f"{key}.point", 3)
-        normal = np.array(vector(pl["normal"], f"{key}.normal", 3))
-        if not np.linalg.norm(normal) > 1e-12:
-            raise fail(f"{key}.normal", "must be a nonzero vector (it points into free space)")
-        normal = normal / np.linalg.norm(normal)
-        stiffness = positive(pl["stiffness"], f"{key}.stiffness")
-        damping = number(pl["damping"], f"{key}.damping")
-        if damping < 0:
-            raise fail(f"{key}.damping", f"must be non-negative, got {damping}")
-        if np.dot(p0 - np.array(point), normal) < 0:
-            raise fail(key, f"the tool starts inside this plane ({-np.dot(p0 - np.array(point), normal):.4g} m deep)")
-        planes.append(Plane(point, tuple(normal), stiffness, damping))  # type: ignore[arg-type]
+def _array_of_tables(top: Section, name: str, limit: int, what: str) -> list:
+    raw = top.data.get(name, [])
+    if not isinstance(raw, list) or len(raw) > limit:
+        top.problems.add(top.dotted(name), f"expected at most {limit} [[{what}]] tables")
+        return []
+    return raw
 
-    dist_raw = data.get("disturbances", [])
-    if not isinstance(dist_raw, list) or len(dist_raw) > MAX_DISTURBANCES:
-        raise fail("disturbances", f"expected at most {MAX_DISTURBANCES} [[disturbances]] tables")
-    disturbances = []
-    for i, d in enumerate(dist_raw):
-        key = f"disturbances[{i}]"
-        table(d, key, {"start", "end"}, {"force", "moment"})
-        start, end = number(d["start"], f"{key}.start"), number(d["end"], f"{key}.end")
-        if not start < end:
-            raise fail(key, f"start ({start}) must be before end ({end})")
-        force = vector(d.get("force", [0.0, 0.0, 0.0]), f"{key}.force", 3)
-        moment = vector(d.get("moment", [0.0, 0.0, 0.0]), f"{key}.moment", 3)
-        disturbances.append(Disturbance(start, end, force, moment))  # type: ignore[arg-type]
 
-    # The target must be a pose the robot can take: its closed-form IK inside every limit.
-    r_target = _quat_to_rot(np.array(orientation))
-    x_target = np.array(fk["ik_pose"](np.array(position), r_target)[0]).ravel()
-    p_check = np.array(fk["fk"](x_target)[0]).ravel()
+def _reachable_target(model: Model, position, orientation) -> None:
+    """The target must be a pose the robot can take: its closed-form IK inside every limit."""
+    r_target = pose.quat_to_rot(orientation)
+    x_target = pose.pose_ik(model.geometry, position, r_target)
+    p_check, _ = pose.tool_pose(model.geometry, x_target)
     if not np.all(np.isfinite(x_target)) or np.linalg.norm(p_check - np.array(position)) > 1e-9:
         raise fail("target", "unreachable: no configuration puts the tool at this pose")
-    problems = []
-    for candidate in wrist_branches(x_target):
-        try:
-            _within_limits(model, candidate, "target")
-            break
-        except ValidationError as exc:
-            problems.append(str(exc).split(": ", 1)[1])
-    else:
-        raise fail("target", f"unreachable within the limits: {problems[0]}")
+    problems = [limit_problems(model, candidate) for candidate in pose.wrist_branches(x_target)]
+    if all(problems):
+        raise fail("target", f"unreachable within the limits: {problems[0][0]}")
 
+
+def translation_loop(gains, impedance, planes) -> stability.Loop:
+    """The translational control loop of the stability check, with every plane in contact."""
+    kc, dc = np.zeros((3, 3)), np.zeros((3, 3))
+    for pl in planes:
+        n = np.array(pl.normal)
+        kc += pl.stiffness * np.outer(n, n)
+        dc += pl.damping * np.outer(n, n)
+    return stability.Loop(np.array(gains["kp_position"]), np.array(gains["kd_position"]),
+                          np.array(impedance["mass"]), np.array(impedance["damping"]),
+                          np.array(impedance["stiffness"]), kc, dc)
+
+
+def rotation_loop(gains, impedance) -> stability.Loop:
+    """The rotational control loop of the stability check (no contact moments; eps = theta / 2
+    halves the inner loop's stiffness)."""
+    zero = np.zeros((3, 3))
+    return stability.Loop(0.5 * np.array(gains["kp_orientation"]), np.array(gains["kd_orientation"]),
+                          np.array(impedance["rot_mass"]), np.array(impedance["rot_damping"]),
+                          np.array(impedance["rot_stiffness"]), zero, zero)
+
+
+def check_control_period(dt: float, gains, impedance, planes, key: str = "simulation.dt") -> None:
+    """Refuse a control period at which the discrete control loop is unstable, naming the bound."""
+    for what, loop in (("translational", translation_loop(gains, impedance, planes)),
+                       ("rotational", rotation_loop(gains, impedance))):
+        if not stability.stable(loop, dt):
+            bound = stability.max_stable_dt(loop)
+            contact = " with the contact planes" if planes and what == "translational" else ""
+            raise fail(key, f"{dt:g} s makes the {what} control loop unstable{contact} (spectral radius "
+                            f"{stability.spectral_radius(stability.loop_matrix(loop, dt)):.3g}): with these "
+                            f"controller gains and impedance it needs dt < {bound:.4g} s")
+
+
+def check_cldk_gain(gain: float, dt: float, variant: str, model: Model, x0, key: str) -> None:
+    """Refuse a CLDK gain whose Euler/Heun error dynamics are unstable at ``x0``."""
+    jinv = pose.jac_p_inv(model.geometry, x0) if variant == "transpose" else None
+    bound = stability.cldk_gain_bound(dt, jinv)
+    if not gain < bound * (1 - stability.RADIUS_MARGIN):
+        where = " at the initial estimate (K dt lambda_max(J_p^-1 J_p^-T) < 2)" if jinv is not None else \
+            " (the error dynamics need K dt < 2)"
+        raise fail(key, f"{gain:g} /s is unstable at dt = {dt:g} s for the {variant} variant{where}: "
+                        f"it needs K < {bound:.4g} /s")
+
+
+def parse_scenario(data: dict, model: Model) -> Scenario:
+    """Validate a parsed scenario against ``model``; raises ValidationError with one line per
+    problem found."""
+    p = Problems()
+    top = Section(p, data, "", {"simulation", "target", "controller", "impedance"},
+                  {"initial", "environment", "disturbances", "cldk"})
+    if not isinstance(data, dict):
+        p.check()
+    sim = top.section("simulation", {"duration", "dt"}, {"plant", "substeps", "output_every"})
+    duration, dt = sim.get("duration", positive), sim.get("dt", positive)
+    if duration is not None and dt is not None:
+        if dt > duration:
+            p.add("simulation.dt", f"time step {dt} s is longer than the simulation ({duration} s)")
+        elif duration / dt > 2e7:
+            p.add("simulation.duration", f"{duration / dt:.3g} control steps: more than 2e7")
+    plant = sim.get("plant", choice, ("approximate",), default="approximate")
+    substeps = sim.get("substeps", whole, 1, 1000, default=4)
+    output_every = sim.get("output_every", whole, 1, default=1)
+
+    init = top.section("initial", set(), {"x"})
+    x0 = init.get("x", vector, 6, default=tuple(model.home))
+    if x0 is not None:
+        x0 = p.take(_within_limits, model, x0, "initial.x")
+
+    tgt = top.section("target", {"position", "orientation", "move_time"}, {"oscillation"})
+    position, orientation = tgt.get("position", vector, 3), tgt.get("orientation", _unit_quaternion)
+    move_time = tgt.get("move_time", positive)
+    osc = tgt.section("oscillation", set(), {"position", "rotation", "frequency"})
+    osc_position = osc.get("position", vector, 3, default=(0.0, 0.0, 0.0))
+    osc_rotation = osc.get("rotation", _rotation_amplitude, default=(0.0, 0.0, 0.0))
+    osc_frequency = osc.get("frequency", non_negative, default=0.0)
+
+    ctl = top.section("controller", set(GAIN_KEYS), {"min_rcond", "singular_policy", "damping_factor"})
+    gains = {k: ctl.get(k, positive_vector, 3) for k in GAIN_KEYS}
+    min_rcond = ctl.get("min_rcond", number, default=1e-4)
+    if min_rcond is not None and not 0 <= min_rcond < 1:
+        p.add("controller.min_rcond", f"must be in [0, 1), got {min_rcond}")
+    policy = ctl.get("singular_policy", choice, ("damped", "refuse"), default="damped")
+    damping_factor = ctl.get("damping_factor", positive, default=0.05)
+
+    imp = top.section("impedance", set(IMPEDANCE_KEYS))
+    impedance = {k: imp.get(k, positive_vector, 3) for k in IMPEDANCE_KEYS}
+
+    cl = top.section("cldk", set(), {"variant", "gain", "integrator"})
+    variant = cl.get("variant", choice, ("inverse", "transpose"), default="inverse")
+    gain = cl.get("gain", positive)
+    integrator = cl.get("integrator", choice, ("euler", "heun"), default="euler")
+
+    p0 = pose.tool_pose(model.geometry, x0)[0] if x0 is not None else None
+    env = top.section("environment", set(), {"planes"})
+    planes = [_plane(Section(p, pl, f"environment.planes[{i}]", {"point", "normal", "stiffness", "damping"}), p0)
+              for i, pl in enumerate(_array_of_tables(env, "planes", MAX_PLANES, "environment.planes"))]
+    disturbances = [_disturbance(Section(p, d, f"disturbances[{i}]", {"start", "end"}, {"force", "moment"}))
+                    for i, d in enumerate(_array_of_tables(top, "disturbances", MAX_DISTURBANCES, "disturbances"))]
+
+    if position is not None and orientation is not None:
+        p.take(_reachable_target, model, position, orientation)
+    # Stability is judged only on a scenario whose every other part is valid: its bound is
+    # meaningless for gains that are themselves refused.
+    if not p.lines:
+        p.take(check_control_period, dt, gains, impedance, planes)
+        if gain is not None:
+            p.take(check_cldk_gain, gain, dt, variant, model, x0, "cldk.gain")
+    p.check()
     return Scenario(duration, dt, plant, substeps, tuple(x0), position, orientation, move_time,  # type: ignore[arg-type]
-                    gains, impedance, min_rcond, policy, damping_factor, variant, gain, integrator,
+                    gains, impedance, min_rcond, policy, damping_factor, variant, gain, integrator,  # type: ignore[arg-type]
                     tuple(planes), tuple(disturbances), output_every, osc_position, osc_rotation,  # type: ignore[arg-type]
                     osc_frequency)
 
 
-def _wrap(angle: float) -> float:
-    return float((angle + np.pi) % (2 * np.pi) - np.pi)
-
-
 def wrist_branches(x: np.ndarray) -> list[np.ndarray]:
-    """The two wrist solutions of one pose: the IK's (q5 >= 0) and (q4 + pi, -q5, q6 + pi)."""
-    other = np.array(x, dtype=float)
-    other[3], other[4], other[5] = _wrap(x[3] + np.pi), -x[4], _wrap(x[5] + np.pi)
-    return [np.array(x, dtype=float), other]
-
-
-def _quat_to_rot(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    """The two wrist solutions of one pose (see :func:`tricept.pose.wrist_branches`)."""
+    return pose.wrist_branches(x)
 
 
 def resolve_scenario_path(name: str) -> Path:
@@ -224,9 +276,11 @@ def resolve_scenario_path(name: str) -> Path:
 
 
 def load_scenario(path: str | Path, model: Model) -> Scenario:
+    """Read and validate a scenario file against ``model``. Derives nothing. Raises InputError
+    with one line per problem, each naming the file and the key."""
     path = resolve_scenario_path(str(path))
     _, data = read_toml(path, "scenario")
     try:
         return parse_scenario(data, model)
     except ValidationError as exc:
-        raise InputError(f"{path}: {exc}") from None
+        raise file_problems(path, exc) from None

@@ -6,7 +6,7 @@ import ctypes as C
 
 import numpy as np
 
-from tricept.cldk_run import cldk_options
+from tricept.cldk_run import cldk_options, failure_detail
 from tricept.harness_lib import (TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness, HarnessError, SimConfig,
                                  SimStats, as_ptr)
 from tricept.scenario import Scenario
@@ -55,6 +55,7 @@ def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> t
     run_stats = stats if stats is not None else SimStats()
     st = h.lib.th_sim_run(C.byref(cfg), as_ptr(out), rows.value, C.byref(done), C.byref(run_stats))
     if st != 0:
-        t = run_stats.cycles * sc.dt
-        raise HarnessError(st, f"simulation stopped at t = {t:.6g} s (cycle {run_stats.cycles}): {h.message(st)}")
+        detail = failure_detail(h.model, st, np.array(run_stats.x_last), np.array(run_stats.x_hat_last))
+        raise HarnessError(st, f"simulation failed at t = {run_stats.t_last:.6g} s (cycle {run_stats.cycles}): "
+                               f"{detail}{h.describe(st)}")
     return columns, out

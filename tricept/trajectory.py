@@ -1,13 +1,15 @@
-"""Joint trajectories for the CLDK (spec section 6): load, validate, and make a demo one."""
+"""Joint trajectories for the CLDK (spec section 6): load, validate, and make a demo one.
+
+Nothing here derives: the demo trajectory's leg lengths and rates come from the numeric
+kinematics of :mod:`tricept.pose`."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
-from derive.functions import build_named
+from tricept import pose
 from tricept.csvio import read_numeric_csv
 from tricept.errors import InputError
 from tricept.model import Model
@@ -49,21 +51,50 @@ def load_trajectory(path: Path, model: Model) -> tuple[np.ndarray, float]:
 
 def joint_trajectory(model: Model, t: np.ndarray, x: np.ndarray, xdot: np.ndarray) -> np.ndarray:
     """Trajectory rows (t, q, qdot) of the motion x(t), xdot(t): q_p = k(x_p), qdot_p = J_p^-1 xdot_p."""
-    fns = build_named(model, "ik", "jac_p_inv")
-    ik = fns["ik"].map(len(t))
-    jinv = fns["jac_p_inv"]
-    q_p = np.array(ik(x[:, :3].T)).T
-    qd_p = np.array([np.array(jinv(xi[:3])) @ xdi[:3] for xi, xdi in zip(x, xdot)])
+    g = model.geometry
+    q_p = np.array([pose.leg_lengths(g, xi[:3]) for xi in x])
+    qd_p = np.array([pose.jac_p_inv(g, xi[:3]) @ xdi[:3] for xi, xdi in zip(x, xdot)])
     return np.column_stack([t, q_p, x[:, 3:], qd_p, xdot[:, 3:]])
 
 
+DEMO_AMPLITUDE = np.array([0.15, 0.12, 0.08, 0.6, 0.3, 0.8])  # rad, rad, m, rad, rad, rad
+DEMO_FREQUENCY = np.array([0.5, 0.35, 0.4, 0.3, 0.45, 0.25])  # Hz
+# The demo motion keeps this fraction of each limited range clear of its ends, and J_p^-1 this
+# well conditioned, so that any valid model's CLDK runs it.
+DEMO_MARGIN = 0.02
+DEMO_MIN_RCOND = 1e-2
+
+
+def _fits(model: Model, x: np.ndarray) -> bool:
+    lim = model.limits
+    for values, (lo, hi) in [(x[:, 2], lim.radial_length), *((x[:, 3 + i], w) for i, w in enumerate(lim.wrist))]:
+        pad = DEMO_MARGIN * (hi - lo)
+        if values.min() < lo + pad or values.max() > hi - pad:
+            return False
+    lo, hi = lim.leg_length
+    pad = DEMO_MARGIN * (hi - lo)
+    for xi in x[::10]:
+        q = pose.leg_lengths(model.geometry, xi[:3])
+        if q.min() < lo + pad or q.max() > hi - pad:
+            return False
+        jinv = pose.jac_p_inv(model.geometry, xi[:3])
+        if 1.0 / (np.linalg.cond(jinv, 1)) < DEMO_MIN_RCOND:
+            return False
+    return True
+
+
 def demo_motion(model: Model, duration: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A smooth motion about the home pose exercising every coordinate: (t, x, xdot)."""
+    """A smooth motion about the home pose exercising every coordinate: (t, x, xdot).
+
+    Sinusoids of DEMO_AMPLITUDE at DEMO_FREQUENCY, scaled down (by 0.7 at a time) until the whole
+    motion keeps clear of the model's limits and of the parallel singular set."""
     t = np.arange(int(round(duration / dt)) + 1) * dt
-    amp = np.array([0.15, 0.12, 0.08, 0.6, 0.3, 0.8])
-    freq = np.array([0.5, 0.35, 0.4, 0.3, 0.45, 0.25])  # Hz
-    w = 2 * np.pi * freq
+    w = 2 * np.pi * DEMO_FREQUENCY
     home = np.array(model.home)
-    x = home + amp * np.sin(np.outer(t, w))
-    xdot = amp * w * np.cos(np.outer(t, w))
-    return t, x, xdot
+    for k in range(20):
+        amp = DEMO_AMPLITUDE * 0.7 ** k
+        x = home + amp * np.sin(np.outer(t, w))
+        if _fits(model, x):
+            return t, x, amp * w * np.cos(np.outer(t, w))
+    raise InputError(f"model '{model.name}': the home pose {tuple(model.home)} is too close to the limits for a "
+                     "demo motion about it")

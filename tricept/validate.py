@@ -1,21 +1,56 @@
-"""Validation helpers for TOML inputs: each failure names the dotted key and the problem."""
+"""Validation helpers for TOML inputs (bottom layer).
+
+Each failure names the dotted key and the problem. A file is checked as a whole: a
+:class:`Problems` collects every problem of every key, so that a file with several mistakes is
+reported in one go, one line each, and an unknown key names the closest known one.
+"""
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, TypeVar
 
 from tricept.errors import InputError
 
+T = TypeVar("T")
+
 
 class ValidationError(ValueError):
-    """``key: problem``; the loader that catches it prefixes the file name."""
+    """One or more ``key: problem`` lines; the loader that catches it prefixes the file name."""
+
+    def __init__(self, *problems: str):
+        self.problems = list(problems)
+        super().__init__("\n".join(problems))
 
 
 def fail(key: str, problem: str) -> ValidationError:
     return ValidationError(f"{key}: {problem}")
+
+
+class Problems:
+    """Collects the problems of one input so that all of them are reported together."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def take(self, parse: Callable[..., T], *args: Any) -> T | None:
+        """``parse(*args)``, or None after recording its ValidationError."""
+        try:
+            return parse(*args)
+        except ValidationError as exc:
+            self.lines.extend(exc.problems)
+            return None
+
+    def add(self, key: str, problem: str) -> None:
+        self.lines.append(f"{key}: {problem}")
+
+    def check(self) -> None:
+        """Raise one ValidationError carrying every problem recorded, if any."""
+        if self.lines:
+            raise ValidationError(*self.lines)
 
 
 def number(value: Any, key: str) -> float:
@@ -35,18 +70,39 @@ def positive(value: Any, key: str) -> float:
     return out
 
 
+def non_negative(value: Any, key: str) -> float:
+    out = number(value, key)
+    if out < 0:
+        raise fail(key, f"must be non-negative, got {out}")
+    return out
+
+
+def whole(value: Any, key: str, lo: int, hi: int | None = None) -> int:
+    """A TOML integer in [lo, hi] (hi None: no upper bound)."""
+    ok = not isinstance(value, bool) and isinstance(value, int) and value >= lo and (hi is None or value <= hi)
+    if not ok:
+        span = f"from {lo} to {hi}" if hi is not None else f">= {lo}"
+        raise fail(key, f"expected a whole number {span}, got {value!r}"[:200])
+    return value
+
+
 def vector(value: Any, key: str, n: int) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != n:
         got = f"{len(value)} entries" if isinstance(value, list) else type(value).__name__
         raise fail(key, f"expected a list of {n} numbers, got {got}")
-    return tuple(number(v, f"{key}[{i}]") for i, v in enumerate(value))
+    problems = Problems()
+    out = [problems.take(number, v, f"{key}[{i}]") for i, v in enumerate(value)]
+    problems.check()
+    return tuple(out)  # type: ignore[arg-type]
 
 
 def positive_vector(value: Any, key: str, n: int) -> tuple[float, ...]:
     out = vector(value, key, n)
+    problems = Problems()
     for i, v in enumerate(out):
         if not v > 0:
-            raise fail(f"{key}[{i}]", f"must be positive, got {v}")
+            problems.add(f"{key}[{i}]", f"must be positive, got {v}")
+    problems.check()
     return out
 
 
@@ -57,23 +113,73 @@ def interval(value: Any, key: str) -> tuple[float, float]:
     return (lo, hi)
 
 
+def choice(value: Any, key: str, options: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in options:
+        hint = closest_hint(value, options) if isinstance(value, str) else ""
+        raise fail(key, f"must be one of {', '.join(repr(o) for o in options)}, got {value!r}{hint}"[:240])
+    return value
+
+
+def closest_hint(name: str, known) -> str:
+    """" (did you mean 'x'?)" for the closest of ``known`` to ``name``, or "" if none is close."""
+    match = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
+    return f" (did you mean '{match[0]}'?)" if match else ""
+
+
 def table(data: Any, key: str, required: set[str], optional: set[str] = frozenset()) -> dict:
+    """``data`` if it is a table with every required key and no unknown one.
+
+    Every missing and unknown key is reported; an unknown key names the closest known one, and a
+    misspelt required key is reported once, as the misspelling, not as the correct key missing.
+    """
     if not isinstance(data, dict):
         raise fail(key or "<file>", f"expected a table, got {type(data).__name__}")
     prefix = f"{key}." if key else ""
-    missing = sorted(required - data.keys())
-    if missing:
-        raise fail(prefix + missing[0], "missing required key")
-    unknown = sorted(data.keys() - required - optional)
-    if unknown:
-        raise fail(prefix + unknown[0], "unknown key")
+    known = required | optional
+    missing = set(required - data.keys())
+    lines = []
+    for name in sorted(data.keys() - known):
+        match = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
+        if match and match[0] in missing:
+            missing.discard(match[0])
+            lines.append(f"{prefix}{name}: unknown key; did you mean '{match[0]}' (required, missing)?")
+        elif match:
+            lines.append(f"{prefix}{name}: unknown key (did you mean '{match[0]}'?)")
+        else:
+            lines.append(f"{prefix}{name}: unknown key (known keys: {', '.join(sorted(known))})"[:240])
+    lines[:0] = [f"{prefix}{name}: missing required key" for name in sorted(missing)]
+    if lines:
+        raise ValidationError(*lines)
     return data
 
 
-def choice(value: Any, key: str, options: tuple[str, ...]) -> str:
-    if not isinstance(value, str) or value not in options:
-        raise fail(key, f"must be one of {', '.join(repr(o) for o in options)}, got {value!r}"[:200])
-    return value
+class Section:
+    """A TOML table under validation. Missing and unknown keys are reported once, when it is
+    opened; each field is then parsed on its own, so that one bad value does not hide the next.
+    A field that is absent or bad reads as None (or ``default`` if absent)."""
+
+    def __init__(self, problems: Problems, data: Any, key: str, required: set[str],
+                 optional: set[str] = frozenset(), report: bool = True):
+        self.problems, self.key = problems, key
+        self.data = data if isinstance(data, dict) else {}
+        self.valid = report and problems.take(table, data, key, required, optional) is not None
+
+    def dotted(self, name: str) -> str:
+        return f"{self.key}.{name}" if self.key else name
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def get(self, name: str, parse: Callable[..., T], *args: Any, default: Any = None) -> T | None:
+        if name not in self.data:
+            return default
+        return self.problems.take(parse, self.data[name], self.dotted(name), *args)
+
+    def section(self, name: str, required: set[str], optional: set[str] = frozenset()) -> "Section":
+        """The sub-table ``name``; an absent one is empty and silent (its absence, if it is
+        required, was reported with this table)."""
+        present = name in self.data
+        return Section(self.problems, self.data.get(name, {}), self.dotted(name), required, optional, report=present)
 
 
 def read_input_bytes(path: Path, what: str, error: type[InputError] = InputError) -> bytes:
@@ -101,3 +207,8 @@ def read_toml(path: Path, what: str, error: type[InputError] = InputError) -> tu
         return raw, tomllib.loads(decode_utf8(raw, path, error))
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: invalid TOML: {exc}") from None
+
+
+def file_problems(path: Path, exc: ValidationError, error: type[InputError] = InputError) -> InputError:
+    """``error`` with every problem of ``exc`` prefixed by the file's path."""
+    return error(*(f"{path}: {line}" for line in exc.problems))

@@ -181,6 +181,11 @@ typedef struct {
   double cldk_error_late;       /* max |e| of the CLDK over the last tenth of the run */
   double max_abs_tau_legs, max_abs_tau_wrist;
   long damped_cycles;           /* cycles where the damped inverse of J_e was used */
+  /* Where the run was last: the cycle that failed on an error, else the final one. Lets a
+   * caller name the joint and the limit that a failed run broke. */
+  double t_last;                /* its time, s */
+  double x_last[6];             /* the plant's state x at its start */
+  double x_hat_last[6];         /* the state the controller was given (CLDK estimate, wrist measured) */
 } th_sim_stats;
 
 #define TH_SIM_COLUMNS 48
@@ -192,7 +197,7 @@ int th_sim_rows(const th_sim_config* cfg, long* rows);
 /* Runs the closed loop: plant (RK4, substeps) -> ideal sensors (q, qdot, h) -> CLDK ->
  * controller -> tau (held over the period). out has rows * TH_SIM_COLUMNS doubles, row-major;
  * stats may be NULL. The output is a log: on an error, *rows_done rows are valid, the stats
- * cover the cycles done, and the status names the cause. */
+ * cover the cycles done and say where the run stopped, and the status names the cause. */
 int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* rows_done, th_sim_stats* stats);
 
 #ifdef __cplusplus

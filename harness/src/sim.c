@@ -188,16 +188,20 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
     th_ctrl_diag diag;
     double* row = out + (k / cfg->output_every) * TH_SIM_COLUMNS;
 
-    if ((st = measure(&plant, &cfg->env, t, q_p, qdot_p, h, p_e, quat_e)) != TH_OK) return st;
-    if ((st = th_cldk_step(&cldk, q_p, qdot_p, x_hat, xdot_hat)) != TH_OK) return st;
+    st_acc.t_last = t;
+    memcpy(st_acc.x_last, plant.x, sizeof plant.x);
+    memcpy(st_acc.x_hat_last, plant.x, sizeof plant.x);
+    if ((st = measure(&plant, &cfg->env, t, q_p, qdot_p, h, p_e, quat_e)) != TH_OK) goto stop;
+    if ((st = th_cldk_step(&cldk, q_p, qdot_p, x_hat, xdot_hat)) != TH_OK) goto stop;
     for (i = 3; i < 6; ++i) {
       x_hat[i] = plant.x[i];
       xdot_hat[i] = plant.xdot[i];
     }
+    memcpy(st_acc.x_hat_last, x_hat, sizeof x_hat);
     if ((st = th_path_eval(p0, quat0, cfg->target_p, cfg->target_quat, cfg->move_time, t, &desired)) != TH_OK)
-      return st;
+      goto stop;
     add_oscillation(cfg, t, &desired);
-    if ((st = th_ctrl_step(&ctrl, x_hat, xdot_hat, h, &desired, tau, &diag)) != TH_OK) return st;
+    if ((st = th_ctrl_step(&ctrl, x_hat, xdot_hat, h, &desired, tau, &diag)) != TH_OK) goto stop;
 
     st_acc.cycles = k + 1;
     st_acc.max_quat_norm_error = worst_norm_error(st_acc.max_quat_norm_error, quat_e);
@@ -213,7 +217,6 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
     st_acc.max_abs_tau_legs = max_abs(st_acc.max_abs_tau_legs, tau, 3);
     st_acc.max_abs_tau_wrist = max_abs(st_acc.max_abs_tau_wrist, tau + 3, 3);
     st_acc.damped_cycles += diag.damped != 0;
-    if (stats) *stats = st_acc;
     if (k % cfg->output_every == 0) {
       row[0] = t;
       memcpy(row + 1, p_e, 3 * sizeof *row);
@@ -236,8 +239,11 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
       const double hstep = cfg->dt / cfg->substeps;
       int sub;
       for (sub = 0; sub < cfg->substeps; ++sub)
-        if ((st = plant_rk4(&plant, tau, &cfg->env, t + sub * hstep, hstep)) != TH_OK) return st;
+        if ((st = plant_rk4(&plant, tau, &cfg->env, t + sub * hstep, hstep)) != TH_OK) goto stop;
     }
   }
-  return TH_OK;
+  st = TH_OK;
+stop:
+  if (stats) *stats = st_acc;
+  return st;
 }

@@ -1,21 +1,30 @@
-"""The spec's table of generated functions (section 5), as CasADi Functions of a model.
+"""The one table of generated functions (spec section 5): codegen owns it.
 
-Each entry fixes the public C name suffix, the input and output names and shapes. The order
-of :data:`KINEMATIC_FUNCTIONS` is the order of the generated header.
+Each row fixes the public C name suffix, the input and output names, shapes and units, the
+group it belongs to and the derivation that builds it (a pure function of ``tricept.derive``).
+The order of :func:`function_specs` is the order of the generated header. Adding a function
+means one derivation and one row here: the header, the typed documentation, the Python API
+(``model.function(name)``) and the tests' loops over the table pick it up.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import casadi as ca
 
-from derive import dynamics as dyn
-from derive import fused
-from derive import kinematics as kin
-from derive import rnea
+from tricept.derive import dynamics as dyn
+from tricept.derive import fused
+from tricept.derive import kinematics as kin
+from tricept.derive import rnea
+from tricept.errors import UnknownFunctionError
 from tricept.model import Model
+from tricept.validate import closest_hint
+
+# Groups of rows, for CodegenConfig.groups: the spec's kinematic and dynamic tables, and the
+# fused passes of the control cycle that the C harness calls.
+GROUPS: tuple[str, ...] = ("kinematics", "dynamics", "control")
 
 
 @dataclass(frozen=True)
@@ -35,6 +44,7 @@ class FunctionSpec:
     outputs: tuple[Port, ...]
     build: Callable[..., list]  # (model, *input symbols) -> list of output expressions
     doc: str
+    group: str = "kinematics"
 
 
 def _ik(m: Model, x_p):
@@ -162,10 +172,21 @@ FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
 )
 
 
-def function_specs() -> tuple[FunctionSpec, ...]:
-    """Every function the toolchain generates, in header order: the spec's table, then the
-    fused extensions."""
-    return KINEMATIC_FUNCTIONS + DYNAMIC_FUNCTIONS + FUSED_FUNCTIONS
+def function_specs(groups: tuple[str, ...] | frozenset[str] = GROUPS) -> tuple[FunctionSpec, ...]:
+    """The functions of ``groups``, in header order: the spec's table, then the fused
+    extensions."""
+    rows = KINEMATIC_FUNCTIONS + tuple(replace(s, group="dynamics") for s in DYNAMIC_FUNCTIONS) + \
+        tuple(replace(s, group="control") for s in FUSED_FUNCTIONS)
+    return tuple(s for s in rows if s.group in groups)
+
+
+def function_spec(name: str) -> FunctionSpec:
+    """The row named ``name`` (the suffix, without the model prefix)."""
+    specs = {s.suffix: s for s in function_specs()}
+    if name not in specs:
+        raise UnknownFunctionError(f"no generated function '{name}'{closest_hint(name, specs)}; the table has: "
+                                   f"{', '.join(specs)}")
+    return specs[name]
 
 
 def build_function(model: Model, spec: FunctionSpec) -> ca.Function:
@@ -184,8 +205,5 @@ def build_function(model: Model, spec: FunctionSpec) -> ca.Function:
 
 def build_named(model: Model, *suffixes: str) -> dict[str, ca.Function]:
     """``{suffix: Function}`` for the named functions (all of them if none is named)."""
-    specs = {s.suffix: s for s in function_specs()}
-    unknown = [n for n in suffixes if n not in specs]
-    if unknown:
-        raise KeyError(f"no generated function '{unknown[0]}'")
-    return {n: build_function(model, specs[n]) for n in (suffixes or specs)}
+    specs = [function_spec(n) for n in suffixes] if suffixes else list(function_specs())
+    return {s.suffix: build_function(model, s) for s in specs}

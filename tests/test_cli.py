@@ -1,0 +1,169 @@
+"""The command line's contract: documented exit codes (0 ok, 1 --check differences, 2 bad input,
+3 a run that failed), one clear line per problem, help on every option with examples, and a
+provenance sidecar beside every result with warnings when a file's model is not the one given."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import ASYMMETRIC, ROOT
+from tricept.cli import build_parser
+from tricept.errors import EXIT_BAD_INPUT, EXIT_DIFF, EXIT_OK, EXIT_RUN_FAILED
+from tricept.model import SHIPPED_MODEL
+from tricept.scenario import SHIPPED_SCENARIOS
+from tricept.trajectory import HEADER, demo_motion, joint_trajectory
+from tricept.csvio import write_csv
+from tricept.model import load_model
+
+PUSH = (SHIPPED_SCENARIOS / "push.toml").read_text()
+
+
+def _run(args: list[str], cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "tricept.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def _lines(proc) -> list[str]:
+    """The lines of stderr, less the "[tricept] building ..." progress of a first build."""
+    assert "Traceback" not in proc.stderr, proc.stderr
+    return [line for line in proc.stderr.strip().splitlines() if not line.startswith("[tricept] ")]
+
+
+def test_every_option_has_help_and_every_command_an_example():
+    parser = build_parser()
+    subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(subs.choices) == {"generate", "docs", "bench", "cldk", "simulate", "plot", "demo"}
+    for name, sub in subs.choices.items():
+        assert sub.epilog and sub.epilog.startswith("examples:") and f"tricept {name}" in sub.epilog, name
+        for action in sub._actions:
+            if isinstance(action, argparse._HelpAction):
+                continue
+            assert action.help and action.help != argparse.SUPPRESS, f"{name} {action.option_strings or action.dest}"
+    proc = _run(["simulate", "--help"])
+    assert proc.returncode == 0 and "examples:" in proc.stdout and "tricept simulate push" in proc.stdout
+
+
+def test_check_differences_exit_1_and_a_clean_tree_exits_0(tmp_path):
+    out = tmp_path / "gen"
+    assert _run(["generate", "--out", str(out)]).returncode == EXIT_OK
+    assert _run(["generate", "--check", "--out", str(out)]).returncode == EXIT_OK
+    victim = out / "tricept_fk.c"
+    victim.write_text(victim.read_text().replace("casadi_real", "double", 1))
+    proc = _run(["generate", "--check", "--out", str(out)])
+    assert proc.returncode == EXIT_DIFF and "tricept_fk.c: differs" in proc.stderr
+
+
+def test_a_file_with_several_mistakes_reports_all_of_them(tmp_path):
+    text = SHIPPED_MODEL.read_text()
+    text = text.replace("tool_offset = 0.15", "tool_ofset = 0.15", 1)  # misspelt required key
+    text = text.replace("wrist_offset = 0.2", "wrist_offset = 'far'", 1)  # wrong type
+    text = text.replace("mass = 18.0", "mass = -18.0", 1)  # negative mass
+    text = text.replace("[legs]", "[legs]\ncolour = 'red'", 1)  # unknown, nothing close
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    proc = _run(["simulate", "push", "--model", str(bad), "--out", str(tmp_path / "r.csv")])
+    assert proc.returncode == EXIT_BAD_INPUT
+    lines = _lines(proc)
+    assert len(lines) == 4, lines
+    assert all(line.startswith(f"tricept simulate: error: {bad}: ") for line in lines), lines
+    text = "\n".join(lines)
+    assert "geometry.tool_ofset: unknown key; did you mean 'tool_offset' (required, missing)?" in text
+    assert "tool_offset: missing" not in text  # the misspelling is reported once, as itself
+    assert "geometry.wrist_offset: expected a number" in text
+    assert "bodies.sleeve.mass: mass must be non-negative" in text
+    assert "legs.colour: unknown key (known keys: cylinder_mass, piston_mass)" in text
+    assert not (tmp_path / "r.csv").exists()
+
+
+def test_a_scenario_with_several_mistakes_reports_all_of_them(tmp_path):
+    text = PUSH.replace("move_time = 1.5", "move_tim = 1.5").replace("duration = 3.0", "duration = -3.0")
+    text = text.replace("kd_position = [100.0, 100.0, 100.0]", "kd_position = [100.0, 0.0, 100.0]")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    lines = _lines(_run(["simulate", str(bad), "--out", str(tmp_path / "r.csv")]))
+    assert len(lines) == 3, lines
+    assert "target.move_tim: unknown key; did you mean 'move_time' (required, missing)?" in lines[2] or \
+        any("target.move_tim: unknown key; did you mean 'move_time'" in line for line in lines)
+    assert any("simulation.duration: must be positive" in line for line in lines)
+    assert any("controller.kd_position[1]: must be positive" in line for line in lines)
+
+
+def test_an_unstable_time_step_is_refused_with_its_bound(tmp_path):
+    bad = tmp_path / "fast.toml"
+    bad.write_text(PUSH.replace("dt = 0.001", "dt = 0.03"))
+    proc = _run(["simulate", str(bad), "--out", str(tmp_path / "r.csv")])
+    assert proc.returncode == EXIT_BAD_INPUT
+    (line,) = _lines(proc)
+    assert "simulation.dt: 0.03 s makes the translational control loop unstable with the contact planes" in line
+    assert "needs dt < 0.01" in line
+
+
+def _trajectory(tmp_path: Path, model_path=None, rows: int = 50) -> Path:
+    model = load_model(model_path)
+    t, x, xdot = demo_motion(model, duration=(rows - 1) * 1e-3, dt=1e-3)
+    path = tmp_path / "traj.csv"
+    write_csv(path, HEADER, joint_trajectory(model, t, x, xdot))
+    return path
+
+
+@pytest.mark.parametrize("variant,gain,bound", [("inverse", "2500", "K < 2000 /s"),
+                                                ("transpose", "1e6", "at the initial estimate")])
+def test_an_unstable_gain_is_refused_with_its_bound(tmp_path, variant, gain, bound):
+    traj = _trajectory(tmp_path)
+    proc = _run(["cldk", "--trajectory", str(traj), "--variant", variant, "--gain", gain,
+                 "--out", str(tmp_path / "x.csv")])
+    assert proc.returncode == EXIT_BAD_INPUT
+    (line,) = _lines(proc)
+    assert line.startswith(f"tricept cldk: error: --gain: {float(gain):g} /s is unstable at dt = 0.001 s"), line
+    assert bound in line
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_a_run_that_fails_exits_3_naming_the_joint_the_limit_and_the_time(tmp_path):
+    """A large disturbance pushes the robot out of its leg stroke mid-run."""
+    text = PUSH + "\n[[disturbances]]\nstart = 0.5\nend = 3.0\nforce = [3000.0, 0.0, 0.0]\n"
+    sc = tmp_path / "shove.toml"
+    sc.write_text(text)
+    out = tmp_path / "r.csv"
+    proc = _run(["simulate", str(sc), "--out", str(out)])
+    assert proc.returncode == EXIT_RUN_FAILED, proc.stderr
+    (line,) = _lines(proc)
+    assert line.startswith("tricept simulate: failed: simulation failed at t = "), line
+    assert re.search(r"(leg \d length [\d.]+ m above limits.leg_length max|r = [\d.]+ m)", line), line
+    assert "TH_E_RANGE" in line and " m " in line and "(by " in line, line
+    assert not out.exists()
+
+
+def test_results_carry_a_sidecar_and_a_foreign_model_is_warned_about(tmp_path):
+    traj = _trajectory(tmp_path, ASYMMETRIC)
+    from tricept.provenance import write_sidecar
+
+    write_sidecar(traj, load_model(ASYMMETRIC), command=["made", "by", "a", "test"])
+    out = tmp_path / "x.csv"
+    proc = _run(["cldk", "--trajectory", str(traj), "--variant", "inverse", "--out", str(out)])
+    assert proc.returncode == EXIT_OK, proc.stderr
+    warning = _lines(proc)
+    assert any(line.startswith("tricept cldk: warning: ") and "made with model 'asym'" in line
+               and "the shipped model 'tricept'" in line for line in warning), warning
+    meta = json.loads((tmp_path / "x.meta.json").read_text())
+    assert meta["model"] == "tricept" and meta["model_sha256"] == load_model().sha256
+    assert meta["command"][:2] == ["tricept", "cldk"] and meta["tricept"] and meta["casadi"] == "3.8.2"
+
+    proc = _run(["cldk", "--trajectory", str(traj), "--variant", "inverse", "--out", str(out),
+                 "--model", str(ASYMMETRIC)])
+    assert proc.returncode == EXIT_OK and "warning" not in proc.stderr, proc.stderr
+    plots = tmp_path / "plots"
+    proc = _run(["plot", str(out), "--out", str(plots), "--model", str(SHIPPED_MODEL)])
+    assert proc.returncode == EXIT_OK and "tricept plot: warning:" in proc.stderr and "made with model 'asym'" in \
+        proc.stderr, proc.stderr
+
+    sim = tmp_path / "push.csv"
+    assert _run(["simulate", "push", "--out", str(sim)]).returncode == EXIT_OK
+    meta = json.loads((tmp_path / "push.meta.json").read_text())
+    assert meta["model"] == "tricept" and meta["scenario"].endswith("push.toml")

@@ -1,0 +1,66 @@
+"""The Python API: a model file in, its symbolic functions and generated C out.
+
+>>> import tricept
+>>> robot = tricept.load_model()                 # the shipped model; or load_model("my.toml")
+>>> B = robot.function("mass_matrix")            # a casadi.Function, SX and MX callable
+>>> B(robot.home).shape
+(6, 6)
+
+:class:`Robot` is the validated :class:`tricept.model.Model` (same fields: ``name``,
+``geometry``, ``limits``, ``bodies``, ``home``, ...) plus the table of its generated functions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import casadi as ca
+
+from tricept.codegen.config import CodegenConfig
+from tricept.codegen.generate import GeneratedCode, generate
+from tricept.codegen.table import build_function, function_spec, function_specs
+from tricept.model import Model
+from tricept.model import load_model as _load_model_file
+
+
+@dataclass(frozen=True, eq=False)
+class Robot(Model):
+    """A model with its functions. Each function is derived on first use and then kept."""
+
+    _functions: dict[str, ca.Function] = field(default_factory=dict, repr=False, compare=False)
+
+    @classmethod
+    def from_model(cls, model: Model) -> "Robot":
+        return cls(**{f.name: getattr(model, f.name) for f in fields(Model)})
+
+    def function_names(self) -> tuple[str, ...]:
+        """The names accepted by :meth:`function`: every row of the spec's table (section 5) and
+        the fused extensions, without the model prefix."""
+        return tuple(s.suffix for s in function_specs())
+
+    def function(self, name: str) -> ca.Function:
+        """The ``casadi.Function`` ``{model.name}_{name}``, e.g. ``function("mass_matrix")``.
+
+        Its inputs and outputs are named and shaped as the spec's table says (``f.name_in()``,
+        ``f.size_in(i)``). It is an SX Function: call it with numbers (returns ``casadi.DM``),
+        with ``casadi.SX`` to expand it into an expression, or with ``casadi.MX`` (e.g. inside
+        ``casadi.Opti``) to embed it as one node. Raises
+        :class:`tricept.errors.UnknownFunctionError` for a name not in the table.
+        """
+        if name not in self._functions:
+            self._functions[name] = build_function(self, function_spec(name))
+        return self._functions[name]
+
+    def generate(self, config: CodegenConfig | None = None) -> GeneratedCode:
+        """The generated C of this model (in memory; ``tricept.codegen.tree.write_tree`` writes
+        it), reusing the functions already derived."""
+        code = generate(self, config, self._functions)
+        self._functions.update(code.functions)
+        return code
+
+
+def load_model(path: str | Path | None = None) -> Robot:
+    """Read and validate a model file (``None``: the shipped model) and return it as a
+    :class:`Robot`. Raises :class:`tricept.errors.ModelError` listing every problem of the file."""
+    return Robot.from_model(_load_model_file(path))
