@@ -11,8 +11,50 @@ import sympy as sp
 from tricept.derive import sympy_reference as ref
 
 
+_TRIG = (sp.sin, sp.cos)
+
+
+def _half_angles(expr: sp.Basic) -> list[sp.Expr]:
+    """Arguments ``u`` of the ``sin(u)``/``cos(u)`` in ``expr`` that are half an angle, such as
+    ``q_4/2`` (sympy's quaternions are built from ``cos(theta/2)``, ``sin(theta/2)``)."""
+    args = {f.args[0] for f in expr.atoms(*_TRIG)}
+    return sorted((u for u in args if u.as_coeff_Mul()[0].q == 2), key=sp.default_sort_key)
+
+
+def _full_angle_monomial(i: int, j: int, sin_x: sp.Expr, cos_x: sp.Expr) -> sp.Expr:
+    """``sin(x/2)**i cos(x/2)**j`` (``i + j`` even) in terms of ``sin(x)`` and ``cos(x)``:
+    ``sin(x/2) cos(x/2) = sin(x)/2``, ``sin(x/2)**2 = (1 - cos(x))/2``,
+    ``cos(x/2)**2 = (1 + cos(x))/2``."""
+    if (i + j) % 2:
+        raise ValueError("an odd power of a half angle has no full-angle form")
+    m = min(i, j)
+    return (sin_x / 2) ** m * ((1 - cos_x) / 2) ** ((i - m) // 2) * ((1 + cos_x) / 2) ** ((j - m) // 2)
+
+
+def plain_trig(expr: sp.Basic) -> sp.Basic:
+    """``expr`` (a scalar or a matrix) in plain trigonometric form, as it is printed in docs/:
+    every product of half-angle sines and cosines rewritten with the half-angle identities in
+    the full angle, the result expanded and collected in the rates. Entries without a half angle
+    are left as they are (their printed form is the derivation's own)."""
+    return expr.applyfunc(_plain_scalar) if isinstance(expr, sp.MatrixBase) else _plain_scalar(expr)
+
+
+def _plain_scalar(expr: sp.Expr) -> sp.Expr:
+    halves = _half_angles(expr)
+    if not halves:
+        return expr
+    for u in halves:
+        s, c = sp.Dummy("s"), sp.Dummy("c")
+        poly = sp.Poly(sp.expand(expr.subs({sp.sin(u): s, sp.cos(u): c})), s, c)
+        sin_x, cos_x = sp.sin(2 * u), sp.cos(2 * u)
+        expr = sp.Add(*(coeff * _full_angle_monomial(i, j, sin_x, cos_x) for (i, j), coeff in poly.terms()))
+    expr = sp.expand(expr)
+    rates = [v for v in ref.X_DOT if expr.has(v)]
+    return sp.collect(expr, rates) if rates else expr
+
+
 def _eq(lhs: str, rhs: sp.Basic) -> str:
-    return f"$$\n{lhs} = {sp.latex(rhs)}\n$$\n"
+    return f"$$\n{lhs} = {sp.latex(plain_trig(rhs))}\n$$\n"
 
 
 def render_kinematics() -> str:
@@ -38,7 +80,7 @@ def render_kinematics() -> str:
         "CLDK cannot be used and the transpose variant $\\dot x_p = (J_p^{-1})^T K e$ still is.\n",
         "## Wrist and tool\n",
         _eq("R_e = R_p R_z(q_4) R_y(q_5) R_z(q_6), \\quad R_z(q_4) R_y(q_5) R_z(q_6)",
-            ref.wrist_rotation().applyfunc(lambda e: sp.expand(sp.expand_trig(sp.simplify(e))))),
+            ref.wrist_rotation()),
         "$o_w = R_p [0, 0, r + d_w]^T$, $p_e = o_w + R_e [0, 0, d_e]^T$. The wrist is singular where "
         "$\\sin q_5 = 0$: the $q_4$ and $q_6$ axes align and $J_e$ loses rank.\n",
         "## Geometrically consistent rotational stiffness\n",
