@@ -84,6 +84,13 @@ def _inside(path: str | Path, folder: Path) -> bool:
     return Path(path).resolve().is_relative_to(folder.resolve())
 
 
+def _assert_no_checkout_paths(paths: list[Path]) -> None:
+    needle = str(ROOT).encode()
+    files = [f for p in paths for f in ([p] if p.is_file() else p.rglob("*")) if f.is_file()]
+    hits = [str(f) for f in files if needle in f.read_bytes()]
+    assert not hits, f"files that mention the checkout {ROOT}:\n" + "\n".join(hits)
+
+
 @pytest.fixture(scope="module", autouse=True)
 def _report_times(request):
     yield
@@ -238,7 +245,7 @@ def test_installed_package_is_used(venv, venv_env, run_dir):
     assert proc.stdout.strip() == "[]", f"top-level packages are installed: {proc.stdout}"
 
 
-def test_demo(venv, venv_env, run_dir, work):
+def test_demo(venv, venv_env, run_dir, work, source_copy):
     path, _ = venv
     out = run_dir / "OUT"
     proc = _run([path / "bin" / "tricept", "demo", "--out", out], "demo", RUN_TIMEOUT, run_dir, venv_env)
@@ -248,6 +255,17 @@ def test_demo(venv, venv_env, run_dir, work):
     pngs = sorted((out / "plots").glob("*.png"))
     assert pngs, f"tricept demo wrote no plots in {out / 'plots'}\n{report}"
     assert all(p.stat().st_size > 0 for p in pngs), pngs
+
+    # The installed package generates the same C as the checkout's committed tree.
+    committed = source_copy / "generated_c"
+    made = {p.relative_to(out / "generated_c").as_posix(): p.read_bytes()
+            for p in (out / "generated_c").rglob("*") if p.is_file()}
+    expected = {p.relative_to(committed).as_posix(): p.read_bytes() for p in committed.rglob("*") if p.is_file()}
+    differ = sorted(n for n in made.keys() | expected.keys() if made.get(n) != expected.get(n))
+    assert not differ, f"OUT/generated_c differs from the checkout's generated_c in: {differ}"
+
+    # Nothing the run wrote refers to the checkout.
+    _assert_no_checkout_paths([out, work / "tricept-cache"])
 
     # The harness was configured from the installed package's CMakeLists.txt, not the checkout's.
     caches = sorted((work / "tricept-cache").rglob("CMakeCache.txt"))
@@ -268,3 +286,4 @@ def test_simulate(venv, venv_env, run_dir):
     data = json.loads(meta.read_text())
     assert _inside(data["scenario"], path), f"the scenario came from {data['scenario']}, not the venv\n{data}"
     assert len(csv.read_text().splitlines()) > 2, csv.read_text()[:2000]
+    _assert_no_checkout_paths([csv, meta])

@@ -96,12 +96,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 def _cmd_cldk(args: argparse.Namespace) -> int:
     from tricept.cldk_run import OUTPUT_HEADER, check_gain, parse_x0, run_cldk
-    from tricept.csvio import write_csv
+    from tricept.csvio import check_output_path, write_csv
     from tricept.harness_lib import load_harness
     from tricept.model import load_model
     from tricept.provenance import model_mismatch, write_sidecar
     from tricept.trajectory import load_trajectory
 
+    check_output_path(Path(args.out))
     model = load_model(args.model)
     traj, dt = load_trajectory(Path(args.trajectory), model)
     x0 = parse_x0(args.x0, model)
@@ -118,13 +119,14 @@ def _cmd_cldk(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from tricept.csvio import write_csv
+    from tricept.csvio import check_output_path, write_csv
     from tricept.harness_lib import load_harness
     from tricept.model import load_model
     from tricept.provenance import write_sidecar
     from tricept.scenario import load_scenario, resolve_scenario_path
     from tricept.sim_run import run_simulation
 
+    check_output_path(Path(args.out))
     model = load_model(args.model)
     scenario = load_scenario(args.scenario, model)
     harness = load_harness(model, _progress)

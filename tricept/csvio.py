@@ -8,20 +8,40 @@ from pathlib import Path
 
 import numpy as np
 
-from tricept.errors import InputError
+from tricept.errors import InputError, OutputError
 from tricept.validate import decode_utf8, read_input_bytes
+
+
+def check_output_path(path: Path, option: str = "--out") -> None:
+    """Refuse, before any work, an output path that cannot be written: an existing folder, or
+    one whose nearest existing parent is not a writable folder."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{option} {path}: is a folder, expected a file name")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{option} {path}: cannot write there ({parent} is not a writable folder)")
 
 
 def write_csv(path: Path, header: list[str], rows: np.ndarray) -> None:
     """Write atomically: a temporary file in the same folder, renamed into place when complete."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     try:
         with os.fdopen(fd, "w", newline="\n") as fh:
             fh.write(",".join(header) + "\n")
             np.savetxt(fh, rows, delimiter=",", fmt="%.17g")
         os.replace(tmp, path)
+    except OSError as exc:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

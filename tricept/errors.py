@@ -51,3 +51,7 @@ class RunError(TriceptError):
     """A run that started and failed: the message says what, where and when."""
 
     exit_code = EXIT_RUN_FAILED
+
+
+class OutputError(RunError):
+    """A result could not be written (disk full, permissions); the message names the file."""

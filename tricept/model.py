@@ -24,8 +24,8 @@ import numpy as np
 
 from tricept import pose
 from tricept.errors import ModelError
-from tricept.validate import (Problems, Section, ValidationError, fail, file_problems, interval, number, read_toml,
-                              vector)
+from tricept.validate import (Problems, Section, ValidationError, fail, file_problems, interval, items, number,
+                              read_toml, vector)
 
 BODY_NAMES: tuple[str, ...] = ("gimbal", "sleeve", "platform", "wrist1", "wrist2", "wrist3")
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]{0,30}")
@@ -103,11 +103,7 @@ def _name(value: Any, key: str) -> str:
 
 
 def _points(value: Any, key: str) -> tuple[Vec3, Vec3, Vec3]:
-    if not isinstance(value, list) or len(value) != 3:
-        raise fail(key, "expected a list of 3 points [x, y, z]")
-    problems = Problems()
-    points = tuple(problems.take(vector, v, f"{key}[{i}]", 3) for i, v in enumerate(value))
-    problems.check()
+    points = items(value, key, 3, vector, "points [x, y, z]", 3)
     _non_collinear(points, key)  # type: ignore[arg-type]
     return points  # type: ignore[return-value]
 
@@ -120,12 +116,7 @@ def _positive_interval(value: Any, key: str) -> Interval:
 
 
 def _wrist_limits(value: Any, key: str) -> tuple[Interval, Interval, Interval]:
-    if not isinstance(value, list) or len(value) != 3:
-        raise fail(key, "expected a list of 3 intervals [lower, upper] for q4, q5, q6")
-    problems = Problems()
-    out = tuple(problems.take(interval, w, f"{key}[{i}]") for i, w in enumerate(value))
-    problems.check()
-    return out  # type: ignore[return-value]
+    return items(value, key, 3, interval, "intervals [lower, upper] for q4, q5, q6")  # type: ignore[return-value]
 
 
 def _inertia(value: Any, key: str) -> tuple[float, ...]:

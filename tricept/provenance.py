@@ -14,6 +14,7 @@ import tempfile
 from importlib import metadata
 from pathlib import Path
 
+from tricept.errors import OutputError
 from tricept.model import Model
 from tricept.version import __version__
 
@@ -38,16 +39,18 @@ def metadata_for(model: Model, command: list[str] | None = None, **extra) -> dic
 def write_sidecar(csv: Path, model: Model, command: list[str] | None = None, **extra) -> Path:
     """Write ``csv``'s sidecar atomically; returns its path."""
     path = sidecar_path(csv)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
         with os.fdopen(fd, "w") as fh:
             json.dump(metadata_for(model, command, **extra), fh, indent=2, sort_keys=True)
             fh.write("\n")
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
-        raise
     return path
 
 

@@ -86,6 +86,14 @@ def _unit_quaternion(value, key: str) -> tuple[float, ...]:
     return quat
 
 
+def _plant(value, key: str) -> str:
+    if value == "exact":
+        # The spec names it; the exact model with the legs' own inertia is not generated yet.
+        raise fail(key, "'exact' is not available in this version of tricept (the exact model of spec section 3b "
+                        "is not generated yet); use 'approximate'")
+    return choice(value, key, ("approximate",))
+
+
 def _rotation_amplitude(value, key: str) -> tuple[float, ...]:
     rot = vector(value, key, 3)
     if np.linalg.norm(rot) >= np.pi / 2:
@@ -206,7 +214,7 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
             p.add("simulation.dt", f"time step {dt} s is longer than the simulation ({duration} s)")
         elif duration / dt > 2e7:
             p.add("simulation.duration", f"{duration / dt:.3g} control steps: more than 2e7")
-    plant = sim.get("plant", choice, ("approximate",), default="approximate")
+    plant = sim.get("plant", _plant, default="approximate")
     substeps = sim.get("substeps", whole, 1, 1000, default=4)
     output_every = sim.get("output_every", whole, 1, default=1)
 

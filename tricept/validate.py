@@ -86,14 +86,20 @@ def whole(value: Any, key: str, lo: int, hi: int | None = None) -> int:
     return value
 
 
-def vector(value: Any, key: str, n: int) -> tuple[float, ...]:
+def items(value: Any, key: str, n: int, parse: Callable[..., T], what: str, *args: Any) -> tuple[T, ...]:
+    """A list of ``n`` entries, each parsed by ``parse(entry, "key[i]", *args)``; every bad entry
+    is reported. ``what`` describes the entries for the message ("numbers", "points [x, y, z]")."""
     if not isinstance(value, list) or len(value) != n:
         got = f"{len(value)} entries" if isinstance(value, list) else type(value).__name__
-        raise fail(key, f"expected a list of {n} numbers, got {got}")
+        raise fail(key, f"expected a list of {n} {what}, got {got}")
     problems = Problems()
-    out = [problems.take(number, v, f"{key}[{i}]") for i, v in enumerate(value)]
+    out = [problems.take(parse, v, f"{key}[{i}]", *args) for i, v in enumerate(value)]
     problems.check()
     return tuple(out)  # type: ignore[arg-type]
+
+
+def vector(value: Any, key: str, n: int) -> tuple[float, ...]:
+    return items(value, key, n, number, "numbers")
 
 
 def positive_vector(value: Any, key: str, n: int) -> tuple[float, ...]:
