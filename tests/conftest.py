@@ -19,12 +19,8 @@ from tricept.model import Model, load_model
 ROOT = Path(__file__).resolve().parent.parent
 ASYMMETRIC = ROOT / "tests" / "models" / "asymmetric.toml"
 WIDE_STROKE = ROOT / "tests" / "models" / "wide_stroke.toml"
+ODD_LIMITS = ROOT / "tests" / "models" / "odd_limits.toml"
 STRICT_CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
-
-
-def render_model(model: Model, fma: bool = True) -> dict[str, str]:
-    """The generated tree of ``model`` (the default configuration, FMA optional)."""
-    return generate(model, CodegenConfig(fma=fma)).files
 
 
 def render_model(model: Model, fma: bool = True) -> dict[str, str]:

@@ -102,3 +102,13 @@ def test_a_float_build_compiles_warning_free_and_agrees_with_double(tmp_path):
     assert dll.tricept_fk(arg, res, iw, w, 0) == 0
     p_double = np.array(robot.function("fk")(robot.home)[0]).ravel()
     assert np.max(np.abs(np.array(p[:]) - p_double)) < 1e-6
+
+
+def test_a_replaced_robot_derives_its_own_functions():
+    import dataclasses
+
+    robot = tricept.load_model()
+    f = robot.function("ik")
+    other = dataclasses.replace(robot, name="other")
+    g = other.function("ik")
+    assert g is not f and g.name() == "other_ik"

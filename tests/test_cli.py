@@ -23,6 +23,7 @@ from tricept.csvio import write_csv
 from tricept.model import load_model
 
 PUSH = (SHIPPED_SCENARIOS / "push.toml").read_text()
+FREE_TEXT = (SHIPPED_SCENARIOS / "free.toml").read_text()
 
 
 def _run(args: list[str], cwd: Path = ROOT) -> subprocess.CompletedProcess:
@@ -95,13 +96,24 @@ def test_a_scenario_with_several_mistakes_reports_all_of_them(tmp_path):
 
 
 def test_an_unstable_time_step_is_refused_with_its_bound(tmp_path):
+    """Out of contact the loader refuses it; in contact (where the bound depends on the robot's
+    inertia) the simulation refuses it before it starts. Either way exit 2, nothing written."""
     bad = tmp_path / "fast.toml"
     bad.write_text(PUSH.replace("dt = 0.001", "dt = 0.03"))
     proc = _run(["simulate", str(bad), "--out", str(tmp_path / "r.csv")])
     assert proc.returncode == EXIT_BAD_INPUT
     (line,) = _lines(proc)
-    assert "simulation.dt: 0.03 s makes the translational control loop unstable with the contact planes" in line
-    assert "needs dt < 0.01" in line
+    assert f"{bad}: simulation.dt: 0.03 s makes the translational control loop unstable" in line, line
+    assert "needs dt < 0.02 s" in line, line
+
+    bad.write_text(PUSH.replace("dt = 0.001", "dt = 0.015"))
+    proc = _run(["simulate", str(bad), "--out", str(tmp_path / "r.csv")])
+    assert proc.returncode == EXIT_BAD_INPUT
+    (line,) = _lines(proc)
+    assert (f"{bad}: simulation.dt: 0.015 s makes the translational control loop in contact with "
+            "environment.planes[0] unstable") in line, line
+    assert re.search(r"needs dt < 0\.013\d* s", line), line
+    assert not (tmp_path / "r.csv").exists()
 
 
 def _trajectory(tmp_path: Path, model_path=None, rows: int = 50) -> Path:
@@ -167,3 +179,46 @@ def test_results_carry_a_sidecar_and_a_foreign_model_is_warned_about(tmp_path):
     assert _run(["simulate", "push", "--out", str(sim)]).returncode == EXIT_OK
     meta = json.loads((tmp_path / "push.meta.json").read_text())
     assert meta["model"] == "tricept" and meta["scenario"].endswith("push.toml")
+
+
+def test_a_singular_wrist_under_the_refuse_policy_names_j_e(tmp_path):
+    """Crossing sin q5 = 0 with singular_policy = "refuse": the controller's J_e is named, with
+    its conditioning and sin q5, not the parallel structure's J_p."""
+    from tricept import pose
+
+    model = load_model()
+    p, r = pose.tool_pose(model.geometry, [0.0, 0.0, 0.85, 0.0, -0.3, 0.0])
+    q = pose.rot_to_quat(r)
+    text = FREE_TEXT.replace("x = [0.0, 0.0, 0.85, 0.0, 0.5, 0.0]", "x = [0.0, 0.0, 0.85, 0.0, 0.3, 0.0]")
+    text = re.sub(r"position = \[.*\]", f"position = [{', '.join(repr(float(v)) for v in p)}]", text, count=1)
+    text = re.sub(r"orientation = \[.*\]", f"orientation = [{', '.join(repr(float(v)) for v in q)}]", text, count=1)
+    text = text.replace("[controller]\n", '[controller]\nsingular_policy = "refuse"\n', 1)
+    sc = tmp_path / "cross.toml"
+    sc.write_text(text)
+    proc = _run(["simulate", str(sc), "--out", str(tmp_path / "r.csv")])
+    assert proc.returncode == EXIT_RUN_FAILED, proc.stderr
+    (line,) = _lines(proc)
+    assert "in the controller: J_e at x = (" in line and "sin q5 = " in line and "TH_E_SINGULAR" in line, line
+
+
+@pytest.mark.parametrize("text,phrase", [
+    (PUSH.replace("[[environment.planes]]", "[environment.planes]"),
+     "environment.planes: expected an array of tables, written [[environment.planes]], got a single table"),
+    ("disturbances = 5\n" + PUSH, "disturbances: expected an array of tables, written [[disturbances]], got int"),
+])
+def test_arrays_of_tables_are_named_as_such(tmp_path, text, phrase):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    proc = _run(["simulate", str(bad), "--out", str(tmp_path / "r.csv")])
+    assert proc.returncode == EXIT_BAD_INPUT
+    (line,) = _lines(proc)
+    assert phrase in line, line
+
+
+def test_the_exact_model_keys_are_refused_by_name(tmp_path):
+    bad = tmp_path / "exact.toml"
+    bad.write_text(SHIPPED_MODEL.read_text() + "cylinder_com = 0.25\n")
+    proc = _run(["generate", "--model", str(bad), "--out", str(tmp_path / "gen")])
+    assert proc.returncode == EXIT_BAD_INPUT
+    (line,) = _lines(proc)
+    assert "legs.cylinder_com: the exact model's leg keys (spec sections 3b and 4) are not supported" in line, line

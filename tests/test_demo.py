@@ -9,14 +9,15 @@ import sys
 import numpy as np
 import pytest
 
-from tests.conftest import ASYMMETRIC, ROOT, WIDE_STROKE
+from tests.conftest import ASYMMETRIC, ODD_LIMITS, ROOT, WIDE_STROKE
 from tricept import demo, pose
 from tricept.csvio import read_numeric_csv
 from tricept.harness_lib import HarnessError
 from tricept.model import limit_problems, load_model
 
 
-@pytest.mark.parametrize("path", [None, ASYMMETRIC, WIDE_STROKE], ids=["shipped", "asymmetric", "wide_stroke"])
+@pytest.mark.parametrize("path", [None, ASYMMETRIC, WIDE_STROKE, ODD_LIMITS],
+                         ids=["shipped", "asymmetric", "wide_stroke", "odd_limits"])
 def test_the_push_task_is_placed_for_the_model(path):
     model = load_model(path)
     sc = demo.push_scenario(model)

@@ -2,13 +2,26 @@
 
 from __future__ import annotations
 
+from tests.conftest import ODD_LIMITS, render_model
 from tricept.build import build_harness, run_ctest
+from tricept.codegen.tree import write_tree
+from tricept.model import load_model
 
 
 def test_harness_builds_and_ctest_passes(compiled, tmp_path_factory):
     build = build_harness(compiled.model, compiled.tree, tmp_path_factory.mktemp("harness"))
     out = run_ctest(build)
     assert "100% tests passed" in out, out
+
+
+def test_ctest_passes_for_a_model_without_the_shipped_habits(tmp_path):
+    """The C tests hold for any valid model: here a 2 cm radial stroke, a q5 range without the
+    wrist singularity and a home pose on the other wrist branch."""
+    model = load_model(ODD_LIMITS)
+    write_tree(render_model(model), tmp_path / "gen")
+    out = run_ctest(build_harness(model, tmp_path / "gen", tmp_path / "build"), verbose=True)
+    assert "100% tests passed" in out, out
+    assert "wrist_singularity: skipped" in out and "singular-J_e checks skipped" in out, out
 
 
 HEAP_FUNCTIONS = {"malloc", "calloc", "realloc", "free", "aligned_alloc", "posix_memalign", "strdup", "alloca"}

@@ -28,7 +28,12 @@ from tricept.model import load_model as _load_model_file
 class Robot(Model):
     """A model with its functions. Each function is derived on first use and then kept."""
 
-    _functions: dict[str, ca.Function] = field(default_factory=dict, repr=False, compare=False)
+    # Not an init field: dataclasses.replace(robot, geometry=...) must not carry over functions
+    # derived for the old geometry.
+    _functions: dict[str, ca.Function] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_functions", {})
 
     @classmethod
     def from_model(cls, model: Model) -> "Robot":

@@ -102,8 +102,9 @@ def build_harness(model: Model, generated_dir: Path, build_root: Path, sanitize:
     return build
 
 
-def run_ctest(build: Path) -> str:
-    return _run(["ctest", "--test-dir", str(build), "--output-on-failure"])
+def run_ctest(build: Path, verbose: bool = False) -> str:
+    """Run the harness's C tests; ``verbose`` keeps every test's own output."""
+    return _run(["ctest", "--test-dir", str(build), "--verbose" if verbose else "--output-on-failure"])
 
 
 def cache_root() -> Path:
@@ -126,9 +127,10 @@ def _locked(path: Path):
 def ensure_built(generated: GeneratedCode, progress=lambda message: None) -> Path:
     """The CMake build folder of the harness for ``generated``, built on first use and cached
     under :func:`cache_root` by :func:`build_key`. A build that was interrupted is redone."""
-    if not generated.config.complete:
-        raise BuildError(f"the harness needs every group of generated functions; this code has only "
-                         f"{', '.join(sorted(generated.config.groups))}")
+    config = generated.config
+    if not config.complete or config.scalar != "double":
+        raise BuildError(f"the harness is built from double-precision code with every group of functions; this code "
+                         f"is {config.scalar} with {', '.join(sorted(config.groups))}")
     model = generated.model
     root = cache_root() / f"{model.name}-{build_key(generated)[:20]}"
     done = root / "complete"

@@ -8,8 +8,9 @@ import numpy as np
 
 from tricept import pose
 from tricept.errors import InputError
-from tricept.harness_lib import (TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE, TH_E_RANGE, TH_E_SINGULAR, TH_INTEGRATOR_EULER,
-                                 TH_INTEGRATOR_HEUN, CldkOptions, CldkState, Harness, HarnessError)
+from tricept.harness_lib import (SIM_STAGES, TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE, TH_E_RANGE, TH_E_SINGULAR,
+                                 TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN, CldkOptions, CldkState, Harness,
+                                 HarnessError)
 from tricept.model import Model, limit_problems
 from tricept.scenario import check_cldk_gain
 from tricept.validate import ValidationError
@@ -36,23 +37,40 @@ def cldk_options(h: Harness, variant: str, dt: float, x0: np.ndarray, gain: floa
     return opt
 
 
-def failure_detail(model: Model, status: int, x: np.ndarray, x_hat: np.ndarray | None = None) -> str:
-    """What a failed step broke, as a phrase ending in "; " (or "" if nothing more is known):
-    the limits that the state ``x`` (or the estimate ``x_hat``) is outside, or the conditioning
-    of J_p there."""
+def _rcond(m: np.ndarray) -> float:
+    """Reciprocal 1-norm condition number (0 for a singular matrix)."""
+    try:
+        return 1.0 / (np.linalg.norm(m, 1) * np.linalg.norm(np.linalg.inv(m), 1))
+    except np.linalg.LinAlgError:
+        return 0.0
+
+
+def failure_detail(model: Model, status: int, x: np.ndarray, x_hat: np.ndarray | None = None,
+                   stage: int | None = None, functions: dict | None = None) -> str:
+    """What a failed step broke, as a phrase ending in "; " (or "" if nothing more is known).
+
+    ``x`` is the true (plant's) state, ``x_hat`` the estimate the controller was given, ``stage``
+    the th_sim_stage that failed (None: a CLDK run, where ``x`` is the estimate). Out of the
+    limits: every limit broken, naming the joint and the amount. Singular: the Jacobian that was
+    (J_e for the controller, J_p^-1 for the CLDK) and its conditioning there."""
+    controller = stage == 3
+    where = f"in {SIM_STAGES[stage]}: " if stage is not None and 0 <= stage < len(SIM_STAGES) else ""
+    first, second = (x_hat, x) if controller and x_hat is not None else (x, x_hat)
     if status == TH_E_RANGE:
-        found = limit_problems(model, x)
-        if not found and x_hat is not None:
-            found = [f"{p} (in the CLDK estimate)" for p in limit_problems(model, x_hat)]
-        return "; ".join(found) + "; " if found else ""
+        found = limit_problems(model, first)
+        if not found and second is not None:
+            found = [f"{p} ({'the plant' if controller else 'the CLDK estimate'})" for p in limit_problems(model, second)]
+        return where + "; ".join(found) + "; " if found else where
     if status == TH_E_SINGULAR:
-        x_p = (x if x_hat is None else x_hat)[:3]
-        jinv = pose.jac_p_inv(model.geometry, x_p)
-        rcond = 1.0 / (np.linalg.norm(jinv, 1) * np.linalg.norm(np.linalg.inv(jinv), 1)) \
-            if abs(np.linalg.det(jinv)) > 0 else 0.0
-        return (f"J_p^-1 at x_p = ({x_p[0]:.4g}, {x_p[1]:.4g}, {x_p[2]:.4g}) has reciprocal condition "
-                f"{rcond:.2g}; ")
-    return ""
+        state = x_hat if x_hat is not None else x
+        if controller and functions is not None:
+            rcond = _rcond(np.array(functions["jac_e"](state)))
+            return (f"{where}J_e at x = ({', '.join(f'{v:.4g}' for v in state)}) has reciprocal condition {rcond:.2g} "
+                    f"(sin q5 = {np.sin(state[4]):.2g}; the wrist is singular at sin q5 = 0); ")
+        jinv = pose.jac_p_inv(model.geometry, state[:3])
+        return (f"{where}J_p^-1 at x_p = ({state[0]:.4g}, {state[1]:.4g}, {state[2]:.4g}) has reciprocal condition "
+                f"{_rcond(jinv):.2g}; ")
+    return where
 
 
 def run_cldk(h: Harness, traj: np.ndarray, dt: float, variant: str, x0: np.ndarray, gain: float | None = None,

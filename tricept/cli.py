@@ -8,6 +8,7 @@ when: the harness status, the time or row, and the joint, limit or quantity).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -148,6 +149,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         from tricept.model import load_model
 
         _warn("plot", model_mismatch(Path(args.result), load_model(args.model), _model_given(args)))
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise UsageError(f"--out {args.out}: exists and is not a folder")
     paths = plot_result(Path(args.result), Path(args.out))
     print("\n".join(str(p) for p in paths))
     return EXIT_OK
@@ -272,6 +275,15 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"tricept {args.command}: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        print(f"tricept {args.command}: failed: out of memory", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    except Exception as exc:  # noqa: BLE001 - the last resort: a bug, reported in one line
+        if os.environ.get("TRICEPT_TRACEBACK"):
+            raise
+        print(f"tricept {args.command}: failed: internal error {type(exc).__name__}: {exc} (a bug in tricept: "
+              "rerun with TRICEPT_TRACEBACK=1 for the traceback and report it)", file=sys.stderr)
+        return EXIT_RUN_FAILED
 
 
 if __name__ == "__main__":

@@ -28,7 +28,7 @@ from tricept.codegen.tree import TreeError, foreign_files, write_tree
 from tricept.csvio import write_csv
 from tricept.errors import InputError
 from tricept.harness_lib import load_harness
-from tricept.model import Model, limit_problems, load_model
+from tricept.model import Model, check_within_limits, load_model
 from tricept.plot import plot_result
 from tricept.provenance import write_sidecar
 from tricept.scenario import SHIPPED_SCENARIOS, Scenario, parse_scenario
@@ -91,11 +91,6 @@ def push_scenario(model: Model) -> Scenario:
             surface = p0 + GAP * scale * direction
             target = surface + DEPTH * scale * direction + LATERAL * scale * _lateral(direction)
             quat = _quat_mul(_quat_about(direction, TURN * 0.5 ** k), q0)
-            x_target = pose.pose_ik(model.geometry, target, pose.quat_to_rot(quat))
-            problems = [limit_problems(model, b) for b in pose.wrist_branches(x_target)]
-            if all(problems):
-                last = problems[0][0]
-                continue
             data = dict(template)
             data["initial"] = {"x": home.tolist()}
             data["target"] = {**template["target"], "position": target.tolist(), "orientation": quat.tolist()}
@@ -110,9 +105,12 @@ def push_scenario(model: Model) -> Scenario:
 
 
 def _stage(out: Path) -> Path:
-    """An empty staging folder beside ``out`` (on the same file system, so moves are renames)."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    return Path(tempfile.mkdtemp(prefix=f".{out.name}.demo-", dir=out.parent))
+    """An empty staging folder in ``out``'s nearest existing parent (on the same file system, so
+    moves are renames; creating no folder that a failed demo would leave behind)."""
+    anchor = out.parent
+    while not anchor.exists() and anchor != anchor.parent:
+        anchor = anchor.parent
+    return Path(tempfile.mkdtemp(prefix=f".{out.name}.demo-", dir=anchor))
 
 
 def _publish(staging: Path, out: Path) -> None:
@@ -139,6 +137,10 @@ def run_demo(model_path: str | None, out: Path) -> int:
     scenario = push_scenario(model)
     t, x, xdot = demo_motion(model, duration=6.0, dt=1e-3)
     x0 = np.array(model.home) + DEMO_OFFSET * xdot[0] / (2 * np.pi * DEMO_FREQUENCY)
+    try:
+        check_within_limits(model, x0, "the demo's initial CLDK estimate")
+    except ValidationError as exc:
+        raise InputError(*(f"model '{model.name}': {line}" for line in exc.problems)) from None
 
     staging = _stage(out)
     try:

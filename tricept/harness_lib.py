@@ -24,6 +24,7 @@ STATUS_NAMES = ("TH_OK", "TH_E_NULL", "TH_E_NONFINITE", "TH_E_RANGE", "TH_E_SING
 TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE = 0, 1
 TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN = 0, 1
 TH_SINGULAR_REFUSE, TH_SINGULAR_DAMPED = 0, 1
+SIM_STAGES = ("reading the sensors", "the CLDK", "the desired path", "the controller", "the plant")
 TH_MAX_PLANES = TH_MAX_DISTURBANCES = 8
 
 
@@ -80,7 +81,7 @@ class SimStats(C.Structure):
     _fields_ = [("cycles", C.c_long), ("max_quat_norm_error", C.c_double), ("reference_sign_flips", C.c_long),
                 ("cldk_error_early", C.c_double), ("cldk_error_late", C.c_double),
                 ("max_abs_tau_legs", C.c_double), ("max_abs_tau_wrist", C.c_double), ("damped_cycles", C.c_long),
-                ("t_last", C.c_double), ("x_last", D6), ("x_hat_last", D6)]
+                ("t_last", C.c_double), ("x_last", D6), ("x_hat_last", D6), ("stage_last", C.c_int)]
 
 
 _MIRRORS = (CldkOptions, CldkState, FrameMotion, CtrlParams, CtrlState, Environment, SimConfig, CtrlDiag, SimStats)
@@ -107,6 +108,7 @@ def status_name(status: int) -> str:
 class Harness:
     lib: C.CDLL
     model: Model
+    functions: dict  # suffix -> the casadi.Function whose generated C the library was built from
 
     def message(self, status: int) -> str:
         text = C.c_char_p()
@@ -168,7 +170,7 @@ def load_harness(source: Model | GeneratedCode, progress=lambda message: None) -
         if C.sizeof(mirror) != size:
             raise AbiError(f"{lib_path}: {mirror.__name__} is {size} bytes in C, {C.sizeof(mirror)} in the binding "
                            "(a stale build: remove the cache folder and run again)")
-    return Harness(lib, generated.model)
+    return Harness(lib, generated.model, generated.functions)
 
 
 def as_ptr(a: np.ndarray):

@@ -28,6 +28,9 @@ from tricept.validate import (Problems, Section, ValidationError, fail, file_pro
                               read_toml, vector)
 
 BODY_NAMES: tuple[str, ...] = ("gimbal", "sleeve", "platform", "wrist1", "wrist2", "wrist3")
+# Keys the spec defines for the exact model with the legs' own inertia, which this version does
+# not implement yet: refused by name, not as unknown keys.
+EXACT_LEG_KEYS = ("cardan_axes", "cylinder_com", "cylinder_inertia", "piston_com", "piston_inertia")
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]{0,30}")
 SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "tricept.toml"
 
@@ -185,7 +188,14 @@ def parse_model(data: dict, sha256: str = "") -> Model:
     b = top.section("bodies", set(BODY_NAMES))
     bodies = {n: _body(b, n) for n in BODY_NAMES}
 
-    legs_t = top.section("legs", {"piston_mass", "cylinder_mass"})
+    legs_raw = top.data.get("legs")
+    if isinstance(legs_raw, dict):
+        for key in EXACT_LEG_KEYS:
+            if key in legs_raw:
+                p.add(f"legs.{key}", "the exact model's leg keys (spec sections 3b and 4) are not supported by this "
+                                     "version of tricept yet; remove them to use the approximate model")
+        legs_raw = {k: v for k, v in legs_raw.items() if k not in EXACT_LEG_KEYS}
+    legs_t = Section(p, legs_raw, "legs", {"piston_mass", "cylinder_mass"}, report="legs" in top.data)
     piston, cylinder = legs_t.get("piston_mass", _mass), legs_t.get("cylinder_mass", _mass)
 
     home = top.get("home", vector, 6)
@@ -242,12 +252,13 @@ def limit_problems(model: Model, x) -> list[str]:
     return out + leg_limit_problems(model.geometry, lim, x)
 
 
-def check_within_limits(model: Model, x, key: str) -> None:
-    """Raise ValidationError naming ``key``, one line per limit, if x leaves the radial, wrist or
-    leg limits."""
+def check_within_limits(model: Model, x, key: str) -> np.ndarray:
+    """``x`` as an array; raise ValidationError naming ``key``, one line per limit, if it leaves
+    the radial, wrist or leg limits."""
     problems = limit_problems(model, x)
     if problems:
         raise ValidationError(*(f"{key}: {line}" for line in problems))
+    return np.asarray(x, dtype=float)
 
 
 def load_model(path: str | Path | None = None) -> Model:

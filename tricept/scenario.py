@@ -17,13 +17,14 @@ kinematics of :mod:`tricept.pose` and the bounds of :mod:`tricept.stability`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from tricept import pose, stability
-from tricept.model import Model, limit_problems
+from tricept.errors import InputError
+from tricept.model import Model, check_within_limits, limit_problems
 from tricept.validate import (Problems, Section, ValidationError, choice, fail, file_problems, non_negative, number,
                               positive, positive_vector, read_toml, vector, whole)
 
@@ -71,11 +72,15 @@ class Scenario:
     oscillation_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     oscillation_rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
     oscillation_frequency: float = 0.0
+    target_x: tuple[float, ...] = ()  # the target's closed-form IK, on a wrist branch within the limits
+    source: str = ""  # the file it was read from, for messages
 
 
 GAIN_KEYS = ("kp_position", "kd_position", "kp_orientation", "kd_orientation")
 IMPEDANCE_KEYS = ("mass", "damping", "stiffness", "rot_mass", "rot_damping", "rot_stiffness")
 MAX_PLANES = MAX_DISTURBANCES = 8
+# Rows a simulation may write (48 doubles each: 1e6 rows are 384 MB in memory and on disk).
+MAX_ROWS = 1_000_000
 
 
 def _unit_quaternion(value, key: str) -> tuple[float, ...]:
@@ -99,13 +104,6 @@ def _rotation_amplitude(value, key: str) -> tuple[float, ...]:
     if np.linalg.norm(rot) >= np.pi / 2:
         raise fail(key, "amplitude must stay below pi/2 rad")
     return rot
-
-
-def _within_limits(model: Model, x, key: str) -> np.ndarray:
-    problems = limit_problems(model, x)
-    if problems:
-        raise ValidationError(*(f"{key}: {line}" for line in problems))
-    return np.asarray(x, dtype=float)
 
 
 def _plane(sec: Section, p0: np.ndarray | None) -> Plane | None:
@@ -137,62 +135,91 @@ def _disturbance(sec: Section) -> Disturbance | None:
 
 def _array_of_tables(top: Section, name: str, limit: int, what: str) -> list:
     raw = top.data.get(name, [])
-    if not isinstance(raw, list) or len(raw) > limit:
-        top.problems.add(top.dotted(name), f"expected at most {limit} [[{what}]] tables")
+    if not isinstance(raw, list):
+        kind = "a single table" if isinstance(raw, dict) else type(raw).__name__
+        top.problems.add(top.dotted(name), f"expected an array of tables, written [[{what}]], got {kind}")
+        return []
+    if len(raw) > limit:
+        top.problems.add(top.dotted(name), f"expected at most {limit} [[{what}]] tables, got {len(raw)}")
         return []
     return raw
 
 
-def _reachable_target(model: Model, position, orientation) -> None:
-    """The target must be a pose the robot can take: its closed-form IK inside every limit."""
+def _reachable_target(model: Model, position, orientation) -> np.ndarray:
+    """The target must be a pose the robot can take: its closed-form IK inside every limit.
+    Returns that IK, on the first wrist branch within the limits."""
     r_target = pose.quat_to_rot(orientation)
     x_target = pose.pose_ik(model.geometry, position, r_target)
     p_check, _ = pose.tool_pose(model.geometry, x_target)
     if not np.all(np.isfinite(x_target)) or np.linalg.norm(p_check - np.array(position)) > 1e-9:
         raise fail("target", "unreachable: no configuration puts the tool at this pose")
-    problems = [limit_problems(model, candidate) for candidate in pose.wrist_branches(x_target)]
+    branches = pose.wrist_branches(x_target)
+    problems = [limit_problems(model, candidate) for candidate in branches]
     if all(problems):
         raise fail("target", f"unreachable within the limits: {problems[0][0]}")
+    return branches[[bool(p) for p in problems].index(False)]
 
 
-def translation_loop(gains, impedance, planes) -> stability.Loop:
-    """The translational control loop of the stability check, with every plane in contact."""
+def translation_loop(gains, impedance, plane: Plane | None = None, inverse_inertia=None,
+                     substeps: int = 4) -> stability.Loop:
+    """The translational control loop of the stability check, free or in contact with ``plane``
+    (``inverse_inertia``: the robot's translational task-space inverse inertia there, 1/kg)."""
     kc, dc = np.zeros((3, 3)), np.zeros((3, 3))
-    for pl in planes:
-        n = np.array(pl.normal)
-        kc += pl.stiffness * np.outer(n, n)
-        dc += pl.damping * np.outer(n, n)
+    if plane is not None:
+        n = np.array(plane.normal)
+        kc, dc = plane.stiffness * np.outer(n, n), plane.damping * np.outer(n, n)
     return stability.Loop(np.array(gains["kp_position"]), np.array(gains["kd_position"]),
                           np.array(impedance["mass"]), np.array(impedance["damping"]),
-                          np.array(impedance["stiffness"]), kc, dc)
+                          np.array(impedance["stiffness"]), kc, dc, inverse_inertia, substeps)
 
 
-def rotation_loop(gains, impedance) -> stability.Loop:
+def rotation_loop(gains, impedance, substeps: int = 4) -> stability.Loop:
     """The rotational control loop of the stability check (no contact moments; eps = theta / 2
     halves the inner loop's stiffness)."""
     zero = np.zeros((3, 3))
     return stability.Loop(0.5 * np.array(gains["kp_orientation"]), np.array(gains["kd_orientation"]),
                           np.array(impedance["rot_mass"]), np.array(impedance["rot_damping"]),
-                          np.array(impedance["rot_stiffness"]), zero, zero)
+                          np.array(impedance["rot_stiffness"]), zero, zero, None, substeps)
 
 
-def check_control_period(dt: float, gains, impedance, planes, key: str = "simulation.dt") -> None:
-    """Refuse a control period at which the discrete control loop is unstable, naming the bound."""
-    for what, loop in (("translational", translation_loop(gains, impedance, planes)),
-                       ("rotational", rotation_loop(gains, impedance))):
-        if not stability.stable(loop, dt):
-            bound = stability.max_stable_dt(loop)
-            contact = " with the contact planes" if planes and what == "translational" else ""
-            raise fail(key, f"{dt:g} s makes the {what} control loop unstable{contact} (spectral radius "
-                            f"{stability.spectral_radius(stability.loop_matrix(loop, dt)):.3g}): with these "
-                            f"controller gains and impedance it needs dt < {bound:.4g} s")
+def _refuse_period(dt: float, loop: stability.Loop, what: str, key: str) -> None:
+    if stability.stable(loop, dt):
+        return
+    radius = stability.spectral_radius(stability.loop_matrix(loop, dt))
+    bound = stability.max_stable_dt(loop)
+    if bound == 0:
+        raise fail(key, f"the {what} is unstable at every time step (spectral radius {radius:.3g} at dt = {dt:g} s): "
+                        "the inner loop's gains are too weak for the impedance or the surface")
+    raise fail(key, f"{dt:g} s makes the {what} unstable (spectral radius {radius:.3g}): with these controller "
+                    f"gains and impedance it needs dt < {bound:.4g} s")
+
+
+def check_control_period(dt: float, gains, impedance, substeps: int = 4, key: str = "simulation.dt") -> None:
+    """Refuse a control period at which the discrete control loop, out of contact, is unstable,
+    naming the bound. (In contact the bound depends on the robot's inertia: see
+    :func:`check_contact_period`, which the simulation runs before it starts.)"""
+    _refuse_period(dt, translation_loop(gains, impedance, substeps=substeps), "translational control loop", key)
+    _refuse_period(dt, rotation_loop(gains, impedance, substeps), "rotational control loop", key)
+
+
+def check_contact_period(sc: Scenario, inverse_inertias) -> None:
+    """Refuse a scenario whose control period is unstable in contact with any of its planes,
+    given the robot's translational task-space inverse inertia at the poses where it may touch."""
+    for i, plane in enumerate(sc.planes):
+        for w in inverse_inertias:
+            loop = translation_loop(sc.gains, sc.impedance, plane, w, sc.substeps)
+            try:
+                _refuse_period(sc.dt, loop, f"translational control loop in contact with environment.planes[{i}]",
+                               "simulation.dt")
+            except ValidationError as exc:
+                raise InputError(*(f"{sc.source}: {line}" if sc.source else line for line in exc.problems)) from None
 
 
 def check_cldk_gain(gain: float, dt: float, variant: str, model: Model, x0, key: str) -> None:
     """Refuse a CLDK gain whose Euler/Heun error dynamics are unstable at ``x0``."""
     jinv = pose.jac_p_inv(model.geometry, x0) if variant == "transpose" else None
     bound = stability.cldk_gain_bound(dt, jinv)
-    if not gain < bound * (1 - stability.RADIUS_MARGIN):
+    if not gain < bound:
         where = " at the initial estimate (K dt lambda_max(J_p^-1 J_p^-T) < 2)" if jinv is not None else \
             " (the error dynamics need K dt < 2)"
         raise fail(key, f"{gain:g} /s is unstable at dt = {dt:g} s for the {variant} variant{where}: "
@@ -221,7 +248,7 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     init = top.section("initial", set(), {"x"})
     x0 = init.get("x", vector, 6, default=tuple(model.home))
     if x0 is not None:
-        x0 = p.take(_within_limits, model, x0, "initial.x")
+        x0 = p.take(check_within_limits, model, x0, "initial.x")
 
     tgt = top.section("target", {"position", "orientation", "move_time"}, {"oscillation"})
     position, orientation = tgt.get("position", vector, 3), tgt.get("orientation", _unit_quaternion)
@@ -254,24 +281,27 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     disturbances = [_disturbance(Section(p, d, f"disturbances[{i}]", {"start", "end"}, {"force", "moment"}))
                     for i, d in enumerate(_array_of_tables(top, "disturbances", MAX_DISTURBANCES, "disturbances"))]
 
+    x_target = None
     if position is not None and orientation is not None:
-        p.take(_reachable_target, model, position, orientation)
-    # Stability is judged only on a scenario whose every other part is valid: its bound is
-    # meaningless for gains that are themselves refused.
-    if not p.lines:
-        p.take(check_control_period, dt, gains, impedance, planes)
-        if gain is not None:
-            p.take(check_cldk_gain, gain, dt, variant, model, x0, "cldk.gain")
+        x_target = p.take(_reachable_target, model, position, orientation)
+    if duration is not None and dt is not None and output_every is not None:
+        rows = int(duration / dt + 0.5) // output_every + 1
+        if rows > MAX_ROWS:
+            p.add("simulation.output_every", f"{rows} output rows of {duration:g} s at dt = {dt:g} s: more than "
+                                             f"{MAX_ROWS}; write every n-th cycle with output_every >= "
+                                             f"{-(-rows // MAX_ROWS) * output_every}")
+    # Each stability bound is judged as soon as its own inputs are valid: a bound computed from
+    # gains that are themselves refused would mean nothing.
+    dt_ok = dt is not None and (duration is None or dt <= duration)
+    if dt_ok and substeps is not None and None not in gains.values() and None not in impedance.values():
+        p.take(check_control_period, dt, gains, impedance, substeps)
+    if gain is not None and dt_ok and variant is not None and x0 is not None:
+        p.take(check_cldk_gain, gain, dt, variant, model, x0, "cldk.gain")
     p.check()
     return Scenario(duration, dt, plant, substeps, tuple(x0), position, orientation, move_time,  # type: ignore[arg-type]
                     gains, impedance, min_rcond, policy, damping_factor, variant, gain, integrator,  # type: ignore[arg-type]
                     tuple(planes), tuple(disturbances), output_every, osc_position, osc_rotation,  # type: ignore[arg-type]
-                    osc_frequency)
-
-
-def wrist_branches(x: np.ndarray) -> list[np.ndarray]:
-    """The two wrist solutions of one pose (see :func:`tricept.pose.wrist_branches`)."""
-    return pose.wrist_branches(x)
+                    osc_frequency, tuple(x_target))
 
 
 def resolve_scenario_path(name: str) -> Path:
@@ -289,6 +319,6 @@ def load_scenario(path: str | Path, model: Model) -> Scenario:
     path = resolve_scenario_path(str(path))
     _, data = read_toml(path, "scenario")
     try:
-        return parse_scenario(data, model)
+        return replace(parse_scenario(data, model), source=str(path))
     except ValidationError as exc:
         raise file_problems(path, exc) from None

@@ -9,7 +9,7 @@ import numpy as np
 from tricept.cldk_run import cldk_options, failure_detail
 from tricept.harness_lib import (TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness, HarnessError, SimConfig,
                                  SimStats, as_ptr)
-from tricept.scenario import Scenario
+from tricept.scenario import Scenario, check_contact_period
 
 _POLICY = {"damped": TH_SINGULAR_DAMPED, "refuse": TH_SINGULAR_REFUSE}
 
@@ -43,9 +43,21 @@ def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     return cfg
 
 
+def translational_inverse_inertia(h: Harness, x) -> np.ndarray:
+    """``(J_e B^-1 J_e^T)`` of the tool point's translation at ``x`` (3x3, 1/kg): how the robot
+    accelerates under a force at the tool."""
+    jac = np.array(h.functions["jac_e"](x))
+    b = np.array(h.functions["mass_matrix"](x))
+    return (jac @ np.linalg.solve(b, jac.T))[:3, :3]
+
+
 def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> tuple[list[str], np.ndarray]:
     """(column names, rows); HarnessError names the time of a failure. ``stats``, if given, is
-    filled with the whole-run statistics."""
+    filled with the whole-run statistics. Before the run, a control period that is unstable in
+    contact with a plane (at the initial or the target pose) is refused with InputError."""
+    if sc.planes:
+        poses = [sc.x0] + ([sc.target_x] if sc.target_x else [])
+        check_contact_period(sc, [translational_inverse_inertia(h, x) for x in poses])
     cfg = sim_config(h, sc)
     rows = C.c_long()
     h.check(h.lib.th_sim_rows(C.byref(cfg), C.byref(rows)), "simulation size")
@@ -55,7 +67,8 @@ def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> t
     run_stats = stats if stats is not None else SimStats()
     st = h.lib.th_sim_run(C.byref(cfg), as_ptr(out), rows.value, C.byref(done), C.byref(run_stats))
     if st != 0:
-        detail = failure_detail(h.model, st, np.array(run_stats.x_last), np.array(run_stats.x_hat_last))
+        detail = failure_detail(h.model, st, np.array(run_stats.x_last), np.array(run_stats.x_hat_last),
+                                run_stats.stage_last, h.functions)
         raise HarnessError(st, f"simulation failed at t = {run_stats.t_last:.6g} s (cycle {run_stats.cycles}): "
                                f"{detail}{h.describe(st)}")
     return columns, out

@@ -7,17 +7,22 @@ Each bound is that of the loop's linear model, discretised exactly as the C harn
   or ``M = J_p^-1 J_p^-T`` (transpose variant). Explicit Euler and Heun are both stable iff
   ``K dt lambda_max(M) < 2``. For the transpose variant ``M`` depends on the pose: the bound is
   the one at the initial estimate.
-* The control loop (``harness/src/controller.c``), per Cartesian direction: the robot under the
-  model-based inner loop is a double integrator driven by the resolved acceleration ``a`` held
-  over the control period ``dt``; ``a`` is the PD law (15)-(16) on the compliant frame; the
-  compliant frame follows the impedance (17)-(21), advanced by semi-implicit Euler; the contact
-  planes feed back the wrench through their stiffness and damping. Rotations are linearised at
-  small angles (``eps = theta / 2``, ``K'_o eps = K_o theta``). The closed loop is one linear
-  map per control period; it is stable iff its spectral radius is below 1.
+* The control loop (``harness/src/controller.c``), per Cartesian part: the PD law (15)-(16) on
+  the compliant frame gives the resolved acceleration ``a``; the compliant frame follows the
+  impedance (17)-(21), advanced by semi-implicit Euler; a contact plane feeds the measured
+  wrench back through its stiffness and damping. The robot under the model-based inner loop is
+  a double integrator driven by ``a``, held with the torques over the control period ``dt``,
+  plus, within the period, the change of the contact force since it was measured acting on the
+  robot's own inertia (its task-space inverse inertia ``J_e B^-1 J_e^T`` at the contact pose),
+  integrated by RK4 with the plant's substeps. Rotations are linearised at small angles
+  (``eps = theta / 2``, ``K'_o eps = K_o theta``). The closed loop is one linear map per control
+  period; it is stable iff its spectral radius is below 1.
 
-The model leaves out the CLDK's lag and the robot's own inertia against the contact
-stiffness within one period, so a time step inside the bound is necessary, not sufficient: a
-run can still fail, and then the failure names the quantity, the limit and the time.
+Without contact the map does not depend on the robot and the bound is Jury's
+``dt < min(2 / K_D, 2 K_D / K_P)``. With contact it does; given no inertia (None) the contact
+force is taken as compensated exactly within the period, which is stricter than the robot.
+What the model leaves out (the CLDK's lag, the unilateral contact, the nonlinearity) can still
+make a run inside the bound fail; then the failure names the quantity, the limit and the time.
 """
 
 from __future__ import annotations
@@ -26,9 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# The time step is refused when the loop's spectral radius is within this of 1: at exactly 1
-# nothing decays, and floating-point round-off decides the rest.
-RADIUS_MARGIN = 1e-9
+# A loop is unstable when its spectral radius exceeds 1 by more than round-off: a slow but
+# stable mode (a soft impedance) has a radius just below 1 and must not be refused.
+RADIUS_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -42,25 +47,42 @@ class Loop:
     stiffness: np.ndarray
     contact_stiffness: np.ndarray  # 3x3, added stiffness of the environment (zero for rotation)
     contact_damping: np.ndarray  # 3x3
+    inverse_inertia: np.ndarray | None = None  # 3x3, 1/kg: the robot's, at the contact pose
+    substeps: int = 4  # RK4 steps of the plant per control period
+
+
+def _plant_map(loop: Loop, dt: float) -> np.ndarray:
+    """The plant over one control period as a 6x9 map of ``(p, v, u)``: ``p'' = u - W Kc p -
+    W Dc v`` with ``u`` held, integrated by ``substeps`` RK4 steps (exact for W = 0)."""
+    w = np.zeros((3, 3)) if loop.inverse_inertia is None else np.asarray(loop.inverse_inertia)
+    a = np.zeros((9, 9))
+    a[0:3, 3:6] = np.eye(3)
+    a[3:6, 0:3] = -w @ loop.contact_stiffness
+    a[3:6, 3:6] = -w @ loop.contact_damping
+    a[3:6, 6:9] = np.eye(3)
+    ha = a * (dt / loop.substeps)
+    step = np.eye(9) + ha + ha @ ha / 2 + ha @ ha @ ha / 6 + ha @ ha @ ha @ ha / 24
+    return np.linalg.matrix_power(step, loop.substeps)[0:6]
 
 
 def loop_matrix(loop: Loop, dt: float) -> np.ndarray:
     """The 12x12 map of ``(p_e, v_e, dp, dv)`` over one control period (see the module doc)."""
-    i3 = np.eye(3)
+    i3, z3 = np.eye(3), np.zeros((3, 3))
+    w = np.zeros((3, 3)) if loop.inverse_inertia is None else np.asarray(loop.inverse_inertia)
     minv = np.diag(1.0 / loop.mass)
     kp, kd = np.diag(loop.kp), np.diag(loop.kd)
     d, k = np.diag(loop.damping), np.diag(loop.stiffness)
-    # Rows of the resolved acceleration a and of the impedance acceleration ddp as linear maps of
-    # the state z = (p_e, v_e, dp, dv); the desired frame is at rest at the origin, so c = -dp.
-    h = np.hstack([loop.contact_stiffness, loop.contact_damping, np.zeros((3, 6))])
-    ddp = minv @ (h - np.hstack([np.zeros((3, 6)), k, d]))
-    a = -ddp - kd @ np.hstack([np.zeros((3, 3)), i3, np.zeros((3, 3)), i3]) \
-        - kp @ np.hstack([i3, np.zeros((3, 3)), i3, np.zeros((3, 3))])
-    z = np.eye(12)
-    pos, vel = z[0:3], z[3:6]
-    dv_next = z[9:12] + dt * ddp
-    dp_next = z[6:9] + dt * dv_next
-    return np.vstack([pos + dt * vel + 0.5 * dt * dt * a, vel + dt * a, dp_next, dv_next])
+    # Linear maps of the state z = (p_e, v_e, dp, dv) at a sample. The desired frame rests at
+    # the origin, so the compliant frame is c = -dp; h is the measured contact wrench.
+    h = np.hstack([loop.contact_stiffness, loop.contact_damping, z3, z3])
+    ddp = minv @ (h - np.hstack([z3, z3, k, d]))
+    a = -ddp - kd @ np.hstack([z3, i3, z3, i3]) - kp @ np.hstack([i3, z3, i3, z3])
+    # The torques hold a + W h_k; the plant meets a + W (h_k - h(t)) within the period.
+    u = a + w @ h
+    plant = _plant_map(loop, dt) @ np.vstack([np.eye(12)[0:6], u])
+    dv_next = np.eye(12)[9:12] + dt * ddp
+    dp_next = np.eye(12)[6:9] + dt * dv_next
+    return np.vstack([plant, dp_next, dv_next])
 
 
 def spectral_radius(m: np.ndarray) -> float:
@@ -68,12 +90,13 @@ def spectral_radius(m: np.ndarray) -> float:
 
 
 def stable(loop: Loop, dt: float) -> bool:
-    return spectral_radius(loop_matrix(loop, dt)) < 1 - RADIUS_MARGIN
+    return spectral_radius(loop_matrix(loop, dt)) <= 1 + RADIUS_TOL
 
 
 def max_stable_dt(loop: Loop, upper: float = 10.0) -> float:
     """The largest control period for which ``loop`` is stable, to 1e-4 relative: scanned
-    upwards by factors of 1.25 from a step where every gain is resolved, then bisected."""
+    upwards by factors of 1.25 from a step where every gain is resolved, then bisected. 0 if
+    the loop is unstable even at that smallest step (its continuous form is unstable)."""
     rates = np.concatenate([loop.kd, np.sqrt(loop.kp), loop.damping / loop.mass,
                             np.sqrt((loop.stiffness + np.diag(loop.contact_stiffness)) / loop.mass)])
     lo = 1e-3 / max(float(np.max(rates)), 1e-12)

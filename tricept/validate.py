@@ -168,7 +168,8 @@ class Section:
                  optional: set[str] = frozenset(), report: bool = True):
         self.problems, self.key = problems, key
         self.data = data if isinstance(data, dict) else {}
-        self.valid = report and problems.take(table, data, key, required, optional) is not None
+        if report:
+            problems.take(table, data, key, required, optional)
 
     def dotted(self, name: str) -> str:
         return f"{self.key}.{name}" if self.key else name

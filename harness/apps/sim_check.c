@@ -1,6 +1,8 @@
 /* A closed-loop simulation in plain C, for the memory-safety runs (ASan, UBSan, valgrind):
  * contact with a compliant plane plus a moment disturbance, then a crossing of the wrist
- * singularity with the damped inverse. Exits non-zero on any error or non-finite output. */
+ * singularity with the damped inverse. Exits non-zero on any error or non-finite output.
+ * Both tasks are placed from the model's home pose and limits, so that they run for any valid
+ * model; the wrist crossing is skipped for a model whose wrist limits exclude sin q5 = 0. */
 #include <stdio.h>
 #include <string.h>
 
@@ -43,19 +45,41 @@ static int run(const char* name, const th_sim_config* cfg) {
   return 0;
 }
 
+/* A target beyond home along the radial link: r moved by a tenth of its stroke (outwards, or
+ * inwards if that leaves the limits), halved until the pose is inside every limit. */
+static int radial_target(const double home[6], double target[6]) {
+  const double stroke = TH_RADIAL_MAX - TH_RADIAL_MIN;
+  int k, sign;
+  for (k = 0; k < 12; ++k)
+    for (sign = 1; sign >= -1; sign -= 2) {
+      memcpy(target, home, 6 * sizeof *home);
+      target[2] += sign * 0.1 * stroke / (double)(1 << k);
+      if (th_m_check_limits(target) == TH_OK) return TH_OK;
+    }
+  return TH_E_RANGE;
+}
+
 int main(void) {
   const double home[6] = TM_MACRO(HOME_INIT);
-  double r0[9], tilted[6], r1[9];
+  double r0[9], tilted[6], r1[9], target[6], p0[3], dir[3], len, lo[3], hi[3], s;
   th_sim_config cfg;
-  int failures = 0;
+  int failures = 0, i;
 
   defaults(&cfg, home);
-  th_m_fk(home, cfg.target_p, r0);
-  th_rot_to_quat(r0, cfg.target_quat);
-  cfg.target_p[2] += 0.06;
+  if (radial_target(home, target) != TH_OK) {
+    printf("contact: no target within the limits along the radial link\n");
+    return 1;
+  }
+  th_m_fk(home, p0, r0);
+  th_m_fk(target, cfg.target_p, r1);
+  th_rot_to_quat(r1, cfg.target_quat);
+  for (i = 0; i < 3; ++i) dir[i] = cfg.target_p[i] - p0[i];
+  len = th_norm3(dir);
   cfg.env.n_planes = 1;
-  cfg.env.planes[0].point[2] = cfg.target_p[2] - 0.03;
-  cfg.env.planes[0].normal[2] = -1;
+  for (i = 0; i < 3; ++i) {
+    cfg.env.planes[0].point[i] = p0[i] + 0.5 * dir[i];
+    cfg.env.planes[0].normal[i] = -dir[i] / len;
+  }
   cfg.env.planes[0].stiffness = 5e4;
   cfg.env.planes[0].damping = 100;
   cfg.env.n_disturbances = 1;
@@ -64,11 +88,19 @@ int main(void) {
   cfg.env.disturbances[0].wrench[3] = 5;
   failures += run("contact", &cfg);
 
-  /* From q5 = +0.3 to the pose of q5 = -0.3: the path passes through sin q5 = 0. */
+  /* From q5 = +s to the pose of q5 = -s: the path passes through sin q5 = 0. */
+  th_m_wrist_limits(lo, hi);
+  s = 0.3;
+  if (0.5 * hi[1] < s) s = 0.5 * hi[1];
+  if (-0.5 * lo[1] < s) s = -0.5 * lo[1];
   memcpy(tilted, home, sizeof tilted);
-  tilted[4] = 0.3;
+  tilted[4] = s;
+  if (!(s > 0) || th_m_check_limits(tilted) != TH_OK) {
+    printf("wrist_singularity: skipped (sin q5 = 0 is outside this model's wrist limits)\n");
+    return failures ? 1 : 0;
+  }
   defaults(&cfg, tilted);
-  tilted[4] = -0.3;
+  tilted[4] = -s;
   th_m_fk(tilted, cfg.target_p, r1);
   th_rot_to_quat(r1, cfg.target_quat);
   failures += run("wrist_singularity", &cfg);

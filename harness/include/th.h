@@ -172,6 +172,15 @@ typedef struct {
   th_environment env;
 } th_sim_config;
 
+/* The stages of one simulated control cycle, for th_sim_stats.stage_last. */
+typedef enum {
+  TH_SIM_STAGE_SENSORS = 0,    /* leg lengths, rates and wrench from the plant's state */
+  TH_SIM_STAGE_CLDK = 1,       /* th_cldk_step on the measured leg lengths */
+  TH_SIM_STAGE_PATH = 2,       /* the desired motion */
+  TH_SIM_STAGE_CONTROLLER = 3, /* th_ctrl_step on the estimated state */
+  TH_SIM_STAGE_PLANT = 4       /* the plant's RK4 steps over the period */
+} th_sim_stage;
+
 /* Whole-run statistics, gathered at every control cycle (not only the written rows). */
 typedef struct {
   long cycles;
@@ -186,6 +195,7 @@ typedef struct {
   double t_last;                /* its time, s */
   double x_last[6];             /* the plant's state x at its start */
   double x_hat_last[6];         /* the state the controller was given (CLDK estimate, wrist measured) */
+  int stage_last;               /* th_sim_stage it was in (on an error: the one that failed) */
 } th_sim_stats;
 
 #define TH_SIM_COLUMNS 48

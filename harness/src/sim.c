@@ -169,6 +169,9 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
     return TH_E_NONFINITE;
   if (cfg->osc_frequency < 0) return TH_E_PARAM;
   cycles = sim_cycles(cfg);
+  memcpy(st_acc.x_last, cfg->x0, sizeof st_acc.x_last);
+  memcpy(st_acc.x_hat_last, cfg->x0, sizeof st_acc.x_hat_last);
+  if (stats) *stats = st_acc;
   if ((st = th_m_check_limits(cfg->x0)) != TH_OK) return st;
 
   memcpy(plant.x, cfg->x0, sizeof plant.x);
@@ -191,16 +194,20 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
     st_acc.t_last = t;
     memcpy(st_acc.x_last, plant.x, sizeof plant.x);
     memcpy(st_acc.x_hat_last, plant.x, sizeof plant.x);
+    st_acc.stage_last = TH_SIM_STAGE_SENSORS;
     if ((st = measure(&plant, &cfg->env, t, q_p, qdot_p, h, p_e, quat_e)) != TH_OK) goto stop;
+    st_acc.stage_last = TH_SIM_STAGE_CLDK;
     if ((st = th_cldk_step(&cldk, q_p, qdot_p, x_hat, xdot_hat)) != TH_OK) goto stop;
     for (i = 3; i < 6; ++i) {
       x_hat[i] = plant.x[i];
       xdot_hat[i] = plant.xdot[i];
     }
     memcpy(st_acc.x_hat_last, x_hat, sizeof x_hat);
+    st_acc.stage_last = TH_SIM_STAGE_PATH;
     if ((st = th_path_eval(p0, quat0, cfg->target_p, cfg->target_quat, cfg->move_time, t, &desired)) != TH_OK)
       goto stop;
     add_oscillation(cfg, t, &desired);
+    st_acc.stage_last = TH_SIM_STAGE_CONTROLLER;
     if ((st = th_ctrl_step(&ctrl, x_hat, xdot_hat, h, &desired, tau, &diag)) != TH_OK) goto stop;
 
     st_acc.cycles = k + 1;
@@ -238,6 +245,7 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
     if (k < cycles) {
       const double hstep = cfg->dt / cfg->substeps;
       int sub;
+      st_acc.stage_last = TH_SIM_STAGE_PLANT;
       for (sub = 0; sub < cfg->substeps; ++sub)
         if ((st = plant_rk4(&plant, tau, &cfg->env, t + sub * hstep, hstep)) != TH_OK) goto stop;
     }

@@ -168,7 +168,7 @@ int main(void) {
   }
   CHECK(memcmp(&ct, &ct_before, sizeof ct) == 0, "controller state changed on error");
   CHECK(untouched(out6, 6), "tau touched on error");
-  /* The refuse policy at a singular J_e: the wrist at q5 = 0. */
+  /* The refuse policy at a singular J_e: the wrist at q5 = 0, where the model's limits allow it. */
   {
     double sing[6];
     th_ctrl_params refuse = par;
@@ -176,6 +176,10 @@ int main(void) {
     refuse.singular_policy = TH_SINGULAR_REFUSE;
     memcpy(sing, home, sizeof sing);
     sing[4] = 0;
+    if (th_m_check_limits(sing) != TH_OK) {
+      printf("test_contract: singular-J_e checks skipped (q5 = 0 is outside this model's limits)\n");
+      goto contact;
+    }
     CHECK(th_ctrl_init(&rs, &refuse, &d) == TH_OK, "refuse init");
     memcpy(&ct_before, &rs, sizeof rs);
     CHECK(th_ctrl_step(&rs, sing, zero6, zero6, &d, out6, 0) == TH_E_SINGULAR, "singular J_e not refused");
@@ -184,6 +188,7 @@ int main(void) {
     CHECK(th_all_finite(out6, 6), "damped tau not finite");
   }
 
+contact:
   /* --- contact and plant */
   memset(&env, 0, sizeof env);
   env.n_planes = 1;
