@@ -106,6 +106,10 @@ def _actuator_forces(m: Model, x, gamma):
     return [dyn.actuator_forces(m, x, gamma)]
 
 
+def _forward_dynamics(m: Model, x, xdot, gamma):
+    return [rnea.forward_dynamics(m, x, xdot, gamma)]
+
+
 X = Port("x", 6, doc="(alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad")
 XDOT = Port("xdot", 6, doc="time derivative of x")
 X_P = Port("x_p", 3, doc="(alpha, beta, r)")
@@ -147,6 +151,9 @@ DYNAMIC_FUNCTIONS: tuple[FunctionSpec, ...] = (
                  _energy, "Kinetic and potential energy of the approximate model."),
     FunctionSpec("actuator_forces", (X, Port("gamma", 6)), (Port("tau", 6, doc="leg forces N, wrist torques N m"),),
                  _actuator_forces, "Actuator forces tau = J^T gamma (tau_p = J_p^T gamma_p, solved, J_p never formed)."),
+    FunctionSpec("forward_dynamics", (X, XDOT, Port("gamma", 6, doc="generalized forces in x")),
+                 (Port("xddot", 6, doc="acceleration"),), _forward_dynamics,
+                 "Forward dynamics xddot = B^-1 (gamma - C xdot - g), by a fixed-size Cholesky factorisation of B."),
 )
 
 

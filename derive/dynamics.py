@@ -167,3 +167,24 @@ def actuator_forces(model: Model, x: SX, gamma: SX) -> SX:
     """
     adj, det = kin.adjugate_3x3(kin.jac_p_inv(model, x[:3]))
     return ca.vertcat(ca.mtimes(adj.T, gamma[:3]) / det, gamma[3:])
+
+
+def cholesky_solve(b: SX, rhs: SX) -> SX:
+    """``B^{-1} rhs`` for a symmetric positive definite ``B`` by an unrolled Cholesky
+    factorisation ``B = L L^T``: fixed size and no pivoting, so the generated code is straight
+    lines with one square root and one division per row."""
+    n = b.shape[0]
+    low: dict[tuple[int, int], SX] = {}
+    inv_diag = []
+    for j in range(n):
+        d = b[j, j] - sum((low[j, k] ** 2 for k in range(j)), SX(0))
+        inv_diag.append(1 / ca.sqrt(d))
+        for i in range(j + 1, n):
+            low[i, j] = (b[i, j] - sum((low[i, k] * low[j, k] for k in range(j)), SX(0))) * inv_diag[j]
+    y = []
+    for i in range(n):
+        y.append((rhs[i] - sum((low[i, k] * y[k] for k in range(i)), SX(0))) * inv_diag[i])
+    out = [SX(0)] * n
+    for i in reversed(range(n)):
+        out[i] = (y[i] - sum((low[k, i] * out[k] for k in range(i + 1, n)), SX(0))) * inv_diag[i]
+    return ca.vertcat(*out)

@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from tricept.derive import kinematics as kin
+from tricept.derive import dynamics as dyn
 from tricept.derive.dynamics import APPROXIMATE, LegAssumptions, check_assumptions
 from tricept.model import Body, Model
 
@@ -254,3 +255,10 @@ def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
         for j in range(i):
             b[i][j] = b[j][i]
     return ca.vertcat(*[ca.horzcat(*row) for row in b])
+
+
+def forward_dynamics(model: Model, x: SX, xdot: SX, gamma: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:
+    """``xddot = B^{-1} (gamma - C xdot - g)``: the bias ``C xdot + g`` is the RNEA at zero
+    acceleration, ``B`` the CRBA's, solved by a fixed-size Cholesky factorisation."""
+    bias = inverse_dynamics_rnea(model, x, xdot, SX.zeros(6, 1), assumptions)
+    return dyn.cholesky_solve(mass_matrix_crba(model, x, assumptions), gamma - bias)

@@ -482,6 +482,40 @@ void tricept_actuator_forces_casadi_version(int* major, int* minor, int* patch);
 int tricept_actuator_forces_casadi_int_size(void);
 int tricept_actuator_forces_casadi_real_size(void);
 
+/* tricept_forward_dynamics: Forward dynamics xddot = B^-1 (gamma - C xdot - g), by a fixed-size Cholesky factorisation of B.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   in  2 gamma [6x1] generalized forces in x
+ *   out 0 xddot [6x1] acceleration
+ */
+#define TRICEPT_FORWARD_DYNAMICS_N_IN 3
+#define TRICEPT_FORWARD_DYNAMICS_N_OUT 1
+#define TRICEPT_FORWARD_DYNAMICS_SZ_ARG 3
+#define TRICEPT_FORWARD_DYNAMICS_SZ_RES 1
+#define TRICEPT_FORWARD_DYNAMICS_SZ_IW 0
+#define TRICEPT_FORWARD_DYNAMICS_SZ_W 0
+#define TRICEPT_FORWARD_DYNAMICS_NNZ_IN_X 6
+#define TRICEPT_FORWARD_DYNAMICS_NNZ_IN_XDOT 6
+#define TRICEPT_FORWARD_DYNAMICS_NNZ_IN_GAMMA 6
+#define TRICEPT_FORWARD_DYNAMICS_NNZ_OUT_XDDOT 6
+int tricept_forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_forward_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_forward_dynamics_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_forward_dynamics_checkout(void);
+void tricept_forward_dynamics_release(int mem);
+void tricept_forward_dynamics_incref(void);
+void tricept_forward_dynamics_decref(void);
+casadi_int tricept_forward_dynamics_n_in(void);
+casadi_int tricept_forward_dynamics_n_out(void);
+casadi_real tricept_forward_dynamics_default_in(casadi_int i);
+const char* tricept_forward_dynamics_name_in(casadi_int i);
+const char* tricept_forward_dynamics_name_out(casadi_int i);
+const casadi_int* tricept_forward_dynamics_sparsity_in(casadi_int i);
+const casadi_int* tricept_forward_dynamics_sparsity_out(casadi_int i);
+void tricept_forward_dynamics_casadi_version(int* major, int* minor, int* patch);
+int tricept_forward_dynamics_casadi_int_size(void);
+int tricept_forward_dynamics_casadi_real_size(void);
+
 /* tricept_cldk_inverse_rate: Inverse CLDK rate J_p (qdot_pd + K e) with the error and the conditioning of J_p^-1.
  *   in  0 x_p [3x1] (alpha, beta, r)
  *   in  1 q_pd [3x1] measured leg lengths, m

@@ -259,3 +259,15 @@ def test_fused_functions_equal_their_parts(compiled, states):
         gamma0 = _a(ext["inverse_dynamics"](x, xd, y)).ravel() + g_ext
         assert _rel(gamma, gamma0) < 1e-12
         assert _rel(tau, _a(ext["actuator_forces"](x, gamma0)).ravel()) < 1e-12
+
+
+def test_forward_dynamics_inverts_the_inverse_dynamics(compiled):
+    """FD(x, xdot, ID(x, xdot, y)) = y for the generated C over random states, and B xddot plus
+    the bias gives back gamma (the Cholesky solve of N_forward_dynamics)."""
+    rng = np.random.default_rng(21)
+    fd, inv = compiled.external("forward_dynamics"), compiled.external("inverse_dynamics")
+    for x in random_configurations(compiled.model, 100, rng, min_abs_sin_q5=0.05):
+        xdot, y = rng.uniform(-2, 2, 6), rng.uniform(-5, 5, 6)
+        gamma = np.array(inv(x, xdot, y)).ravel()
+        back = np.array(fd(x, xdot, gamma)).ravel()
+        assert np.max(np.abs(back - y)) <= 1e-9 * max(1.0, np.max(np.abs(y))), (x, back - y)

@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
       {"inverse_dynamics", TM_FN(inverse_dynamics), 3, {BENCH_X, BENCH_XDOT, BENCH_Y}},
       {"energy", TM_FN(energy), 2, {BENCH_X, BENCH_XDOT, 0}},
       {"actuator_forces", TM_FN(actuator_forces), 2, {BENCH_X, BENCH_GAMMA, 0}},
+      {"forward_dynamics", TM_FN(forward_dynamics), 3, {BENCH_X, BENCH_XDOT, BENCH_GAMMA}},
       {"cldk_inverse_rate", TM_FN(cldk_inverse_rate), 4, {BENCH_X, BENCH_GAMMA, BENCH_XDOT, BENCH_Y}},
       {"cldk_transpose_rate", TM_FN(cldk_transpose_rate), 3, {BENCH_X, BENCH_GAMMA, BENCH_Y, 0}},
       {"tool_kinematics", TM_FN(tool_kinematics), 2, {BENCH_X, BENCH_XDOT, 0, 0}},
