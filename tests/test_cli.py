@@ -222,3 +222,36 @@ def test_the_exact_model_keys_are_refused_by_name(tmp_path):
     assert proc.returncode == EXIT_BAD_INPUT
     (line,) = _lines(proc)
     assert "legs.cylinder_com: the exact model's leg keys (spec sections 3b and 4) are not supported" in line, line
+
+
+def test_bench_and_abi_failures_are_one_line_with_exit_3(tmp_path, monkeypatch, capsys):
+    from tricept import cli, harness_lib
+
+    proc = _run(["bench", "--no-pinocchio", "--work", "/proc/no/such/folder"])
+    assert proc.returncode == EXIT_RUN_FAILED
+    (line,) = _lines(proc)
+    assert line.startswith("tricept bench: failed: --work /proc/no/such/folder: cannot create the build folder"), line
+
+    class Stale(harness_lib.SimStats):
+        _fields_ = [("extra", harness_lib.C.c_double)]  # a binding that no longer matches the library
+
+    monkeypatch.setattr(harness_lib, "_MIRRORS", harness_lib._MIRRORS[:-1] + (Stale,))
+    code = cli.main(["simulate", "push", "--out", str(tmp_path / "r.csv")])
+    err = [line for line in capsys.readouterr().err.splitlines() if not line.startswith("[tricept] ")]
+    assert code == EXIT_RUN_FAILED and len(err) == 1, err
+    assert "Stale is" in err[0] and "bytes in C" in err[0] and "a stale build" in err[0], err
+    assert not (tmp_path / "r.csv").exists()
+
+
+def test_an_unforeseen_error_is_one_line_with_exit_3(tmp_path, monkeypatch, capsys):
+    from tricept import cli, plot
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(plot, "plot_result", broken)
+    monkeypatch.delenv("TRICEPT_TRACEBACK", raising=False)
+    code = cli.main(["plot", str(tmp_path / "x.csv"), "--out", str(tmp_path / "plots")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == EXIT_RUN_FAILED and len(err) == 1, err
+    assert "internal error ZeroDivisionError: division by zero" in err[0] and "TRICEPT_TRACEBACK=1" in err[0]
