@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from tests.conftest import ODD_LIMITS, render_model
+import pytest
+
+from tests.conftest import ODD_LIMITS, WIDE_STROKE, render_model
 from tricept.build import build_harness, run_ctest
 from tricept.codegen.tree import write_tree
 from tricept.model import load_model
@@ -14,14 +16,18 @@ def test_harness_builds_and_ctest_passes(compiled, tmp_path_factory):
     assert "100% tests passed" in out, out
 
 
-def test_ctest_passes_for_a_model_without_the_shipped_habits(tmp_path):
-    """The C tests hold for any valid model: here a 2 cm radial stroke, a q5 range without the
-    wrist singularity and a home pose on the other wrist branch."""
-    model = load_model(ODD_LIMITS)
+@pytest.mark.parametrize("path", [ODD_LIMITS, WIDE_STROKE], ids=["odd_limits", "wide_stroke"])
+def test_ctest_passes_for_a_model_without_the_shipped_habits(tmp_path, path):
+    """The C tests hold for any valid model: odd_limits has a 2 cm radial stroke, a q5 range
+    without the wrist singularity and a home pose on the other wrist branch (so the checks
+    that need sin q5 = 0 say they were skipped); wide_stroke has leg strokes that no tilt of the
+    home pose leaves."""
+    model = load_model(path)
     write_tree(render_model(model), tmp_path / "gen")
     out = run_ctest(build_harness(model, tmp_path / "gen", tmp_path / "build"), verbose=True)
     assert "100% tests passed" in out, out
-    assert "wrist_singularity: skipped" in out and "singular-J_e checks skipped" in out, out
+    if path == ODD_LIMITS:
+        assert "wrist_singularity: skipped" in out and "singular-J_e checks skipped" in out, out
 
 
 HEAP_FUNCTIONS = {"malloc", "calloc", "realloc", "free", "aligned_alloc", "posix_memalign", "strdup", "alloca"}

@@ -44,10 +44,25 @@ static double run_constant(int variant, const double x_true[3], const double x0[
   return err;
 }
 
+/* The true pose: home offset by (0.05, -0.04, 0.03), halved until it is inside this model's
+ * limits (a narrow stroke does not fit the full offset). */
+static void true_pose(const double home[6], double x_true[3]) {
+  double x[6], scale = 1;
+  int i, k;
+  for (k = 0; k < 20; ++k, scale *= 0.5) {
+    memcpy(x, home, sizeof x);
+    x[0] += 0.05 * scale;
+    x[1] -= 0.04 * scale;
+    x[2] += 0.03 * scale;
+    if (th_m_check_limits(x) == TH_OK) break;
+  }
+  for (i = 0; i < 3; ++i) x_true[i] = x[i];
+}
+
 int main(void) {
   const double home[6] = TM_MACRO(HOME_INIT);
-  const double x_true[3] = {home[0] + 0.05, home[1] - 0.04, home[2] + 0.03};
   const double x0[3] = {home[0], home[1], home[2]};
+  double x_true[3];
   double fx[3], err;
   th_cldk_options opt;
   th_cldk_state s, before;
@@ -58,6 +73,7 @@ int main(void) {
   memset(&opt, 0, sizeof opt);
   memset(&s, 0, sizeof s);
   memset(&before, 0, sizeof before);
+  true_pose(home, x_true);
 
   err = run_constant(TH_CLDK_INVERSE, x_true, x0, 200, fx);
   CHECK(err < 1e-10, "inverse variant error %g", err);

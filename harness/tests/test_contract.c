@@ -21,6 +21,22 @@ static int untouched(const double* v, int n) {
   return 1;
 }
 
+/* home tilted in alpha (or else beta), r and the wrist unchanged, until a leg leaves its stroke:
+ * a pose that breaks the leg limits alone, derived from this model's limits. */
+static int legs_beyond(const double home[6], double out[6]) {
+  int axis, k, i;
+  for (axis = 0; axis < 2; ++axis)
+    for (k = 1; k <= 300; ++k) {
+      double q[3];
+      memcpy(out, home, 6 * sizeof *home);
+      out[axis] = home[axis] + 0.01 * k;
+      th_m_ik(out, q);
+      for (i = 0; i < 3; ++i)
+        if (q[i] < TH_LEG_MIN || q[i] > TH_LEG_MAX) return 1;
+    }
+  return 0;
+}
+
 int main(void) {
   const double home[6] = TM_MACRO(HOME_INIT);
   const double zero6[6] = {0, 0, 0, 0, 0, 0};
@@ -153,9 +169,10 @@ int main(void) {
     memcpy(bad, home, sizeof bad);
     bad[4] = TM_MACRO(Q5_MAX) + 0.1;
     CHECK(th_ctrl_step(&ct, bad, zero6, zero6, &d, out6, 0) == TH_E_RANGE, "wrist beyond limit");
-    memcpy(bad, home, sizeof bad);
-    bad[0] = 1.4; /* a tilt whose legs leave their strokes */
-    CHECK(th_ctrl_step(&ct, bad, zero6, zero6, &d, out6, 0) == TH_E_RANGE, "legs beyond limits");
+    if (legs_beyond(home, bad))
+      CHECK(th_ctrl_step(&ct, bad, zero6, zero6, &d, out6, 0) == TH_E_RANGE, "legs beyond limits");
+    else
+      printf("test_contract: legs-beyond-limits check skipped (no tilt of home takes a leg out of its stroke)\n");
     memcpy(bad, zero6, sizeof bad);
     bad[3] = NAN;
     CHECK(th_ctrl_step(&ct, home, zero6, bad, &d, out6, 0) == TH_E_NONFINITE, "NaN wrench");
