@@ -105,10 +105,12 @@ def _cmd_cldk(args: argparse.Namespace) -> int:
 
     check_output_path(Path(args.out))
     model = load_model(args.model)
+    # Before the trajectory is checked against the model: a trajectory made for another model
+    # may well be refused, and this says why.
+    _warn("cldk", model_mismatch(Path(args.trajectory), model, _model_given(args)))
     traj, dt = load_trajectory(Path(args.trajectory), model)
     x0 = parse_x0(args.x0, model)
     check_gain(args.gain, dt, args.variant, model, x0)
-    _warn("cldk", model_mismatch(Path(args.trajectory), model, _model_given(args)))
     harness = load_harness(model, _progress)
     out = run_cldk(harness, traj, dt, args.variant, x0, args.gain, args.integrator)
     write_csv(Path(args.out), OUTPUT_HEADER, out)
