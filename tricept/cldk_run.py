@@ -37,14 +37,6 @@ def cldk_options(h: Harness, variant: str, dt: float, x0: np.ndarray, gain: floa
     return opt
 
 
-def _rcond(m: np.ndarray) -> float:
-    """Reciprocal 1-norm condition number (0 for a singular matrix)."""
-    try:
-        return 1.0 / (np.linalg.norm(m, 1) * np.linalg.norm(np.linalg.inv(m), 1))
-    except np.linalg.LinAlgError:
-        return 0.0
-
-
 def failure_detail(model: Model, status: int, x: np.ndarray, x_hat: np.ndarray | None = None,
                    stage: int | None = None, functions: dict | None = None) -> str:
     """What a failed step broke, as a phrase ending in "; " (or "" if nothing more is known).
@@ -64,12 +56,12 @@ def failure_detail(model: Model, status: int, x: np.ndarray, x_hat: np.ndarray |
     if status == TH_E_SINGULAR:
         state = x_hat if x_hat is not None else x
         if controller and functions is not None:
-            rcond = _rcond(np.array(functions["jac_e"](state)))
+            rcond = pose.rcond(np.array(functions["jac_e"](state)))
             return (f"{where}J_e at x = ({', '.join(f'{v:.4g}' for v in state)}) has reciprocal condition {rcond:.2g} "
                     f"(sin q5 = {np.sin(state[4]):.2g}; the wrist is singular at sin q5 = 0); ")
         jinv = pose.jac_p_inv(model.geometry, state[:3])
         return (f"{where}J_p^-1 at x_p = ({state[0]:.4g}, {state[1]:.4g}, {state[2]:.4g}) has reciprocal condition "
-                f"{_rcond(jinv):.2g}; ")
+                f"{pose.rcond(jinv):.2g}; ")
     return where
 
 

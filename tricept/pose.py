@@ -65,6 +65,14 @@ def jac_p_inv(geom: "Geometry", x_p) -> np.ndarray:
     return out
 
 
+def rcond(m) -> float:
+    """Reciprocal 1-norm condition number of a square matrix (0 for a singular one)."""
+    try:
+        return float(1.0 / (np.linalg.norm(m, 1) * np.linalg.norm(np.linalg.inv(m), 1)))
+    except np.linalg.LinAlgError:
+        return 0.0
+
+
 def tool_pose(geom: "Geometry", x) -> tuple[np.ndarray, np.ndarray]:
     """``(p_e, R_e)`` of ``x = (alpha, beta, r, q4, q5, q6)``."""
     rp = platform_rotation(x)

@@ -78,7 +78,7 @@ def _fits(model: Model, x: np.ndarray) -> bool:
         if q.min() < lo + pad or q.max() > hi - pad:
             return False
         jinv = pose.jac_p_inv(model.geometry, xi[:3])
-        if 1.0 / (np.linalg.cond(jinv, 1)) < DEMO_MIN_RCOND:
+        if pose.rcond(jinv) < DEMO_MIN_RCOND:
             return False
     return True
 
