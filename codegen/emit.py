@@ -14,8 +14,8 @@ import casadi as ca
 import jinja2
 
 from tricept.codegen.config import CodegenConfig
-from tricept.codegen.fma import MACRO as FMA_MACRO
 from tricept.codegen.fma import fuse_multiply_add
+from tricept.codegen.scalar import MATH, math_macro, scalar_generic
 from tricept.codegen.table import FunctionSpec
 from tricept.model import Model
 from tricept.version import __version__
@@ -33,6 +33,7 @@ _ENV = jinja2.Environment(
     keep_trailing_newline=True,
     autoescape=False,
 )
+_ENV.filters["math_macro"] = math_macro
 
 # CasADi's fixed interface passes iw, w and mem to every function whether it uses them or not;
 # the casts keep -Wall -Wextra -Werror builds clean without a compiler-specific pragma.
@@ -71,12 +72,15 @@ def _function_body(function: ca.Function, config: CodegenConfig) -> str:
                                             "casadi_int": config.integer})
     cg.add(function)
     body = _silence_unused(cg.dump().rstrip() + "\n", function.name())
-    return fuse_multiply_add(body)[0] if config.fma else body
+    if config.fma:
+        body = fuse_multiply_add(body)[0]
+    return scalar_generic(body, function.name())
 
 
 def _c_float(value: float) -> str:
+    """A literal of type casadi_real (the header's TRICEPT_R), shortest round-trip digits."""
     text = repr(float(value))
-    return text if any(c in text for c in ".en") else text + ".0"
+    return f"TRICEPT_R({text if any(c in text for c in '.en') else text + '.0'})"
 
 
 def model_constants(model: Model) -> list[tuple[str, str]]:
@@ -101,6 +105,7 @@ def model_constants(model: Model) -> list[tuple[str, str]]:
 class _FunctionView:
     name: str
     NAME: str
+    suffix: str
     doc: str
     inputs: tuple
     outputs: tuple
@@ -108,6 +113,33 @@ class _FunctionView:
     sz_res: int
     sz_iw: int
     sz_w: int
+
+    @property
+    def signature(self) -> str:
+        """The typed entry point's parameters: each port a dense column-major array."""
+        ins = [f"const casadi_real {p.name}[{p.rows * p.cols}]" for p in self.inputs]
+        outs = [f"casadi_real {p.name}[{p.rows * p.cols}]" for p in self.outputs]
+        return ", ".join(ins + outs)
+
+    # Array sizes of the typed entry point: C has no zero-length arrays.
+    @property
+    def n_arg(self) -> int:
+        return max(1, self.sz_arg, len(self.inputs))
+
+    @property
+    def n_res(self) -> int:
+        return max(1, self.sz_res, len(self.outputs))
+
+    @property
+    def n_iw(self) -> int:
+        return max(1, self.sz_iw)
+
+    @property
+    def n_w(self) -> int:
+        return max(1, self.sz_w)
+
+
+BINDING_HEADER = "tricept-model.h"
 
 
 def header_name(model: Model) -> str:
@@ -120,7 +152,8 @@ def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]],
 
     ``config.fma`` fuses each product that feeds a single add into ``TRICEPT_FMA``
     (codegen.fma); without it the bodies are CasADi's as written, which the fused code with
-    ``TRICEPT_NO_FMA`` defined reproduces bit for bit.
+    ``TRICEPT_NO_FMA`` defined reproduces bit for bit. Every body is then made scalar-generic
+    (codegen.scalar): the header maps its literals and math calls to ``casadi_real``.
     """
     config = config or CodegenConfig()
     common = {
@@ -133,24 +166,25 @@ def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]],
     }
     bodies = [_function_body(f, config) for _, f in built]
     views = [
-        _FunctionView(f.name(), f.name().upper(), spec.doc, spec.inputs, spec.outputs,
+        _FunctionView(f.name(), f.name().upper(), spec.suffix, spec.doc, spec.inputs, spec.outputs,
                       **_work_sizes(body, f.name()))
         for (spec, f), body in zip(built, bodies)
     ]
     maxima = {k: max([1] + [getattr(v, k) for v in views]) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
+    maxima["nnz_out"] = max(p.rows * p.cols for v in views for p in v.outputs)
     header = header_name(model)
     files = {
         header: _ENV.get_template("header.h.j2").render(
             filename=header, guard=f"{model.name.upper()}_GENERATED_H", NAME=model.name.upper(),
-            constants=model_constants(model), functions=views, max=maxima, **common,
+            constants=model_constants(model), functions=views, max=maxima, math=MATH, **common,
         )
     }
+    # A hyphen keeps the binding's name out of the model names' space ([a-z][a-z0-9_]*).
+    files[BINDING_HEADER] = _ENV.get_template("tricept_model.h.j2").render(
+        filename=BINDING_HEADER, header=header, NAME=model.name.upper(), **common)
     for view, body in zip(views, bodies):
         filename = f"{view.name}.c"
         files[filename] = _ENV.get_template("source.c.j2").render(
-            filename=filename, header=header, function=view, body=body, fma_macro=FMA_MACRO,
-            fma_function="fmaf" if config.scalar == "float" else "fma",
-            fma_fast="FP_FAST_FMAF" if config.scalar == "float" else "FP_FAST_FMA",
-            uses_fma=FMA_MACRO + "(" in body, **common,
+            filename=filename, header=header, function=view, body=body, **common,
         )
     return files

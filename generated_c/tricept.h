@@ -9,6 +9,8 @@
 #ifndef TRICEPT_GENERATED_H
 #define TRICEPT_GENERATED_H
 
+#include <math.h>
+
 #ifndef casadi_real
 #define casadi_real double
 #endif
@@ -17,28 +19,122 @@
 #define casadi_int long long int
 #endif
 
+/* The scalar type is chosen at build time: -Dcasadi_real=float makes every literal float
+ * (TRICEPT_R(2.) is 2.f) and every math call the float one (sinf), so that a single-precision
+ * FPU never runs double code in software; the default double build is CasADi's code as
+ * written. casadi_real must be float or double. A product that feeds a single add is written
+ * TRICEPT_FMA(x, y, z) = x * y + z: C99's fma/fmaf, rounded once, where the target has a fast
+ * one (FP_FAST_FMA/FP_FAST_FMAF, or the compiler's __FP_FAST_FMA/__FP_FAST_FMAF where libc
+ * does not define them); otherwise the plain expression, bit-identical to CasADi's
+ * unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
+#ifndef TRICEPT_SCALAR_MACROS
+#define TRICEPT_SCALAR_MACROS
+#define TRICEPT_REAL_CAT_(a, b) a##b
+#define TRICEPT_REAL_CAT(a, b) TRICEPT_REAL_CAT_(a, b)
+#define TRICEPT_REAL_KIND_float 1
+#define TRICEPT_REAL_KIND_double 2
+#if TRICEPT_REAL_CAT(TRICEPT_REAL_KIND_, casadi_real) == 1
+#define TRICEPT_REAL_IS_FLOAT 1
+#define TRICEPT_R(x) x##f
+#define TRICEPT_SIN sinf
+#define TRICEPT_COS cosf
+#define TRICEPT_TAN tanf
+#define TRICEPT_ASIN asinf
+#define TRICEPT_ACOS acosf
+#define TRICEPT_ATAN atanf
+#define TRICEPT_ATAN2 atan2f
+#define TRICEPT_SINH sinhf
+#define TRICEPT_COSH coshf
+#define TRICEPT_TANH tanhf
+#define TRICEPT_ASINH asinhf
+#define TRICEPT_ACOSH acoshf
+#define TRICEPT_ATANH atanhf
+#define TRICEPT_EXP expf
+#define TRICEPT_LOG logf
+#define TRICEPT_LOG10 log10f
+#define TRICEPT_POW powf
+#define TRICEPT_SQRT sqrtf
+#define TRICEPT_FABS fabsf
+#define TRICEPT_FMAX fmaxf
+#define TRICEPT_FMIN fminf
+#define TRICEPT_FLOOR floorf
+#define TRICEPT_CEIL ceilf
+#define TRICEPT_FMOD fmodf
+#define TRICEPT_ERF erff
+#define TRICEPT_COPYSIGN copysignf
+#define TRICEPT_HYPOT hypotf
+#define TRICEPT_LOG1P log1pf
+#define TRICEPT_EXPM1 expm1f
+#if (defined(FP_FAST_FMAF) || defined(__FP_FAST_FMAF)) && !defined(TRICEPT_NO_FMA)
+#define TRICEPT_FMA(x, y, z) fmaf(x, y, z)
+#else
+#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
+#endif
+#elif TRICEPT_REAL_CAT(TRICEPT_REAL_KIND_, casadi_real) == 2
+#define TRICEPT_REAL_IS_FLOAT 0
+#define TRICEPT_R(x) x
+#define TRICEPT_SIN sin
+#define TRICEPT_COS cos
+#define TRICEPT_TAN tan
+#define TRICEPT_ASIN asin
+#define TRICEPT_ACOS acos
+#define TRICEPT_ATAN atan
+#define TRICEPT_ATAN2 atan2
+#define TRICEPT_SINH sinh
+#define TRICEPT_COSH cosh
+#define TRICEPT_TANH tanh
+#define TRICEPT_ASINH asinh
+#define TRICEPT_ACOSH acosh
+#define TRICEPT_ATANH atanh
+#define TRICEPT_EXP exp
+#define TRICEPT_LOG log
+#define TRICEPT_LOG10 log10
+#define TRICEPT_POW pow
+#define TRICEPT_SQRT sqrt
+#define TRICEPT_FABS fabs
+#define TRICEPT_FMAX fmax
+#define TRICEPT_FMIN fmin
+#define TRICEPT_FLOOR floor
+#define TRICEPT_CEIL ceil
+#define TRICEPT_FMOD fmod
+#define TRICEPT_ERF erf
+#define TRICEPT_COPYSIGN copysign
+#define TRICEPT_HYPOT hypot
+#define TRICEPT_LOG1P log1p
+#define TRICEPT_EXPM1 expm1
+#if (defined(FP_FAST_FMA) || defined(__FP_FAST_FMA)) && !defined(TRICEPT_NO_FMA)
+#define TRICEPT_FMA(x, y, z) fma(x, y, z)
+#else
+#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
+#endif
+#else
+#error "casadi_real must be float or double"
+#endif
+#endif /* TRICEPT_SCALAR_MACROS */
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
 #define TRICEPT_MODEL_SHA256 "82cdb12d99ed104808174ac49072c9b3e5398c9d882f8b6913ab8cf0a5799a07"
+#define TRICEPT_TRICEPT_VERSION "0.2.0"
 #define TRICEPT_CASADI_VERSION "3.8.2"
 
 /* Model constants (SI units, radians). */
-#define TRICEPT_WRIST_OFFSET 0.2
-#define TRICEPT_TOOL_OFFSET 0.15
-#define TRICEPT_LEG_LENGTH_MIN 0.65
-#define TRICEPT_LEG_LENGTH_MAX 1.2
-#define TRICEPT_RADIAL_LENGTH_MIN 0.6
-#define TRICEPT_RADIAL_LENGTH_MAX 1.1
-#define TRICEPT_Q4_MIN -3.1
-#define TRICEPT_Q4_MAX 3.1
-#define TRICEPT_Q5_MIN -2.0
-#define TRICEPT_Q5_MAX 2.0
-#define TRICEPT_Q6_MIN -3.1
-#define TRICEPT_Q6_MAX 3.1
-#define TRICEPT_GRAVITY_INIT {0.0, 0.0, -9.81}
-#define TRICEPT_HOME_INIT {0.0, 0.0, 0.85, 0.0, 0.5, 0.0}
+#define TRICEPT_WRIST_OFFSET TRICEPT_R(0.2)
+#define TRICEPT_TOOL_OFFSET TRICEPT_R(0.15)
+#define TRICEPT_LEG_LENGTH_MIN TRICEPT_R(0.65)
+#define TRICEPT_LEG_LENGTH_MAX TRICEPT_R(1.2)
+#define TRICEPT_RADIAL_LENGTH_MIN TRICEPT_R(0.6)
+#define TRICEPT_RADIAL_LENGTH_MAX TRICEPT_R(1.1)
+#define TRICEPT_Q4_MIN TRICEPT_R(-3.1)
+#define TRICEPT_Q4_MAX TRICEPT_R(3.1)
+#define TRICEPT_Q5_MIN TRICEPT_R(-2.0)
+#define TRICEPT_Q5_MAX TRICEPT_R(2.0)
+#define TRICEPT_Q6_MIN TRICEPT_R(-3.1)
+#define TRICEPT_Q6_MAX TRICEPT_R(3.1)
+#define TRICEPT_GRAVITY_INIT {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(-9.81)}
+#define TRICEPT_HOME_INIT {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.85), TRICEPT_R(0.0), TRICEPT_R(0.5), TRICEPT_R(0.0)}
 
 /* tricept_ik: Inverse kinematics of the parallel structure, q_p = k(x_p).
  *   in  0 x_p [3x1] (alpha, beta, r)
@@ -52,6 +148,8 @@ extern "C" {
 #define TRICEPT_IK_SZ_W 0
 #define TRICEPT_IK_NNZ_IN_X_P 3
 #define TRICEPT_IK_NNZ_OUT_Q_P 3
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_ik_eval(const casadi_real x_p[3], casadi_real q_p[3]);
 int tricept_ik(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_ik_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_ik_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -82,6 +180,8 @@ int tricept_ik_casadi_real_size(void);
 #define TRICEPT_JAC_P_INV_SZ_W 0
 #define TRICEPT_JAC_P_INV_NNZ_IN_X_P 3
 #define TRICEPT_JAC_P_INV_NNZ_OUT_JAC_P_INV 9
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_jac_p_inv_eval(const casadi_real x_p[3], casadi_real jac_p_inv[9]);
 int tricept_jac_p_inv(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_jac_p_inv_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_jac_p_inv_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -112,6 +212,8 @@ int tricept_jac_p_inv_casadi_real_size(void);
 #define TRICEPT_JAC_P_SZ_W 0
 #define TRICEPT_JAC_P_NNZ_IN_X_P 3
 #define TRICEPT_JAC_P_NNZ_OUT_JAC_P 9
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_jac_p_eval(const casadi_real x_p[3], casadi_real jac_p[9]);
 int tricept_jac_p(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_jac_p_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_jac_p_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -146,6 +248,8 @@ int tricept_jac_p_casadi_real_size(void);
 #define TRICEPT_IK_POSE_NNZ_IN_R_E 9
 #define TRICEPT_IK_POSE_NNZ_OUT_X 6
 #define TRICEPT_IK_POSE_NNZ_OUT_Q 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_ik_pose_eval(const casadi_real p_e[3], const casadi_real R_e[9], casadi_real x[6], casadi_real q[6]);
 int tricept_ik_pose(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_ik_pose_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_ik_pose_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -178,6 +282,8 @@ int tricept_ik_pose_casadi_real_size(void);
 #define TRICEPT_FK_NNZ_IN_X 6
 #define TRICEPT_FK_NNZ_OUT_P_E 3
 #define TRICEPT_FK_NNZ_OUT_R_E 9
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_fk_eval(const casadi_real x[6], casadi_real p_e[3], casadi_real R_e[9]);
 int tricept_fk(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_fk_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_fk_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -208,6 +314,8 @@ int tricept_fk_casadi_real_size(void);
 #define TRICEPT_JAC_E_SZ_W 0
 #define TRICEPT_JAC_E_NNZ_IN_X 6
 #define TRICEPT_JAC_E_NNZ_OUT_JAC_E 36
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_jac_e_eval(const casadi_real x[6], casadi_real jac_e[36]);
 int tricept_jac_e(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_jac_e_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_jac_e_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -240,6 +348,8 @@ int tricept_jac_e_casadi_real_size(void);
 #define TRICEPT_JAC_E_DOT_XDOT_NNZ_IN_X 6
 #define TRICEPT_JAC_E_DOT_XDOT_NNZ_IN_XDOT 6
 #define TRICEPT_JAC_E_DOT_XDOT_NNZ_OUT_JAC_E_DOT_XDOT 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_jac_e_dot_xdot_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real jac_e_dot_xdot[6]);
 int tricept_jac_e_dot_xdot(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_jac_e_dot_xdot_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_jac_e_dot_xdot_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -272,6 +382,8 @@ int tricept_jac_e_dot_xdot_casadi_real_size(void);
 #define TRICEPT_ROT_STIFFNESS_NNZ_IN_QUAT 4
 #define TRICEPT_ROT_STIFFNESS_NNZ_IN_K_O 9
 #define TRICEPT_ROT_STIFFNESS_NNZ_OUT_K_O_PRIME 9
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_rot_stiffness_eval(const casadi_real quat[4], const casadi_real K_o[9], casadi_real K_o_prime[9]);
 int tricept_rot_stiffness(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_rot_stiffness_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_rot_stiffness_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -302,6 +414,8 @@ int tricept_rot_stiffness_casadi_real_size(void);
 #define TRICEPT_MASS_MATRIX_SZ_W 0
 #define TRICEPT_MASS_MATRIX_NNZ_IN_X 6
 #define TRICEPT_MASS_MATRIX_NNZ_OUT_B 36
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_mass_matrix_eval(const casadi_real x[6], casadi_real B[36]);
 int tricept_mass_matrix(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_mass_matrix_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_mass_matrix_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -334,6 +448,8 @@ int tricept_mass_matrix_casadi_real_size(void);
 #define TRICEPT_CORIOLIS_NNZ_IN_X 6
 #define TRICEPT_CORIOLIS_NNZ_IN_XDOT 6
 #define TRICEPT_CORIOLIS_NNZ_OUT_C 36
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_coriolis_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real C[36]);
 int tricept_coriolis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_coriolis_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_coriolis_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -364,6 +480,8 @@ int tricept_coriolis_casadi_real_size(void);
 #define TRICEPT_GRAVITY_SZ_W 0
 #define TRICEPT_GRAVITY_NNZ_IN_X 6
 #define TRICEPT_GRAVITY_NNZ_OUT_G 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_gravity_eval(const casadi_real x[6], casadi_real g[6]);
 int tricept_gravity(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_gravity_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_gravity_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -398,6 +516,8 @@ int tricept_gravity_casadi_real_size(void);
 #define TRICEPT_INVERSE_DYNAMICS_NNZ_IN_XDOT 6
 #define TRICEPT_INVERSE_DYNAMICS_NNZ_IN_Y 6
 #define TRICEPT_INVERSE_DYNAMICS_NNZ_OUT_GAMMA 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_inverse_dynamics_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real y[6], casadi_real gamma[6]);
 int tricept_inverse_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_inverse_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_inverse_dynamics_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -432,6 +552,8 @@ int tricept_inverse_dynamics_casadi_real_size(void);
 #define TRICEPT_ENERGY_NNZ_IN_XDOT 6
 #define TRICEPT_ENERGY_NNZ_OUT_T 1
 #define TRICEPT_ENERGY_NNZ_OUT_U 1
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_energy_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real T[1], casadi_real U[1]);
 int tricept_energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_energy_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_energy_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -464,6 +586,8 @@ int tricept_energy_casadi_real_size(void);
 #define TRICEPT_ACTUATOR_FORCES_NNZ_IN_X 6
 #define TRICEPT_ACTUATOR_FORCES_NNZ_IN_GAMMA 6
 #define TRICEPT_ACTUATOR_FORCES_NNZ_OUT_TAU 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_actuator_forces_eval(const casadi_real x[6], const casadi_real gamma[6], casadi_real tau[6]);
 int tricept_actuator_forces(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_actuator_forces_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_actuator_forces_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -498,6 +622,8 @@ int tricept_actuator_forces_casadi_real_size(void);
 #define TRICEPT_FORWARD_DYNAMICS_NNZ_IN_XDOT 6
 #define TRICEPT_FORWARD_DYNAMICS_NNZ_IN_GAMMA 6
 #define TRICEPT_FORWARD_DYNAMICS_NNZ_OUT_XDDOT 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_forward_dynamics_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real gamma[6], casadi_real xddot[6]);
 int tricept_forward_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_forward_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_forward_dynamics_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -538,6 +664,8 @@ int tricept_forward_dynamics_casadi_real_size(void);
 #define TRICEPT_CLDK_INVERSE_RATE_NNZ_OUT_XDOT_P 3
 #define TRICEPT_CLDK_INVERSE_RATE_NNZ_OUT_E 3
 #define TRICEPT_CLDK_INVERSE_RATE_NNZ_OUT_RCOND 1
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_cldk_inverse_rate_eval(const casadi_real x_p[3], const casadi_real q_pd[3], const casadi_real qdot_pd[3], const casadi_real gain[1], casadi_real xdot_p[3], casadi_real e[3], casadi_real rcond[1]);
 int tricept_cldk_inverse_rate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_cldk_inverse_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_cldk_inverse_rate_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -574,6 +702,8 @@ int tricept_cldk_inverse_rate_casadi_real_size(void);
 #define TRICEPT_CLDK_TRANSPOSE_RATE_NNZ_IN_GAIN 1
 #define TRICEPT_CLDK_TRANSPOSE_RATE_NNZ_OUT_XDOT_P 3
 #define TRICEPT_CLDK_TRANSPOSE_RATE_NNZ_OUT_E 3
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_cldk_transpose_rate_eval(const casadi_real x_p[3], const casadi_real q_pd[3], const casadi_real gain[1], casadi_real xdot_p[3], casadi_real e[3]);
 int tricept_cldk_transpose_rate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_cldk_transpose_rate_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_cldk_transpose_rate_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -612,6 +742,8 @@ int tricept_cldk_transpose_rate_casadi_real_size(void);
 #define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_R_E 9
 #define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_JAC_E 36
 #define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_JAC_E_DOT_XDOT 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_tool_kinematics_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real p_e[3], casadi_real R_e[9], casadi_real jac_e[36], casadi_real jac_e_dot_xdot[6]);
 int tricept_tool_kinematics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_tool_kinematics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_tool_kinematics_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -650,6 +782,8 @@ int tricept_tool_kinematics_casadi_real_size(void);
 #define TRICEPT_INVERSE_DYNAMICS_TAU_NNZ_IN_GAMMA_EXT 6
 #define TRICEPT_INVERSE_DYNAMICS_TAU_NNZ_OUT_GAMMA 6
 #define TRICEPT_INVERSE_DYNAMICS_TAU_NNZ_OUT_TAU 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_inverse_dynamics_tau_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real y[6], const casadi_real gamma_ext[6], casadi_real gamma[6], casadi_real tau[6]);
 int tricept_inverse_dynamics_tau(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_inverse_dynamics_tau_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_inverse_dynamics_tau_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -668,10 +802,15 @@ void tricept_inverse_dynamics_tau_casadi_version(int* major, int* minor, int* pa
 int tricept_inverse_dynamics_tau_casadi_int_size(void);
 int tricept_inverse_dynamics_tau_casadi_real_size(void);
 
+/* Every generated function's suffix, for code that iterates over them: X(ik) X(fk) ... */
+#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(inverse_dynamics_tau)
+
 #define TRICEPT_SZ_ARG_MAX 4
 #define TRICEPT_SZ_RES_MAX 4
 #define TRICEPT_SZ_IW_MAX 1
 #define TRICEPT_SZ_W_MAX 1
+/* The largest output of any function, in numbers. */
+#define TRICEPT_NNZ_OUT_MAX 36
 
 #ifdef __cplusplus
 }

@@ -4,17 +4,6 @@
 /* Actuator forces tau = J^T gamma (tau_p = J_p^T gamma_p, solved, J_p never formed). */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -74,30 +63,30 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32;
   a00=arg[0]? arg[0][1] : 0;
-  a01=sin(a00);
+  a01=TRICEPT_SIN(a00);
   a02=arg[0]? arg[0][2] : 0;
   a03=(a01*a02);
-  a04=-1.5588457268100001e-01;
-  a00=cos(a00);
+  a04=-TRICEPT_R(1.5588457268100001e-01);
+  a00=TRICEPT_COS(a00);
   a05=TRICEPT_FMA(a04,a00,a03);
-  a06=-3.8971143170299999e-01;
+  a06=-TRICEPT_R(3.8971143170299999e-01);
   a05=(a05-a06);
-  a06=(2.*a05);
+  a06=(TRICEPT_R(2.)*a05);
   a07=(a02*a00);
   a08=TRICEPT_FMA(-a04,a01,a07);
   a09=arg[0]? arg[0][0] : 0;
-  a10=sin(a09);
+  a10=TRICEPT_SIN(a09);
   a11=(a10*a01);
-  a13=-8.9999999999999997e-02;
-  a09=cos(a09);
+  a13=-TRICEPT_R(8.9999999999999997e-02);
+  a09=TRICEPT_COS(a09);
   a14=(a13*a09);
   a12=TRICEPT_FMA(a04,a11,a14);
   a15=(a10*a00);
   a16=(a15*a02);
   a12=(a12-a16);
-  a17=-2.2500000000000001e-01;
+  a17=-TRICEPT_R(2.2500000000000001e-01);
   a12=(a12-a17);
-  a18=(2.*a12);
+  a18=(TRICEPT_R(2.)*a12);
   a20=(a02*a11);
   a19=TRICEPT_FMA(a04,a15,a20);
   a19=(a18*a19);
@@ -108,36 +97,36 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=(a09*a01);
   a23=TRICEPT_FMA(-a04,a22,a13);
   a23=(a21+a23);
-  a24=(2.*a23);
+  a24=(TRICEPT_R(2.)*a23);
   a25=(a02*a22);
   a26=TRICEPT_FMA(a04,a19,a25);
   a08=TRICEPT_FMA(-a24,a26,a08);
   a12=casadi_sq(a12);
   a05=TRICEPT_FMA(a05,a05,a12);
   a05=TRICEPT_FMA(a23,a23,a05);
-  a05=sqrt(a05);
-  a05=(2.*a05);
+  a05=TRICEPT_SQRT(a05);
+  a05=(TRICEPT_R(2.)*a05);
   a08=(a08/a05);
-  a23=1.5588457268100001e-01;
+  a23=TRICEPT_R(1.5588457268100001e-01);
   a12=TRICEPT_FMA(a23,a00,a03);
-  a26=3.8971143170299999e-01;
+  a26=TRICEPT_R(3.8971143170299999e-01);
   a12=(a12-a26);
-  a26=(2.*a12);
+  a26=(TRICEPT_R(2.)*a12);
   a11=TRICEPT_FMA(a23,a11,a14);
   a11=(a11-a16);
   a11=(a11-a17);
-  a17=(2.*a11);
+  a17=(TRICEPT_R(2.)*a11);
   a28=(a17*a15);
   a27=TRICEPT_FMA(a26,a01,-a28);
   a22=TRICEPT_FMA(-a23,a22,a13);
   a22=(a21+a22);
-  a28=(2.*a22);
+  a28=(TRICEPT_R(2.)*a22);
   a27=TRICEPT_FMA(a28,a19,a27);
   a11=casadi_sq(a11);
   a12=TRICEPT_FMA(a12,a12,a11);
   a12=TRICEPT_FMA(a22,a22,a12);
-  a12=sqrt(a12);
-  a12=(2.*a12);
+  a12=TRICEPT_SQRT(a12);
+  a12=(TRICEPT_R(2.)*a12);
   a27=(a27/a12);
   a11=TRICEPT_FMA(-a23,a01,a07);
   a26=(a26*a11);
@@ -182,26 +171,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=TRICEPT_FMA(a18,a26,-a24);
   a24=arg[1]? arg[1][2] : 0;
   a29=TRICEPT_FMA(a12,a24,a29);
-  a12=1.7999999999999999e-01;
+  a12=TRICEPT_R(1.7999999999999999e-01);
   a10=(a12*a10);
   a21=(a21+a10);
-  a14=(2.*a21);
+  a14=(TRICEPT_R(2.)*a21);
   a12=(a12*a09);
   a02=(a12-a02);
   a12=(a12-a16);
-  a16=4.5000000000000001e-01;
+  a16=TRICEPT_R(4.5000000000000001e-01);
   a12=(a12-a16);
-  a16=(2.*a12);
+  a16=(TRICEPT_R(2.)*a12);
   a10=(a10+a32);
   a10=(a16*a10);
   a02=TRICEPT_FMA(a14,a02,-a10);
   a12=casadi_sq(a12);
   a10=TRICEPT_FMA(a03,a03,a12);
   a10=TRICEPT_FMA(a21,a21,a10);
-  a10=sqrt(a10);
-  a10=(2.*a10);
+  a10=TRICEPT_SQRT(a10);
+  a10=(TRICEPT_R(2.)*a10);
   a02=(a02/a10);
-  a03=(2.*a03);
+  a03=(TRICEPT_R(2.)*a03);
   a15=(a16*a15);
   a01=TRICEPT_FMA(a03,a01,-a15);
   a01=TRICEPT_FMA(a14,a19,a01);
@@ -318,4 +307,16 @@ CASADI_SYMBOL_EXPORT int tricept_actuator_forces_work_bytes(casadi_int *sz_arg, 
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_actuator_forces_eval(const casadi_real x[6], const casadi_real gamma[6], casadi_real tau[6]) {
+  const casadi_real* arg[2];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  arg[1] = gamma;
+  res[0] = tau;
+  return tricept_actuator_forces(arg, res, iw, w, 0);
 }

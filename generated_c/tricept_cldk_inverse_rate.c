@@ -4,17 +4,6 @@
 /* Inverse CLDK rate J_p (qdot_pd + K e) with the error and the conditioning of J_p^-1. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -64,7 +53,7 @@ casadi_real casadi_fabs(casadi_real x) {
 #if __STDC_VERSION__ < 199901L
   return x>0 ? x : -x;
 #else
-  return fabs(x);
+  return TRICEPT_FABS(x);
 #endif
 }
 
@@ -73,7 +62,7 @@ casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 #if __STDC_VERSION__ < 199901L
   return x>y ? x : y;
 #else
-  return fmax(x, y);
+  return TRICEPT_FMAX(x, y);
 #endif
 }
 
@@ -97,30 +86,30 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37;
   a00=arg[0]? arg[0][1] : 0;
-  a01=sin(a00);
+  a01=TRICEPT_SIN(a00);
   a02=arg[0]? arg[0][2] : 0;
   a03=(a01*a02);
-  a04=-1.5588457268100001e-01;
-  a00=cos(a00);
+  a04=-TRICEPT_R(1.5588457268100001e-01);
+  a00=TRICEPT_COS(a00);
   a05=TRICEPT_FMA(a04,a00,a03);
-  a06=-3.8971143170299999e-01;
+  a06=-TRICEPT_R(3.8971143170299999e-01);
   a05=(a05-a06);
-  a06=(2.*a05);
+  a06=(TRICEPT_R(2.)*a05);
   a07=(a02*a00);
   a08=TRICEPT_FMA(-a04,a01,a07);
   a09=arg[0]? arg[0][0] : 0;
-  a10=sin(a09);
+  a10=TRICEPT_SIN(a09);
   a11=(a10*a01);
-  a13=-8.9999999999999997e-02;
-  a09=cos(a09);
+  a13=-TRICEPT_R(8.9999999999999997e-02);
+  a09=TRICEPT_COS(a09);
   a14=(a13*a09);
   a12=TRICEPT_FMA(a04,a11,a14);
   a15=(a10*a00);
   a16=(a15*a02);
   a12=(a12-a16);
-  a17=-2.2500000000000001e-01;
+  a17=-TRICEPT_R(2.2500000000000001e-01);
   a12=(a12-a17);
-  a18=(2.*a12);
+  a18=(TRICEPT_R(2.)*a12);
   a20=(a02*a11);
   a19=TRICEPT_FMA(a04,a15,a20);
   a19=(a18*a19);
@@ -131,36 +120,36 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=(a09*a01);
   a23=TRICEPT_FMA(-a04,a22,a13);
   a23=(a21+a23);
-  a24=(2.*a23);
+  a24=(TRICEPT_R(2.)*a23);
   a25=(a02*a22);
   a26=TRICEPT_FMA(a04,a19,a25);
   a08=TRICEPT_FMA(-a24,a26,a08);
   a12=casadi_sq(a12);
   a05=TRICEPT_FMA(a05,a05,a12);
   a05=TRICEPT_FMA(a23,a23,a05);
-  a05=sqrt(a05);
-  a23=(2.*a05);
+  a05=TRICEPT_SQRT(a05);
+  a23=(TRICEPT_R(2.)*a05);
   a08=(a08/a23);
-  a12=1.5588457268100001e-01;
+  a12=TRICEPT_R(1.5588457268100001e-01);
   a26=TRICEPT_FMA(a12,a00,a03);
-  a27=3.8971143170299999e-01;
+  a27=TRICEPT_R(3.8971143170299999e-01);
   a26=(a26-a27);
-  a27=(2.*a26);
+  a27=(TRICEPT_R(2.)*a26);
   a11=TRICEPT_FMA(a12,a11,a14);
   a11=(a11-a16);
   a11=(a11-a17);
-  a17=(2.*a11);
+  a17=(TRICEPT_R(2.)*a11);
   a29=(a17*a15);
   a28=TRICEPT_FMA(a27,a01,-a29);
   a22=TRICEPT_FMA(-a12,a22,a13);
   a22=(a21+a22);
-  a29=(2.*a22);
+  a29=(TRICEPT_R(2.)*a22);
   a28=TRICEPT_FMA(a29,a19,a28);
   a11=casadi_sq(a11);
   a26=TRICEPT_FMA(a26,a26,a11);
   a26=TRICEPT_FMA(a22,a22,a26);
-  a26=sqrt(a26);
-  a22=(2.*a26);
+  a26=TRICEPT_SQRT(a26);
+  a22=(TRICEPT_R(2.)*a26);
   a28=(a28/a22);
   a30=TRICEPT_FMA(-a12,a01,a07);
   a27=(a27*a30);
@@ -178,26 +167,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a30=arg[2]? arg[2][0] : 0;
   a31=arg[3]? arg[3][0] : 0;
   a32=arg[1]? arg[1][0] : 0;
-  a34=1.7999999999999999e-01;
+  a34=TRICEPT_R(1.7999999999999999e-01);
   a35=(a34*a09);
   a16=(a35-a16);
-  a36=4.5000000000000001e-01;
+  a36=TRICEPT_R(4.5000000000000001e-01);
   a16=(a16-a36);
   a36=casadi_sq(a16);
   a33=TRICEPT_FMA(a03,a03,a36);
   a34=(a34*a10);
   a21=(a21+a34);
   a33=TRICEPT_FMA(a21,a21,a33);
-  a33=sqrt(a33);
+  a33=TRICEPT_SQRT(a33);
   a32=(a32-a33);
   a30=TRICEPT_FMA(a31,a32,a30);
-  a03=(2.*a03);
-  a16=(2.*a16);
+  a03=(TRICEPT_R(2.)*a03);
+  a16=(TRICEPT_R(2.)*a16);
   a15=(a16*a15);
   a37=TRICEPT_FMA(a03,a01,-a15);
-  a21=(2.*a21);
+  a21=(TRICEPT_R(2.)*a21);
   a37=TRICEPT_FMA(a21,a19,a37);
-  a33=(2.*a33);
+  a33=(TRICEPT_R(2.)*a33);
   a37=(a37/a33);
   a20=(a16*a20);
   a03=TRICEPT_FMA(a03,a07,a20);
@@ -273,7 +262,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[1]!=0) res[1][0]=a32;
   if (res[1]!=0) res[1][1]=a20;
   if (res[1]!=0) res[1][2]=a15;
-  a15=0.;
+  a15=TRICEPT_R(0.);
   a21=casadi_fabs(a21);
   a18=casadi_fabs(a18);
   a21=(a21+a18);
@@ -397,4 +386,20 @@ CASADI_SYMBOL_EXPORT int tricept_cldk_inverse_rate_work_bytes(casadi_int *sz_arg
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_cldk_inverse_rate_eval(const casadi_real x_p[3], const casadi_real q_pd[3], const casadi_real qdot_pd[3], const casadi_real gain[1], casadi_real xdot_p[3], casadi_real e[3], casadi_real rcond[1]) {
+  const casadi_real* arg[4];
+  casadi_real* res[3];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x_p;
+  arg[1] = q_pd;
+  arg[2] = qdot_pd;
+  arg[3] = gain;
+  res[0] = xdot_p;
+  res[1] = e;
+  res[2] = rcond;
+  return tricept_cldk_inverse_rate(arg, res, iw, w, 0);
 }

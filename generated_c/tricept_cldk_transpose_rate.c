@@ -4,17 +4,6 @@
 /* Transpose CLDK rate (J_p^-1)^T K e with the error. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -76,17 +65,17 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32;
   a00=arg[0]? arg[0][0] : 0;
-  a01=cos(a00);
+  a01=TRICEPT_COS(a00);
   a02=arg[0]? arg[0][1] : 0;
-  a03=cos(a02);
+  a03=TRICEPT_COS(a02);
   a04=(a01*a03);
   a05=arg[0]? arg[0][2] : 0;
   a06=(a04*a05);
-  a07=1.7999999999999999e-01;
-  a00=sin(a00);
+  a07=TRICEPT_R(1.7999999999999999e-01);
+  a00=TRICEPT_SIN(a00);
   a08=(a07*a00);
   a09=(a06+a08);
-  a10=(2.*a09);
+  a10=(TRICEPT_R(2.)*a09);
   a07=(a07*a01);
   a11=(a03*a00);
   a11=(a05*a11);
@@ -94,35 +83,35 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=(a00*a03);
   a14=(a13*a05);
   a07=(a07-a14);
-  a15=4.5000000000000001e-01;
+  a15=TRICEPT_R(4.5000000000000001e-01);
   a07=(a07-a15);
-  a15=(2.*a07);
+  a15=(TRICEPT_R(2.)*a07);
   a16=(a03*a01);
   a16=(a05*a16);
   a08=(a08+a16);
   a08=(a15*a08);
   a12=TRICEPT_FMA(a10,a12,-a08);
-  a02=sin(a02);
+  a02=TRICEPT_SIN(a02);
   a08=(a02*a05);
   a07=casadi_sq(a07);
   a17=TRICEPT_FMA(a08,a08,a07);
   a17=TRICEPT_FMA(a09,a09,a17);
-  a17=sqrt(a17);
-  a09=(2.*a17);
+  a17=TRICEPT_SQRT(a17);
+  a09=(TRICEPT_R(2.)*a17);
   a12=(a12/a09);
   a07=arg[2]? arg[2][0] : 0;
   a18=arg[1]? arg[1][0] : 0;
   a18=(a18-a17);
   a17=(a07*a18);
-  a19=-1.5588457268100001e-01;
+  a19=-TRICEPT_R(1.5588457268100001e-01);
   a20=(a00*a02);
-  a22=-8.9999999999999997e-02;
+  a22=-TRICEPT_R(8.9999999999999997e-02);
   a23=(a22*a01);
   a21=TRICEPT_FMA(a19,a20,a23);
   a21=(a21-a14);
-  a24=-2.2500000000000001e-01;
+  a24=-TRICEPT_R(2.2500000000000001e-01);
   a21=(a21-a24);
-  a25=(2.*a21);
+  a25=(TRICEPT_R(2.)*a21);
   a26=(a02*a01);
   a22=(a22*a00);
   a27=TRICEPT_FMA(a19,a26,-a22);
@@ -130,55 +119,55 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01*a02);
   a28=TRICEPT_FMA(-a19,a01,a22);
   a28=(a06+a28);
-  a29=(2.*a28);
+  a29=(TRICEPT_R(2.)*a28);
   a00=(a02*a00);
   a30=TRICEPT_FMA(a19,a00,a23);
   a30=(a30-a11);
   a30=(a29*a30);
   a27=TRICEPT_FMA(a25,a27,a30);
   a30=TRICEPT_FMA(a19,a03,a08);
-  a31=-3.8971143170299999e-01;
+  a31=-TRICEPT_R(3.8971143170299999e-01);
   a30=(a30-a31);
   a21=casadi_sq(a21);
   a31=TRICEPT_FMA(a30,a30,a21);
   a31=TRICEPT_FMA(a28,a28,a31);
-  a31=sqrt(a31);
-  a28=(2.*a31);
+  a31=TRICEPT_SQRT(a31);
+  a28=(TRICEPT_R(2.)*a31);
   a27=(a27/a28);
   a21=arg[1]? arg[1][1] : 0;
   a21=(a21-a31);
   a31=(a07*a21);
   a27=(a27*a31);
   a12=TRICEPT_FMA(a12,a17,a27);
-  a27=1.5588457268100001e-01;
+  a27=TRICEPT_R(1.5588457268100001e-01);
   a32=TRICEPT_FMA(a27,a20,a23);
   a32=(a32-a14);
   a32=(a32-a24);
-  a24=(2.*a32);
+  a24=(TRICEPT_R(2.)*a32);
   a26=TRICEPT_FMA(a27,a26,-a22);
   a26=(a26-a16);
   a22=TRICEPT_FMA(-a27,a01,a22);
   a06=(a06+a22);
-  a22=(2.*a06);
+  a22=(TRICEPT_R(2.)*a06);
   a23=TRICEPT_FMA(a27,a00,a23);
   a23=(a23-a11);
   a23=(a22*a23);
   a26=TRICEPT_FMA(a24,a26,a23);
   a23=TRICEPT_FMA(a27,a03,a08);
-  a11=3.8971143170299999e-01;
+  a11=TRICEPT_R(3.8971143170299999e-01);
   a23=(a23-a11);
   a32=casadi_sq(a32);
   a11=TRICEPT_FMA(a23,a23,a32);
   a11=TRICEPT_FMA(a06,a06,a11);
-  a11=sqrt(a11);
-  a06=(2.*a11);
+  a11=TRICEPT_SQRT(a11);
+  a06=(TRICEPT_R(2.)*a11);
   a26=(a26/a06);
   a32=arg[1]? arg[1][2] : 0;
   a32=(a32-a11);
   a07=(a07*a32);
   a12=TRICEPT_FMA(a26,a07,a12);
   if (res[0]!=0) res[0][0]=a12;
-  a08=(2.*a08);
+  a08=(TRICEPT_R(2.)*a08);
   a03=(a05*a03);
   a20=(a05*a20);
   a26=(a15*a20);
@@ -186,7 +175,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05*a01);
   a12=TRICEPT_FMA(-a10,a05,a12);
   a12=(a12/a09);
-  a30=(2.*a30);
+  a30=(TRICEPT_R(2.)*a30);
   a01=TRICEPT_FMA(-a19,a02,a03);
   a26=TRICEPT_FMA(a19,a13,a20);
   a26=(a25*a26);
@@ -196,7 +185,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01/a28);
   a01=(a01*a31);
   a12=TRICEPT_FMA(a12,a17,a01);
-  a23=(2.*a23);
+  a23=(TRICEPT_R(2.)*a23);
   a03=TRICEPT_FMA(-a27,a02,a03);
   a01=TRICEPT_FMA(a27,a13,a20);
   a01=(a24*a01);
@@ -304,4 +293,18 @@ CASADI_SYMBOL_EXPORT int tricept_cldk_transpose_rate_work_bytes(casadi_int *sz_a
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_cldk_transpose_rate_eval(const casadi_real x_p[3], const casadi_real q_pd[3], const casadi_real gain[1], casadi_real xdot_p[3], casadi_real e[3]) {
+  const casadi_real* arg[3];
+  casadi_real* res[2];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x_p;
+  arg[1] = q_pd;
+  arg[2] = gain;
+  res[0] = xdot_p;
+  res[1] = e;
+  return tricept_cldk_transpose_rate(arg, res, iw, w, 0);
 }

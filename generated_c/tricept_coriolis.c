@@ -4,17 +4,6 @@
 /* Coriolis/centrifugal matrix C(x, xdot) from the Christoffel symbols of B. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -79,22 +68,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
   casadi_real a72, a73, a74, a75, a76, a77;
-  a00=5.0000000000000000e-01;
+  a00=TRICEPT_R(5.0000000000000000e-01);
   a01=arg[0]? arg[0][1] : 0;
-  a02=cos(a01);
+  a02=TRICEPT_COS(a01);
   a03=arg[0]? arg[0][3] : 0;
-  a04=cos(a03);
+  a04=TRICEPT_COS(a03);
   a05=arg[0]? arg[0][4] : 0;
-  a06=sin(a05);
-  a07=1.0000000000000000e-02;
-  a05=cos(a05);
+  a06=TRICEPT_SIN(a05);
+  a07=TRICEPT_R(1.0000000000000000e-02);
+  a05=TRICEPT_COS(a05);
   a08=arg[1]? arg[1][4] : 0;
   a09=(a05*a08);
   a10=(a07*a09);
   a12=(a07*a06);
   a13=(a12*a09);
   a11=TRICEPT_FMA(a06,a10,a13);
-  a13=1.3980000000000001e-01;
+  a13=TRICEPT_R(1.3980000000000001e-01);
   a14=(a06*a08);
   a15=(a13*a14);
   a17=(a13*a05);
@@ -104,9 +93,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a18=(a17*a05);
   a19=(a12*a06);
   a20=(a18+a19);
-  a21=2.5000000000000008e-02;
+  a21=TRICEPT_R(2.5000000000000008e-02);
   a20=(a20+a21);
-  a03=sin(a03);
+  a03=TRICEPT_SIN(a03);
   a21=arg[1]? arg[1][3] : 0;
   a22=(a03*a21);
   a23=(a20*a22);
@@ -114,19 +103,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a24=(a04*a20);
   a25=(a24*a22);
   a23=TRICEPT_FMA(a04,a16,-a25);
-  a25=1.5980000000000003e-01;
+  a25=TRICEPT_R(1.5980000000000003e-01);
   a26=(a04*a21);
   a27=(a25*a26);
   a29=(a25*a03);
   a30=(a29*a26);
   a28=TRICEPT_FMA(a03,a27,a30);
   a23=(a23+a28);
-  a28=1.0600000000000001e+00;
+  a28=TRICEPT_R(1.0600000000000001e+00);
   a30=(a28*a05);
-  a31=-1.5650000000000002e+01;
+  a31=-TRICEPT_R(1.5650000000000002e+01);
   a31=(a30+a31);
   a32=arg[1]? arg[1][2] : 0;
-  a34=2.0000000000000001e-01;
+  a34=TRICEPT_R(2.0000000000000001e-01);
   a35=arg[0]? arg[0][2] : 0;
   a34=(a34+a35);
   a35=(a28*a14);
@@ -134,23 +123,23 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a33=TRICEPT_FMA(a31,a32,-a36);
   a23=(a23+a33);
   a23=(a23+a33);
-  a36=59.;
-  a37=(2.*a34);
+  a36=TRICEPT_R(59.);
+  a37=(TRICEPT_R(2.)*a34);
   a37=(a37*a32);
   a37=(a36*a37);
   a23=(a23+a37);
   a38=(a24*a04);
   a39=(a29*a03);
   a40=(a38+a39);
-  a41=4.1512288135593236e+00;
+  a41=TRICEPT_R(4.1512288135593236e+00);
   a40=(a40+a41);
   a40=TRICEPT_FMA(a34,a31,a40);
   a40=TRICEPT_FMA(a31,a34,a40);
   a41=casadi_sq(a34);
   a40=TRICEPT_FMA(a36,a41,a40);
-  a36=5.1118711864411734e+00;
+  a36=TRICEPT_R(5.1118711864411734e+00);
   a40=(a40+a36);
-  a01=sin(a01);
+  a01=TRICEPT_SIN(a01);
   a36=arg[1]? arg[1][1] : 0;
   a41=(a01*a36);
   a42=(a40*a41);
@@ -207,7 +196,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a61=(a44*a06);
   a62=(a42*a05);
   a63=(a61+a62);
-  a64=6.5000000000000002e-02;
+  a64=TRICEPT_R(6.5000000000000002e-02);
   a63=(a63+a64);
   a09=(a44*a09);
   a13=TRICEPT_FMA(a06,a13,a09);
@@ -280,9 +269,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][1]=a71;
   a71=(a65*a41);
   a46=TRICEPT_FMA(a02,a46,-a71);
-  a71=118.;
+  a71=TRICEPT_R(118.);
   a71=(a71*a34);
-  a31=TRICEPT_FMA(2.,a31,a71);
+  a31=TRICEPT_FMA(TRICEPT_R(2.),a31,a71);
   a72=(a01*a49);
   a71=TRICEPT_FMA(a02,a31,-a72);
   a49=(a02*a49);
@@ -481,7 +470,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a31=(a31+a66);
   a31=(a00*a31);
   if (res[0]!=0) res[0][13]=a31;
-  a31=0.;
+  a31=TRICEPT_R(0.);
   if (res[0]!=0) res[0][14]=a31;
   a65=(a36*a65);
   a49=TRICEPT_FMA(a67,a49,a65);
@@ -635,4 +624,16 @@ CASADI_SYMBOL_EXPORT int tricept_coriolis_work_bytes(casadi_int *sz_arg, casadi_
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_coriolis_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real C[36]) {
+  const casadi_real* arg[2];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  arg[1] = xdot;
+  res[0] = C;
+  return tricept_coriolis(arg, res, iw, w, 0);
 }

@@ -4,17 +4,6 @@
 /* Kinetic and potential energy of the approximate model. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -77,23 +66,23 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51;
-  a00=5.0000000000000000e-01;
+  a00=TRICEPT_R(5.0000000000000000e-01);
   a01=arg[1]? arg[1][0] : 0;
-  a02=5.0000000000000003e-02;
+  a02=TRICEPT_R(5.0000000000000003e-02);
   a03=(a02*a01);
   a03=(a01*a03);
-  a04=9.;
-  a05=1.0000000000000001e-01;
+  a04=TRICEPT_R(9.);
+  a05=TRICEPT_R(1.0000000000000001e-01);
   a06=arg[0]? arg[0][1] : 0;
-  a07=cos(a06);
+  a07=TRICEPT_COS(a06);
   a08=arg[1]? arg[1][1] : 0;
   a09=(a07*a08);
   a10=(a05*a09);
   a11=arg[0]? arg[0][0] : 0;
-  a12=cos(a11);
+  a12=TRICEPT_COS(a11);
   a13=(a12*a01);
-  a11=sin(a11);
-  a06=sin(a06);
+  a11=TRICEPT_SIN(a11);
+  a06=TRICEPT_SIN(a06);
   a15=(a06*a08);
   a16=(a11*a15);
   a14=TRICEPT_FMA(a07,a13,-a16);
@@ -113,7 +102,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a20=(a12*a06);
   a08=(a11*a08);
   a10=TRICEPT_FMA(-a20,a08,a10);
-  a21=2.5000000000000000e-01;
+  a21=TRICEPT_R(2.5000000000000000e-01);
   a22=(a21*a10);
   a24=(a11*a08);
   a23=TRICEPT_FMA(a12,a19,a24);
@@ -129,12 +118,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=TRICEPT_FMA(a21,a26,a22);
   a04=TRICEPT_FMA(a00,a22,a04);
   a03=TRICEPT_FMA(a00,a03,a04);
-  a04=1.2500000000000000e+01;
+  a04=TRICEPT_R(1.2500000000000000e+01);
   a22=arg[0]? arg[0][2] : 0;
   a27=arg[1]? arg[1][2] : 0;
   a28=(a06*a27);
   a26=TRICEPT_FMA(a22,a09,a28);
-  a29=-3.4999999999999998e-01;
+  a29=-TRICEPT_R(3.4999999999999998e-01);
   a30=TRICEPT_FMA(a29,a09,a26);
   a32=(a24*a27);
   a31=TRICEPT_FMA(a22,a14,a32);
@@ -146,18 +135,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a34=TRICEPT_FMA(-a29,a17,a33);
   a30=TRICEPT_FMA(a34,a34,a30);
   a04=(a04*a30);
-  a30=1.1000000000000001e+00;
+  a30=TRICEPT_R(1.1000000000000001e+00);
   a34=(a30*a10);
   a30=(a30*a23);
   a23=(a23*a30);
   a10=TRICEPT_FMA(a10,a34,a23);
-  a23=1.4999999999999999e-01;
+  a23=TRICEPT_R(1.4999999999999999e-01);
   a23=(a23*a21);
   a10=TRICEPT_FMA(a21,a23,a10);
   a04=TRICEPT_FMA(a00,a10,a04);
   a03=(a03+a04);
-  a04=5.;
-  a10=2.0000000000000001e-01;
+  a04=TRICEPT_R(5.);
+  a10=TRICEPT_R(2.0000000000000001e-01);
   a10=(a22+a10);
   a21=TRICEPT_FMA(a10,a09,a28);
   a28=TRICEPT_FMA(a02,a09,a21);
@@ -170,11 +159,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=TRICEPT_FMA(a32,a32,a28);
   a04=(a04*a28);
   a28=arg[0]? arg[0][3] : 0;
-  a32=cos(a28);
+  a32=TRICEPT_COS(a28);
   a30=(a07*a32);
   a34=arg[1]? arg[1][3] : 0;
   a01=TRICEPT_FMA(a06,a34,a01);
-  a28=sin(a28);
+  a28=TRICEPT_SIN(a28);
   a37=(a12*a28);
   a36=TRICEPT_FMA(a18,a32,a37);
   a19=TRICEPT_FMA(-a24,a34,a19);
@@ -184,7 +173,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a37=TRICEPT_FMA(a11,a28,-a38);
   a08=TRICEPT_FMA(a25,a34,a08);
   a35=TRICEPT_FMA(a37,a08,a35);
-  a38=5.9999999999999998e-02;
+  a38=TRICEPT_R(5.9999999999999998e-02);
   a39=(a38*a35);
   a35=(a35*a39);
   a40=(a18*a28);
@@ -200,18 +189,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=(a24*a19);
   a40=TRICEPT_FMA(a06,a01,-a38);
   a40=TRICEPT_FMA(a25,a08,a40);
-  a38=4.0000000000000001e-02;
+  a38=TRICEPT_R(4.0000000000000001e-02);
   a43=(a38*a40);
   a35=TRICEPT_FMA(a40,a43,a35);
   a04=TRICEPT_FMA(a00,a35,a04);
   a03=(a03+a04);
-  a04=3.5000000000000000e+00;
-  a35=8.0000000000000002e-02;
+  a04=TRICEPT_R(3.5000000000000000e+00);
+  a35=TRICEPT_R(8.0000000000000002e-02);
   a40=arg[0]? arg[0][4] : 0;
-  a43=cos(a40);
+  a43=TRICEPT_COS(a40);
   a44=arg[1]? arg[1][4] : 0;
   a45=(a43*a44);
-  a40=sin(a40);
+  a40=TRICEPT_SIN(a40);
   a48=(a28*a34);
   a07=(a07*a48);
   a47=TRICEPT_FMA(a32,a15,a07);
@@ -270,7 +259,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=(a41*a01);
   a38=TRICEPT_FMA(a39,a19,-a44);
   a38=TRICEPT_FMA(a42,a08,a38);
-  a44=3.5000000000000003e-02;
+  a44=TRICEPT_R(3.5000000000000003e-02);
   a44=(a44*a38);
   a17=TRICEPT_FMA(a38,a44,a17);
   a06=(a06*a43);
@@ -282,12 +271,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a43=(a25*a43);
   a37=TRICEPT_FMA(a37,a40,a43);
   a06=TRICEPT_FMA(a37,a08,a06);
-  a43=2.5000000000000001e-02;
+  a43=TRICEPT_R(2.5000000000000001e-02);
   a43=(a43*a06);
   a17=TRICEPT_FMA(a06,a43,a17);
   a04=TRICEPT_FMA(a00,a17,a04);
   a03=(a03+a04);
-  a04=2.5000000000000000e+00;
+  a04=TRICEPT_R(2.5000000000000000e+00);
   a21=TRICEPT_FMA(a05,a46,a21);
   a50=TRICEPT_FMA(a05,a50,-a23);
   a50=casadi_sq(a50);
@@ -296,8 +285,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=TRICEPT_FMA(a27,a27,a21);
   a04=(a04*a21);
   a21=arg[0]? arg[0][5] : 0;
-  a27=cos(a21);
-  a21=sin(a21);
+  a27=TRICEPT_COS(a21);
+  a21=TRICEPT_SIN(a21);
   a50=(a41*a21);
   a28=TRICEPT_FMA(a47,a27,-a50);
   a50=arg[1]? arg[1][5] : 0;
@@ -311,7 +300,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=TRICEPT_FMA(a45,a27,a46);
   a08=TRICEPT_FMA(a37,a50,a08);
   a28=TRICEPT_FMA(a23,a08,a28);
-  a23=2.9999999999999999e-02;
+  a23=TRICEPT_R(2.9999999999999999e-02);
   a50=(a23*a28);
   a07=(a07*a21);
   a39=TRICEPT_FMA(a39,a27,-a07);
@@ -328,21 +317,21 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=(a36*a19);
   a30=TRICEPT_FMA(a30,a01,a36);
   a30=TRICEPT_FMA(a37,a08,a30);
-  a08=1.0000000000000000e-02;
+  a08=TRICEPT_R(1.0000000000000000e-02);
   a08=(a08*a30);
   a28=TRICEPT_FMA(a30,a08,a28);
   a04=TRICEPT_FMA(a00,a28,a04);
   a03=(a03+a04);
-  a00=1.7999999999999999e-01;
+  a00=TRICEPT_R(1.7999999999999999e-01);
   a28=TRICEPT_FMA(a00,a16,a31);
   a28=casadi_sq(a28);
   a04=TRICEPT_FMA(a26,a26,a28);
   a28=TRICEPT_FMA(a00,a13,a33);
   a04=TRICEPT_FMA(a28,a28,a04);
-  a03=TRICEPT_FMA(2.,a04,a03);
-  a04=-1.5588457268100001e-01;
+  a03=TRICEPT_FMA(TRICEPT_R(2.),a04,a03);
+  a04=-TRICEPT_R(1.5588457268100001e-01);
   a28=TRICEPT_FMA(-a04,a15,a26);
-  a08=-8.9999999999999997e-02;
+  a08=-TRICEPT_R(8.9999999999999997e-02);
   a16=(a08*a16);
   a30=TRICEPT_FMA(a04,a49,-a16);
   a30=(a30-a31);
@@ -352,8 +341,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a30=TRICEPT_FMA(-a04,a12,a13);
   a30=(a33+a30);
   a28=TRICEPT_FMA(a30,a30,a28);
-  a03=TRICEPT_FMA(2.,a28,a03);
-  a28=1.5588457268100001e-01;
+  a03=TRICEPT_FMA(TRICEPT_R(2.),a28,a03);
+  a28=TRICEPT_R(1.5588457268100001e-01);
   a26=TRICEPT_FMA(-a28,a15,a26);
   a49=TRICEPT_FMA(a28,a49,-a16);
   a49=(a49-a31);
@@ -362,25 +351,25 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=TRICEPT_FMA(-a28,a12,a13);
   a33=(a33+a13);
   a26=TRICEPT_FMA(a33,a33,a26);
-  a03=TRICEPT_FMA(2.,a26,a03);
+  a03=TRICEPT_FMA(TRICEPT_R(2.),a26,a03);
   if (res[0]!=0) res[0][0]=a03;
-  a03=1.7658000000000001e+01;
-  a26=2.4525000000000000e+02;
+  a03=TRICEPT_R(1.7658000000000001e+01);
+  a26=TRICEPT_R(2.4525000000000000e+02);
   a22=(a25*a22);
   a29=TRICEPT_FMA(a29,a25,a22);
   a26=(a26*a29);
   a03=TRICEPT_FMA(a03,a25,a26);
-  a26=9.8100000000000009e+01;
+  a26=TRICEPT_R(9.8100000000000009e+01);
   a10=(a25*a10);
   a02=TRICEPT_FMA(a02,a25,a10);
   a03=TRICEPT_FMA(a26,a02,a03);
-  a26=6.8670000000000002e+01;
+  a26=TRICEPT_R(6.8670000000000002e+01);
   a35=TRICEPT_FMA(a35,a37,a10);
   a03=TRICEPT_FMA(a26,a35,a03);
-  a26=4.9050000000000004e+01;
+  a26=TRICEPT_R(4.9050000000000004e+01);
   a10=TRICEPT_FMA(a05,a37,a10);
   a03=TRICEPT_FMA(a26,a10,a03);
-  a26=3.9240000000000002e+01;
+  a26=TRICEPT_R(3.9240000000000002e+01);
   a00=TRICEPT_FMA(a00,a11,a22);
   a03=TRICEPT_FMA(a26,a00,a03);
   a08=(a08*a11);
@@ -468,4 +457,17 @@ CASADI_SYMBOL_EXPORT int tricept_energy_work_bytes(casadi_int *sz_arg, casadi_in
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_energy_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real T[1], casadi_real U[1]) {
+  const casadi_real* arg[2];
+  casadi_real* res[2];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  arg[1] = xdot;
+  res[0] = T;
+  res[1] = U;
+  return tricept_energy(arg, res, iw, w, 0);
 }

@@ -4,17 +4,6 @@
 /* Tool pose from x: p_e (m) and R_e, base frame. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -74,28 +63,28 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22;
   a00=arg[0]? arg[0][1] : 0;
-  a01=sin(a00);
+  a01=TRICEPT_SIN(a00);
   a02=arg[0]? arg[0][2] : 0;
-  a03=2.0000000000000001e-01;
+  a03=TRICEPT_R(2.0000000000000001e-01);
   a02=(a02+a03);
-  a04=1.4999999999999999e-01;
-  a00=cos(a00);
+  a04=TRICEPT_R(1.4999999999999999e-01);
+  a00=TRICEPT_COS(a00);
   a05=arg[0]? arg[0][3] : 0;
-  a06=cos(a05);
+  a06=TRICEPT_COS(a05);
   a07=arg[0]? arg[0][4] : 0;
-  a08=sin(a07);
+  a08=TRICEPT_SIN(a07);
   a09=(a06*a08);
-  a07=cos(a07);
+  a07=TRICEPT_COS(a07);
   a11=(a01*a07);
   a10=TRICEPT_FMA(a00,a09,a11);
   a11=(a04*a10);
   a03=TRICEPT_FMA(a01,a02,a11);
   if (res[0]!=0) res[0][0]=a03;
   a03=arg[0]? arg[0][0] : 0;
-  a11=sin(a03);
+  a11=TRICEPT_SIN(a03);
   a12=(a11*a01);
-  a03=cos(a03);
-  a05=sin(a05);
+  a03=TRICEPT_COS(a03);
+  a05=TRICEPT_SIN(a05);
   a14=(a05*a08);
   a15=(a03*a14);
   a13=TRICEPT_FMA(a12,a09,a15);
@@ -114,8 +103,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][2]=a02;
   a02=(a06*a07);
   a04=arg[0]? arg[0][5] : 0;
-  a09=cos(a04);
-  a04=sin(a04);
+  a09=TRICEPT_COS(a04);
+  a04=TRICEPT_SIN(a04);
   a19=(a05*a04);
   a18=TRICEPT_FMA(a02,a09,-a19);
   a20=(a08*a09);
@@ -227,4 +216,16 @@ CASADI_SYMBOL_EXPORT int tricept_fk_work_bytes(casadi_int *sz_arg, casadi_int* s
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_fk_eval(const casadi_real x[6], casadi_real p_e[3], casadi_real R_e[9]) {
+  const casadi_real* arg[1];
+  casadi_real* res[2];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  res[0] = p_e;
+  res[1] = R_e;
+  return tricept_fk(arg, res, iw, w, 0);
 }

@@ -4,17 +4,6 @@
 /* Forward dynamics xddot = B^-1 (gamma - C xdot - g), by a fixed-size Cholesky factorisation of B. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -77,31 +66,31 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a48, a49;
   a00=arg[2]? arg[2][0] : 0;
   a01=arg[0]? arg[0][1] : 0;
-  a02=cos(a01);
+  a02=TRICEPT_COS(a01);
   a03=arg[0]? arg[0][3] : 0;
-  a04=cos(a03);
-  a05=2.5000000000000008e-02;
+  a04=TRICEPT_COS(a03);
+  a05=TRICEPT_R(2.5000000000000008e-02);
   a06=arg[1]? arg[1][1] : 0;
-  a03=sin(a03);
+  a03=TRICEPT_SIN(a03);
   a08=arg[1]? arg[1][0] : 0;
   a09=(a02*a08);
   a10=(a03*a09);
   a07=TRICEPT_FMA(a04,a06,-a10);
   a10=arg[1]? arg[1][3] : 0;
-  a01=sin(a01);
+  a01=TRICEPT_SIN(a01);
   a08=(a01*a08);
   a12=(a08*a06);
   a13=(a04*a12);
   a11=TRICEPT_FMA(a07,a10,-a13);
-  a14=6.5000000000000002e-02;
+  a14=TRICEPT_R(6.5000000000000002e-02);
   a15=(a08+a10);
   a16=(a14*a15);
   a17=(a07*a16);
   a13=TRICEPT_FMA(a05,a11,a17);
   a17=arg[0]? arg[0][4] : 0;
-  a18=cos(a17);
-  a19=1.3980000000000001e-01;
-  a17=sin(a17);
+  a18=TRICEPT_COS(a17);
+  a19=TRICEPT_R(1.3980000000000001e-01);
+  a17=TRICEPT_SIN(a17);
   a21=(a09*a06);
   a22=(a17*a21);
   a20=TRICEPT_FMA(a18,a11,-a22);
@@ -111,16 +100,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=TRICEPT_FMA(a17,a22,a24);
   a24=arg[1]? arg[1][4] : 0;
   a20=TRICEPT_FMA(-a23,a24,a20);
-  a26=1.5980000000000003e-01;
+  a26=TRICEPT_R(1.5980000000000003e-01);
   a27=(a07+a24);
   a28=(a26*a27);
   a29=(a23*a28);
   a25=TRICEPT_FMA(a19,a20,-a29);
-  a29=1.0600000000000001e+00;
-  a30=9.8100000000000005e+00;
+  a29=TRICEPT_R(1.0600000000000001e+00);
+  a30=TRICEPT_R(9.8100000000000005e+00);
   a31=arg[0]? arg[0][0] : 0;
-  a32=sin(a31);
-  a34=2.0000000000000001e-01;
+  a32=TRICEPT_SIN(a31);
+  a34=TRICEPT_R(2.0000000000000001e-01);
   a35=arg[0]? arg[0][2] : 0;
   a34=(a34+a35);
   a35=(a12*a34);
@@ -130,25 +119,25 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=arg[1]? arg[1][2] : 0;
   a37=(a09*a36);
   a37=(-a37);
-  a33=TRICEPT_FMA(2.,a37,a33);
+  a33=TRICEPT_FMA(TRICEPT_R(2.),a37,a33);
   a38=(a09*a34);
-  a31=cos(a31);
+  a31=TRICEPT_COS(a31);
   a30=(a30*a31);
   a31=(a01*a30);
   a39=TRICEPT_FMA(a08,a38,-a31);
   a36=(a06*a36);
-  a39=TRICEPT_FMA(2.,a36,a39);
+  a39=TRICEPT_FMA(TRICEPT_R(2.),a36,a39);
   a36=(a03*a39);
   a37=TRICEPT_FMA(a04,a33,-a36);
   a25=TRICEPT_FMA(-a29,a37,a25);
   a37=arg[0]? arg[0][5] : 0;
-  a36=cos(a37);
-  a37=sin(a37);
+  a36=TRICEPT_COS(a37);
+  a37=TRICEPT_SIN(a37);
   a42=(a17*a15);
   a41=TRICEPT_FMA(a18,a22,-a42);
   a42=(a37*a41);
   a40=TRICEPT_FMA(a36,a27,-a42);
-  a42=1.0000000000000000e-02;
+  a42=TRICEPT_R(1.0000000000000000e-02);
   a43=arg[1]? arg[1][5] : 0;
   a43=(a23+a43);
   a43=(a42*a43);
@@ -191,21 +180,21 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a15+a22);
   a37=(a03*a15);
   a44=TRICEPT_FMA(a04,a13,-a37);
-  a37=-1.5650000000000002e+01;
-  a36=-2.6525423728813563e-01;
+  a37=-TRICEPT_R(1.5650000000000002e+01);
+  a36=-TRICEPT_R(2.6525423728813563e-01);
   a33=TRICEPT_FMA(a36,a12,a33);
   a45=(a36*a06);
   a33=TRICEPT_FMA(a08,a45,a33);
   a44=TRICEPT_FMA(-a37,a33,a44);
-  a40=5.1118711864411734e+00;
-  a43=5.7006711864401831e+00;
+  a40=TRICEPT_R(5.1118711864411734e+00);
+  a43=TRICEPT_R(5.7006711864401831e+00);
   a38=(a43*a06);
   a35=(a08*a38);
   a12=TRICEPT_FMA(a40,a12,a35);
-  a35=1.7658000000000001e+01;
+  a35=TRICEPT_R(1.7658000000000001e+01);
   a12=TRICEPT_FMA(a35,a32,a12);
   a44=(a44-a12);
-  a12=59.;
+  a12=TRICEPT_R(59.);
   a35=(a29*a41);
   a32=(a23*a35);
   a16=TRICEPT_FMA(a29,a16,a32);
@@ -241,7 +230,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=(a26*a03);
   a24=(a07*a03);
   a25=TRICEPT_FMA(a05,a04,a24);
-  a24=4.1512288135593236e+00;
+  a24=TRICEPT_R(4.1512288135593236e+00);
   a25=(a25+a24);
   a27=(a29*a18);
   a20=(a27+a37);
@@ -274,9 +263,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=TRICEPT_FMA(a02,a44,a14);
   a14=(a44*a01);
   a25=TRICEPT_FMA(a25,a02,a14);
-  a14=6.3879999999950376e-01;
+  a14=TRICEPT_R(6.3879999999950376e-01);
   a25=(a25+a14);
-  a25=sqrt(a25);
+  a25=TRICEPT_SQRT(a25);
   a00=(a00/a25);
   a14=(a07*a04);
   a05=TRICEPT_FMA(a05,a03,-a14);
@@ -287,7 +276,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=TRICEPT_FMA(a02,a05,a46);
   a05=(a05/a25);
   a46=arg[2]? arg[2][1] : 0;
-  a49=1.8000000000000000e+00;
+  a49=TRICEPT_R(1.8000000000000000e+00);
   a49=(a49*a31);
   a33=TRICEPT_FMA(a08,a33,-a49);
   a36=(a36*a09);
@@ -312,7 +301,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=(a38+a10);
   a38=(a38+a43);
   a38=TRICEPT_FMA(-a05,a05,a38);
-  a38=sqrt(a38);
+  a38=TRICEPT_SQRT(a38);
   a46=(a46/a38);
   a43=(a34*a14);
   a47=TRICEPT_FMA(a03,a47,-a43);
@@ -332,7 +321,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a35=casadi_sq(a48);
   a20=TRICEPT_FMA(a14,a14,a35);
   a20=(a12-a20);
-  a20=sqrt(a20);
+  a20=TRICEPT_SQRT(a20);
   a10=(a10/a20);
   a35=arg[2]? arg[2][2] : 0;
   a06=(a06*a45);
@@ -352,7 +341,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=TRICEPT_FMA(a44,a44,a12);
   a21=TRICEPT_FMA(a10,a10,a21);
   a19=(a19-a21);
-  a19=sqrt(a19);
+  a19=TRICEPT_SQRT(a19);
   a43=(a43/a19);
   a21=(a04*a28);
   a01=(a01*a40);
@@ -400,7 +389,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=TRICEPT_FMA(a34,a34,a03);
   a03=TRICEPT_FMA(a29,a29,a03);
   a26=(a26-a03);
-  a26=sqrt(a26);
+  a26=TRICEPT_SQRT(a26);
   a07=(a07/a26);
   a03=arg[2]? arg[2][4] : 0;
   a03=(a03-a22);
@@ -418,7 +407,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_FMA(a40,a40,a11);
   a11=TRICEPT_FMA(a07,a07,a11);
   a42=(a42-a11);
-  a42=sqrt(a42);
+  a42=TRICEPT_SQRT(a42);
   a01=(a01/a42);
   a01=(a01/a42);
   a03=TRICEPT_FMA(a07,a01,a03);
@@ -528,4 +517,17 @@ CASADI_SYMBOL_EXPORT int tricept_forward_dynamics_work_bytes(casadi_int *sz_arg,
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_forward_dynamics_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real gamma[6], casadi_real xddot[6]) {
+  const casadi_real* arg[3];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  arg[1] = xdot;
+  arg[2] = gamma;
+  res[0] = xddot;
+  return tricept_forward_dynamics(arg, res, iw, w, 0);
 }

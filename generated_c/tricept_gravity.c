@@ -4,17 +4,6 @@
 /* Gravity vector g(x) = dU/dx. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -70,28 +59,28 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
   a00=arg[0]? arg[0][1] : 0;
-  a01=sin(a00);
+  a01=TRICEPT_SIN(a00);
   a02=arg[0]? arg[0][4] : 0;
-  a03=sin(a02);
-  a04=1.0600000000000001e+00;
+  a03=TRICEPT_SIN(a02);
+  a04=TRICEPT_R(1.0600000000000001e+00);
   a05=arg[0]? arg[0][3] : 0;
-  a06=sin(a05);
-  a07=9.8100000000000005e+00;
+  a06=TRICEPT_SIN(a05);
+  a07=TRICEPT_R(9.8100000000000005e+00);
   a08=arg[0]? arg[0][0] : 0;
-  a09=cos(a08);
+  a09=TRICEPT_COS(a08);
   a09=(a07*a09);
   a10=(a01*a09);
-  a05=cos(a05);
-  a08=sin(a08);
+  a05=TRICEPT_COS(a05);
+  a08=TRICEPT_SIN(a08);
   a07=(a07*a08);
   a12=(a05*a07);
   a11=TRICEPT_FMA(a06,a10,a12);
   a11=(a04*a11);
   a12=(a03*a11);
-  a00=cos(a00);
-  a13=1.7658000000000001e+01;
-  a14=-1.5352650000000006e+02;
-  a02=cos(a02);
+  a00=TRICEPT_COS(a00);
+  a13=TRICEPT_R(1.7658000000000001e+01);
+  a14=-TRICEPT_R(1.5352650000000006e+02);
+  a02=TRICEPT_COS(a02);
   a11=(a02*a11);
   a16=(a05*a10);
   a07=TRICEPT_FMA(a06,a07,-a16);
@@ -103,10 +92,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=TRICEPT_FMA(a05,a11,a02);
   a14=TRICEPT_FMA(a14,a08,a15);
   a13=TRICEPT_FMA(a13,a08,a14);
-  a14=2.0000000000000001e-01;
+  a14=TRICEPT_R(2.0000000000000001e-01);
   a15=arg[0]? arg[0][2] : 0;
   a14=(a14+a15);
-  a15=5.7879000000000008e+02;
+  a15=TRICEPT_R(5.7879000000000008e+02);
   a15=(a15*a08);
   a13=TRICEPT_FMA(a14,a15,a13);
   a00=(a00*a13);
@@ -114,11 +103,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a01;
   a06=(a06*a11);
   a05=TRICEPT_FMA(a05,a04,-a06);
-  a06=-1.5650000000000002e+01;
+  a06=-TRICEPT_R(1.5650000000000002e+01);
   a05=TRICEPT_FMA(-a06,a10,a05);
-  a06=1.8000000000000000e+00;
+  a06=TRICEPT_R(1.8000000000000000e+00);
   a05=TRICEPT_FMA(-a06,a10,a05);
-  a06=59.;
+  a06=TRICEPT_R(59.);
   a10=(a06*a10);
   a05=TRICEPT_FMA(-a14,a10,a05);
   if (res[0]!=0) res[0][1]=a05;
@@ -126,7 +115,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][2]=a06;
   if (res[0]!=0) res[0][3]=a12;
   if (res[0]!=0) res[0][4]=a04;
-  a04=0.;
+  a04=TRICEPT_R(0.);
   if (res[0]!=0) res[0][5]=a04;
   return 0;
 }
@@ -201,4 +190,15 @@ CASADI_SYMBOL_EXPORT int tricept_gravity_work_bytes(casadi_int *sz_arg, casadi_i
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_gravity_eval(const casadi_real x[6], casadi_real g[6]) {
+  const casadi_real* arg[1];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  res[0] = g;
+  return tricept_gravity(arg, res, iw, w, 0);
 }

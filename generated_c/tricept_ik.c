@@ -4,17 +4,6 @@
 /* Inverse kinematics of the parallel structure, q_p = k(x_p). */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -73,18 +62,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13;
   a00=arg[0]? arg[0][1] : 0;
-  a01=sin(a00);
+  a01=TRICEPT_SIN(a00);
   a02=arg[0]? arg[0][2] : 0;
   a03=(a01*a02);
-  a05=1.7999999999999999e-01;
+  a05=TRICEPT_R(1.7999999999999999e-01);
   a06=arg[0]? arg[0][0] : 0;
-  a07=cos(a06);
-  a06=sin(a06);
-  a00=cos(a00);
+  a07=TRICEPT_COS(a06);
+  a06=TRICEPT_SIN(a06);
+  a00=TRICEPT_COS(a00);
   a09=(a06*a00);
   a09=(a09*a02);
   a08=TRICEPT_FMA(a05,a07,-a09);
-  a10=4.5000000000000001e-01;
+  a10=TRICEPT_R(4.5000000000000001e-01);
   a08=(a08-a10);
   a08=casadi_sq(a08);
   a04=TRICEPT_FMA(a03,a03,a08);
@@ -92,18 +81,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=(a08*a02);
   a05=TRICEPT_FMA(a05,a06,a08);
   a04=TRICEPT_FMA(a05,a05,a04);
-  a04=sqrt(a04);
+  a04=TRICEPT_SQRT(a04);
   if (res[0]!=0) res[0][0]=a04;
-  a04=-1.5588457268100001e-01;
+  a04=-TRICEPT_R(1.5588457268100001e-01);
   a05=TRICEPT_FMA(a04,a00,a03);
-  a02=-3.8971143170299999e-01;
+  a02=-TRICEPT_R(3.8971143170299999e-01);
   a05=(a05-a02);
   a02=(a06*a01);
-  a11=-8.9999999999999997e-02;
+  a11=-TRICEPT_R(8.9999999999999997e-02);
   a12=(a11*a07);
   a10=TRICEPT_FMA(a04,a02,a12);
   a10=(a10-a09);
-  a13=-2.2500000000000001e-01;
+  a13=-TRICEPT_R(2.2500000000000001e-01);
   a10=(a10-a13);
   a10=casadi_sq(a10);
   a05=TRICEPT_FMA(a05,a05,a10);
@@ -112,11 +101,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=TRICEPT_FMA(-a04,a07,a11);
   a04=(a08+a04);
   a05=TRICEPT_FMA(a04,a04,a05);
-  a05=sqrt(a05);
+  a05=TRICEPT_SQRT(a05);
   if (res[0]!=0) res[0][1]=a05;
-  a05=1.5588457268100001e-01;
+  a05=TRICEPT_R(1.5588457268100001e-01);
   a03=TRICEPT_FMA(a05,a00,a03);
-  a00=3.8971143170299999e-01;
+  a00=TRICEPT_R(3.8971143170299999e-01);
   a03=(a03-a00);
   a02=TRICEPT_FMA(a05,a02,a12);
   a02=(a02-a09);
@@ -126,7 +115,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_FMA(-a05,a07,a11);
   a08=(a08+a11);
   a03=TRICEPT_FMA(a08,a08,a03);
-  a03=sqrt(a03);
+  a03=TRICEPT_SQRT(a03);
   if (res[0]!=0) res[0][2]=a03;
   return 0;
 }
@@ -201,4 +190,15 @@ CASADI_SYMBOL_EXPORT int tricept_ik_work_bytes(casadi_int *sz_arg, casadi_int* s
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_ik_eval(const casadi_real x_p[3], casadi_real q_p[3]) {
+  const casadi_real* arg[1];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x_p;
+  res[0] = q_p;
+  return tricept_ik(arg, res, iw, w, 0);
 }

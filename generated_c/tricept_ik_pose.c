@@ -4,17 +4,6 @@
 /* Closed-form pose inverse kinematics, branch cos(beta) > 0, q5 in [0, pi]. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -77,14 +66,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
   a00=arg[0]? arg[0][1] : 0;
-  a01=1.4999999999999999e-01;
+  a01=TRICEPT_R(1.4999999999999999e-01);
   a02=arg[1]? arg[1][7] : 0;
   a00=TRICEPT_FMA(-a01,a02,a00);
   a03=(-a00);
   a04=arg[0]? arg[0][2] : 0;
   a05=arg[1]? arg[1][8] : 0;
   a04=TRICEPT_FMA(-a01,a05,a04);
-  a03=atan2(a03,a04);
+  a03=TRICEPT_ATAN2(a03,a04);
   if (res[0]!=0) res[0][0]=a03;
   a06=arg[0]? arg[0][0] : 0;
   a07=arg[1]? arg[1][6] : 0;
@@ -92,32 +81,32 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a00=casadi_sq(a00);
   a04=casadi_sq(a04);
   a01=(a00+a04);
-  a01=sqrt(a01);
-  a01=atan2(a06,a01);
+  a01=TRICEPT_SQRT(a01);
+  a01=TRICEPT_ATAN2(a06,a01);
   if (res[0]!=0) res[0][1]=a01;
   a06=TRICEPT_FMA(a06,a06,a00);
   a06=(a06+a04);
-  a06=sqrt(a06);
-  a04=2.0000000000000001e-01;
+  a06=TRICEPT_SQRT(a06);
+  a04=TRICEPT_R(2.0000000000000001e-01);
   a06=(a06-a04);
   if (res[0]!=0) res[0][2]=a06;
-  a04=1.0000000000000001e-09;
-  a00=cos(a01);
-  a09=sin(a03);
-  a01=sin(a01);
+  a04=TRICEPT_R(1.0000000000000001e-09);
+  a00=TRICEPT_COS(a01);
+  a09=TRICEPT_SIN(a03);
+  a01=TRICEPT_SIN(a01);
   a10=(a09*a01);
   a11=(a10*a02);
   a08=TRICEPT_FMA(a00,a07,a11);
-  a03=cos(a03);
+  a03=TRICEPT_COS(a03);
   a11=(a03*a01);
   a08=TRICEPT_FMA(-a11,a05,a08);
   a14=(a09*a05);
   a13=TRICEPT_FMA(a03,a02,a14);
   a14=casadi_sq(a13);
   a12=TRICEPT_FMA(a08,a08,a14);
-  a12=sqrt(a12);
+  a12=TRICEPT_SQRT(a12);
   a04=(a04<a12);
-  a13=atan2(a13,a08);
+  a13=TRICEPT_ATAN2(a13,a08);
   a13=(a04?a13:0);
   if (res[0]!=0) res[0][3]=a13;
   a08=(a09*a00);
@@ -125,7 +114,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=TRICEPT_FMA(a01,a07,-a02);
   a02=(a03*a00);
   a07=TRICEPT_FMA(a02,a05,a07);
-  a12=atan2(a12,a07);
+  a12=TRICEPT_ATAN2(a12,a07);
   if (res[0]!=0) res[0][4]=a12;
   a05=arg[1]? arg[1][3] : 0;
   a14=arg[1]? arg[1][4] : 0;
@@ -140,49 +129,49 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a19=arg[1]? arg[1][2] : 0;
   a17=TRICEPT_FMA(a02,a19,a17);
   a17=(-a17);
-  a05=atan2(a05,a17);
+  a05=TRICEPT_ATAN2(a05,a17);
   a05=(a04?a05:0);
   a04=(!a04);
-  a17=0.;
+  a17=TRICEPT_R(0.);
   a17=(a17<a07);
   a20=(a09*a19);
   a07=TRICEPT_FMA(a03,a18,a20);
   a18=(a10*a18);
   a16=TRICEPT_FMA(a00,a16,a18);
   a16=TRICEPT_FMA(-a11,a19,a16);
-  a16=atan2(a07,a16);
+  a16=TRICEPT_ATAN2(a07,a16);
   a16=(a17?a16:0);
   a17=(!a17);
   a15=(a09*a15);
   a14=TRICEPT_FMA(a03,a14,a15);
-  a07=atan2(a07,a14);
+  a07=TRICEPT_ATAN2(a07,a14);
   a17=(a17?a07:0);
   a16=(a16+a17);
   a04=(a04?a16:0);
   a05=(a05+a04);
   if (res[0]!=0) res[0][5]=a05;
   a01=(a01*a06);
-  a16=1.7999999999999999e-01;
+  a16=TRICEPT_R(1.7999999999999999e-01);
   a08=(a08*a06);
   a17=TRICEPT_FMA(a16,a03,-a08);
-  a07=4.5000000000000001e-01;
+  a07=TRICEPT_R(4.5000000000000001e-01);
   a17=(a17-a07);
   a17=casadi_sq(a17);
   a04=TRICEPT_FMA(a01,a01,a17);
   a02=(a02*a06);
   a16=TRICEPT_FMA(a16,a09,a02);
   a04=TRICEPT_FMA(a16,a16,a04);
-  a04=sqrt(a04);
+  a04=TRICEPT_SQRT(a04);
   if (res[1]!=0) res[1][0]=a04;
-  a04=-1.5588457268100001e-01;
+  a04=-TRICEPT_R(1.5588457268100001e-01);
   a16=TRICEPT_FMA(a04,a00,a01);
-  a06=-3.8971143170299999e-01;
+  a06=-TRICEPT_R(3.8971143170299999e-01);
   a16=(a16-a06);
-  a17=-8.9999999999999997e-02;
+  a17=-TRICEPT_R(8.9999999999999997e-02);
   a03=(a17*a03);
   a06=TRICEPT_FMA(a04,a10,a03);
   a06=(a06-a08);
-  a07=-2.2500000000000001e-01;
+  a07=-TRICEPT_R(2.2500000000000001e-01);
   a06=(a06-a07);
   a06=casadi_sq(a06);
   a16=TRICEPT_FMA(a16,a16,a06);
@@ -190,11 +179,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=TRICEPT_FMA(-a04,a11,a17);
   a04=(a02+a04);
   a16=TRICEPT_FMA(a04,a04,a16);
-  a16=sqrt(a16);
+  a16=TRICEPT_SQRT(a16);
   if (res[1]!=0) res[1][1]=a16;
-  a16=1.5588457268100001e-01;
+  a16=TRICEPT_R(1.5588457268100001e-01);
   a01=TRICEPT_FMA(a16,a00,a01);
-  a00=3.8971143170299999e-01;
+  a00=TRICEPT_R(3.8971143170299999e-01);
   a01=(a01-a00);
   a10=TRICEPT_FMA(a16,a10,a03);
   a10=(a10-a08);
@@ -204,7 +193,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=TRICEPT_FMA(-a16,a11,a17);
   a02=(a02+a17);
   a01=TRICEPT_FMA(a02,a02,a01);
-  a01=sqrt(a01);
+  a01=TRICEPT_SQRT(a01);
   if (res[1]!=0) res[1][2]=a01;
   if (res[1]!=0) res[1][3]=a13;
   if (res[1]!=0) res[1][4]=a12;
@@ -286,4 +275,17 @@ CASADI_SYMBOL_EXPORT int tricept_ik_pose_work_bytes(casadi_int *sz_arg, casadi_i
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_ik_pose_eval(const casadi_real p_e[3], const casadi_real R_e[9], casadi_real x[6], casadi_real q[6]) {
+  const casadi_real* arg[2];
+  casadi_real* res[2];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = p_e;
+  arg[1] = R_e;
+  res[0] = x;
+  res[1] = q;
+  return tricept_ik_pose(arg, res, iw, w, 0);
 }

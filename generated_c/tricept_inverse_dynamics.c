@@ -4,17 +4,6 @@
 /* B y + C xdot + g by recursive Newton-Euler over the equivalent chain. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -72,30 +61,30 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50;
-  a00=6.3879999999950376e-01;
+  a00=TRICEPT_R(6.3879999999950376e-01);
   a01=arg[2]? arg[2][0] : 0;
   a00=(a00*a01);
   a02=arg[0]? arg[0][1] : 0;
-  a03=cos(a02);
-  a04=5.1118711864411734e+00;
-  a02=sin(a02);
+  a03=TRICEPT_COS(a02);
+  a04=TRICEPT_R(5.1118711864411734e+00);
+  a02=TRICEPT_SIN(a02);
   a06=arg[1]? arg[1][0] : 0;
   a07=(a02*a06);
   a08=arg[1]? arg[1][1] : 0;
   a09=(a07*a08);
   a05=TRICEPT_FMA(a03,a01,-a09);
-  a10=5.7006711864401831e+00;
+  a10=TRICEPT_R(5.7006711864401831e+00);
   a11=(a10*a08);
   a12=(a07*a11);
   a09=TRICEPT_FMA(a04,a05,-a12);
-  a12=1.7658000000000001e+01;
+  a12=TRICEPT_R(1.7658000000000001e+01);
   a13=arg[0]? arg[0][0] : 0;
-  a14=sin(a13);
+  a14=TRICEPT_SIN(a13);
   a09=TRICEPT_FMA(-a12,a14,a09);
   a12=arg[0]? arg[0][3] : 0;
-  a15=cos(a12);
-  a16=2.5000000000000008e-02;
-  a12=sin(a12);
+  a15=TRICEPT_COS(a12);
+  a16=TRICEPT_R(2.5000000000000008e-02);
+  a12=TRICEPT_SIN(a12);
   a18=arg[2]? arg[2][1] : 0;
   a19=(a12*a18);
   a17=TRICEPT_FMA(a15,a05,a19);
@@ -104,15 +93,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a19=TRICEPT_FMA(a15,a08,-a20);
   a20=arg[1]? arg[1][3] : 0;
   a17=TRICEPT_FMA(a19,a20,a17);
-  a22=6.5000000000000002e-02;
+  a22=TRICEPT_R(6.5000000000000002e-02);
   a23=(a07+a20);
   a24=(a22*a23);
   a25=(a19*a24);
   a21=TRICEPT_FMA(a16,a17,a25);
   a25=arg[0]? arg[0][4] : 0;
-  a26=cos(a25);
-  a27=1.3980000000000001e-01;
-  a25=sin(a25);
+  a26=TRICEPT_COS(a25);
+  a27=TRICEPT_R(1.3980000000000001e-01);
+  a25=TRICEPT_SIN(a25);
   a29=(a06*a08);
   a01=TRICEPT_FMA(a02,a01,a29);
   a29=arg[2]? arg[2][3] : 0;
@@ -125,14 +114,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a30=TRICEPT_FMA(a25,a29,a31);
   a31=arg[1]? arg[1][4] : 0;
   a28=TRICEPT_FMA(-a30,a31,a28);
-  a33=1.5980000000000003e-01;
+  a33=TRICEPT_R(1.5980000000000003e-01);
   a34=(a19+a31);
   a35=(a33*a34);
   a36=(a30*a35);
   a32=TRICEPT_FMA(a27,a28,-a36);
-  a36=1.0600000000000001e+00;
-  a37=9.8100000000000005e+00;
-  a38=2.0000000000000001e-01;
+  a36=TRICEPT_R(1.0600000000000001e+00);
+  a37=TRICEPT_R(9.8100000000000005e+00);
+  a38=TRICEPT_R(2.0000000000000001e-01);
   a39=arg[0]? arg[0][2] : 0;
   a38=(a38+a39);
   a39=(a05*a38);
@@ -142,26 +131,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a40=arg[1]? arg[1][2] : 0;
   a41=(a06*a40);
   a41=(-a41);
-  a14=TRICEPT_FMA(2.,a41,a14);
-  a13=cos(a13);
+  a14=TRICEPT_FMA(TRICEPT_R(2.),a41,a14);
+  a13=TRICEPT_COS(a13);
   a37=(a37*a13);
   a13=(a02*a37);
   a42=TRICEPT_FMA(a18,a38,-a13);
   a43=(a06*a38);
   a42=TRICEPT_FMA(a07,a43,a42);
   a40=(a08*a40);
-  a42=TRICEPT_FMA(2.,a40,a42);
+  a42=TRICEPT_FMA(TRICEPT_R(2.),a40,a42);
   a40=(a12*a42);
   a41=TRICEPT_FMA(a15,a14,-a40);
   a32=TRICEPT_FMA(-a36,a41,a32);
   a41=arg[0]? arg[0][5] : 0;
-  a40=cos(a41);
-  a41=sin(a41);
+  a40=TRICEPT_COS(a41);
+  a41=TRICEPT_SIN(a41);
   a46=(a25*a23);
   a45=TRICEPT_FMA(a26,a29,-a46);
   a46=(a41*a45);
   a44=TRICEPT_FMA(a40,a34,-a46);
-  a46=1.0000000000000000e-02;
+  a46=TRICEPT_R(1.0000000000000000e-02);
   a47=arg[1]? arg[1][5] : 0;
   a47=(a30+a47);
   a47=(a46*a47);
@@ -211,14 +200,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23+a33);
   a41=(a12*a23);
   a48=TRICEPT_FMA(a15,a21,-a41);
-  a41=-1.5650000000000002e+01;
-  a40=-2.6525423728813563e-01;
+  a41=-TRICEPT_R(1.5650000000000002e+01);
+  a40=-TRICEPT_R(2.6525423728813563e-01);
   a14=TRICEPT_FMA(-a40,a05,a14);
   a05=(a40*a08);
   a14=TRICEPT_FMA(a07,a05,a14);
   a48=TRICEPT_FMA(-a41,a14,a48);
   a09=(a09+a48);
-  a48=59.;
+  a48=TRICEPT_R(59.);
   a49=(a36*a45);
   a44=(a30*a49);
   a24=TRICEPT_FMA(a36,a24,a44);
@@ -248,7 +237,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a00;
   a04=(a07*a04);
   a10=TRICEPT_FMA(a10,a18,a04);
-  a04=1.8000000000000000e+00;
+  a04=TRICEPT_R(1.8000000000000000e+00);
   a10=TRICEPT_FMA(-a04,a13,a10);
   a42=TRICEPT_FMA(a40,a18,a42);
   a40=(a40*a06);
@@ -349,4 +338,17 @@ CASADI_SYMBOL_EXPORT int tricept_inverse_dynamics_work_bytes(casadi_int *sz_arg,
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_inverse_dynamics_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real y[6], casadi_real gamma[6]) {
+  const casadi_real* arg[3];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  arg[1] = xdot;
+  arg[2] = y;
+  res[0] = gamma;
+  return tricept_inverse_dynamics(arg, res, iw, w, 0);
 }

@@ -4,17 +4,6 @@
 /* gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma in one pass. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -75,30 +64,30 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53;
-  a00=6.3879999999950376e-01;
+  a00=TRICEPT_R(6.3879999999950376e-01);
   a01=arg[2]? arg[2][0] : 0;
   a00=(a00*a01);
   a02=arg[0]? arg[0][1] : 0;
-  a03=cos(a02);
-  a04=5.1118711864411734e+00;
-  a02=sin(a02);
+  a03=TRICEPT_COS(a02);
+  a04=TRICEPT_R(5.1118711864411734e+00);
+  a02=TRICEPT_SIN(a02);
   a06=arg[1]? arg[1][0] : 0;
   a07=(a02*a06);
   a08=arg[1]? arg[1][1] : 0;
   a09=(a07*a08);
   a05=TRICEPT_FMA(a03,a01,-a09);
-  a10=5.7006711864401831e+00;
+  a10=TRICEPT_R(5.7006711864401831e+00);
   a11=(a10*a08);
   a12=(a07*a11);
   a09=TRICEPT_FMA(a04,a05,-a12);
-  a12=1.7658000000000001e+01;
+  a12=TRICEPT_R(1.7658000000000001e+01);
   a13=arg[0]? arg[0][0] : 0;
-  a14=sin(a13);
+  a14=TRICEPT_SIN(a13);
   a09=TRICEPT_FMA(-a12,a14,a09);
   a12=arg[0]? arg[0][3] : 0;
-  a15=cos(a12);
-  a16=2.5000000000000008e-02;
-  a12=sin(a12);
+  a15=TRICEPT_COS(a12);
+  a16=TRICEPT_R(2.5000000000000008e-02);
+  a12=TRICEPT_SIN(a12);
   a18=arg[2]? arg[2][1] : 0;
   a19=(a12*a18);
   a17=TRICEPT_FMA(a15,a05,a19);
@@ -107,15 +96,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a19=TRICEPT_FMA(a15,a08,-a20);
   a20=arg[1]? arg[1][3] : 0;
   a17=TRICEPT_FMA(a19,a20,a17);
-  a22=6.5000000000000002e-02;
+  a22=TRICEPT_R(6.5000000000000002e-02);
   a23=(a07+a20);
   a24=(a22*a23);
   a25=(a19*a24);
   a21=TRICEPT_FMA(a16,a17,a25);
   a25=arg[0]? arg[0][4] : 0;
-  a26=cos(a25);
-  a27=1.3980000000000001e-01;
-  a25=sin(a25);
+  a26=TRICEPT_COS(a25);
+  a27=TRICEPT_R(1.3980000000000001e-01);
+  a25=TRICEPT_SIN(a25);
   a29=(a06*a08);
   a01=TRICEPT_FMA(a02,a01,a29);
   a29=arg[2]? arg[2][3] : 0;
@@ -128,14 +117,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a30=TRICEPT_FMA(a25,a29,a31);
   a31=arg[1]? arg[1][4] : 0;
   a28=TRICEPT_FMA(-a30,a31,a28);
-  a33=1.5980000000000003e-01;
+  a33=TRICEPT_R(1.5980000000000003e-01);
   a34=(a19+a31);
   a35=(a33*a34);
   a36=(a30*a35);
   a32=TRICEPT_FMA(a27,a28,-a36);
-  a36=1.0600000000000001e+00;
-  a37=9.8100000000000005e+00;
-  a39=2.0000000000000001e-01;
+  a36=TRICEPT_R(1.0600000000000001e+00);
+  a37=TRICEPT_R(9.8100000000000005e+00);
+  a39=TRICEPT_R(2.0000000000000001e-01);
   a40=arg[0]? arg[0][2] : 0;
   a39=(a39+a40);
   a41=(a05*a39);
@@ -145,26 +134,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a42=arg[1]? arg[1][2] : 0;
   a43=(a06*a42);
   a43=(-a43);
-  a38=TRICEPT_FMA(2.,a43,a38);
-  a13=cos(a13);
+  a38=TRICEPT_FMA(TRICEPT_R(2.),a43,a38);
+  a13=TRICEPT_COS(a13);
   a37=(a37*a13);
   a45=(a02*a37);
   a44=TRICEPT_FMA(a18,a39,-a45);
   a46=(a06*a39);
   a44=TRICEPT_FMA(a07,a46,a44);
   a42=(a08*a42);
-  a44=TRICEPT_FMA(2.,a42,a44);
+  a44=TRICEPT_FMA(TRICEPT_R(2.),a42,a44);
   a42=(a12*a44);
   a43=TRICEPT_FMA(a15,a38,-a42);
   a32=TRICEPT_FMA(-a36,a43,a32);
   a43=arg[0]? arg[0][5] : 0;
-  a42=cos(a43);
-  a43=sin(a43);
+  a42=TRICEPT_COS(a43);
+  a43=TRICEPT_SIN(a43);
   a49=(a25*a23);
   a48=TRICEPT_FMA(a26,a29,-a49);
   a49=(a43*a48);
   a47=TRICEPT_FMA(a42,a34,-a49);
-  a49=1.0000000000000000e-02;
+  a49=TRICEPT_R(1.0000000000000000e-02);
   a50=arg[1]? arg[1][5] : 0;
   a50=(a30+a50);
   a50=(a49*a50);
@@ -214,14 +203,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23+a33);
   a43=(a12*a23);
   a51=TRICEPT_FMA(a15,a21,-a43);
-  a43=-1.5650000000000002e+01;
-  a42=-2.6525423728813563e-01;
+  a43=-TRICEPT_R(1.5650000000000002e+01);
+  a42=-TRICEPT_R(2.6525423728813563e-01);
   a38=TRICEPT_FMA(-a42,a05,a38);
   a05=(a42*a08);
   a38=TRICEPT_FMA(a07,a05,a38);
   a51=TRICEPT_FMA(-a43,a38,a51);
   a09=(a09+a51);
-  a51=59.;
+  a51=TRICEPT_R(59.);
   a52=(a36*a48);
   a47=(a30*a52);
   a24=TRICEPT_FMA(a36,a24,a47);
@@ -253,7 +242,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a00;
   a04=(a07*a04);
   a10=TRICEPT_FMA(a10,a18,a04);
-  a04=1.8000000000000000e+00;
+  a04=TRICEPT_R(1.8000000000000000e+00);
   a10=TRICEPT_FMA(-a04,a45,a10);
   a44=TRICEPT_FMA(a42,a18,a44);
   a42=(a42*a06);
@@ -288,23 +277,23 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a49=(a49+a25);
   if (res[0]!=0) res[0][5]=a49;
   a25=(a02*a40);
-  a26=-1.5588457268100001e-01;
+  a26=-TRICEPT_R(1.5588457268100001e-01);
   a48=TRICEPT_FMA(a26,a03,a25);
-  a24=-3.8971143170299999e-01;
+  a24=-TRICEPT_R(3.8971143170299999e-01);
   a48=(a48-a24);
-  a24=(2.*a48);
+  a24=(TRICEPT_R(2.)*a48);
   a37=(a40*a03);
   a06=TRICEPT_FMA(-a26,a02,a37);
   a08=(a14*a02);
-  a42=-8.9999999999999997e-02;
+  a42=-TRICEPT_R(8.9999999999999997e-02);
   a39=(a42*a13);
   a05=TRICEPT_FMA(a26,a08,a39);
   a44=(a14*a03);
   a15=(a44*a40);
   a05=(a05-a15);
-  a12=-2.2500000000000001e-01;
+  a12=-TRICEPT_R(2.2500000000000001e-01);
   a05=(a05-a12);
-  a30=(2.*a05);
+  a30=(TRICEPT_R(2.)*a05);
   a43=(a40*a08);
   a47=TRICEPT_FMA(a26,a44,a43);
   a47=(a30*a47);
@@ -315,36 +304,36 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a13*a02);
   a07=TRICEPT_FMA(-a26,a23,a42);
   a07=(a21+a07);
-  a18=(2.*a07);
+  a18=(TRICEPT_R(2.)*a07);
   a04=(a40*a23);
   a45=TRICEPT_FMA(a26,a47,a04);
   a06=TRICEPT_FMA(-a18,a45,a06);
   a05=casadi_sq(a05);
   a48=TRICEPT_FMA(a48,a48,a05);
   a48=TRICEPT_FMA(a07,a07,a48);
-  a48=sqrt(a48);
-  a48=(2.*a48);
+  a48=TRICEPT_SQRT(a48);
+  a48=(TRICEPT_R(2.)*a48);
   a06=(a06/a48);
-  a07=1.5588457268100001e-01;
+  a07=TRICEPT_R(1.5588457268100001e-01);
   a05=TRICEPT_FMA(a07,a03,a25);
-  a45=3.8971143170299999e-01;
+  a45=TRICEPT_R(3.8971143170299999e-01);
   a05=(a05-a45);
-  a45=(2.*a05);
+  a45=(TRICEPT_R(2.)*a05);
   a08=TRICEPT_FMA(a07,a08,a39);
   a08=(a08-a15);
   a08=(a08-a12);
-  a12=(2.*a08);
+  a12=(TRICEPT_R(2.)*a08);
   a11=(a12*a44);
   a09=TRICEPT_FMA(a45,a02,-a11);
   a23=TRICEPT_FMA(-a07,a23,a42);
   a23=(a21+a23);
-  a11=(2.*a23);
+  a11=(TRICEPT_R(2.)*a23);
   a09=TRICEPT_FMA(a11,a47,a09);
   a08=casadi_sq(a08);
   a05=TRICEPT_FMA(a05,a05,a08);
   a05=TRICEPT_FMA(a23,a23,a05);
-  a05=sqrt(a05);
-  a05=(2.*a05);
+  a05=TRICEPT_SQRT(a05);
+  a05=(TRICEPT_R(2.)*a05);
   a09=(a09/a05);
   a08=TRICEPT_FMA(-a07,a02,a37);
   a45=(a45*a08);
@@ -386,26 +375,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a48=(a12*a06);
   a05=TRICEPT_FMA(a30,a45,-a48);
   a08=TRICEPT_FMA(a05,a51,a08);
-  a05=1.7999999999999999e-01;
+  a05=TRICEPT_R(1.7999999999999999e-01);
   a14=(a05*a14);
   a21=(a21+a14);
-  a48=(2.*a21);
+  a48=(TRICEPT_R(2.)*a21);
   a05=(a05*a13);
   a40=(a05-a40);
   a05=(a05-a15);
-  a15=4.5000000000000001e-01;
+  a15=TRICEPT_R(4.5000000000000001e-01);
   a05=(a05-a15);
-  a15=(2.*a05);
+  a15=(TRICEPT_R(2.)*a05);
   a14=(a14+a19);
   a14=(a15*a14);
   a40=TRICEPT_FMA(a48,a40,-a14);
   a05=casadi_sq(a05);
   a14=TRICEPT_FMA(a25,a25,a05);
   a14=TRICEPT_FMA(a21,a21,a14);
-  a14=sqrt(a14);
-  a14=(2.*a14);
+  a14=TRICEPT_SQRT(a14);
+  a14=(TRICEPT_R(2.)*a14);
   a40=(a40/a14);
-  a25=(2.*a25);
+  a25=(TRICEPT_R(2.)*a25);
   a44=(a15*a44);
   a02=TRICEPT_FMA(a25,a02,-a44);
   a02=TRICEPT_FMA(a48,a47,a02);
@@ -525,4 +514,19 @@ CASADI_SYMBOL_EXPORT int tricept_inverse_dynamics_tau_work_bytes(casadi_int *sz_
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_inverse_dynamics_tau_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real y[6], const casadi_real gamma_ext[6], casadi_real gamma[6], casadi_real tau[6]) {
+  const casadi_real* arg[4];
+  casadi_real* res[2];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  arg[1] = xdot;
+  arg[2] = y;
+  arg[3] = gamma_ext;
+  res[0] = gamma;
+  res[1] = tau;
+  return tricept_inverse_dynamics_tau(arg, res, iw, w, 0);
 }

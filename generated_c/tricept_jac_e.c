@@ -4,17 +4,6 @@
 /* Geometric Jacobian: [pdot_e; omega_e] = J_e xdot, base frame, linear rows first. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -71,30 +60,30 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18;
-  a00=0.;
+  a00=TRICEPT_R(0.);
   if (res[0]!=0) res[0][0]=a00;
-  a01=1.4999999999999999e-01;
+  a01=TRICEPT_R(1.4999999999999999e-01);
   a02=arg[0]? arg[0][3] : 0;
-  a03=cos(a02);
+  a03=TRICEPT_COS(a02);
   a04=arg[0]? arg[0][4] : 0;
-  a05=sin(a04);
+  a05=TRICEPT_SIN(a04);
   a06=(a03*a05);
   a07=arg[0]? arg[0][1] : 0;
-  a08=sin(a07);
+  a08=TRICEPT_SIN(a07);
   a09=arg[0]? arg[0][0] : 0;
-  a10=cos(a09);
+  a10=TRICEPT_COS(a09);
   a11=(a08*a10);
-  a02=sin(a02);
+  a02=TRICEPT_SIN(a02);
   a12=(a02*a05);
-  a09=sin(a09);
+  a09=TRICEPT_SIN(a09);
   a13=(a12*a09);
   a11=TRICEPT_FMA(a06,a11,-a13);
-  a04=cos(a04);
-  a07=cos(a07);
+  a04=TRICEPT_COS(a04);
+  a07=TRICEPT_COS(a07);
   a13=(a07*a10);
   a11=TRICEPT_FMA(-a04,a13,a11);
   a14=arg[0]? arg[0][2] : 0;
-  a15=2.0000000000000001e-01;
+  a15=TRICEPT_R(2.0000000000000001e-01);
   a14=(a14+a15);
   a13=(a14*a13);
   a11=TRICEPT_FMA(a01,a11,-a13);
@@ -107,7 +96,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=(a14*a11);
   a12=TRICEPT_FMA(a01,a12,-a11);
   if (res[0]!=0) res[0][2]=a12;
-  a12=1.;
+  a12=TRICEPT_R(1.);
   if (res[0]!=0) res[0][3]=a12;
   if (res[0]!=0) res[0][4]=a00;
   if (res[0]!=0) res[0][5]=a00;
@@ -273,4 +262,15 @@ CASADI_SYMBOL_EXPORT int tricept_jac_e_work_bytes(casadi_int *sz_arg, casadi_int
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_jac_e_eval(const casadi_real x[6], casadi_real jac_e[36]) {
+  const casadi_real* arg[1];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  res[0] = jac_e;
+  return tricept_jac_e(arg, res, iw, w, 0);
 }

@@ -4,17 +4,6 @@
 /* Jdot_e xdot, the velocity-product term of the tool acceleration. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -73,27 +62,27 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46;
   a00=arg[1]? arg[1][1] : 0;
   a01=arg[0]? arg[0][1] : 0;
-  a02=cos(a01);
+  a02=TRICEPT_COS(a01);
   a03=arg[1]? arg[1][2] : 0;
   a05=arg[0]? arg[0][2] : 0;
-  a06=2.0000000000000001e-01;
+  a06=TRICEPT_R(2.0000000000000001e-01);
   a05=(a05+a06);
-  a01=sin(a01);
+  a01=TRICEPT_SIN(a01);
   a06=(a01*a00);
   a07=(a05*a06);
   a04=TRICEPT_FMA(a02,a03,-a07);
-  a07=1.4999999999999999e-01;
+  a07=TRICEPT_R(1.4999999999999999e-01);
   a08=arg[0]? arg[0][4] : 0;
-  a09=sin(a08);
+  a09=TRICEPT_SIN(a08);
   a10=arg[1]? arg[1][4] : 0;
   a11=(a09*a10);
-  a08=cos(a08);
+  a08=TRICEPT_COS(a08);
   a13=(a08*a06);
   a12=TRICEPT_FMA(a02,a11,a13);
   a13=arg[0]? arg[0][3] : 0;
-  a14=cos(a13);
+  a14=TRICEPT_COS(a13);
   a15=(a08*a10);
-  a13=sin(a13);
+  a13=TRICEPT_SIN(a13);
   a17=arg[1]? arg[1][3] : 0;
   a18=(a13*a17);
   a19=(a09*a18);
@@ -128,9 +117,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a04;
   a04=arg[1]? arg[1][0] : 0;
   a26=arg[0]? arg[0][0] : 0;
-  a28=cos(a26);
+  a28=TRICEPT_COS(a26);
   a29=(a01*a28);
-  a26=sin(a26);
+  a26=TRICEPT_SIN(a26);
   a31=(a26*a04);
   a32=(a01*a31);
   a30=TRICEPT_FMA(a28,a21,-a32);
@@ -371,4 +360,16 @@ CASADI_SYMBOL_EXPORT int tricept_jac_e_dot_xdot_work_bytes(casadi_int *sz_arg, c
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_jac_e_dot_xdot_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real jac_e_dot_xdot[6]) {
+  const casadi_real* arg[2];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  arg[1] = xdot;
+  res[0] = jac_e_dot_xdot;
+  return tricept_jac_e_dot_xdot(arg, res, iw, w, 0);
 }

@@ -4,17 +4,6 @@
 /* Inverse Jacobian J_p^-1 = dk/dx_p: qdot_p = J_p^-1 xdot_p. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -76,17 +65,17 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27;
   a00=arg[0]? arg[0][0] : 0;
-  a01=cos(a00);
+  a01=TRICEPT_COS(a00);
   a02=arg[0]? arg[0][1] : 0;
-  a03=cos(a02);
+  a03=TRICEPT_COS(a02);
   a04=(a01*a03);
   a05=arg[0]? arg[0][2] : 0;
   a06=(a04*a05);
-  a07=1.7999999999999999e-01;
-  a00=sin(a00);
+  a07=TRICEPT_R(1.7999999999999999e-01);
+  a00=TRICEPT_SIN(a00);
   a08=(a07*a00);
   a09=(a06+a08);
-  a10=(2.*a09);
+  a10=(TRICEPT_R(2.)*a09);
   a07=(a07*a01);
   a11=(a03*a00);
   a11=(a05*a11);
@@ -94,32 +83,32 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=(a00*a03);
   a14=(a13*a05);
   a07=(a07-a14);
-  a15=4.5000000000000001e-01;
+  a15=TRICEPT_R(4.5000000000000001e-01);
   a07=(a07-a15);
-  a15=(2.*a07);
+  a15=(TRICEPT_R(2.)*a07);
   a16=(a03*a01);
   a16=(a05*a16);
   a08=(a08+a16);
   a08=(a15*a08);
   a12=TRICEPT_FMA(a10,a12,-a08);
-  a02=sin(a02);
+  a02=TRICEPT_SIN(a02);
   a08=(a02*a05);
   a07=casadi_sq(a07);
   a17=TRICEPT_FMA(a08,a08,a07);
   a17=TRICEPT_FMA(a09,a09,a17);
-  a17=sqrt(a17);
-  a17=(2.*a17);
+  a17=TRICEPT_SQRT(a17);
+  a17=(TRICEPT_R(2.)*a17);
   a12=(a12/a17);
   if (res[0]!=0) res[0][0]=a12;
-  a12=-1.5588457268100001e-01;
+  a12=-TRICEPT_R(1.5588457268100001e-01);
   a09=(a00*a02);
-  a18=-8.9999999999999997e-02;
+  a18=-TRICEPT_R(8.9999999999999997e-02);
   a19=(a18*a01);
   a07=TRICEPT_FMA(a12,a09,a19);
   a07=(a07-a14);
-  a20=-2.2500000000000001e-01;
+  a20=-TRICEPT_R(2.2500000000000001e-01);
   a07=(a07-a20);
-  a21=(2.*a07);
+  a21=(TRICEPT_R(2.)*a07);
   a22=(a02*a01);
   a18=(a18*a00);
   a23=TRICEPT_FMA(a12,a22,-a18);
@@ -127,47 +116,47 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01*a02);
   a24=TRICEPT_FMA(-a12,a01,a18);
   a24=(a06+a24);
-  a25=(2.*a24);
+  a25=(TRICEPT_R(2.)*a24);
   a00=(a02*a00);
   a26=TRICEPT_FMA(a12,a00,a19);
   a26=(a26-a11);
   a26=(a25*a26);
   a23=TRICEPT_FMA(a21,a23,a26);
   a26=TRICEPT_FMA(a12,a03,a08);
-  a27=-3.8971143170299999e-01;
+  a27=-TRICEPT_R(3.8971143170299999e-01);
   a26=(a26-a27);
   a07=casadi_sq(a07);
   a27=TRICEPT_FMA(a26,a26,a07);
   a27=TRICEPT_FMA(a24,a24,a27);
-  a27=sqrt(a27);
-  a27=(2.*a27);
+  a27=TRICEPT_SQRT(a27);
+  a27=(TRICEPT_R(2.)*a27);
   a23=(a23/a27);
   if (res[0]!=0) res[0][1]=a23;
-  a23=1.5588457268100001e-01;
+  a23=TRICEPT_R(1.5588457268100001e-01);
   a24=TRICEPT_FMA(a23,a09,a19);
   a24=(a24-a14);
   a24=(a24-a20);
-  a20=(2.*a24);
+  a20=(TRICEPT_R(2.)*a24);
   a22=TRICEPT_FMA(a23,a22,-a18);
   a22=(a22-a16);
   a18=TRICEPT_FMA(-a23,a01,a18);
   a06=(a06+a18);
-  a18=(2.*a06);
+  a18=(TRICEPT_R(2.)*a06);
   a19=TRICEPT_FMA(a23,a00,a19);
   a19=(a19-a11);
   a19=(a18*a19);
   a22=TRICEPT_FMA(a20,a22,a19);
   a19=TRICEPT_FMA(a23,a03,a08);
-  a11=3.8971143170299999e-01;
+  a11=TRICEPT_R(3.8971143170299999e-01);
   a19=(a19-a11);
   a24=casadi_sq(a24);
   a11=TRICEPT_FMA(a19,a19,a24);
   a11=TRICEPT_FMA(a06,a06,a11);
-  a11=sqrt(a11);
-  a11=(2.*a11);
+  a11=TRICEPT_SQRT(a11);
+  a11=(TRICEPT_R(2.)*a11);
   a22=(a22/a11);
   if (res[0]!=0) res[0][2]=a22;
-  a08=(2.*a08);
+  a08=(TRICEPT_R(2.)*a08);
   a03=(a05*a03);
   a09=(a05*a09);
   a06=(a15*a09);
@@ -176,7 +165,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=TRICEPT_FMA(-a10,a05,a22);
   a22=(a22/a17);
   if (res[0]!=0) res[0][3]=a22;
-  a26=(2.*a26);
+  a26=(TRICEPT_R(2.)*a26);
   a22=TRICEPT_FMA(-a12,a02,a03);
   a01=TRICEPT_FMA(a12,a13,a09);
   a01=(a21*a01);
@@ -185,7 +174,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=TRICEPT_FMA(-a25,a12,a22);
   a22=(a22/a27);
   if (res[0]!=0) res[0][4]=a22;
-  a19=(2.*a19);
+  a19=(TRICEPT_R(2.)*a19);
   a03=TRICEPT_FMA(-a23,a02,a03);
   a22=TRICEPT_FMA(a23,a13,a09);
   a22=(a20*a22);
@@ -282,4 +271,15 @@ CASADI_SYMBOL_EXPORT int tricept_jac_p_inv_work_bytes(casadi_int *sz_arg, casadi
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_jac_p_inv_eval(const casadi_real x_p[3], casadi_real jac_p_inv[9]) {
+  const casadi_real* arg[1];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x_p;
+  res[0] = jac_p_inv;
+  return tricept_jac_p_inv(arg, res, iw, w, 0);
 }

@@ -4,17 +4,6 @@
 /* Mass matrix B(x) = d2T/dxdot2 (by the composite-rigid-body algorithm on the chain). */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -76,46 +65,46 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27;
   a00=arg[0]? arg[0][1] : 0;
-  a01=cos(a00);
+  a01=TRICEPT_COS(a00);
   a02=arg[0]? arg[0][3] : 0;
-  a03=cos(a02);
-  a04=1.3980000000000001e-01;
+  a03=TRICEPT_COS(a02);
+  a04=TRICEPT_R(1.3980000000000001e-01);
   a05=arg[0]? arg[0][4] : 0;
-  a06=cos(a05);
+  a06=TRICEPT_COS(a05);
   a07=(a04*a06);
-  a09=1.0000000000000000e-02;
-  a05=sin(a05);
+  a09=TRICEPT_R(1.0000000000000000e-02);
+  a05=TRICEPT_SIN(a05);
   a10=(a09*a05);
   a11=(a10*a05);
   a08=TRICEPT_FMA(a07,a06,a11);
-  a11=2.5000000000000008e-02;
+  a11=TRICEPT_R(2.5000000000000008e-02);
   a08=(a08+a11);
   a11=(a03*a08);
-  a13=1.5980000000000003e-01;
-  a02=sin(a02);
+  a13=TRICEPT_R(1.5980000000000003e-01);
+  a02=TRICEPT_SIN(a02);
   a14=(a13*a02);
   a15=(a14*a02);
   a12=TRICEPT_FMA(a11,a03,a15);
-  a15=4.1512288135593236e+00;
+  a15=TRICEPT_R(4.1512288135593236e+00);
   a12=(a12+a15);
-  a16=2.0000000000000001e-01;
+  a16=TRICEPT_R(2.0000000000000001e-01);
   a17=arg[0]? arg[0][2] : 0;
   a16=(a16+a17);
-  a17=1.0600000000000001e+00;
+  a17=TRICEPT_R(1.0600000000000001e+00);
   a18=(a17*a06);
-  a19=-1.5650000000000002e+01;
+  a19=-TRICEPT_R(1.5650000000000002e+01);
   a19=(a18+a19);
   a20=(a16*a19);
   a12=(a12+a20);
   a19=(a19*a16);
   a12=(a12+a19);
-  a21=59.;
+  a21=TRICEPT_R(59.);
   a22=casadi_sq(a16);
   a22=(a21*a22);
   a12=(a12+a22);
-  a23=5.1118711864411734e+00;
+  a23=TRICEPT_R(5.1118711864411734e+00);
   a12=(a12+a23);
-  a00=sin(a00);
+  a00=TRICEPT_SIN(a00);
   a23=(a09*a06);
   a04=(a04*a05);
   a25=(a04*a06);
@@ -132,13 +121,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=TRICEPT_FMA(a03,a25,-a27);
   a06=(a23*a06);
   a04=TRICEPT_FMA(a04,a05,a06);
-  a06=6.5000000000000002e-02;
+  a06=TRICEPT_R(6.5000000000000002e-02);
   a04=(a04+a06);
   a06=(a00*a04);
   a07=TRICEPT_FMA(a01,a07,a06);
   a06=(a07*a00);
   a12=TRICEPT_FMA(a12,a01,a06);
-  a06=6.3879999999950376e-01;
+  a06=TRICEPT_R(6.3879999999950376e-01);
   a12=(a12+a06);
   if (res[0]!=0) res[0][0]=a12;
   a12=(a14*a03);
@@ -170,7 +159,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=(a08+a20);
   a08=(a08+a19);
   a08=(a08+a22);
-  a22=5.7006711864401831e+00;
+  a22=TRICEPT_R(5.7006711864401831e+00);
   a08=(a08+a22);
   if (res[0]!=0) res[0][7]=a08;
   a26=(-a26);
@@ -186,7 +175,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][12]=a24;
   if (res[0]!=0) res[0][13]=a26;
   if (res[0]!=0) res[0][14]=a21;
-  a21=0.;
+  a21=TRICEPT_R(0.);
   if (res[0]!=0) res[0][15]=a21;
   a17=(-a17);
   if (res[0]!=0) res[0][16]=a17;
@@ -282,4 +271,15 @@ CASADI_SYMBOL_EXPORT int tricept_mass_matrix_work_bytes(casadi_int *sz_arg, casa
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_mass_matrix_eval(const casadi_real x[6], casadi_real B[36]) {
+  const casadi_real* arg[1];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  res[0] = B;
+  return tricept_mass_matrix(arg, res, iw, w, 0);
 }

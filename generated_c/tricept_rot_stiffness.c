@@ -4,17 +4,6 @@
 /* Geometrically consistent rotational stiffness K'_o = 2 E^T(eta, eps) K_o. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -79,18 +68,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a5=arg[0]? arg[0][2] : 0;
   a6=arg[1]? arg[1][2] : 0;
   a2=TRICEPT_FMA(a5,a6,a2);
-  a2=(2.*a2);
+  a2=(TRICEPT_R(2.)*a2);
   if (res[0]!=0) res[0][0]=a2;
   a7=(a0*a4);
   a2=TRICEPT_FMA(a3,a1,a7);
   a7=arg[0]? arg[0][1] : 0;
   a2=TRICEPT_FMA(-a7,a6,a2);
-  a2=(2.*a2);
+  a2=(TRICEPT_R(2.)*a2);
   if (res[0]!=0) res[0][1]=a2;
   a1=(a5*a1);
   a4=TRICEPT_FMA(a7,a4,-a1);
   a4=TRICEPT_FMA(a0,a6,a4);
-  a4=(2.*a4);
+  a4=(TRICEPT_R(2.)*a4);
   if (res[0]!=0) res[0][2]=a4;
   a4=arg[1]? arg[1][3] : 0;
   a1=arg[1]? arg[1][4] : 0;
@@ -98,17 +87,17 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a6=TRICEPT_FMA(a0,a4,-a2);
   a2=arg[1]? arg[1][5] : 0;
   a6=TRICEPT_FMA(a5,a2,a6);
-  a6=(2.*a6);
+  a6=(TRICEPT_R(2.)*a6);
   if (res[0]!=0) res[0][3]=a6;
   a8=(a0*a1);
   a6=TRICEPT_FMA(a3,a4,a8);
   a6=TRICEPT_FMA(-a7,a2,a6);
-  a6=(2.*a6);
+  a6=(TRICEPT_R(2.)*a6);
   if (res[0]!=0) res[0][4]=a6;
   a4=(a5*a4);
   a1=TRICEPT_FMA(a7,a1,-a4);
   a1=TRICEPT_FMA(a0,a2,a1);
-  a1=(2.*a1);
+  a1=(TRICEPT_R(2.)*a1);
   if (res[0]!=0) res[0][5]=a1;
   a1=arg[1]? arg[1][6] : 0;
   a4=arg[1]? arg[1][7] : 0;
@@ -116,17 +105,17 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a2=TRICEPT_FMA(a0,a1,-a6);
   a6=arg[1]? arg[1][8] : 0;
   a2=TRICEPT_FMA(a5,a6,a2);
-  a2=(2.*a2);
+  a2=(TRICEPT_R(2.)*a2);
   if (res[0]!=0) res[0][6]=a2;
   a2=(a0*a4);
   a3=TRICEPT_FMA(a3,a1,a2);
   a3=TRICEPT_FMA(-a7,a6,a3);
-  a3=(2.*a3);
+  a3=(TRICEPT_R(2.)*a3);
   if (res[0]!=0) res[0][7]=a3;
   a5=(a5*a1);
   a7=TRICEPT_FMA(a7,a4,-a5);
   a7=TRICEPT_FMA(a0,a6,a7);
-  a7=(2.*a7);
+  a7=(TRICEPT_R(2.)*a7);
   if (res[0]!=0) res[0][8]=a7;
   return 0;
 }
@@ -203,4 +192,16 @@ CASADI_SYMBOL_EXPORT int tricept_rot_stiffness_work_bytes(casadi_int *sz_arg, ca
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_rot_stiffness_eval(const casadi_real quat[4], const casadi_real K_o[9], casadi_real K_o_prime[9]) {
+  const casadi_real* arg[2];
+  casadi_real* res[1];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = quat;
+  arg[1] = K_o;
+  res[0] = K_o_prime;
+  return tricept_rot_stiffness(arg, res, iw, w, 0);
 }

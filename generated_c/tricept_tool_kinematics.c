@@ -4,17 +4,6 @@
 /* fk, J_e and Jdot_e xdot in one pass. */
 #include "tricept.h"
 
-#include <math.h>
-
-/* A product whose value feeds a single add is written TRICEPT_FMA(x, y, z) = x * y + z: C99's
- * fma, rounded once, where the target has a fast one (FP_FAST_FMA); otherwise the plain
- * expression, bit-identical to CasADi's unfused code. Define TRICEPT_NO_FMA to get that everywhere. */
-#if defined(FP_FAST_FMA) && !defined(TRICEPT_NO_FMA)
-#define TRICEPT_FMA(x, y, z) fma(x, y, z)
-#else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
-#endif
-
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
   #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
@@ -79,28 +68,28 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51, a52, a53;
   a00=arg[0]? arg[0][1] : 0;
-  a01=sin(a00);
+  a01=TRICEPT_SIN(a00);
   a02=arg[0]? arg[0][2] : 0;
-  a03=2.0000000000000001e-01;
+  a03=TRICEPT_R(2.0000000000000001e-01);
   a02=(a02+a03);
-  a04=1.4999999999999999e-01;
-  a00=cos(a00);
+  a04=TRICEPT_R(1.4999999999999999e-01);
+  a00=TRICEPT_COS(a00);
   a05=arg[0]? arg[0][3] : 0;
-  a06=cos(a05);
+  a06=TRICEPT_COS(a05);
   a07=arg[0]? arg[0][4] : 0;
-  a08=sin(a07);
+  a08=TRICEPT_SIN(a07);
   a09=(a06*a08);
-  a07=cos(a07);
+  a07=TRICEPT_COS(a07);
   a11=(a01*a07);
   a10=TRICEPT_FMA(a00,a09,a11);
   a12=(a04*a10);
   a03=TRICEPT_FMA(a01,a02,a12);
   if (res[0]!=0) res[0][0]=a03;
   a03=arg[0]? arg[0][0] : 0;
-  a12=sin(a03);
+  a12=TRICEPT_SIN(a03);
   a13=(a12*a01);
-  a03=cos(a03);
-  a05=sin(a05);
+  a03=TRICEPT_COS(a03);
+  a05=TRICEPT_SIN(a05);
   a15=(a05*a08);
   a16=(a03*a15);
   a14=TRICEPT_FMA(a13,a09,a16);
@@ -121,8 +110,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][2]=a19;
   a19=(a06*a07);
   a23=arg[0]? arg[0][5] : 0;
-  a24=cos(a23);
-  a23=sin(a23);
+  a24=TRICEPT_COS(a23);
+  a23=TRICEPT_SIN(a23);
   a26=(a05*a23);
   a25=TRICEPT_FMA(a19,a24,-a26);
   a27=(a08*a24);
@@ -159,7 +148,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[1]!=0) res[1][6]=a10;
   if (res[1]!=0) res[1][7]=a14;
   if (res[1]!=0) res[1][8]=a20;
-  a20=0.;
+  a20=TRICEPT_R(0.);
   if (res[2]!=0) res[2][0]=a20;
   a14=(a01*a03);
   a25=(a15*a12);
@@ -177,7 +166,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a02*a24);
   a10=TRICEPT_FMA(a04,a10,-a23);
   if (res[2]!=0) res[2][2]=a10;
-  a10=1.;
+  a10=TRICEPT_R(1.);
   if (res[2]!=0) res[2][3]=a10;
   if (res[2]!=0) res[2][4]=a20;
   if (res[2]!=0) res[2][5]=a20;
@@ -532,4 +521,19 @@ CASADI_SYMBOL_EXPORT int tricept_tool_kinematics_work_bytes(casadi_int *sz_arg, 
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
+}
+
+/* Typed entry point: the arrays of CasADi's interface on the stack, sized at compile time. */
+CASADI_SYMBOL_EXPORT int tricept_tool_kinematics_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real p_e[3], casadi_real R_e[9], casadi_real jac_e[36], casadi_real jac_e_dot_xdot[6]) {
+  const casadi_real* arg[2];
+  casadi_real* res[4];
+  casadi_int iw[1];
+  casadi_real w[1];
+  arg[0] = x;
+  arg[1] = xdot;
+  res[0] = p_e;
+  res[1] = R_e;
+  res[2] = jac_e;
+  res[3] = jac_e_dot_xdot;
+  return tricept_tool_kinematics(arg, res, iw, w, 0);
 }

@@ -78,7 +78,7 @@ def test_groups_select_rows_of_the_table():
     code = robot.generate(tricept.CodegenConfig(groups={"kinematics"}))
     suffixes = {s.suffix for s in function_specs(("kinematics",))}
     assert set(code.functions) == suffixes and "mass_matrix" not in code.functions
-    assert set(code.files) == {"tricept.h"} | {f"tricept_{s}.c" for s in suffixes}
+    assert set(code.files) == {"tricept.h", "tricept-model.h"} | {f"tricept_{s}.c" for s in suffixes}
 
 
 def test_a_float_build_compiles_warning_free_and_agrees_with_double(tmp_path):

@@ -76,7 +76,7 @@ def toolchain_identity() -> str:
 
 
 def cmake_flags(model: Model, build_type: str, sanitize: bool) -> list[str]:
-    return [f"-DTRICEPT_MODEL_NAME={model.name}", f"-DCMAKE_BUILD_TYPE={build_type}",
+    return [f"-DCMAKE_BUILD_TYPE={build_type}",
             f"-DTRICEPT_SANITIZE={'ON' if sanitize else 'OFF'}"]
 
 
@@ -91,13 +91,16 @@ def build_key(generated: GeneratedCode, build_type: str = "Release", sanitize: b
 
 
 def build_harness(model: Model, generated_dir: Path, build_root: Path, sanitize: bool = False,
-                  build_type: str = "Release") -> Path:
+                  build_type: str = "Release", real: str = "double", core_only: bool = False) -> Path:
     """Configure and build the harness for ``model`` from the generated C in ``generated_dir``
-    into a folder of ``build_root``; returns that folder."""
-    flavour = "asan" if sanitize else build_type.lower()
+    into a folder of ``build_root``; returns that folder. ``real`` is the scalar type
+    (CMake's TRICEPT_REAL), ``core_only`` builds only the core and the generated code."""
+    flavour = "-".join(["asan" if sanitize else build_type.lower()] + ([real] if real != "double" else [])
+                       + (["core"] if core_only else []))
     build = Path(build_root) / f"{model.name}-{model.sha256[:12]}-{flavour}"
     _run(["cmake", "-S", str(harness_dir()), "-B", str(build),
-          f"-DTRICEPT_GENERATED_DIR={Path(generated_dir).resolve()}", *cmake_flags(model, build_type, sanitize)])
+          f"-DTRICEPT_GENERATED_DIR={Path(generated_dir).resolve()}", *cmake_flags(model, build_type, sanitize),
+          f"-DTRICEPT_REAL={real}", f"-DTRICEPT_CORE_ONLY={'ON' if core_only else 'OFF'}"])
     _run(["cmake", "--build", str(build), "--parallel", str(os.cpu_count() or 2)])
     return build
 

@@ -11,16 +11,16 @@
 #include "th_model.h"
 
 #define ROWS 2001
-static double out[ROWS * TH_SIM_COLUMNS];
+static th_real out[ROWS * TH_SIM_COLUMNS];
 
-static void defaults(th_sim_config* cfg, const double x0[6]) {
+static void defaults(th_sim_config* cfg, const th_real x0[6]) {
   memset(cfg, 0, sizeof *cfg);
-  cfg->duration = 2.0;
-  cfg->dt = 1e-3;
+  cfg->duration = TH_R(2.0);
+  cfg->dt = TH_R(1e-3);
   cfg->substeps = 2;
   cfg->output_every = 1;
   memcpy(cfg->x0, x0, 6 * sizeof *x0);
-  cfg->move_time = 1.0;
+  cfg->move_time = TH_R(1.0);
   th_ctrl_default_params(cfg->dt, &cfg->ctrl);
   th_cldk_default_options(TH_CLDK_INVERSE, cfg->dt, &cfg->cldk);
 }
@@ -41,27 +41,27 @@ static int run(const char* name, const th_sim_config* cfg) {
       return 1;
     }
   printf("%s: %ld cycles, |tau| legs <= %.1f N, wrist <= %.2f N m, damped cycles %ld\n", name, stats.cycles,
-         stats.max_abs_tau_legs, stats.max_abs_tau_wrist, stats.damped_cycles);
+         (double)stats.max_abs_tau_legs, (double)stats.max_abs_tau_wrist, stats.damped_cycles);
   return 0;
 }
 
 /* A target beyond home along the radial link: r moved by a tenth of its stroke (outwards, or
  * inwards if that leaves the limits), halved until the pose is inside every limit. */
-static int radial_target(const double home[6], double target[6]) {
-  const double stroke = TH_RADIAL_MAX - TH_RADIAL_MIN;
+static int radial_target(const th_real home[6], th_real target[6]) {
+  const th_real stroke = TH_RADIAL_MAX - TH_RADIAL_MIN;
   int k, sign;
   for (k = 0; k < 12; ++k)
     for (sign = 1; sign >= -1; sign -= 2) {
       memcpy(target, home, 6 * sizeof *home);
-      target[2] += sign * 0.1 * stroke / (double)(1 << k);
+      target[2] += sign * TH_R(0.1) * stroke / (th_real)(1 << k);
       if (th_m_check_limits(target) == TH_OK) return TH_OK;
     }
   return TH_E_RANGE;
 }
 
 int main(void) {
-  const double home[6] = TM_MACRO(HOME_INIT);
-  double r0[9], tilted[6], r1[9], target[6], p0[3], dir[3], len, lo[3], hi[3], s;
+  const th_real home[6] = TM_MACRO(HOME_INIT);
+  th_real r0[9], tilted[6], r1[9], target[6], p0[3], dir[3], len, lo[3], hi[3], s;
   th_sim_config cfg;
   int failures = 0, i;
 
@@ -70,29 +70,29 @@ int main(void) {
     printf("contact: no target within the limits along the radial link\n");
     return 1;
   }
-  th_m_fk(home, p0, r0);
-  th_m_fk(target, cfg.target_p, r1);
+  TH_GEN(fk, home, p0, r0);
+  TH_GEN(fk, target, cfg.target_p, r1);
   th_rot_to_quat(r1, cfg.target_quat);
   for (i = 0; i < 3; ++i) dir[i] = cfg.target_p[i] - p0[i];
   len = th_norm3(dir);
   cfg.env.n_planes = 1;
   for (i = 0; i < 3; ++i) {
-    cfg.env.planes[0].point[i] = p0[i] + 0.5 * dir[i];
+    cfg.env.planes[0].point[i] = p0[i] + TH_R(0.5) * dir[i];
     cfg.env.planes[0].normal[i] = -dir[i] / len;
   }
-  cfg.env.planes[0].stiffness = 5e4;
+  cfg.env.planes[0].stiffness = TH_R(5e4);
   cfg.env.planes[0].damping = 100;
   cfg.env.n_disturbances = 1;
-  cfg.env.disturbances[0].t_start = 1.2;
-  cfg.env.disturbances[0].t_end = 1.6;
+  cfg.env.disturbances[0].t_start = TH_R(1.2);
+  cfg.env.disturbances[0].t_end = TH_R(1.6);
   cfg.env.disturbances[0].wrench[3] = 5;
   failures += run("contact", &cfg);
 
   /* From q5 = +s to the pose of q5 = -s: the path passes through sin q5 = 0. */
   th_m_wrist_limits(lo, hi);
-  s = 0.3;
-  if (0.5 * hi[1] < s) s = 0.5 * hi[1];
-  if (-0.5 * lo[1] < s) s = -0.5 * lo[1];
+  s = TH_R(0.3);
+  if (TH_R(0.5) * hi[1] < s) s = TH_R(0.5) * hi[1];
+  if (-TH_R(0.5) * lo[1] < s) s = -TH_R(0.5) * lo[1];
   memcpy(tilted, home, sizeof tilted);
   tilted[4] = s;
   if (!(s > 0) || th_m_check_limits(tilted) != TH_OK) {
@@ -101,7 +101,7 @@ int main(void) {
   }
   defaults(&cfg, tilted);
   tilted[4] = -s;
-  th_m_fk(tilted, cfg.target_p, r1);
+  TH_GEN(fk, tilted, cfg.target_p, r1);
   th_rot_to_quat(r1, cfg.target_quat);
   failures += run("wrist_singularity", &cfg);
   return failures ? 1 : 0;

@@ -4,46 +4,47 @@
  * through them so that nothing can be hoisted, then the CLDK steps and the control cycle.
  * Prints one line per figure: "<name> <median ns per call>". */
 #include <stdio.h>
+#include <string.h>
 
 #include "bench_subjects.h"
 #include "bench_timing.h"
 #include "th.h"
-#include "tricept_model.h"
+#include "tricept-model.h"
 
 typedef int (*casadi_fn)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
 typedef struct {
   const char* suffix;
   casadi_fn fn;
-  int n_in;
-  int in_offset[4];
+  casadi_int (*n_in)(void);
+  const char* (*name_in)(casadi_int);
 } bench_entry;
 
-/* Room for the largest output of any generated function (6 x 6). */
-static casadi_real out[TM_MACRO(SZ_RES_MAX)][36];
+/* Every generated function, from the header's list: a new row of the function table is timed
+ * without any C written for it. */
+#define BENCH_ENTRY(fn) {#fn, TM_FN(fn), TM_FN(fn##_n_in), TM_FN(fn##_name_in)},
+static const bench_entry table[] = {TM_MACRO(FOR_EACH_FUNCTION)(BENCH_ENTRY)};
+
+/* Where in a pool state an input is read from, by the input's name. The values only need to be
+ * valid inputs of the right size; a name not listed reads x and what follows it. */
+static int input_offset(const char* name) {
+  static const struct {
+    const char* name;
+    int offset;
+  } map[] = {{"x", BENCH_X},         {"x_p", BENCH_X},         {"xdot", BENCH_XDOT},   {"qdot_pd", BENCH_XDOT},
+             {"y", BENCH_Y},         {"gain", BENCH_Y},        {"p_e", BENCH_P_E},     {"R_e", BENCH_R_E},
+             {"quat", BENCH_QUAT},   {"K_o", BENCH_K_O},       {"gamma", BENCH_GAMMA}, {"gamma_ext", BENCH_GAMMA},
+             {"q_pd", BENCH_GAMMA}};
+  size_t i;
+  for (i = 0; i < sizeof map / sizeof map[0]; ++i)
+    if (strcmp(map[i].name, name) == 0) return map[i].offset;
+  return BENCH_X;
+}
+
+/* Room for the largest output of any generated function. */
+static casadi_real out[TM_MACRO(SZ_RES_MAX)][TM_MACRO(NNZ_OUT_MAX)];
 static volatile casadi_real sink;
 
 int main(int argc, char** argv) {
-  const bench_entry table[] = {
-      {"ik", TM_FN(ik), 1, {BENCH_X, 0, 0, 0}},
-      {"jac_p_inv", TM_FN(jac_p_inv), 1, {BENCH_X, 0, 0}},
-      {"jac_p", TM_FN(jac_p), 1, {BENCH_X, 0, 0}},
-      {"ik_pose", TM_FN(ik_pose), 2, {BENCH_P_E, BENCH_R_E, 0}},
-      {"fk", TM_FN(fk), 1, {BENCH_X, 0, 0}},
-      {"jac_e", TM_FN(jac_e), 1, {BENCH_X, 0, 0}},
-      {"jac_e_dot_xdot", TM_FN(jac_e_dot_xdot), 2, {BENCH_X, BENCH_XDOT, 0}},
-      {"rot_stiffness", TM_FN(rot_stiffness), 2, {BENCH_QUAT, BENCH_K_O, 0}},
-      {"mass_matrix", TM_FN(mass_matrix), 1, {BENCH_X, 0, 0}},
-      {"coriolis", TM_FN(coriolis), 2, {BENCH_X, BENCH_XDOT, 0}},
-      {"gravity", TM_FN(gravity), 1, {BENCH_X, 0, 0}},
-      {"inverse_dynamics", TM_FN(inverse_dynamics), 3, {BENCH_X, BENCH_XDOT, BENCH_Y}},
-      {"energy", TM_FN(energy), 2, {BENCH_X, BENCH_XDOT, 0}},
-      {"actuator_forces", TM_FN(actuator_forces), 2, {BENCH_X, BENCH_GAMMA, 0}},
-      {"forward_dynamics", TM_FN(forward_dynamics), 3, {BENCH_X, BENCH_XDOT, BENCH_GAMMA}},
-      {"cldk_inverse_rate", TM_FN(cldk_inverse_rate), 4, {BENCH_X, BENCH_GAMMA, BENCH_XDOT, BENCH_Y}},
-      {"cldk_transpose_rate", TM_FN(cldk_transpose_rate), 3, {BENCH_X, BENCH_GAMMA, BENCH_Y, 0}},
-      {"tool_kinematics", TM_FN(tool_kinematics), 2, {BENCH_X, BENCH_XDOT, 0, 0}},
-      {"inverse_dynamics_tau", TM_FN(inverse_dynamics_tau), 4, {BENCH_X, BENCH_XDOT, BENCH_Y, BENCH_GAMMA}},
-  };
   static const char* const cldk_names[2] = {"cldk_step_inverse", "cldk_step_transpose"};
   const int n_table = (int)(sizeof table / sizeof table[0]);
   const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
@@ -62,9 +63,12 @@ int main(int argc, char** argv) {
 
   for (e = 0; e < n_table; ++e) {
     const bench_entry* b = &table[e];
+    const int n_in = (int)b->n_in();
+    int offset[TM_MACRO(SZ_ARG_MAX)];
+    for (k = 0; k < n_in; ++k) offset[k] = input_offset(b->name_in(k));
     BENCH_MEASURE(ns, {
       const casadi_real* s = bench_state(it);
-      for (k = 0; k < b->n_in; ++k) arg[k] = s + b->in_offset[k];
+      for (k = 0; k < n_in; ++k) arg[k] = s + offset[k];
       b->fn(arg, res, iw, w, 0);
       sink += out[0][0];
     });

@@ -7,7 +7,7 @@
 #include "th.h"
 #include "th_math.h"
 #include "th_model.h"
-#include "tricept_model.h"
+#include "tricept-model.h"
 
 static casadi_real pool[BENCH_POOL][BENCH_STATE_LEN];
 /* Per pool entry: a CLDK state and a controller state prepared at that state, a measurement and
@@ -15,7 +15,7 @@ static casadi_real pool[BENCH_POOL][BENCH_STATE_LEN];
 static th_cldk_state cldk_prepared[2][BENCH_POOL];
 static th_ctrl_state ctrl[BENCH_POOL];
 static th_frame_motion desired[BENCH_POOL];
-static double meas_q[BENCH_POOL][6], meas_qd[BENCH_POOL][6], meas_h[BENCH_POOL][6];
+static th_real meas_q[BENCH_POOL][6], meas_qd[BENCH_POOL][6], meas_h[BENCH_POOL][6];
 static long failures;
 
 /* Calls a generated function with work arrays of the sizes its header states. */
@@ -30,28 +30,28 @@ static int prepare_harness(void) {
   th_cldk_options oi, ot;
   th_ctrl_params par;
   int i, k;
-  if (th_ctrl_default_params(1e-3, &par) != TH_OK) return 1;
-  if (th_cldk_default_options(TH_CLDK_INVERSE, 1e-3, &oi) || th_cldk_default_options(TH_CLDK_TRANSPOSE, 1e-3, &ot))
+  if (th_ctrl_default_params(TH_R(1e-3), &par) != TH_OK) return 1;
+  if (th_cldk_default_options(TH_CLDK_INVERSE, TH_R(1e-3), &oi) || th_cldk_default_options(TH_CLDK_TRANSPOSE, TH_R(1e-3), &ot))
     return 1;
   for (i = 0; i < BENCH_POOL; ++i) {
-    const double* x = pool[i] + BENCH_X;
-    double est[3], r_e[9], jinv[9];
-    for (k = 0; k < 3; ++k) est[k] = x[k] + 1e-3;
-    if (th_cldk_transpose_gain(x, 1e-3, &ot.gain) || th_cldk_init(&cldk_prepared[0][i], &oi, est) ||
+    const th_real* x = pool[i] + BENCH_X;
+    th_real est[3], r_e[9], jinv[9];
+    for (k = 0; k < 3; ++k) est[k] = x[k] + TH_R(1e-3);
+    if (th_cldk_transpose_gain(x, TH_R(1e-3), &ot.gain) || th_cldk_init(&cldk_prepared[0][i], &oi, est) ||
         th_cldk_init(&cldk_prepared[1][i], &ot, est))
       return 1;
-    th_m_ik(x, meas_q[i]);
-    th_m_jac_p_inv(x, jinv);
+    TH_GEN(ik, x, meas_q[i]);
+    TH_GEN(jac_p_inv, x, jinv);
     th_mat3_mul_vec(jinv, pool[i] + BENCH_XDOT, meas_qd[i]);
     for (k = 3; k < 6; ++k) {
       meas_q[i][k] = x[k];
       meas_qd[i][k] = pool[i][BENCH_XDOT + k];
     }
     memset(&desired[i], 0, sizeof desired[i]);
-    th_m_fk(x, desired[i].p, r_e);
+    TH_GEN(fk, x, desired[i].p, r_e);
     th_rot_to_quat(r_e, desired[i].quat);
-    for (k = 0; k < 3; ++k) desired[i].p[k] += 1e-3;
-    for (k = 0; k < 6; ++k) meas_h[i][k] = pool[i][BENCH_GAMMA + k] * 0.1;
+    for (k = 0; k < 3; ++k) desired[i].p[k] += TH_R(1e-3);
+    for (k = 0; k < 6; ++k) meas_h[i][k] = pool[i][BENCH_GAMMA + k] * TH_R(0.1);
     if (th_ctrl_init(&ctrl[i], &par, &desired[i])) return 1;
   }
   return 0;
@@ -79,10 +79,10 @@ int bench_subjects_load(const char* states_file) {
   return 0;
 }
 
-const double* bench_state(long i) { return pool[i & (BENCH_POOL - 1)]; }
+const th_real* bench_state(long i) { return pool[i & (BENCH_POOL - 1)]; }
 
-double bench_inverse_dynamics(long it) {
-  const double* s = bench_state(it);
+th_real bench_inverse_dynamics(long it) {
+  const th_real* s = bench_state(it);
   const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
   casadi_real gamma[6], *res[TM_MACRO(SZ_RES_MAX)];
   arg[0] = s + BENCH_X;
@@ -95,7 +95,7 @@ double bench_inverse_dynamics(long it) {
 
 /* A subject calling a generated function of x alone, returning its first output entry. */
 #define SUBJECT_OF_X(name, fn, n_out)                \
-  double name(long it) {                             \
+  th_real name(long it) {                             \
     const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];    \
     casadi_real out[n_out], *res[TM_MACRO(SZ_RES_MAX)]; \
     arg[0] = bench_state(it) + BENCH_X;              \
@@ -107,19 +107,19 @@ double bench_inverse_dynamics(long it) {
 SUBJECT_OF_X(bench_mass_matrix, mass_matrix, 36)
 SUBJECT_OF_X(bench_gravity, gravity, 6)
 
-double bench_cldk_step(int variant, long it) {
+th_real bench_cldk_step(int variant, long it) {
   const long s = it & (BENCH_POOL - 1);
   th_cldk_state cs = cldk_prepared[variant][s];
-  double xp[3], xdp[3];
+  th_real xp[3], xdp[3];
   failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], xp, xdp) != TH_OK;
   return xp[0];
 }
 
-double bench_control_cycle(long it) {
+th_real bench_control_cycle(long it) {
   const long s = it & (BENCH_POOL - 1);
   th_cldk_state cs = cldk_prepared[0][s];
   th_ctrl_state ct = ctrl[s];
-  double x[6], xd[6], tau[6];
+  th_real x[6], xd[6], tau[6];
   int k;
   failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], x, xd) != TH_OK;
   for (k = 3; k < 6; ++k) {

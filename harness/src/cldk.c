@@ -4,34 +4,34 @@
  * integrated with explicit Euler or Heun (predictor on the measurement extrapolated by qdot). */
 #include <math.h>
 
-#include "th.h"
+#include "th_cldk.h"
 #include "th_math.h"
 #include "th_model.h"
 
-int th_cldk_default_options(int variant, double dt, th_cldk_options* opt) {
+th_status th_cldk_default_options(int variant, th_real dt, th_cldk_options* opt) {
   if (!opt) return TH_E_NULL;
   if (!isfinite(dt)) return TH_E_NONFINITE;
   if (!(dt > 0)) return TH_E_PARAM;
   if (variant != TH_CLDK_INVERSE && variant != TH_CLDK_TRANSPOSE) return TH_E_PARAM;
   opt->variant = variant;
   opt->integrator = TH_INTEGRATOR_EULER;
-  opt->gain = 0.5 / dt;
+  opt->gain = TH_R(0.5) / dt;
   opt->dt = dt;
-  opt->min_rcond = 1e-4;
+  opt->min_rcond = TH_R(1e-4);
   opt->check_limits = 1;
   return TH_OK;
 }
 
-int th_cldk_transpose_gain(const double x_p[3], double dt, double* gain) {
-  double jinv[9], fro = 0;
+th_status th_cldk_transpose_gain(const th_real x_p[3], th_real dt, th_real* gain) {
+  th_real jinv[9], fro = 0;
   int i, st;
   if (!x_p || !gain) return TH_E_NULL;
   if (!th_all_finite(x_p, 3) || !isfinite(dt)) return TH_E_NONFINITE;
   if (!(dt > 0)) return TH_E_PARAM;
-  if ((st = th_m_jac_p_inv(x_p, jinv)) != TH_OK) return st;
+  if ((st = TH_GEN(jac_p_inv, x_p, jinv)) != TH_OK) return st;
   for (i = 0; i < 9; ++i) fro += jinv[i] * jinv[i];
   if (!(fro > 0) || !isfinite(fro)) return TH_E_SINGULAR;
-  *gain = 0.5 / (dt * fro);
+  *gain = TH_R(0.5) / (dt * fro);
   return TH_OK;
 }
 
@@ -43,7 +43,7 @@ static int check_options(const th_cldk_options* o) {
   return TH_OK;
 }
 
-int th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const double x_p0[3]) {
+th_status th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const th_real x_p0[3]) {
   int st, i;
   if (!s || !opt || !x_p0) return TH_E_NULL;
   if ((st = check_options(opt)) != TH_OK) return st;
@@ -59,23 +59,23 @@ int th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const double x_p0
 }
 
 /* xdot_p for the estimate x_p against the measurement (q_pd, qdot_pd); e receives the error. */
-static int cldk_rate(const th_cldk_options* o, const double x_p[3], const double q_pd[3], const double qdot_pd[3],
-                     double xdot_p[3], double e[3]) {
+static int cldk_rate(const th_cldk_options* o, const th_real x_p[3], const th_real q_pd[3], const th_real qdot_pd[3],
+                     th_real xdot_p[3], th_real e[3]) {
   int st;
   if (o->variant == TH_CLDK_TRANSPOSE) {
-    if ((st = th_m_cldk_transpose_rate(x_p, q_pd, o->gain, xdot_p, e)) != TH_OK) return st;
+    if ((st = TH_GEN(cldk_transpose_rate, x_p, q_pd, &o->gain, xdot_p, e)) != TH_OK) return st;
   } else {
-    double rcond;
-    if ((st = th_m_cldk_inverse_rate(x_p, q_pd, qdot_pd, o->gain, xdot_p, e, &rcond)) != TH_OK) return st;
+    th_real rcond;
+    if ((st = TH_GEN(cldk_inverse_rate, x_p, q_pd, qdot_pd, &o->gain, xdot_p, e, &rcond)) != TH_OK) return st;
     /* Checked before the rate is used: near the singular set it is huge or not finite. */
     if (!(rcond >= o->min_rcond) || !(rcond > 0)) return TH_E_SINGULAR;
   }
   return th_all_finite(xdot_p, 3) && th_all_finite(e, 3) ? TH_OK : TH_E_DIVERGED;
 }
 
-int th_cldk_step(th_cldk_state* s, const double q_pd[3], const double qdot_pd[3], double x_p[3], double xdot_p[3]) {
+th_status th_cldk_step(th_cldk_state* s, const th_real q_pd[3], const th_real qdot_pd[3], th_real x_p[3], th_real xdot_p[3]) {
   const th_cldk_options* o;
-  double rate[3], e[3], next[3];
+  th_real rate[3], e[3], next[3];
   int st, i;
   if (!s || !q_pd || !qdot_pd || !x_p || !xdot_p) return TH_E_NULL;
   if (!th_all_finite(q_pd, 3) || !th_all_finite(qdot_pd, 3)) return TH_E_NONFINITE;
@@ -85,13 +85,13 @@ int th_cldk_step(th_cldk_state* s, const double q_pd[3], const double qdot_pd[3]
       if (q_pd[i] < TH_LEG_MIN || q_pd[i] > TH_LEG_MAX) return TH_E_RANGE;
   if ((st = cldk_rate(o, s->x_p, q_pd, qdot_pd, rate, e)) != TH_OK) return st;
   if (o->integrator == TH_INTEGRATOR_HEUN) {
-    double pred[3], q_next[3], rate2[3], e2[3];
+    th_real pred[3], q_next[3], rate2[3], e2[3];
     for (i = 0; i < 3; ++i) {
       pred[i] = s->x_p[i] + o->dt * rate[i];
       q_next[i] = q_pd[i] + o->dt * qdot_pd[i];
     }
     if ((st = cldk_rate(o, pred, q_next, qdot_pd, rate2, e2)) != TH_OK) return st;
-    for (i = 0; i < 3; ++i) next[i] = s->x_p[i] + 0.5 * o->dt * (rate[i] + rate2[i]);
+    for (i = 0; i < 3; ++i) next[i] = s->x_p[i] + TH_R(0.5) * o->dt * (rate[i] + rate2[i]);
   } else {
     for (i = 0; i < 3; ++i) next[i] = s->x_p[i] + o->dt * rate[i];
   }

@@ -9,11 +9,11 @@
 #include <math.h>
 #include <string.h>
 
-#include "th.h"
+#include "th_ctrl.h"
 #include "th_math.h"
 #include "th_model.h"
 
-static int check_positive3(const double* v) {
+static int check_positive3(const th_real* v) {
   int i;
   for (i = 0; i < 3; ++i)
     if (!(v[i] > 0)) return 0;
@@ -21,7 +21,7 @@ static int check_positive3(const double* v) {
 }
 
 static int check_params(const th_ctrl_params* p) {
-  const double* all[10];
+  const th_real* all[10];
   int i;
   all[0] = p->kp_position;
   all[1] = p->kd_position;
@@ -48,11 +48,11 @@ static int check_motion(const th_frame_motion* m) {
   if (!th_all_finite(m->p, 3) || !th_all_finite(m->v, 3) || !th_all_finite(m->a, 3) || !th_all_finite(m->quat, 4) ||
       !th_all_finite(m->w, 3) || !th_all_finite(m->wdot, 3))
     return TH_E_NONFINITE;
-  if (fabs(th_quat_norm(m->quat) - 1) > TH_UNIT_TOL) return TH_E_NOT_UNIT;
+  if (TH_FABS(th_quat_norm(m->quat) - 1) > TH_UNIT_TOL) return TH_E_NOT_UNIT;
   return TH_OK;
 }
 
-int th_ctrl_default_params(double dt, th_ctrl_params* par) {
+th_status th_ctrl_default_params(th_real dt, th_ctrl_params* par) {
   th_ctrl_params p;
   int i;
   if (!par) return TH_E_NULL;
@@ -65,19 +65,19 @@ int th_ctrl_default_params(double dt, th_ctrl_params* par) {
     p.mass[i] = 5;
     p.damping[i] = 300;
     p.stiffness[i] = 1000;
-    p.rot_mass[i] = 0.5;
+    p.rot_mass[i] = TH_R(0.5);
     p.rot_damping[i] = 20;
     p.rot_stiffness[i] = 50;
   }
   p.dt = dt;
-  p.min_rcond = 1e-4;
+  p.min_rcond = TH_R(1e-4);
   p.singular_policy = TH_SINGULAR_DAMPED;
-  p.damping_factor = 0.05;
+  p.damping_factor = TH_R(0.05);
   *par = p;
   return TH_OK;
 }
 
-int th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_motion* desired) {
+th_status th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_motion* desired) {
   int st;
   if (!s || !par || !desired) return TH_E_NULL;
   if ((st = check_params(par)) != TH_OK) return st;
@@ -90,10 +90,10 @@ int th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_mot
 }
 
 /* y = J^-1 b, or the damped least-squares J^T (J J^T + lambda^2 I)^-1 b as the policy says. */
-static int resolve(const th_ctrl_params* p, const double j[36], const double b[6], double y[6], double* rcond,
+static int resolve(const th_ctrl_params* p, const th_real j[36], const th_real b[6], th_real y[6], th_real* rcond,
                    int* damped) {
   int i, k, st;
-  double lu[36], inv[36];
+  th_real lu[36], inv[36];
   int piv[6];
   *damped = 0;
   /* One factorisation serves both the exact condition number and the solve: the explicit
@@ -105,11 +105,11 @@ static int resolve(const th_ctrl_params* p, const double j[36], const double b[6
       for (i = 0; i < 6; ++i) inv[i + 6 * k] = (i == k);
       th_lu_solve(6, lu, piv, inv + 6 * k);
     }
-    if (th_all_finite(inv, 36)) *rcond = 1.0 / (th_norm1(6, j) * th_norm1(6, inv));
+    if (th_all_finite(inv, 36)) *rcond = TH_R(1.0) / (th_norm1(6, j) * th_norm1(6, inv));
   }
   if (*rcond >= p->min_rcond && *rcond > 0) {
     for (i = 0; i < 6; ++i) {
-      double acc = 0;
+      th_real acc = 0;
       for (k = 0; k < 6; ++k) acc += inv[i + 6 * k] * b[k];
       y[i] = acc;
     }
@@ -117,11 +117,11 @@ static int resolve(const th_ctrl_params* p, const double j[36], const double b[6
   }
   if (p->singular_policy == TH_SINGULAR_REFUSE) return TH_E_SINGULAR;
   {
-    double jjt[36], l[36], z[6];
-    const double lam2 = p->damping_factor * p->damping_factor;
+    th_real jjt[36], l[36], z[6];
+    const th_real lam2 = p->damping_factor * p->damping_factor;
     for (i = 0; i < 6; ++i)
       for (k = 0; k < 6; ++k) {
-        double acc = (i == k) ? lam2 : 0;
+        th_real acc = (i == k) ? lam2 : 0;
         int m;
         for (m = 0; m < 6; ++m) acc += j[i + 6 * m] * j[k + 6 * m];
         jjt[i + 6 * k] = acc;
@@ -130,7 +130,7 @@ static int resolve(const th_ctrl_params* p, const double j[36], const double b[6
     memcpy(z, b, sizeof z);
     th_cholesky_solve(6, l, z);
     for (i = 0; i < 6; ++i) {
-      double acc = 0;
+      th_real acc = 0;
       for (k = 0; k < 6; ++k) acc += j[k + 6 * i] * z[k];
       y[i] = acc;
     }
@@ -139,14 +139,14 @@ static int resolve(const th_ctrl_params* p, const double j[36], const double b[6
   return TH_OK;
 }
 
-int th_ctrl_step(th_ctrl_state* s, const double x[6], const double xdot[6], const double h[6],
-                 const th_frame_motion* d, double tau[6], th_ctrl_diag* diag) {
+th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[6], const th_real h[6],
+                 const th_frame_motion* d, th_real tau[6], th_ctrl_diag* diag) {
   const th_ctrl_params* p;
-  double p_e[3], r_e[9], q_e[4], j[36], v_e[6], jdx[6];
-  double ddp[3], r_c[9], mu_c[3], kprime[9], k_o[9], dwdot[3], kpe[3], w_cc[3], tmp[3], tmp2[3];
-  double q_ec[4], eps_base[3], a[6], b[6], y[6], gamma[6], jth[6], out_tau[6], rcond;
+  th_real p_e[3], r_e[9], q_e[4], j[36], v_e[6], jdx[6];
+  th_real ddp[3], r_c[9], mu_c[3], kprime[9], k_o[9], dwdot[3], kpe[3], w_cc[3], tmp[3], tmp2[3];
+  th_real q_ec[4], eps_base[3], a[6], b[6], y[6], gamma[6], jth[6], out_tau[6], rcond;
   th_frame_motion c;
-  double dv_next[3], dp_next[3], dw_next[3], qdc_next[4];
+  th_real dv_next[3], dp_next[3], dw_next[3], qdc_next[4];
   int i, k, st, damped;
 
   if (!s || !x || !xdot || !h || !d || !tau) return TH_E_NULL;
@@ -156,7 +156,7 @@ int th_ctrl_step(th_ctrl_state* s, const double x[6], const double xdot[6], cons
   p = &s->par;
 
   /* Tool pose and velocity of the estimated state, in one fused pass. */
-  if ((st = th_m_tool_kinematics(x, xdot, p_e, r_e, j, jdx)) != TH_OK) return st;
+  if ((st = TH_GEN(tool_kinematics, x, xdot, p_e, r_e, j, jdx)) != TH_OK) return st;
   th_rot_to_quat(r_e, q_e);
   for (i = 0; i < 6; ++i) {
     v_e[i] = 0;
@@ -173,7 +173,7 @@ int th_ctrl_step(th_ctrl_state* s, const double x[6], const double xdot[6], cons
 
   /* Rotational impedance (19)-(21) in the compliant frame. R_c = R_d (R_c^T R_d)^T. */
   {
-    double q_cd_inv[4];
+    th_real q_cd_inv[4];
     th_quat_conj(s->q_dc, q_cd_inv);
     th_quat_mul(d->quat, q_cd_inv, c.quat);
     th_quat_normalize(c.quat);
@@ -184,10 +184,10 @@ int th_ctrl_step(th_ctrl_state* s, const double x[6], const double xdot[6], cons
   for (i = 0; i < 3; ++i) k_o[i * 4] = p->rot_stiffness[i];
   {
     /* The shorter of the two signs: the stiffness never pulls the long way round. */
-    double q_short[4];
-    const double sign = s->q_dc[0] < 0 ? -1.0 : 1.0;
+    th_real q_short[4];
+    const th_real sign = s->q_dc[0] < 0 ? -TH_R(1.0) : TH_R(1.0);
     for (i = 0; i < 4; ++i) q_short[i] = sign * s->q_dc[i];
-    if ((st = th_m_rot_stiffness(q_short, k_o, kprime)) != TH_OK) return st;
+    if ((st = TH_GEN(rot_stiffness, q_short, k_o, kprime)) != TH_OK) return st;
     th_mat3_mul_vec(kprime, q_short + 1, kpe);
   }
   for (i = 0; i < 3; ++i) dwdot[i] = (mu_c[i] - p->rot_damping[i] * s->dw[i] - kpe[i]) / p->rot_mass[i];
@@ -214,7 +214,7 @@ int th_ctrl_step(th_ctrl_state* s, const double x[6], const double xdot[6], cons
     jth[i] = 0;
     for (k = 0; k < 6; ++k) jth[i] += j[k + 6 * i] * h[k];
   }
-  if ((st = th_m_inverse_dynamics_tau(x, xdot, y, jth, gamma, out_tau)) != TH_OK) return st;
+  if ((st = TH_GEN(inverse_dynamics_tau, x, xdot, y, jth, gamma, out_tau)) != TH_OK) return st;
   if (!th_all_finite(out_tau, 6) || !th_all_finite(y, 6)) return TH_E_DIVERGED;
 
   /* Advance the impedance deviation (semi-implicit Euler; exact rotation update). */

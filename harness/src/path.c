@@ -2,40 +2,40 @@
  * along a straight line and along the shorter rotation between the two orientations. */
 #include <math.h>
 
-#include "th.h"
+#include "th_path.h"
 #include "th_math.h"
 
-int th_path_eval(const double p0[3], const double quat0[4], const double p1[3], const double quat1[4],
-                 double move_time, double t, th_frame_motion* out) {
-  double s = 1, sd = 0, sdd = 0, rel[4], axis[3], axis_base[3], r0[9], half[4], theta, n;
+th_status th_path_eval(const th_real p0[3], const th_real quat0[4], const th_real p1[3], const th_real quat1[4],
+                 th_real move_time, th_real t, th_frame_motion* out) {
+  th_real s = 1, sd = 0, sdd = 0, rel[4], axis[3], axis_base[3], r0[9], half[4], theta, n;
   int i;
   if (!p0 || !quat0 || !p1 || !quat1 || !out) return TH_E_NULL;
   if (!th_all_finite(p0, 3) || !th_all_finite(quat0, 4) || !th_all_finite(p1, 3) || !th_all_finite(quat1, 4) ||
       !isfinite(move_time) || !isfinite(t))
     return TH_E_NONFINITE;
   if (!(move_time > 0)) return TH_E_PARAM;
-  if (fabs(th_quat_norm(quat0) - 1) > TH_UNIT_TOL || fabs(th_quat_norm(quat1) - 1) > TH_UNIT_TOL)
+  if (TH_FABS(th_quat_norm(quat0) - 1) > TH_UNIT_TOL || TH_FABS(th_quat_norm(quat1) - 1) > TH_UNIT_TOL)
     return TH_E_NOT_UNIT;
   if (t <= 0) {
     s = 0;
   } else if (t < move_time) {
-    const double u = t / move_time, u2 = u * u, u3 = u2 * u;
+    const th_real u = t / move_time, u2 = u * u, u3 = u2 * u;
     s = u3 * (10 - 15 * u + 6 * u2);
     sd = 30 * u2 * (1 - 2 * u + u2) / move_time;
     sdd = 60 * u * (1 - 3 * u + 2 * u2) / (move_time * move_time);
   }
   th_quat_between(quat0, quat1, rel);
   n = th_norm3(rel + 1);
-  theta = 2 * atan2(n, rel[0]);
+  theta = 2 * TH_ATAN2(n, rel[0]);
   for (i = 0; i < 3; ++i) axis[i] = n > 0 ? rel[1 + i] / n : 0;
   th_quat_to_rot(quat0, r0);
   th_mat3_mul_vec(r0, axis, axis_base);
-  half[0] = cos(0.5 * s * theta);
-  for (i = 0; i < 3; ++i) half[1 + i] = sin(0.5 * s * theta) * axis[i];
+  half[0] = TH_COS(TH_R(0.5) * s * theta);
+  for (i = 0; i < 3; ++i) half[1 + i] = TH_SIN(TH_R(0.5) * s * theta) * axis[i];
   th_quat_mul(quat0, half, out->quat);
   th_quat_normalize(out->quat);
   for (i = 0; i < 3; ++i) {
-    const double d = p1[i] - p0[i];
+    const th_real d = p1[i] - p0[i];
     out->p[i] = p0[i] + s * d;
     out->v[i] = sd * d;
     out->a[i] = sdd * d;

@@ -2,13 +2,13 @@
 #include <math.h>
 #include <string.h>
 
-#include "th.h"
+#include "th_sim.h"
 #include "th_math.h"
 #include "th_model.h"
 
-int th_contact_wrench(const th_environment* env, const double p_e[3], const double pdot_e[3], double t,
-                      double h[6]) {
-  double out[6] = {0, 0, 0, 0, 0, 0};
+th_status th_contact_wrench(const th_environment* env, const th_real p_e[3], const th_real pdot_e[3], th_real t,
+                      th_real h[6]) {
+  th_real out[6] = {0, 0, 0, 0, 0, 0};
   int i, k;
   if (!env || !p_e || !pdot_e || !h) return TH_E_NULL;
   if (!th_all_finite(p_e, 3) || !th_all_finite(pdot_e, 3) || !isfinite(t)) return TH_E_NONFINITE;
@@ -17,7 +17,7 @@ int th_contact_wrench(const th_environment* env, const double p_e[3], const doub
     return TH_E_CAPACITY;
   for (i = 0; i < env->n_planes; ++i) {
     const th_plane* pl = &env->planes[i];
-    double rel[3], n = th_norm3(pl->normal), unit[3], depth, rate, lambda;
+    th_real rel[3], n = th_norm3(pl->normal), unit[3], depth, rate, lambda;
     if (!th_all_finite(pl->point, 3) || !th_all_finite(pl->normal, 3) || !isfinite(pl->stiffness) ||
         !isfinite(pl->damping))
       return TH_E_NONFINITE;
@@ -45,25 +45,25 @@ int th_contact_wrench(const th_environment* env, const double p_e[3], const doub
   return TH_OK;
 }
 
-int th_plant_accel(const double x[6], const double xdot[6], const double tau[6], const double h[6],
-                   double xddot[6]) {
-  static const double zero[6] = {0, 0, 0, 0, 0, 0};
-  double jinv[9], gamma[6], bias[6], b[36], l[36], j[36], rhs[6];
+th_status th_plant_accel(const th_real x[6], const th_real xdot[6], const th_real tau[6], const th_real h[6],
+                   th_real xddot[6]) {
+  static const th_real zero[6] = {0, 0, 0, 0, 0, 0};
+  th_real jinv[9], gamma[6], bias[6], b[36], l[36], j[36], rhs[6];
   int i, k, st;
   if (!x || !xdot || !tau || !h || !xddot) return TH_E_NULL;
   if (!th_all_finite(x, 6) || !th_all_finite(xdot, 6) || !th_all_finite(tau, 6) || !th_all_finite(h, 6))
     return TH_E_NONFINITE;
   /* gamma = J^-T tau: gamma_p = (J_p^-1)^T tau_p needs no inverse in this direction. */
-  if ((st = th_m_jac_p_inv(x, jinv)) != TH_OK) return st;
+  if ((st = TH_GEN(jac_p_inv, x, jinv)) != TH_OK) return st;
   th_mat3_tmul_vec(jinv, tau, gamma);
   for (i = 3; i < 6; ++i) gamma[i] = tau[i];
-  if ((st = th_m_inverse_dynamics(x, xdot, zero, bias)) != TH_OK) return st; /* C xdot + g */
-  if ((st = th_m_jac_e(x, j)) != TH_OK) return st;
+  if ((st = TH_GEN(inverse_dynamics, x, xdot, zero, bias)) != TH_OK) return st; /* C xdot + g */
+  if ((st = TH_GEN(jac_e, x, j)) != TH_OK) return st;
   for (i = 0; i < 6; ++i) {
     rhs[i] = gamma[i] - bias[i];
     for (k = 0; k < 6; ++k) rhs[i] -= j[k + 6 * i] * h[k];
   }
-  if ((st = th_m_mass_matrix(x, b)) != TH_OK) return st;
+  if ((st = TH_GEN(mass_matrix, x, b)) != TH_OK) return st;
   if ((st = th_cholesky(6, b, l)) != TH_OK) return st;
   th_cholesky_solve(6, l, rhs);
   if (!th_all_finite(rhs, 6)) return TH_E_DIVERGED;

@@ -4,11 +4,11 @@
 #include <math.h>
 #include <string.h>
 
-#include "th.h"
+#include "th_sim.h"
 #include "th_math.h"
 #include "th_model.h"
 
-#define M_PI_VALUE 3.14159265358979323846
+#define M_PI_VALUE TH_R(3.14159265358979323846)
 
 static const char* const column_names[TH_SIM_COLUMNS] = {
     "t",         "px",        "py",    "pz",     "qw",      "qx",      "qy",      "qz",
@@ -18,41 +18,41 @@ static const char* const column_names[TH_SIM_COLUMNS] = {
     "qcy",       "qcz",       "alpha", "beta",   "r",       "q4",      "q5",      "q6",
     "alpha_hat", "beta_hat",  "r_hat", "cldk_e1", "cldk_e2", "cldk_e3", "rcond_je", "damped"};
 
-int th_sim_column_name(int i, const char** name) {
+th_status th_sim_column_name(int i, const char** name) {
   if (!name) return TH_E_NULL;
   if (i < 0 || i >= TH_SIM_COLUMNS) return TH_E_PARAM;
   *name = column_names[i];
   return TH_OK;
 }
 
-static long sim_cycles(const th_sim_config* cfg) { return (long)floor(cfg->duration / cfg->dt + 0.5); }
+static long sim_cycles(const th_sim_config* cfg) { return (long)TH_FLOOR(cfg->duration / cfg->dt + TH_R(0.5)); }
 
-int th_sim_rows(const th_sim_config* cfg, long* rows) {
+th_status th_sim_rows(const th_sim_config* cfg, long* rows) {
   if (!cfg || !rows) return TH_E_NULL;
   if (!isfinite(cfg->duration) || !isfinite(cfg->dt)) return TH_E_NONFINITE;
-  if (!(cfg->dt > 0) || !(cfg->duration >= cfg->dt) || cfg->duration / cfg->dt > 1e9) return TH_E_PARAM;
+  if (!(cfg->dt > 0) || !(cfg->duration >= cfg->dt) || cfg->duration / cfg->dt > TH_R(1e9)) return TH_E_PARAM;
   if (cfg->output_every < 1) return TH_E_PARAM;
   *rows = sim_cycles(cfg) / cfg->output_every + 1;
   return TH_OK;
 }
 
 /* The optional periodic motion, composed onto the path's desired motion d. */
-static void add_oscillation(const th_sim_config* cfg, double t, th_frame_motion* d) {
-  const double w = 2 * M_PI_VALUE * cfg->osc_frequency, c = cos(w * t), s = sin(w * t);
-  const double amp = th_norm3(cfg->osc_rotation);
-  double axis[3], q_osc[4], r_osc[9], rw[3], rwd[3], cr[3], qd[4];
+static void add_oscillation(const th_sim_config* cfg, th_real t, th_frame_motion* d) {
+  const th_real w = 2 * M_PI_VALUE * cfg->osc_frequency, c = TH_COS(w * t), s = TH_SIN(w * t);
+  const th_real amp = th_norm3(cfg->osc_rotation);
+  th_real axis[3], q_osc[4], r_osc[9], rw[3], rwd[3], cr[3], qd[4];
   int i;
   for (i = 0; i < 3; ++i) {
-    d->p[i] += cfg->osc_position[i] * 0.5 * (1 - c);
-    d->v[i] += cfg->osc_position[i] * 0.5 * w * s;
-    d->a[i] += cfg->osc_position[i] * 0.5 * w * w * c;
+    d->p[i] += cfg->osc_position[i] * TH_R(0.5) * (1 - c);
+    d->v[i] += cfg->osc_position[i] * TH_R(0.5) * w * s;
+    d->a[i] += cfg->osc_position[i] * TH_R(0.5) * w * w * c;
   }
   if (!(amp > 0)) return;
   for (i = 0; i < 3; ++i) axis[i] = cfg->osc_rotation[i] / amp;
   {
-    const double theta = amp * 0.5 * (1 - c), theta_d = amp * 0.5 * w * s, theta_dd = amp * 0.5 * w * w * c;
-    q_osc[0] = cos(0.5 * theta);
-    for (i = 0; i < 3; ++i) q_osc[1 + i] = sin(0.5 * theta) * axis[i];
+    const th_real theta = amp * TH_R(0.5) * (1 - c), theta_d = amp * TH_R(0.5) * w * s, theta_dd = amp * TH_R(0.5) * w * w * c;
+    q_osc[0] = TH_COS(TH_R(0.5) * theta);
+    for (i = 0; i < 3; ++i) q_osc[1 + i] = TH_SIN(TH_R(0.5) * theta) * axis[i];
     th_quat_to_rot(q_osc, r_osc);
     /* R_d = R_osc R_path: w = w_osc + R_osc w_path, wdot = wdot_osc + R_osc wdot_path + w_osc x (R_osc w_path). */
     th_mat3_mul_vec(r_osc, d->w, rw);
@@ -70,16 +70,16 @@ static void add_oscillation(const th_sim_config* cfg, double t, th_frame_motion*
 }
 
 typedef struct {
-  double x[6], xdot[6];
+  th_real x[6], xdot[6];
 } plant_state;
 
 /* The tool's pose and the contact wrench it meets, from the plant's state. */
-static int tool_contact(const plant_state* s, const th_environment* env, double t, double p_e[3], double r_e[9],
-                        double h[6]) {
-  double j[36], pdot[3];
+static int tool_contact(const plant_state* s, const th_environment* env, th_real t, th_real p_e[3], th_real r_e[9],
+                        th_real h[6]) {
+  th_real j[36], pdot[3];
   int i, k, st;
-  if ((st = th_m_fk(s->x, p_e, r_e)) != TH_OK) return st;
-  if ((st = th_m_jac_e(s->x, j)) != TH_OK) return st;
+  if ((st = TH_GEN(fk, s->x, p_e, r_e)) != TH_OK) return st;
+  if ((st = TH_GEN(jac_e, s->x, j)) != TH_OK) return st;
   for (i = 0; i < 3; ++i) {
     pdot[i] = 0;
     for (k = 0; k < 6; ++k) pdot[i] += j[i + 6 * k] * s->xdot[k];
@@ -87,16 +87,16 @@ static int tool_contact(const plant_state* s, const th_environment* env, double 
   return th_contact_wrench(env, p_e, pdot, t, h);
 }
 
-static int plant_deriv(const plant_state* s, const double tau[6], const th_environment* env, double t,
+static int plant_deriv(const plant_state* s, const th_real tau[6], const th_environment* env, th_real t,
                        plant_state* ds) {
-  double p_e[3], r_e[9], h[6];
+  th_real p_e[3], r_e[9], h[6];
   int st;
   if ((st = tool_contact(s, env, t, p_e, r_e, h)) != TH_OK) return st;
   memcpy(ds->x, s->xdot, sizeof ds->x);
   return th_plant_accel(s->x, s->xdot, tau, h, ds->xdot);
 }
 
-static void axpy(const plant_state* s, double a, const plant_state* d, plant_state* out) {
+static void axpy(const plant_state* s, th_real a, const plant_state* d, plant_state* out) {
   int i;
   for (i = 0; i < 6; ++i) {
     out->x[i] = s->x[i] + a * d->x[i];
@@ -104,14 +104,14 @@ static void axpy(const plant_state* s, double a, const plant_state* d, plant_sta
   }
 }
 
-static int plant_rk4(plant_state* s, const double tau[6], const th_environment* env, double t, double h) {
+static int plant_rk4(plant_state* s, const th_real tau[6], const th_environment* env, th_real t, th_real h) {
   plant_state k1, k2, k3, k4, tmp;
   int i, st;
   if ((st = plant_deriv(s, tau, env, t, &k1)) != TH_OK) return st;
-  axpy(s, 0.5 * h, &k1, &tmp);
-  if ((st = plant_deriv(&tmp, tau, env, t + 0.5 * h, &k2)) != TH_OK) return st;
-  axpy(s, 0.5 * h, &k2, &tmp);
-  if ((st = plant_deriv(&tmp, tau, env, t + 0.5 * h, &k3)) != TH_OK) return st;
+  axpy(s, TH_R(0.5) * h, &k1, &tmp);
+  if ((st = plant_deriv(&tmp, tau, env, t + TH_R(0.5) * h, &k2)) != TH_OK) return st;
+  axpy(s, TH_R(0.5) * h, &k2, &tmp);
+  if ((st = plant_deriv(&tmp, tau, env, t + TH_R(0.5) * h, &k3)) != TH_OK) return st;
   axpy(s, h, &k3, &tmp);
   if ((st = plant_deriv(&tmp, tau, env, t + h, &k4)) != TH_OK) return st;
   for (i = 0; i < 6; ++i) {
@@ -122,39 +122,39 @@ static int plant_rk4(plant_state* s, const double tau[6], const th_environment* 
 }
 
 /* Ideal sensors: leg lengths and rates, wrist angles and rates, and the contact wrench. */
-static int measure(const plant_state* s, const th_environment* env, double t, double q_p[3], double qdot_p[3],
-                   double h[6], double p_e[3], double quat_e[4]) {
-  double jinv[9], r_e[9];
+static int measure(const plant_state* s, const th_environment* env, th_real t, th_real q_p[3], th_real qdot_p[3],
+                   th_real h[6], th_real p_e[3], th_real quat_e[4]) {
+  th_real jinv[9], r_e[9];
   int st;
-  if ((st = th_m_ik(s->x, q_p)) != TH_OK) return st;
-  if ((st = th_m_jac_p_inv(s->x, jinv)) != TH_OK) return st;
+  if ((st = TH_GEN(ik, s->x, q_p)) != TH_OK) return st;
+  if ((st = TH_GEN(jac_p_inv, s->x, jinv)) != TH_OK) return st;
   th_mat3_mul_vec(jinv, s->xdot, qdot_p);
   if ((st = tool_contact(s, env, t, p_e, r_e, h)) != TH_OK) return st;
   th_rot_to_quat(r_e, quat_e);
   return TH_OK;
 }
 
-static double worst_norm_error(double worst, const double q[4]) {
-  const double e = fabs(th_quat_norm(q) - 1);
+static th_real worst_norm_error(th_real worst, const th_real q[4]) {
+  const th_real e = TH_FABS(th_quat_norm(q) - 1);
   return e > worst ? e : worst;
 }
 
-static double max_abs(double worst, const double* v, int n) {
+static th_real max_abs(th_real worst, const th_real* v, int n) {
   int i;
   for (i = 0; i < n; ++i)
-    if (fabs(v[i]) > worst) worst = fabs(v[i]);
+    if (TH_FABS(v[i]) > worst) worst = TH_FABS(v[i]);
   return worst;
 }
 
-int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* rows_done, th_sim_stats* stats) {
+th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows, long* rows_done, th_sim_stats* stats) {
   long rows, k, cycles;
   th_sim_stats st_acc;
-  double prev_qc[4];
+  th_real prev_qc[4];
   plant_state plant;
   th_cldk_state cldk;
   th_ctrl_state ctrl;
   th_frame_motion desired;
-  double p0[3], r0[9], quat0[4];
+  th_real p0[3], r0[9], quat0[4];
   int st, i;
 
   if (!cfg || !out || !rows_done) return TH_E_NULL;
@@ -176,7 +176,7 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
 
   memcpy(plant.x, cfg->x0, sizeof plant.x);
   memset(plant.xdot, 0, sizeof plant.xdot);
-  if ((st = th_m_fk(cfg->x0, p0, r0)) != TH_OK) return st;
+  if ((st = TH_GEN(fk, cfg->x0, p0, r0)) != TH_OK) return st;
   th_rot_to_quat(r0, quat0);
   if ((st = th_cldk_init(&cldk, &cfg->cldk, cfg->x0)) != TH_OK) return st;
   if ((st = th_path_eval(p0, quat0, cfg->target_p, cfg->target_quat, cfg->move_time, 0, &desired)) != TH_OK)
@@ -186,10 +186,10 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
   memcpy(prev_qc, desired.quat, sizeof prev_qc);
 
   for (k = 0; k <= cycles; ++k) {
-    const double t = (double)k * cfg->dt;
-    double q_p[3], qdot_p[3], h[6], p_e[3], quat_e[4], x_hat[6], xdot_hat[6], tau[6], e_max;
+    const th_real t = (th_real)k * cfg->dt;
+    th_real q_p[3], qdot_p[3], h[6], p_e[3], quat_e[4], x_hat[6], xdot_hat[6], tau[6], e_max;
     th_ctrl_diag diag;
-    double* row = out + (k / cfg->output_every) * TH_SIM_COLUMNS;
+    th_real* row = out + (k / cfg->output_every) * TH_SIM_COLUMNS;
 
     st_acc.t_last = t;
     memcpy(st_acc.x_last, plant.x, sizeof plant.x);
@@ -243,7 +243,7 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
     }
 
     if (k < cycles) {
-      const double hstep = cfg->dt / cfg->substeps;
+      const th_real hstep = cfg->dt / cfg->substeps;
       int sub;
       st_acc.stage_last = TH_SIM_STAGE_PLANT;
       for (sub = 0; sub < cfg->substeps; ++sub)
@@ -254,4 +254,18 @@ int th_sim_run(const th_sim_config* cfg, double* out, long capacity_rows, long* 
 stop:
   if (stats) *stats = st_acc;
   return st;
+}
+
+th_status th_abi_sizes(long sizes[TH_ABI_STRUCTS]) {
+  if (!sizes) return TH_E_NULL;
+  sizes[0] = (long)sizeof(th_cldk_options);
+  sizes[1] = (long)sizeof(th_cldk_state);
+  sizes[2] = (long)sizeof(th_frame_motion);
+  sizes[3] = (long)sizeof(th_ctrl_params);
+  sizes[4] = (long)sizeof(th_ctrl_state);
+  sizes[5] = (long)sizeof(th_environment);
+  sizes[6] = (long)sizeof(th_sim_config);
+  sizes[7] = (long)sizeof(th_ctrl_diag);
+  sizes[8] = (long)sizeof(th_sim_stats);
+  return TH_OK;
 }

@@ -1,6 +1,6 @@
-#include "th.h"
+#include "th_status.h"
 
-int th_status_message(int status, const char** message) {
+th_status th_status_message(int status, const char** message) {
   static const char* const text[] = {
       "ok",
       "a required pointer is NULL",
@@ -19,19 +19,5 @@ int th_status_message(int status, const char** message) {
     return TH_E_PARAM;
   }
   *message = text[status];
-  return TH_OK;
-}
-
-int th_abi_sizes(long sizes[TH_ABI_STRUCTS]) {
-  if (!sizes) return TH_E_NULL;
-  sizes[0] = (long)sizeof(th_cldk_options);
-  sizes[1] = (long)sizeof(th_cldk_state);
-  sizes[2] = (long)sizeof(th_frame_motion);
-  sizes[3] = (long)sizeof(th_ctrl_params);
-  sizes[4] = (long)sizeof(th_ctrl_state);
-  sizes[5] = (long)sizeof(th_environment);
-  sizes[6] = (long)sizeof(th_sim_config);
-  sizes[7] = (long)sizeof(th_ctrl_diag);
-  sizes[8] = (long)sizeof(th_sim_stats);
   return TH_OK;
 }

@@ -6,40 +6,62 @@
 
 #include <math.h>
 
-#include "th.h"
+#include "th_status.h"
 
-static inline int th_all_finite(const double* v, int n) {
+/* libm in the harness's precision: th_real's float functions in a float build, so that a
+ * single-precision FPU never runs double code. */
+#if TH_REAL_IS_FLOAT
+#define TH_SQRT sqrtf
+#define TH_FABS fabsf
+#define TH_SIN sinf
+#define TH_COS cosf
+#define TH_ACOS acosf
+#define TH_ATAN2 atan2f
+#define TH_FLOOR floorf
+#define TH_FMAX fmaxf
+#else
+#define TH_SQRT sqrt
+#define TH_FABS fabs
+#define TH_SIN sin
+#define TH_COS cos
+#define TH_ACOS acos
+#define TH_ATAN2 atan2
+#define TH_FLOOR floor
+#define TH_FMAX fmax
+#endif
+
+static inline int th_all_finite(const th_real* v, int n) {
   int i;
   for (i = 0; i < n; ++i)
     if (!isfinite(v[i])) return 0;
   return 1;
 }
 
-static inline double th_dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+static inline th_real th_dot3(const th_real a[3], const th_real b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
-static inline void th_cross3(const double a[3], const double b[3], double out[3]) {
-  const double c0 = a[1] * b[2] - a[2] * b[1], c1 = a[2] * b[0] - a[0] * b[2], c2 = a[0] * b[1] - a[1] * b[0];
+static inline void th_cross3(const th_real a[3], const th_real b[3], th_real out[3]) {
+  const th_real c0 = a[1] * b[2] - a[2] * b[1], c1 = a[2] * b[0] - a[0] * b[2], c2 = a[0] * b[1] - a[1] * b[0];
   out[0] = c0;
   out[1] = c1;
   out[2] = c2;
 }
 
-static inline double th_norm3(const double a[3]) { return sqrt(th_dot3(a, a)); }
+static inline th_real th_norm3(const th_real a[3]) { return TH_SQRT(th_dot3(a, a)); }
 
 /* out = R v and out = R^T v for a column-major 3x3 R. */
-static inline void th_mat3_mul_vec(const double r[9], const double v[3], double out[3]) {
-  const double o0 = r[0] * v[0] + r[3] * v[1] + r[6] * v[2];
-  const double o1 = r[1] * v[0] + r[4] * v[1] + r[7] * v[2];
-  const double o2 = r[2] * v[0] + r[5] * v[1] + r[8] * v[2];
+static inline void th_mat3_mul_vec(const th_real r[9], const th_real v[3], th_real out[3]) {
+  const th_real o0 = r[0] * v[0] + r[3] * v[1] + r[6] * v[2];
+  const th_real o1 = r[1] * v[0] + r[4] * v[1] + r[7] * v[2];
+  const th_real o2 = r[2] * v[0] + r[5] * v[1] + r[8] * v[2];
   out[0] = o0;
   out[1] = o1;
   out[2] = o2;
 }
 
-static inline void th_mat3_tmul_vec(const double r[9], const double v[3], double out[3]) {
-  const double o0 = r[0] * v[0] + r[1] * v[1] + r[2] * v[2];
-  const double o1 = r[3] * v[0] + r[4] * v[1] + r[5] * v[2];
-  const double o2 = r[6] * v[0] + r[7] * v[1] + r[8] * v[2];
+static inline void th_mat3_tmul_vec(const th_real r[9], const th_real v[3], th_real out[3]) {
+  const th_real o0 = r[0] * v[0] + r[1] * v[1] + r[2] * v[2];
+  const th_real o1 = r[3] * v[0] + r[4] * v[1] + r[5] * v[2];
+  const th_real o2 = r[6] * v[0] + r[7] * v[1] + r[8] * v[2];
   out[0] = o0;
   out[1] = o1;
   out[2] = o2;
@@ -47,30 +69,30 @@ static inline void th_mat3_tmul_vec(const double r[9], const double v[3], double
 
 /* --------------------------------------------------------------- quaternions */
 
-static inline void th_quat_mul(const double a[4], const double b[4], double out[4]) {
-  const double w = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3];
-  const double x = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2];
-  const double y = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1];
-  const double z = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0];
+static inline void th_quat_mul(const th_real a[4], const th_real b[4], th_real out[4]) {
+  const th_real w = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3];
+  const th_real x = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2];
+  const th_real y = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1];
+  const th_real z = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0];
   out[0] = w;
   out[1] = x;
   out[2] = y;
   out[3] = z;
 }
 
-static inline void th_quat_conj(const double a[4], double out[4]) {
+static inline void th_quat_conj(const th_real a[4], th_real out[4]) {
   out[0] = a[0];
   out[1] = -a[1];
   out[2] = -a[2];
   out[3] = -a[3];
 }
 
-static inline double th_quat_norm(const double a[4]) {
-  return sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + a[3] * a[3]);
+static inline th_real th_quat_norm(const th_real a[4]) {
+  return TH_SQRT(a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + a[3] * a[3]);
 }
 
-static inline void th_quat_normalize(double a[4]) {
-  const double n = th_quat_norm(a);
+static inline void th_quat_normalize(th_real a[4]) {
+  const th_real n = th_quat_norm(a);
   a[0] /= n;
   a[1] /= n;
   a[2] /= n;
@@ -78,8 +100,8 @@ static inline void th_quat_normalize(double a[4]) {
 }
 
 /* Column-major rotation matrix of a unit quaternion. */
-static inline void th_quat_to_rot(const double q[4], double r[9]) {
-  const double w = q[0], x = q[1], y = q[2], z = q[3];
+static inline void th_quat_to_rot(const th_real q[4], th_real r[9]) {
+  const th_real w = q[0], x = q[1], y = q[2], z = q[3];
   r[0] = 1 - 2 * (y * y + z * z);
   r[1] = 2 * (x * y + w * z);
   r[2] = 2 * (x * z - w * y);
@@ -94,34 +116,34 @@ static inline void th_quat_to_rot(const double q[4], double r[9]) {
 /* Unit quaternion (eta >= 0) of a column-major rotation matrix, by Shepperd's method: the
  * largest of the four squared components is taken from the diagonal, so no division by a
  * small number occurs at any rotation. */
-static inline void th_rot_to_quat(const double r[9], double q[4]) {
-  const double m00 = r[0], m11 = r[4], m22 = r[8];
-  const double tr = m00 + m11 + m22;
-  double s;
+static inline void th_rot_to_quat(const th_real r[9], th_real q[4]) {
+  const th_real m00 = r[0], m11 = r[4], m22 = r[8];
+  const th_real tr = m00 + m11 + m22;
+  th_real s;
   if (tr >= m00 && tr >= m11 && tr >= m22) {
-    s = 2 * sqrt(1 + tr);
-    q[0] = 0.25 * s;
+    s = 2 * TH_SQRT(1 + tr);
+    q[0] = TH_R(0.25) * s;
     q[1] = (r[5] - r[7]) / s;
     q[2] = (r[6] - r[2]) / s;
     q[3] = (r[1] - r[3]) / s;
   } else if (m00 >= m11 && m00 >= m22) {
-    s = 2 * sqrt(1 + m00 - m11 - m22);
+    s = 2 * TH_SQRT(1 + m00 - m11 - m22);
     q[0] = (r[5] - r[7]) / s;
-    q[1] = 0.25 * s;
+    q[1] = TH_R(0.25) * s;
     q[2] = (r[3] + r[1]) / s;
     q[3] = (r[6] + r[2]) / s;
   } else if (m11 >= m22) {
-    s = 2 * sqrt(1 + m11 - m00 - m22);
+    s = 2 * TH_SQRT(1 + m11 - m00 - m22);
     q[0] = (r[6] - r[2]) / s;
     q[1] = (r[3] + r[1]) / s;
-    q[2] = 0.25 * s;
+    q[2] = TH_R(0.25) * s;
     q[3] = (r[7] + r[5]) / s;
   } else {
-    s = 2 * sqrt(1 + m22 - m00 - m11);
+    s = 2 * TH_SQRT(1 + m22 - m00 - m11);
     q[0] = (r[1] - r[3]) / s;
     q[1] = (r[6] + r[2]) / s;
     q[2] = (r[7] + r[5]) / s;
-    q[3] = 0.25 * s;
+    q[3] = TH_R(0.25) * s;
   }
   if (q[0] < 0) {
     q[0] = -q[0];
@@ -134,8 +156,8 @@ static inline void th_rot_to_quat(const double r[9], double q[4]) {
 
 /* Quaternion of the rotation from frame a to frame b, a^-1 b, with the sign chosen so that
  * eta >= 0: the shorter of the two rotations, so a reference never unwinds. */
-static inline void th_quat_between(const double a[4], const double b[4], double out[4]) {
-  double ac[4];
+static inline void th_quat_between(const th_real a[4], const th_real b[4], th_real out[4]) {
+  th_real ac[4];
   th_quat_conj(a, ac);
   th_quat_mul(ac, b, out);
   if (out[0] < 0) {
@@ -147,11 +169,11 @@ static inline void th_quat_between(const double a[4], const double b[4], double 
 }
 
 /* q <- exp(w dt / 2) q for an angular velocity w in the base frame: exact for constant w. */
-static inline void th_quat_integrate(double q[4], const double w[3], double dt) {
-  const double n = th_norm3(w), half = 0.5 * n * dt;
-  double d[4], out[4];
-  const double k = n > 0 ? sin(half) / n : 0.5 * dt;
-  d[0] = cos(half);
+static inline void th_quat_integrate(th_real q[4], const th_real w[3], th_real dt) {
+  const th_real n = th_norm3(w), half = TH_R(0.5) * n * dt;
+  th_real d[4], out[4];
+  const th_real k = n > 0 ? TH_SIN(half) / n : TH_R(0.5) * dt;
+  d[0] = TH_COS(half);
   d[1] = k * w[0];
   d[2] = k * w[1];
   d[3] = k * w[2];
@@ -167,16 +189,16 @@ static inline void th_quat_integrate(double q[4], const double w[3], double dt) 
 
 /* Cholesky factor L (lower, column-major) of a symmetric positive definite a; TH_E_SINGULAR
  * if a pivot is not positive. a and l may not alias. */
-static inline int th_cholesky(int n, const double* a, double* l) {
+static inline int th_cholesky(int n, const th_real* a, th_real* l) {
   int i, j, k;
   for (j = 0; j < n; ++j) {
-    double d = a[j + n * j];
+    th_real d = a[j + n * j];
     for (k = 0; k < j; ++k) d -= l[j + n * k] * l[j + n * k];
     if (!(d > 0)) return TH_E_SINGULAR;
-    d = sqrt(d);
+    d = TH_SQRT(d);
     l[j + n * j] = d;
     for (i = j + 1; i < n; ++i) {
-      double s = a[i + n * j];
+      th_real s = a[i + n * j];
       for (k = 0; k < j; ++k) s -= l[i + n * k] * l[j + n * k];
       l[i + n * j] = s / d;
     }
@@ -186,41 +208,41 @@ static inline int th_cholesky(int n, const double* a, double* l) {
 }
 
 /* Solves L L^T x = b in place (b becomes x). */
-static inline void th_cholesky_solve(int n, const double* l, double* b) {
+static inline void th_cholesky_solve(int n, const th_real* l, th_real* b) {
   int i, k;
   for (i = 0; i < n; ++i) {
-    double s = b[i];
+    th_real s = b[i];
     for (k = 0; k < i; ++k) s -= l[i + n * k] * b[k];
     b[i] = s / l[i + n * i];
   }
   for (i = n - 1; i >= 0; --i) {
-    double s = b[i];
+    th_real s = b[i];
     for (k = i + 1; k < n; ++k) s -= l[k + n * i] * b[k];
     b[i] = s / l[i + n * i];
   }
 }
 
 /* LU with partial pivoting of a (n x n, column-major, overwritten); TH_E_SINGULAR on a zero pivot. */
-static inline int th_lu(int n, double* a, int* piv) {
+static inline int th_lu(int n, th_real* a, int* piv) {
   int i, j, k;
   for (k = 0; k < n; ++k) {
     int p = k;
-    double best = fabs(a[k + n * k]);
+    th_real best = TH_FABS(a[k + n * k]);
     for (i = k + 1; i < n; ++i)
-      if (fabs(a[i + n * k]) > best) {
-        best = fabs(a[i + n * k]);
+      if (TH_FABS(a[i + n * k]) > best) {
+        best = TH_FABS(a[i + n * k]);
         p = i;
       }
     piv[k] = p;
     if (!(best > 0)) return TH_E_SINGULAR;
     if (p != k)
       for (j = 0; j < n; ++j) {
-        const double t = a[k + n * j];
+        const th_real t = a[k + n * j];
         a[k + n * j] = a[p + n * j];
         a[p + n * j] = t;
       }
     for (i = k + 1; i < n; ++i) {
-      const double f = a[i + n * k] / a[k + n * k];
+      const th_real f = a[i + n * k] / a[k + n * k];
       a[i + n * k] = f;
       for (j = k + 1; j < n; ++j) a[i + n * j] -= f * a[k + n * j];
     }
@@ -228,11 +250,11 @@ static inline int th_lu(int n, double* a, int* piv) {
   return TH_OK;
 }
 
-static inline void th_lu_solve(int n, const double* lu, const int* piv, double* b) {
+static inline void th_lu_solve(int n, const th_real* lu, const int* piv, th_real* b) {
   int i, k;
   for (k = 0; k < n; ++k)
     if (piv[k] != k) {
-      const double t = b[k];
+      const th_real t = b[k];
       b[k] = b[piv[k]];
       b[piv[k]] = t;
     }
@@ -244,12 +266,12 @@ static inline void th_lu_solve(int n, const double* lu, const int* piv, double* 
   }
 }
 
-static inline double th_norm1(int n, const double* a) {
+static inline th_real th_norm1(int n, const th_real* a) {
   int i, j;
-  double best = 0;
+  th_real best = 0;
   for (j = 0; j < n; ++j) {
-    double s = 0;
-    for (i = 0; i < n; ++i) s += fabs(a[i + n * j]);
+    th_real s = 0;
+    for (i = 0; i < n; ++i) s += TH_FABS(a[i + n * j]);
     if (s > best) best = s;
   }
   return best;
@@ -257,8 +279,8 @@ static inline double th_norm1(int n, const double* a) {
 
 /* Reciprocal 1-norm condition number of a (n <= 6), exact via the explicit inverse (n solves):
  * cheap at this size and, unlike an estimate, never optimistic. 0 if a is singular. */
-static inline double th_rcond1(int n, const double* a) {
-  double lu[36], inv[36];
+static inline th_real th_rcond1(int n, const th_real* a) {
+  th_real lu[36], inv[36];
   int piv[6], i, j;
   for (i = 0; i < n * n; ++i) lu[i] = a[i];
   if (th_lu(n, lu, piv) != TH_OK) return 0;
@@ -267,7 +289,7 @@ static inline double th_rcond1(int n, const double* a) {
     th_lu_solve(n, lu, piv, inv + n * j);
   }
   if (!th_all_finite(inv, n * n)) return 0;
-  return 1.0 / (th_norm1(n, a) * th_norm1(n, inv));
+  return TH_R(1.0) / (th_norm1(n, a) * th_norm1(n, inv));
 }
 
 #endif

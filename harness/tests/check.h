@@ -5,6 +5,8 @@
 #include <math.h>
 #include <stdio.h>
 
+#include "th_status.h"
+
 static int check_failures = 0;
 static int check_count = 0;
 
@@ -19,7 +21,16 @@ static int check_count = 0;
     }                                                     \
   } while (0)
 
-#define CHECK_CLOSE(a, b, tol) CHECK(fabs((a) - (b)) <= (tol), "%.17g vs %.17g (tol %g)", (double)(a), (double)(b), (double)(tol))
+/* A tolerance for each precision: TOL(double's, float's). The double values are the tests'
+ * own; the float ones are stated next to them from FLT_EPSILON = 1.2e-7 (about 1e-7 relative
+ * per rounding) and the number of roundings the quantity goes through. */
+#if TH_REAL_IS_FLOAT
+#define TOL(d, f) TH_R(f)
+#else
+#define TOL(d, f) TH_R(d)
+#endif
+
+#define CHECK_CLOSE(a, b, tol) CHECK(fabs((double)(a) - (double)(b)) <= (double)(tol), "%.17g vs %.17g (tol %g)", (double)(a), (double)(b), (double)(tol))
 
 #define CHECK_DONE(name)                                                                   \
   do {                                                                                     \

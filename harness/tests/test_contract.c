@@ -7,14 +7,14 @@
 #include "th_math.h"
 #include "th_model.h"
 
-#define SENTINEL 12345.0
+#define SENTINEL TH_R(12345.0)
 
-static void fill(double* v, int n) {
+static void fill(th_real* v, int n) {
   int i;
   for (i = 0; i < n; ++i) v[i] = SENTINEL;
 }
 
-static int untouched(const double* v, int n) {
+static int untouched(const th_real* v, int n) {
   int i;
   for (i = 0; i < n; ++i)
     if (v[i] != SENTINEL) return 0;
@@ -23,14 +23,14 @@ static int untouched(const double* v, int n) {
 
 /* home tilted in alpha (or else beta), r and the wrist unchanged, until a leg leaves its stroke:
  * a pose that breaks the leg limits alone, derived from this model's limits. */
-static int legs_beyond(const double home[6], double out[6]) {
+static int legs_beyond(const th_real home[6], th_real out[6]) {
   int axis, k, i;
   for (axis = 0; axis < 2; ++axis)
     for (k = 1; k <= 300; ++k) {
-      double q[3];
+      th_real q[3];
       memcpy(out, home, 6 * sizeof *home);
-      out[axis] = home[axis] + 0.01 * k;
-      th_m_ik(out, q);
+      out[axis] = home[axis] + TH_R(0.01) * k;
+      TH_GEN(ik, out, q);
       for (i = 0; i < 3; ++i)
         if (q[i] < TH_LEG_MIN || q[i] > TH_LEG_MAX) return 1;
     }
@@ -38,43 +38,43 @@ static int legs_beyond(const double home[6], double out[6]) {
 }
 
 int main(void) {
-  const double home[6] = TM_MACRO(HOME_INIT);
-  const double zero6[6] = {0, 0, 0, 0, 0, 0};
-  double q[3], qd[3] = {0, 0, 0}, out3a[3], out3b[3], out6[6], gain;
+  const th_real home[6] = TM_MACRO(HOME_INIT);
+  const th_real zero6[6] = {0, 0, 0, 0, 0, 0};
+  th_real q[3], qd[3] = {0, 0, 0}, out3a[3], out3b[3], out6[6], gain;
   th_cldk_options opt;
   th_cldk_state cs, cs_before;
   th_ctrl_state ct, ct_before;
   th_ctrl_params par;
   th_frame_motion d, m;
   th_environment env;
-  double p_e[3], r_e[9];
+  th_real p_e[3], r_e[9];
   int i, k;
 
-  th_ctrl_default_params(1e-3, &par);
+  th_ctrl_default_params(TH_R(1e-3), &par);
   /* Zeroed so that their padding is defined for the byte comparisons below. */
   memset(&opt, 0, sizeof opt);
   memset(&cs, 0, sizeof cs);
   memset(&ct, 0, sizeof ct);
-  th_m_ik(home, q);
-  th_m_fk(home, p_e, r_e);
+  TH_GEN(ik, home, q);
+  TH_GEN(fk, home, p_e, r_e);
   memset(&d, 0, sizeof d);
   memcpy(d.p, p_e, sizeof p_e);
   th_rot_to_quat(r_e, d.quat);
 
   /* --- CLDK options and gain */
-  CHECK(th_cldk_default_options(TH_CLDK_INVERSE, 1e-3, 0) == TH_E_NULL, "NULL options");
+  CHECK(th_cldk_default_options(TH_CLDK_INVERSE, TH_R(1e-3), 0) == TH_E_NULL, "NULL options");
   CHECK(th_cldk_default_options(TH_CLDK_INVERSE, NAN, &opt) == TH_E_NONFINITE, "NaN dt");
-  CHECK(th_cldk_default_options(TH_CLDK_INVERSE, -1e-3, &opt) == TH_E_PARAM, "negative dt");
-  CHECK(th_cldk_default_options(9, 1e-3, &opt) == TH_E_PARAM, "unknown variant");
+  CHECK(th_cldk_default_options(TH_CLDK_INVERSE, -TH_R(1e-3), &opt) == TH_E_PARAM, "negative dt");
+  CHECK(th_cldk_default_options(9, TH_R(1e-3), &opt) == TH_E_PARAM, "unknown variant");
   gain = SENTINEL;
-  CHECK(th_cldk_transpose_gain(home, 0.0, &gain) == TH_E_PARAM && gain == SENTINEL, "zero dt gain");
+  CHECK(th_cldk_transpose_gain(home, TH_R(0.0), &gain) == TH_E_PARAM && gain == SENTINEL, "zero dt gain");
   {
-    const double bad[3] = {0.0, INFINITY, 0.8};
-    CHECK(th_cldk_transpose_gain(bad, 1e-3, &gain) == TH_E_NONFINITE && gain == SENTINEL, "inf x_p gain");
+    const th_real bad[3] = {TH_R(0.0), INFINITY, TH_R(0.8)};
+    CHECK(th_cldk_transpose_gain(bad, TH_R(1e-3), &gain) == TH_E_NONFINITE && gain == SENTINEL, "inf x_p gain");
   }
 
   /* --- CLDK init and step */
-  th_cldk_default_options(TH_CLDK_INVERSE, 1e-3, &opt);
+  th_cldk_default_options(TH_CLDK_INVERSE, TH_R(1e-3), &opt);
   CHECK(th_cldk_init(&cs, &opt, home) == TH_OK, "init");
   memcpy(&cs_before, &cs, sizeof cs);
   {
@@ -91,9 +91,9 @@ int main(void) {
     bad.gain = INFINITY;
     CHECK(th_cldk_init(&fresh, &bad, home) == TH_E_NONFINITE, "inf gain");
     {
-      double far[3];
+      th_real far[3];
       memcpy(far, home, sizeof far);
-      far[2] = TH_RADIAL_MAX + 0.1;
+      far[2] = TH_RADIAL_MAX + TH_R(0.1);
       CHECK(th_cldk_init(&fresh, &opt, far) == TH_E_RANGE, "r beyond limit");
     }
     CHECK(memcmp(&fresh, &cs_before, sizeof fresh) == 0, "state written by a failed init");
@@ -103,12 +103,12 @@ int main(void) {
   fill(out3b, 3);
   CHECK(th_cldk_step(&cs, 0, qd, out3a, out3b) == TH_E_NULL, "NULL q");
   {
-    double bad[3];
+    th_real bad[3];
     memcpy(bad, q, sizeof bad);
     bad[2] = NAN;
     CHECK(th_cldk_step(&cs, bad, qd, out3a, out3b) == TH_E_NONFINITE, "NaN q");
     memcpy(bad, q, sizeof bad);
-    bad[1] = TH_LEG_MIN - 1e-3;
+    bad[1] = TH_LEG_MIN - TH_R(1e-3);
     CHECK(th_cldk_step(&cs, bad, qd, out3a, out3b) == TH_E_RANGE, "leg below limit");
     bad[0] = -INFINITY;
     CHECK(th_cldk_step(&cs, q, bad, out3a, out3b) == TH_E_NONFINITE, "inf qdot");
@@ -121,13 +121,13 @@ int main(void) {
   fill(m.p, 3);
   {
     th_frame_motion sentinel_m;
-    double bad_q[4];
+    th_real bad_q[4];
     memcpy(&sentinel_m, &m, sizeof m);
     memcpy(bad_q, d.quat, sizeof bad_q);
-    bad_q[1] += 0.01;
-    CHECK(th_path_eval(d.p, d.quat, d.p, bad_q, 1.0, 0.5, &m) == TH_E_NOT_UNIT, "non-unit target");
-    CHECK(th_path_eval(d.p, d.quat, d.p, d.quat, 0.0, 0.5, &m) == TH_E_PARAM, "zero move time");
-    CHECK(th_path_eval(d.p, d.quat, d.p, d.quat, 1.0, NAN, &m) == TH_E_NONFINITE, "NaN time");
+    bad_q[1] += TH_R(0.01);
+    CHECK(th_path_eval(d.p, d.quat, d.p, bad_q, TH_R(1.0), TH_R(0.5), &m) == TH_E_NOT_UNIT, "non-unit target");
+    CHECK(th_path_eval(d.p, d.quat, d.p, d.quat, TH_R(0.0), TH_R(0.5), &m) == TH_E_PARAM, "zero move time");
+    CHECK(th_path_eval(d.p, d.quat, d.p, d.quat, TH_R(1.0), NAN, &m) == TH_E_NONFINITE, "NaN time");
     CHECK(memcmp(&m, &sentinel_m, sizeof m) == 0, "path output touched on error");
   }
 
@@ -139,7 +139,7 @@ int main(void) {
     CHECK(th_ctrl_default_params(NAN, &sentinel_p) == TH_E_NONFINITE, "NaN dt defaults");
     CHECK(th_ctrl_default_params(0, &sentinel_p) == TH_E_PARAM, "zero dt defaults");
     CHECK(memcmp(&sentinel_p, &ct_before, sizeof sentinel_p) == 0, "defaults written on error");
-    CHECK(th_ctrl_default_params(1e-3, 0) == TH_E_NULL, "NULL defaults");
+    CHECK(th_ctrl_default_params(TH_R(1e-3), 0) == TH_E_NULL, "NULL defaults");
   }
   CHECK(th_ctrl_init(&ct, &par, &d) == TH_OK, "ctrl init");
   {
@@ -163,11 +163,11 @@ int main(void) {
   memcpy(&ct_before, &ct, sizeof ct);
   fill(out6, 6);
   {
-    double bad[6];
+    th_real bad[6];
     th_frame_motion bd = d;
     CHECK(th_ctrl_step(&ct, home, zero6, zero6, &d, 0, 0) == TH_E_NULL, "NULL tau");
     memcpy(bad, home, sizeof bad);
-    bad[4] = TM_MACRO(Q5_MAX) + 0.1;
+    bad[4] = TM_MACRO(Q5_MAX) + TH_R(0.1);
     CHECK(th_ctrl_step(&ct, bad, zero6, zero6, &d, out6, 0) == TH_E_RANGE, "wrist beyond limit");
     if (legs_beyond(home, bad))
       CHECK(th_ctrl_step(&ct, bad, zero6, zero6, &d, out6, 0) == TH_E_RANGE, "legs beyond limits");
@@ -177,7 +177,7 @@ int main(void) {
     bad[3] = NAN;
     CHECK(th_ctrl_step(&ct, home, zero6, bad, &d, out6, 0) == TH_E_NONFINITE, "NaN wrench");
     CHECK(th_ctrl_step(&ct, home, bad, zero6, &d, out6, 0) == TH_E_NONFINITE, "NaN xdot");
-    bd.quat[0] = 0.5;
+    bd.quat[0] = TH_R(0.5);
     CHECK(th_ctrl_step(&ct, home, zero6, zero6, &bd, out6, 0) == TH_E_NOT_UNIT, "non-unit desired");
     bd = d;
     bd.wdot[1] = INFINITY;
@@ -187,7 +187,7 @@ int main(void) {
   CHECK(untouched(out6, 6), "tau touched on error");
   /* The refuse policy at a singular J_e: the wrist at q5 = 0, where the model's limits allow it. */
   {
-    double sing[6];
+    th_real sing[6];
     th_ctrl_params refuse = par;
     th_ctrl_state rs;
     refuse.singular_policy = TH_SINGULAR_REFUSE;
@@ -210,12 +210,12 @@ contact:
   memset(&env, 0, sizeof env);
   env.n_planes = 1;
   env.planes[0].normal[2] = -1;
-  env.planes[0].point[2] = p_e[2] - 0.01;
-  env.planes[0].stiffness = 1e4;
+  env.planes[0].point[2] = p_e[2] - TH_R(0.01);
+  env.planes[0].stiffness = TH_R(1e4);
   fill(out6, 6);
   env.planes[0].stiffness = -1;
   CHECK(th_contact_wrench(&env, p_e, zero6, 0, out6) == TH_E_PARAM, "negative plane stiffness");
-  env.planes[0].stiffness = 1e4;
+  env.planes[0].stiffness = TH_R(1e4);
   env.planes[0].normal[2] = 0;
   CHECK(th_contact_wrench(&env, p_e, zero6, 0, out6) == TH_E_PARAM, "zero normal");
   env.planes[0].normal[2] = -1;
@@ -230,7 +230,7 @@ contact:
   CHECK(th_contact_wrench(&env, p_e, zero6, 0, out6) == TH_OK && out6[2] > 0, "contact force into the plane");
   fill(out6, 6);
   {
-    double bad[6];
+    th_real bad[6];
     memcpy(bad, zero6, sizeof bad);
     bad[5] = NAN;
     CHECK(th_plant_accel(home, zero6, bad, zero6, out6) == TH_E_NONFINITE, "NaN tau");
@@ -242,17 +242,17 @@ contact:
   {
     th_sim_config cfg;
     long rows = -1, done = -1;
-    double buf[TH_SIM_COLUMNS * 4];
+    th_real buf[TH_SIM_COLUMNS * 4];
     const char* name = 0;
     long sizes[TH_ABI_STRUCTS];
     memset(&cfg, 0, sizeof cfg);
-    cfg.duration = 1e-3;
-    cfg.dt = 1e-2;
+    cfg.duration = TH_R(1e-3);
+    cfg.dt = TH_R(1e-2);
     CHECK(th_sim_rows(&cfg, &rows) == TH_E_PARAM && rows == -1, "dt longer than the run");
     cfg.dt = NAN;
     CHECK(th_sim_rows(&cfg, &rows) == TH_E_NONFINITE && rows == -1, "NaN dt");
-    cfg.duration = 3e-3;
-    cfg.dt = 1e-3;
+    cfg.duration = TH_R(3e-3);
+    cfg.dt = TH_R(1e-3);
     cfg.substeps = 1;
     CHECK(th_sim_rows(&cfg, &rows) == TH_E_PARAM, "output_every 0");
     cfg.output_every = 1;

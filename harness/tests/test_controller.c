@@ -8,57 +8,59 @@
 #include "th_model.h"
 
 int main(void) {
-  const double x[6] = TM_MACRO(HOME_INIT);
-  const double zero6[6] = {0, 0, 0, 0, 0, 0};
-  double p_e[3], r_e[9], g[6], tau[6], tau_g[6], jinv[9];
+  const th_real x[6] = TM_MACRO(HOME_INIT);
+  const th_real zero6[6] = {0, 0, 0, 0, 0, 0};
+  th_real p_e[3], r_e[9], g[6], tau[6], tau_g[6], jinv[9];
   th_frame_motion d;
   th_ctrl_params par;
   th_ctrl_state s, before;
   th_ctrl_diag diag;
   int i, st;
 
-  th_ctrl_default_params(1e-3, &par);
+  th_ctrl_default_params(TH_R(1e-3), &par);
   memset(&d, 0, sizeof d);
   memset(&s, 0, sizeof s);
-  th_m_fk(x, p_e, r_e);
+  TH_GEN(fk, x, p_e, r_e);
   memcpy(d.p, p_e, sizeof p_e);
   th_rot_to_quat(r_e, d.quat);
   CHECK(th_ctrl_init(&s, &par, &d) == TH_OK, "init");
   st = th_ctrl_step(&s, x, zero6, zero6, &d, tau, &diag);
   CHECK(st == TH_OK, "step %d", st);
-  /* At rest on target: y = 0, gamma = g(x), tau = J^T g. */
-  th_m_inverse_dynamics(x, zero6, zero6, g);
-  th_m_actuator_forces(x, g, tau_g);
+  /* At rest on target: y = 0, gamma = g(x), tau = J^T g. In float the tool pose carries about
+   * 1e-7 m of rounding, which the inner loop's kp = 2500 turns into accelerations of about
+   * 1e-3 (and B y into relative force errors of about 1e-5). */
+  TH_GEN(inverse_dynamics, x, zero6, zero6, g);
+  TH_GEN(actuator_forces, x, g, tau_g);
   for (i = 0; i < 6; ++i) {
-    CHECK(fabs(diag.y[i]) < 1e-9, "y[%d] = %g", i, diag.y[i]);
-    CHECK_CLOSE(diag.gamma[i], g[i], 1e-9 * (1 + fabs(g[i])));
-    CHECK_CLOSE(tau[i], tau_g[i], 1e-9 * (1 + fabs(tau_g[i])));
+    CHECK(TH_FABS(diag.y[i]) < TOL(1e-9, 1e-3), "y[%d] = %g", i, (double)diag.y[i]);
+    CHECK_CLOSE(diag.gamma[i], g[i], TOL(1e-9, 1e-4) * (1 + TH_FABS(g[i])));
+    CHECK_CLOSE(tau[i], tau_g[i], TOL(1e-9, 1e-4) * (1 + TH_FABS(tau_g[i])));
   }
   /* Power-consistent mapping: tau_p . qdot_p = gamma_p . xdot_p for any xdot_p. */
-  th_m_jac_p_inv(x, jinv);
+  TH_GEN(jac_p_inv, x, jinv);
   {
-    const double xd[3] = {0.3, -0.2, 0.1};
-    double qd[3];
+    const th_real xd[3] = {TH_R(0.3), -TH_R(0.2), TH_R(0.1)};
+    th_real qd[3];
     th_mat3_mul_vec(jinv, xd, qd);
-    CHECK_CLOSE(th_dot3(tau, qd), th_dot3(diag.gamma, xd), 1e-9 * (1 + fabs(th_dot3(tau, qd))));
+    CHECK_CLOSE(th_dot3(tau, qd), th_dot3(diag.gamma, xd), TH_R(1e-9) * (1 + TH_FABS(th_dot3(tau, qd))));
   }
 
   memcpy(&before, &s, sizeof s);
   {
-    double bad_x[6];
+    th_real bad_x[6];
     th_frame_motion bad_d = d;
-    double out[6] = {9, 9, 9, 9, 9, 9};
+    th_real out[6] = {9, 9, 9, 9, 9, 9};
     memcpy(bad_x, x, sizeof bad_x);
     bad_x[2] = INFINITY;
     CHECK(th_ctrl_step(&s, bad_x, zero6, zero6, &d, out, 0) == TH_E_NONFINITE, "inf state accepted");
-    bad_d.quat[0] *= 1.01;
+    bad_d.quat[0] *= TH_R(1.01);
     CHECK(th_ctrl_step(&s, x, zero6, zero6, &bad_d, out, 0) == TH_E_NOT_UNIT, "non-unit quaternion accepted");
     CHECK(memcmp(&s, &before, sizeof s) == 0, "state changed on error");
     for (i = 0; i < 6; ++i) CHECK(out[i] == 9, "output touched on error");
   }
   par.kp_position[1] = 0;
   CHECK(th_ctrl_init(&s, &par, &d) == TH_E_PARAM, "zero gain accepted");
-  th_ctrl_default_params(1e-3, &par);
+  th_ctrl_default_params(TH_R(1e-3), &par);
   par.singular_policy = 7;
   CHECK(th_ctrl_init(&s, &par, &d) == TH_E_PARAM, "unknown policy accepted");
   CHECK_DONE("test_controller");

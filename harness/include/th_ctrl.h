@@ -1,0 +1,56 @@
+/* Model-based 6-DOF impedance control with the geometrically consistent rotational stiffness (core). */
+#ifndef TH_CTRL_H
+#define TH_CTRL_H
+
+#include "th_path.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum { TH_SINGULAR_REFUSE = 0, TH_SINGULAR_DAMPED = 1 } th_singular_policy;
+
+typedef struct {
+  th_real kp_position[3], kd_position[3], kp_orientation[3], kd_orientation[3]; /* inner loop (15)-(16) */
+  th_real mass[3], damping[3], stiffness[3];                 /* translational impedance (17)-(18) */
+  th_real rot_mass[3], rot_damping[3], rot_stiffness[3];     /* rotational impedance (19)-(21) */
+  th_real dt;                                                /* control period, s */
+  th_real min_rcond;   /* J_e reciprocal condition (1-norm) below which the policy applies */
+  int singular_policy;
+  th_real damping_factor; /* lambda of the damped least-squares inverse, TH_SINGULAR_DAMPED */
+} th_ctrl_params;
+
+typedef struct {
+  th_ctrl_params par;
+  th_real dp[3], dv[3]; /* p_d - p_c and its rate, base frame */
+  th_real q_dc[4];      /* quaternion of R_c^T R_d (eta >= 0 is not enforced: it is integrated) */
+  th_real dw[3];        /* R_c^T (w_d - w_c), compliant frame */
+  th_frame_motion c;   /* the compliant frame of the last step */
+  long steps;
+} th_ctrl_state;
+
+typedef struct {
+  th_real gamma[6];      /* generalized forces */
+  th_real y[6];          /* resolved acceleration */
+  th_real p_e[3], quat_e[4];
+  th_real pos_error[3];  /* p_c - p_e */
+  th_real ori_error[3];  /* eps of R_e^T R_c, base frame */
+  th_real rcond_je;      /* reciprocal condition estimate of J_e */
+  int damped;           /* nonzero if the damped inverse was used */
+} th_ctrl_diag;
+
+/* The spec's example gains (docs/spec.md section 7): inner loop kp 2500, kd 100; impedance
+ * mass 5, damping 300, stiffness 1000, rot_mass 0.5, rot_damping 20, rot_stiffness 50; damped
+ * inverse below rcond 1e-4 with lambda 0.05; control period dt. */
+th_status th_ctrl_default_params(th_real dt, th_ctrl_params* par);
+th_status th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_motion* desired);
+/* One control cycle on the estimated state (x, xdot) and measured wrench h, tracking desired:
+ * writes the actuator forces tau (and diag, if not NULL), then advances the compliant frame. */
+th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[6], const th_real h[6],
+                 const th_frame_motion* desired, th_real tau[6], th_ctrl_diag* diag);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* TH_CTRL_H */
