@@ -41,11 +41,51 @@ def cldk_transpose_rate(model: Model, x_p: SX, q_pd: SX, gain: SX) -> list[SX]:
     return [ca.mtimes(kin.jac_p_inv(model, x_p).T, gain * e), e]
 
 
+def _norm1_6(m: SX) -> SX:
+    cols = [ca.sum1(ca.fabs(m[:, j])) for j in range(m.shape[1])]
+    out = cols[0]
+    for c in cols[1:]:
+        out = ca.fmax(out, c)
+    return out
+
+
+def jac_e_inverse(model: Model, x: SX) -> tuple[SX, SX]:
+    """``(J_e^{-1}, rcond)`` in closed form, by the spherical wrist's block structure.
+
+    The wrist centre ``o_w`` moves with ``x_p`` only, so its Jacobian is block lower
+    triangular, ``J_w = [[A, 0], [C, D]]`` with ``A = d o_w / d x_p`` and ``[C, D]`` the joint
+    axes; the tool point adds ``v_e = v_w - S(p_e - o_w) omega``, i.e. ``J_e = T J_w`` with
+    ``T = [[I, -S(r)], [0, I]]``, ``r = p_e - o_w``. Hence ``J_e^{-1} = J_w^{-1} T^{-1}``,
+    ``J_w^{-1} = [[A^-1, 0], [-D^-1 C A^-1, D^-1]]`` and ``T^{-1} = [[I, S(r)], [0, I]]``,
+    with the 3x3 inverses by adjugates. ``det A = (r + d_w)^2 cos(beta)`` (up to sign) and
+    ``det D = -sin(q5)``: J_e is singular exactly where ``cos beta = 0`` or ``sin q5 = 0``
+    (``r + d_w > 0`` is enforced by the model loader). ``rcond = 1 / (||J_e||_1 ||J_e^-1||_1)``
+    is the exact reciprocal 1-norm condition number, 0 on the singular sets, where
+    ``J_e^{-1}`` is not finite and must not be used.
+    """
+    x_p = x[:3]
+    o_w = kin.wrist_centre(model, x_p)
+    p_e, _ = kin.fk(model, x)
+    axes = kin.joint_axes(x)
+    adj_a, det_a = kin.adjugate_3x3(ca.jacobian(o_w, x_p))
+    adj_d, det_d = kin.adjugate_3x3(axes[:, 3:])
+    a_inv, d_inv = adj_a / det_a, adj_d / det_d
+    s_r = kin.skew(p_e - o_w)
+    lower = -ca.mtimes([d_inv, axes[:, :3], a_inv])
+    inv = ca.vertcat(ca.horzcat(a_inv, ca.mtimes(a_inv, s_r)), ca.horzcat(lower, ca.mtimes(lower, s_r) + d_inv))
+    j_e = kin.jac_e(model, x)
+    rcond = ca.if_else(ca.fabs(det_a * det_d) > 0, 1 / (_norm1_6(j_e) * _norm1_6(inv)), 0)
+    return inv, rcond
+
+
 def tool_kinematics(model: Model, x: SX, xdot: SX) -> list[SX]:
-    """``[p_e, R_e, J_e, Jdot_e xdot]``: everything the controller needs of the kinematics."""
+    """``[p_e, R_e, J_e, Jdot_e xdot, J_e^{-1}, rcond, q_p]``: everything the controller needs of
+    the kinematics in one pass (J_e^{-1} and rcond as in :func:`jac_e_inverse`; q_p the leg
+    lengths, for the limit check)."""
     p_e, r_e = kin.fk(model, x)
     j_e = kin.jac_e(model, x)
-    return [p_e, r_e, j_e, ca.jtimes(ca.mtimes(j_e, xdot), x, xdot)]
+    inv, rcond = jac_e_inverse(model, x)
+    return [p_e, r_e, j_e, ca.jtimes(ca.mtimes(j_e, xdot), x, xdot), inv, rcond, kin.leg_lengths(model, x[:3])]
 
 
 def inverse_dynamics_tau(model: Model, x: SX, xdot: SX, y: SX, gamma_ext: SX) -> list[SX]:

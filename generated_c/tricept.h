@@ -722,18 +722,21 @@ void tricept_cldk_transpose_rate_casadi_version(int* major, int* minor, int* pat
 int tricept_cldk_transpose_rate_casadi_int_size(void);
 int tricept_cldk_transpose_rate_casadi_real_size(void);
 
-/* tricept_tool_kinematics: fk, J_e and Jdot_e xdot in one pass.
+/* tricept_tool_kinematics: fk, J_e, Jdot_e xdot, J_e^-1 in closed form with its conditioning, and the leg lengths, in one pass.
  *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
  *   in  1 xdot [6x1] time derivative of x
  *   out 0 p_e [3x1]
  *   out 1 R_e [3x3]
  *   out 2 jac_e [6x6]
  *   out 3 jac_e_dot_xdot [6x1]
+ *   out 4 jac_e_inv [6x6] J_e^-1 by 3x3 blocks; not finite where rcond = 0
+ *   out 5 rcond [1x1] reciprocal 1-norm condition of J_e
+ *   out 6 q_p [3x1] leg lengths, m
  */
 #define TRICEPT_TOOL_KINEMATICS_N_IN 2
-#define TRICEPT_TOOL_KINEMATICS_N_OUT 4
+#define TRICEPT_TOOL_KINEMATICS_N_OUT 7
 #define TRICEPT_TOOL_KINEMATICS_SZ_ARG 2
-#define TRICEPT_TOOL_KINEMATICS_SZ_RES 4
+#define TRICEPT_TOOL_KINEMATICS_SZ_RES 7
 #define TRICEPT_TOOL_KINEMATICS_SZ_IW 0
 #define TRICEPT_TOOL_KINEMATICS_SZ_W 0
 #define TRICEPT_TOOL_KINEMATICS_NNZ_IN_X 6
@@ -742,8 +745,11 @@ int tricept_cldk_transpose_rate_casadi_real_size(void);
 #define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_R_E 9
 #define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_JAC_E 36
 #define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_JAC_E_DOT_XDOT 6
+#define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_JAC_E_INV 36
+#define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_RCOND 1
+#define TRICEPT_TOOL_KINEMATICS_NNZ_OUT_Q_P 3
 /* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
-int tricept_tool_kinematics_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real p_e[3], casadi_real R_e[9], casadi_real jac_e[36], casadi_real jac_e_dot_xdot[6]);
+int tricept_tool_kinematics_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real p_e[3], casadi_real R_e[9], casadi_real jac_e[36], casadi_real jac_e_dot_xdot[6], casadi_real jac_e_inv[36], casadi_real rcond[1], casadi_real q_p[3]);
 int tricept_tool_kinematics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int tricept_tool_kinematics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
 int tricept_tool_kinematics_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
@@ -806,7 +812,7 @@ int tricept_inverse_dynamics_tau_casadi_real_size(void);
 #define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(inverse_dynamics_tau)
 
 #define TRICEPT_SZ_ARG_MAX 4
-#define TRICEPT_SZ_RES_MAX 4
+#define TRICEPT_SZ_RES_MAX 7
 #define TRICEPT_SZ_IW_MAX 1
 #define TRICEPT_SZ_W_MAX 1
 /* The largest output of any function, in numbers. */

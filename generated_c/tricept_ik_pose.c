@@ -65,6 +65,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
+  casadi_real a21, a22;
   a00=arg[0]? arg[0][1] : 0;
   a01=TRICEPT_R(1.4999999999999999e-01);
   a02=arg[1]? arg[1][7] : 0;
@@ -91,13 +92,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(a06-a04);
   if (res[0]!=0) res[0][2]=a06;
   a04=TRICEPT_R(1.0000000000000001e-09);
+  a21=TRICEPT_SIN(a01);
   a00=TRICEPT_COS(a01);
+  a22=TRICEPT_COS(a03);
   a09=TRICEPT_SIN(a03);
-  a01=TRICEPT_SIN(a01);
+  a01=a21;
   a10=(a09*a01);
   a11=(a10*a02);
   a08=TRICEPT_FMA(a00,a07,a11);
-  a03=TRICEPT_COS(a03);
+  a03=a22;
   a11=(a03*a01);
   a08=TRICEPT_FMA(-a11,a05,a08);
   a14=(a09*a05);

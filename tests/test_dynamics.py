@@ -250,10 +250,16 @@ def test_fused_functions_equal_their_parts(compiled, states):
         assert abs(rcond.item() - exact) < 1e-12 * exact
         xdot_t, _ = (_a(v) for v in ext["cldk_transpose_rate"](x[:3], q_pd, gain))
         assert _rel(xdot_t.ravel(), jinv.T @ (gain * e)) < 1e-12
-        p, r, j, jdx = (_a(v) for v in ext["tool_kinematics"](x, xd))
+        p, r, j, jdx, jinv_e, rcond_e, q_p = (_a(v) for v in ext["tool_kinematics"](x, xd))
         p0, r0 = (_a(v) for v in ext["fk"](x))
         assert np.max(np.abs(p - p0)) < 1e-15 and np.max(np.abs(r - r0)) < 1e-15
         assert _rel(j, _a(ext["jac_e"](x))) < 1e-14 and _rel(jdx, _a(ext["jac_e_dot_xdot"](x, xd))) < 1e-12
+        # The closed-form block inverse is the inverse, and its rcond the exact one.
+        j0 = _a(ext["jac_e"](x))
+        exact_e = 1 / (np.linalg.norm(j0, 1) * np.linalg.norm(np.linalg.inv(j0), 1))
+        assert _rel(jinv_e, np.linalg.inv(j0)) < 1e-10 / exact_e * 1e-4
+        assert abs(rcond_e.item() - exact_e) < 1e-10 * exact_e
+        assert np.max(np.abs(q_p.ravel() - _a(ext["ik"](x[:3])).ravel())) < 1e-15
         g_ext = rng.normal(size=6)
         gamma, tau = (_a(v).ravel() for v in ext["inverse_dynamics_tau"](x, xd, y, g_ext))
         gamma0 = _a(ext["inverse_dynamics"](x, xd, y)).ravel() + g_ext

@@ -27,7 +27,7 @@ typedef struct {
   long steps;
 } th_cldk_state;
 
-/* Defaults: inverse variant, Euler, K = 0.5/dt (error halves every step), min_rcond 1e-4. */
+/* Defaults: inverse variant, Euler, K = 0.5/dt (error halves every step), min_rcond TH_DEFAULT_MIN_RCOND (1e-4 in double, 1e-3 in float). */
 th_status th_cldk_default_options(int variant, th_real dt, th_cldk_options* opt);
 /* For the transpose variant: K = 0.5 / (dt ||J_p^-1(x_p)||_F^2), which keeps the Euler error
  * dynamics stable at x_p with margin (||.||_F^2 bounds the largest eigenvalue of J^-1 J^-T). */

@@ -41,7 +41,7 @@ typedef struct {
 
 /* The spec's example gains (docs/spec.md section 7): inner loop kp 2500, kd 100; impedance
  * mass 5, damping 300, stiffness 1000, rot_mass 0.5, rot_damping 20, rot_stiffness 50; damped
- * inverse below rcond 1e-4 with lambda 0.05; control period dt. */
+ * inverse below rcond TH_DEFAULT_MIN_RCOND with lambda 0.05; control period dt. */
 th_status th_ctrl_default_params(th_real dt, th_ctrl_params* par);
 th_status th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_motion* desired);
 /* One control cycle on the estimated state (x, xdot) and measured wrench h, tracking desired:

@@ -17,7 +17,7 @@ th_status th_cldk_default_options(int variant, th_real dt, th_cldk_options* opt)
   opt->integrator = TH_INTEGRATOR_EULER;
   opt->gain = TH_R(0.5) / dt;
   opt->dt = dt;
-  opt->min_rcond = TH_R(1e-4);
+  opt->min_rcond = TH_DEFAULT_MIN_RCOND;
   opt->check_limits = 1;
   return TH_OK;
 }

@@ -4,7 +4,7 @@
  *               with (eta, eps) the quaternion of R_c^T R_d and dw = R_c^T (w_d - w_c);
  *   inner loop: a_p = pdd_c + K_Dp (pd_c - pd_e) + K_Pp (p_c - p_e),
  *               a_o = wd_c + K_Do (w_c - w_e) + K_Po eps_ec (quaternion of R_e^T R_c, base frame);
- *   y = J_e^-1 (a - Jdot_e xdot),  gamma = B y + C xdot + g + J_e^T h,  tau = J^T gamma.
+ *   y = J_e^-1 (a - Jdot_e xdot) (J_e^-1 generated in closed form by the wrist's 3x3 blocks),  gamma = B y + C xdot + g + J_e^T h,  tau = J^T gamma.
  * The impedance state is the deviation of c from d, so with no wrench it stays exactly zero. */
 #include <math.h>
 #include <string.h>
@@ -70,7 +70,7 @@ th_status th_ctrl_default_params(th_real dt, th_ctrl_params* par) {
     p.rot_stiffness[i] = 50;
   }
   p.dt = dt;
-  p.min_rcond = TH_R(1e-4);
+  p.min_rcond = TH_DEFAULT_MIN_RCOND;
   p.singular_policy = TH_SINGULAR_DAMPED;
   p.damping_factor = TH_R(0.05);
   *par = p;
@@ -89,28 +89,17 @@ th_status th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_fra
   return TH_OK;
 }
 
-/* y = J^-1 b, or the damped least-squares J^T (J J^T + lambda^2 I)^-1 b as the policy says. */
-static int resolve(const th_ctrl_params* p, const th_real j[36], const th_real b[6], th_real y[6], th_real* rcond,
-                   int* damped) {
+/* y = J^-1 b with the generated closed-form inverse (the wrist's 3x3 blocks) where J_e is
+ * conditioned well enough, else the damped least-squares J^T (J J^T + lambda^2 I)^-1 b, or a
+ * refusal, as the policy says. */
+static int resolve(const th_ctrl_params* p, const th_real j[36], const th_real jinv[36], th_real rcond,
+                   const th_real b[6], th_real y[6], int* damped) {
   int i, k, st;
-  th_real lu[36], inv[36];
-  int piv[6];
   *damped = 0;
-  /* One factorisation serves both the exact condition number and the solve: the explicit
-   * inverse costs six triangular solves, and y = J^-1 b is then a product. */
-  memcpy(lu, j, sizeof lu);
-  *rcond = 0;
-  if (th_lu(6, lu, piv) == TH_OK) {
-    for (k = 0; k < 6; ++k) {
-      for (i = 0; i < 6; ++i) inv[i + 6 * k] = (i == k);
-      th_lu_solve(6, lu, piv, inv + 6 * k);
-    }
-    if (th_all_finite(inv, 36)) *rcond = TH_R(1.0) / (th_norm1(6, j) * th_norm1(6, inv));
-  }
-  if (*rcond >= p->min_rcond && *rcond > 0) {
+  if (rcond >= p->min_rcond && rcond > 0) {
     for (i = 0; i < 6; ++i) {
       th_real acc = 0;
-      for (k = 0; k < 6; ++k) acc += inv[i + 6 * k] * b[k];
+      for (k = 0; k < 6; ++k) acc += jinv[i + 6 * k] * b[k];
       y[i] = acc;
     }
     return TH_OK;
@@ -142,7 +131,7 @@ static int resolve(const th_ctrl_params* p, const th_real j[36], const th_real b
 th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[6], const th_real h[6],
                  const th_frame_motion* d, th_real tau[6], th_ctrl_diag* diag) {
   const th_ctrl_params* p;
-  th_real p_e[3], r_e[9], q_e[4], j[36], v_e[6], jdx[6];
+  th_real p_e[3], r_e[9], q_e[4], j[36], jinv[36], v_e[6], jdx[6], q_p[3];
   th_real ddp[3], r_c[9], mu_c[3], kprime[9], k_o[9], dwdot[3], kpe[3], w_cc[3], tmp[3], tmp2[3];
   th_real q_ec[4], eps_base[3], a[6], b[6], y[6], gamma[6], jth[6], out_tau[6], rcond;
   th_frame_motion c;
@@ -152,11 +141,11 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
   if (!s || !x || !xdot || !h || !d || !tau) return TH_E_NULL;
   if (!th_all_finite(x, 6) || !th_all_finite(xdot, 6) || !th_all_finite(h, 6)) return TH_E_NONFINITE;
   if ((st = check_motion(d)) != TH_OK) return st;
-  if ((st = th_m_check_limits(x)) != TH_OK) return st;
   p = &s->par;
 
-  /* Tool pose and velocity of the estimated state, in one fused pass. */
-  if ((st = TH_GEN(tool_kinematics, x, xdot, p_e, r_e, j, jdx)) != TH_OK) return st;
+  /* Tool pose, velocity, J_e^-1 and leg lengths of the estimated state, in one fused pass. */
+  if ((st = TH_GEN(tool_kinematics, x, xdot, p_e, r_e, j, jdx, jinv, &rcond, q_p)) != TH_OK) return st;
+  if ((st = th_m_check_limits_legs(x, q_p)) != TH_OK) return st;
   th_rot_to_quat(r_e, q_e);
   for (i = 0; i < 6; ++i) {
     v_e[i] = 0;
@@ -207,7 +196,7 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     a[3 + i] = c.wdot[i] + p->kd_orientation[i] * (c.w[i] - v_e[3 + i]) + p->kp_orientation[i] * eps_base[i];
   }
   for (i = 0; i < 6; ++i) b[i] = a[i] - jdx[i];
-  if ((st = resolve(p, j, b, y, &rcond, &damped)) != TH_OK) return st;
+  if ((st = resolve(p, j, jinv, rcond, b, y, &damped)) != TH_OK) return st;
 
   /* Inverse dynamics with force compensation J_e^T h (10) and the actuator mapping, fused. */
   for (i = 0; i < 6; ++i) {

@@ -10,15 +10,21 @@ th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]) {
   return TH_OK;
 }
 
-th_status th_m_check_limits(const th_real x[6]) {
-  th_real q[3], lo[3], hi[3];
-  int i, st;
+th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]) {
+  th_real lo[3], hi[3];
+  int i;
   if (x[2] < TH_RADIAL_MIN || x[2] > TH_RADIAL_MAX) return TH_E_RANGE;
   th_m_wrist_limits(lo, hi);
   for (i = 0; i < 3; ++i)
     if (x[3 + i] < lo[i] || x[3 + i] > hi[i]) return TH_E_RANGE;
-  if ((st = TH_GEN(ik, x, q)) != TH_OK) return st;
   for (i = 0; i < 3; ++i)
-    if (!(q[i] >= TH_LEG_MIN && q[i] <= TH_LEG_MAX)) return TH_E_RANGE;
+    if (!(q_p[i] >= TH_LEG_MIN && q_p[i] <= TH_LEG_MAX)) return TH_E_RANGE;
   return TH_OK;
+}
+
+th_status th_m_check_limits(const th_real x[6]) {
+  th_real q[3];
+  int st;
+  if ((st = TH_GEN(ik, x, q)) != TH_OK) return st;
+  return th_m_check_limits_legs(x, q);
 }

@@ -20,5 +20,7 @@ th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]);
 
 /* TH_OK if x is inside every limit of the model (legs from k(x_p), r, wrist), else TH_E_RANGE. */
 th_status th_m_check_limits(const th_real x[6]);
+/* The same with the leg lengths q_p = k(x_p) already computed. */
+th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]);
 
 #endif
