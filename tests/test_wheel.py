@@ -187,8 +187,14 @@ def test_wheel_contents(built, source_copy):
     stray = sorted(n for n in names if not n.startswith(("tricept/", dist_info)))
     assert not stray, f"files outside tricept/ and {dist_info}:\n" + "\n".join(stray)
 
+    # Every file of the harness tree (sources, headers, CMake files, tests, apps, benchmarks) ships.
+    harness_files = sorted(p.relative_to(source_copy).as_posix() for p in (source_copy / "harness").rglob("*")
+                           if p.is_file())
+    missing = [f for f in harness_files if f"tricept/{f}" not in names]
+    assert not missing, f"harness files missing from {wheel.name}: {missing}"
     for required in ["tricept/harness/CMakeLists.txt", "tricept/harness/include/th.h",
-                     "tricept/harness/include/tricept_model.h.in", "tricept/harness/apps/sim_check.c",
+                     "tricept/harness/cmake/tricept-config.cmake.in", "tricept/harness/apps/sim_check.c",
+                     "tricept/codegen/templates/tricept_model.h.j2",
                      "tricept/derive/kinematics.py", "tricept/models/tricept.toml", "tricept/scenarios/push.toml",
                      "tricept/__init__.py", "tricept/cli.py", "tricept/build.py", "tricept/codegen/__init__.py",
                      "tricept/derive/__init__.py", f"{dist_info}METADATA", f"{dist_info}entry_points.txt"]:

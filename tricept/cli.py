@@ -161,6 +161,18 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from tricept.bench import format_markdown, format_table, run_bench, write_json
 
+    if args.target == "cortex-m4f":
+        from tricept.mcu import format_mcu_table, run_mcu_bench
+
+        result = run_mcu_bench(args.model, Path(args.work) / "cortex-m4f",
+                               progress=lambda m: print(m, file=sys.stderr, flush=True))
+        table = format_mcu_table(result)
+        print(table)
+        if args.json:
+            write_json(result, Path(args.json))
+        if args.markdown:
+            Path(args.markdown).write_text("```text\n" + table + "\n```\n")
+        return EXIT_OK
     result = run_bench(args.model, Path(args.work), with_pinocchio=not args.no_pinocchio,
                        progress=lambda m: print(m, file=sys.stderr, flush=True))
     print(format_table(result))
@@ -211,12 +223,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = _sub(sub, "bench", "time the generated code against Pinocchio (native, same flags)",
                  ["tricept bench", "tricept bench --model tests/models/asymmetric.toml --json asym.json",
-                  "tricept bench --no-pinocchio --markdown bench.md"], _cmd_bench)
+                  "tricept bench --no-pinocchio --markdown bench.md", "tricept bench --target cortex-m4f --json m4f.json"],
+                 _cmd_bench)
     bench.add_argument("--model", metavar="FILE", help=MODEL_HELP)
     bench.add_argument("--json", metavar="FILE", help="also write every figure as JSON")
     bench.add_argument("--markdown", metavar="FILE", help="also write the tables as Markdown")
     bench.add_argument("--work", metavar="DIR", default="build/bench", help="build folder (default: build/bench)")
     bench.add_argument("--no-pinocchio", action="store_true", help="skip the Pinocchio comparison")
+    bench.add_argument("--target", choices=("host", "cortex-m4f"), default="host",
+                       help="host: time on this machine (default); cortex-m4f: cross-compile, run under qemu "
+                            "(mps2-an386) and report text, data, stack and instructions per call, float and double")
 
     cldk = _sub(sub, "cldk", "closed-loop direct kinematics along a joint trajectory CSV",
                 ["tricept cldk --trajectory out/demo_trajectory.csv --variant inverse --out x.csv",
