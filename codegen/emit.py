@@ -16,6 +16,7 @@ import jinja2
 from tricept.codegen.config import CodegenConfig
 from tricept.codegen.fma import fuse_multiply_add
 from tricept.codegen.scalar import MATH, math_macro, scalar_generic
+from tricept.codegen.trig import share_trig
 from tricept.codegen.table import FunctionSpec
 from tricept.model import Model
 from tricept.version import __version__
@@ -72,6 +73,7 @@ def _function_body(function: ca.Function, config: CodegenConfig) -> str:
                                             "casadi_int": config.integer})
     cg.add(function)
     body = _silence_unused(cg.dump().rstrip() + "\n", function.name())
+    body = share_trig(body)  # codegen/trig.py: sin and cos of the inputs together
     if config.fma:
         body = fuse_multiply_add(body)[0]
     return scalar_generic(body, function.name())

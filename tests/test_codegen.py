@@ -162,7 +162,7 @@ def test_generate_user_model_builds_standalone(tmp_path):
     gen = _tricept("generate", "--model", str(ASYMMETRIC), "--out", str(out))
     assert gen.returncode == 0, gen.stderr
     names = sorted(p.name for p in out.iterdir())
-    assert names == sorted(["asym.h"] + [f"asym_{s.suffix}.c" for s in function_specs()])
+    assert names == sorted(["asym.h", "tricept-model.h"] + [f"asym_{s.suffix}.c" for s in function_specs()])
     # Exactly the spec's build line, from an unrelated working directory.
     proc = subprocess.run(f"cc -std=c99 -shared -fPIC {out}/*.c -lm -o {tmp_path}/libasym.so",
                           shell=True, capture_output=True, text=True, cwd=tmp_path)

@@ -23,14 +23,22 @@ import casadi as ca
 import numpy as np
 
 from tricept.build import harness_dir
+from tricept.codegen.config import CodegenConfig
 from tricept.codegen.generate import generate
 from tricept.codegen.table import build_function, function_specs
 from tricept.codegen.tree import write_tree
 from tricept.errors import RunError
 from tricept.model import Model, load_model
 from tricept.sampling import random_configurations
-CFLAGS = ["-O3", "-march=native", "-std=c99", "-DNDEBUG"]
-CXXFLAGS = ["-O3", "-march=native", "-std=c++17", "-DNDEBUG"]
+# One set of flags for everything timed, ours and the peers', so that the comparisons run in one
+# binary with one code generation policy (-ffp-contract=fast: contraction across statements).
+CFLAGS = ["-O3", "-march=native", "-ffp-contract=fast", "-std=c99", "-DNDEBUG"]
+CXXFLAGS = ["-O3", "-march=native", "-ffp-contract=fast", "-std=c++17", "-DNDEBUG"]
+# The Pinocchio-on-CasADi generator (harness/bench/pincg_generate.cpp) is a one-off tool per model:
+# its speed does not matter, only the C it writes, which is compiled with CFLAGS.
+PINCG_GENERATOR_FLAGS = ["-std=c++17", "-O1", "-DNDEBUG"]
+# The peer's outputs must match ours to this, relative to the largest entry of each output.
+PINCG_TOLERANCE = 1e-10
 # Pinocchio's exported compile definitions (its CMake config), without template instantiation
 # so that its algorithms are compiled here, with our flags, like the generated code.
 PINOCCHIO_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
@@ -38,7 +46,7 @@ PINOCCHIO_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR
 POOL = 256
 # The benchmark's own C is held to the harness's standard: any warning fails the run.
 WARNINGS = ["-Wall", "-Wextra", "-pedantic"]
-HARNESS_CORE = ("status.c", "th_model.c", "cldk.c", "path.c", "controller.c")
+HARNESS_CORE = ("status.c", "th_model.c", "cldk.c", "path.c", "controller.c")  # harness/src
 
 _OPS = {
     "add": ("OP_ADD", "OP_SUB", "OP_NEG"),
@@ -163,10 +171,6 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
             raise BenchError(f"compiling {s} failed: {p.stderr.read().decode()[-2000:]}")
     t_compile = time.perf_counter() - t0
 
-    config = work / "tricept_model.h"
-    config.write_text((include_dir / "tricept_model.h.in").read_text()
-                      .replace("@TRICEPT_MODEL_NAME@", model.name)
-                      .replace("@TRICEPT_MODEL_NAME_UPPER@", model.name.upper()))
     # The timed subjects (generated code, harness core, bench_subjects.c) are compiled once and
     # linked into both programs, so that the paired ratios time exactly the same machine code.
     harness_src = bench_dir.parent / "src"
@@ -205,17 +209,23 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
                                     "total": t_derive + t_generate + t_compile},
         "functions": [asdict(f) for f in figures], "pinocchio": {}, "pairs": [], "ratios": {},
     }
+    result["pincg"] = {}
     if with_pinocchio:
         result["pinocchio"], result["pairs"] = _bench_pinocchio(model, work, states_file, subjects, progress)
+        result["pincg"], peer_pairs = _bench_pincg(model, work, states_file, subjects, includes, fns, progress)
+        result["pairs"] += peer_pairs
     result["harness"] = {k: timings[k] for k in ("cldk_step_inverse", "cldk_step_transpose", "control_cycle")}
+    pairs = {(p["ours"], p["pinocchio"]): p["ratio"] for p in result["pairs"]}
     if result["pinocchio"]:
-        pairs = {(p["ours"], p["pinocchio"]): p["ratio"] for p in result["pairs"]}
         result["ratios"] = {
             "pinocchio_rnea / inverse_dynamics": pairs[("inverse_dynamics", "pinocchio_rnea")],
             "pinocchio_crba / mass_matrix": pairs[("mass_matrix", "pinocchio_crba")],
             "pinocchio_gravity / gravity": pairs[("gravity", "pinocchio_gravity")],
             "control_cycle / pinocchio_rnea": 1.0 / pairs[("control_cycle", "pinocchio_rnea")],
         }
+    if result["pincg"]:
+        result["ratios"]["pincg_rnea / inverse_dynamics"] = pairs[("inverse_dynamics", "pincg_rnea")]
+        result["ratios"]["pincg_crba / mass_matrix"] = pairs[("mass_matrix", "pincg_crba")]
     return result
 
 
@@ -244,8 +254,9 @@ def _bench_pinocchio(model: Model, work: Path, states_file: Path, subjects: list
         return {}, []
     bench_dir = harness_dir() / "bench"
     src = bench_dir / "bench_pinocchio.cpp"
-    key = hashlib.sha256("".join((bench_dir / f).read_text() for f in (src.name, "bench_timing.h", "bench_subjects.h"))
-                         .encode() + " ".join(CXXFLAGS + PINOCCHIO_DEFINES + [str(prefix)]).encode()).hexdigest()[:16]
+    sources = (src.name, "bench_timing.h", "bench_subjects.h", "bench_pinocchio_chain.hpp")
+    key = hashlib.sha256("".join((bench_dir / f).read_text() for f in sources).encode()
+                         + " ".join(CXXFLAGS + PINOCCHIO_DEFINES + [str(prefix)]).encode()).hexdigest()[:16]
     # Pinocchio's templates take about a minute to compile: the object is shared by every model.
     obj = work.parent / f"bench_pinocchio-{key}.o"
     if not obj.exists():
@@ -272,6 +283,109 @@ def _bench_pinocchio(model: Model, work: Path, states_file: Path, subjects: list
     return alone, pairs
 
 
+def _casadi_dev() -> tuple[Path, Path] | None:
+    """(include dir, lib dir) of the casadi wheel's C++ headers and libcasadi, or None."""
+    root = Path(ca.__file__).parent
+    if (root / "include" / "casadi" / "casadi.hpp").is_file() and any(root.glob("libcasadi.so*")):
+        return root / "include", root
+    return None
+
+
+def _pincg_generator(work: Path, prefix: Path, casadi_dev: tuple[Path, Path], progress) -> Path:
+    """The compiled Pinocchio-on-CasADi generator, built once and shared by every model."""
+    bench_dir = harness_dir() / "bench"
+    sources = ("pincg_generate.cpp", "bench_pinocchio_chain.hpp")
+    include, lib = casadi_dev
+    flags = [*PINCG_GENERATOR_FLAGS, *PINOCCHIO_DEFINES]
+    key = hashlib.sha256("".join((bench_dir / f).read_text() for f in sources).encode()
+                         + " ".join(flags + [str(prefix), str(include), ca.__version__]).encode()).hexdigest()[:16]
+    exe = work.parent / f"pincg_generate-{key}"
+    if not exe.exists():
+        progress("[bench] compiling the Pinocchio-on-CasADi generator (once; about two minutes)")
+        tmp = exe.with_name(exe.name + ".tmp")
+        _run(["c++", *flags, f"-I{bench_dir}", f"-I{prefix / 'include'}", f"-I{prefix / 'include' / 'eigen3'}",
+              f"-I{include}", str(bench_dir / sources[0]), "-o", str(tmp), f"-L{lib}", "-lcasadi",
+              f"-Wl,-rpath,{lib}"])
+        tmp.replace(exe)
+    return exe
+
+
+def _bench_pincg(model: Model, work: Path, states_file: Path, subjects: list[Path], includes: list[str],
+                 functions: dict[str, ca.Function], progress) -> tuple[dict, list]:
+    """The strongest peer: Pinocchio's RNEA and CRBA on casadi::SX, exported by CasADi's code
+    generator with our options and compiled with our flags into one program with our functions
+    (harness/bench/bench_peer.c). Its outputs are checked against ours on every pool state
+    before anything is timed: a wrong peer fails the run."""
+    prefix, casadi_dev = _cmeel_prefix(), _casadi_dev()
+    with_casadi = prefix is not None and (prefix / "include" / "pinocchio" / "autodiff" / "casadi.hpp").is_file()
+    if not with_casadi or casadi_dev is None or shutil.which("c++") is None:
+        progress("[bench] Pinocchio's casadi support or CasADi's C++ headers not found (pip install pin casadi): "
+                 "skipping the Pinocchio-on-CasADi comparison")
+        return {}, []
+    generator = _pincg_generator(work, prefix, casadi_dev, progress)
+    params = work / "pinocchio_params.txt"
+    params.write_text(_pinocchio_params(model))
+    peer_dir = work / "pincg_c"
+    peer_dir.mkdir(exist_ok=True)
+    integer = CodegenConfig().integer
+    instructions = _parse(_run([str(generator), str(params), str(peer_dir), integer]).stdout)
+    objects = []
+    for name in ("pincg_rnea", "pincg_crba"):
+        obj = peer_dir / f"{name}.o"
+        _run(["cc", *CFLAGS, "-c", str(peer_dir / f"{name}.c"), "-o", str(obj)])  # CasADi's C, as ours
+        objects.append(obj)
+    bench_dir = harness_dir() / "bench"
+    exe = work / "bench_peer"
+    _run_clean(["cc", *CFLAGS, *WARNINGS, *includes, f"-DBENCH_PEER_INT={integer}", str(bench_dir / "bench_peer.c"),
+                *map(str, subjects), *map(str, objects), "-lm", "-o", str(exe)])
+    errors = check_peer(_run([str(exe), str(states_file), "--dump"]).stdout, np.loadtxt(states_file), functions)
+    progress(f"[bench] Pinocchio-on-CasADi peer agrees with ours (largest relative difference: RNEA "
+             f"{errors['pincg_rnea']:.1e}, CRBA {errors['pincg_crba']:.1e}); timing it interleaved")
+    alone, pairs = {}, []
+    for line in _run([str(exe), str(states_file)]).stdout.splitlines():
+        if line.startswith("pair "):
+            _, ours, peer, ratio, ours_ns, peer_ns = line.split()
+            pairs.append({"ours": ours, "pinocchio": peer, "ratio": float(ratio), "ours_ns": float(ours_ns),
+                          "pinocchio_ns": float(peer_ns)})
+        elif line.strip():
+            name, ns = line.split()
+            alone[name] = float(ns)
+    return {"ns": alone, "instructions": {k: int(v) for k, v in instructions.items()},
+            "max_rel_error": errors}, pairs
+
+
+def check_peer(dump: str, states: np.ndarray, functions: dict[str, ca.Function],
+               tolerance: float = PINCG_TOLERANCE) -> dict[str, float]:
+    """The largest difference between the peer's outputs (``bench_peer --dump``) and ours, relative
+    to the largest entry of each output, per peer function; raises BenchError naming the state and
+    the entry where it exceeds ``tolerance`` or where the dump is incomplete."""
+    rows: dict[str, list[np.ndarray]] = {"rnea": [], "crba": []}
+    for line in dump.splitlines():
+        name, *values = line.split()
+        if name in rows:
+            rows[name].append(np.array(values, float))
+    if any(len(v) != len(states) for v in rows.values()):
+        raise BenchError(f"bench_peer --dump: expected {len(states)} states, got "
+                         f"{', '.join(f'{k} {len(v)}' for k, v in rows.items())}")
+    worst = {}
+    for name, ours, n_in in (("rnea", "inverse_dynamics", 3), ("crba", "mass_matrix", 1)):
+        errors = []
+        for i, (state, peer) in enumerate(zip(states, rows[name])):
+            args = [state[k * 6:(k + 1) * 6] for k in range(n_in)]
+            ref = np.array(functions[ours](*args)).ravel(order="F")
+            if peer.shape != ref.shape or not np.all(np.isfinite(peer)):
+                raise BenchError(f"pincg_{name} at pool state {i}: {peer.size} values, expected {ref.size} finite ones")
+            err = np.abs(peer - ref) / max(1.0, float(np.max(np.abs(ref))))
+            k = int(np.argmax(err))
+            if err[k] > tolerance:
+                raise BenchError(f"pincg_{name} disagrees with {ours} at pool state {i}, entry {k}: "
+                                 f"{peer[k]!r} against {ref[k]!r} (relative {err[k]:.2e} > {tolerance:.0e}): "
+                                 "the peer is wrong, its ratios would mean nothing")
+            errors.append(err[k])
+        worst[f"pincg_{name}"] = float(max(errors))
+    return worst
+
+
 def format_table(result: dict) -> str:
     lines = [f"tricept bench: model '{result['model']}', CasADi {result['casadi']}, {result['machine']['cpu']}",
              f"  flags: {' '.join(result['flags'])}", "",
@@ -288,9 +402,15 @@ def format_table(result: dict) -> str:
     if result["pinocchio"]:
         lines += ["", "  Pinocchio (same flags, same states):"]
         lines += [f"  {k:<30} {v:>9.1f}" for k, v in result["pinocchio"].items()]
+    if result.get("pincg"):
+        lines += ["", "  Pinocchio on casadi::SX, exported by CasADi's code generator (same flags, same binary):"]
+        lines += [f"  {k:<30} {v:>9.1f}  ({result['pincg']['instructions'][k]} instructions, agrees with ours to "
+                  f"{result['pincg']['max_rel_error'][k]:.1e})" for k, v in result["pincg"]["ns"].items()]
+    if result["pairs"]:
         lines += ["", "  interleaved pairs (alternating batches, median of per-round ratios):"]
         lines += [f"  {p['ours']:<18} {p['ours_ns']:>7.1f} ns  vs {p['pinocchio']:<18} {p['pinocchio_ns']:>7.1f} ns"
                   f"  {p['ratio']:>6.2f}x" for p in result["pairs"]]
+    if result["ratios"]:
         lines += ["", "  ratios (pinocchio / ours: higher is faster; control_cycle / rnea: lower is faster):"]
         lines += [f"  {k:<40} {v:>6.2f}x" for k, v in result["ratios"].items()]
     w = result["wall_s"]
@@ -307,6 +427,8 @@ TARGETS = (
     ("pinocchio_rnea / inverse_dynamics", ">=", 6.0),
     ("pinocchio_crba / mass_matrix", ">=", 3.0),
     ("control_cycle / pinocchio_rnea", "<", 1.5),
+    ("pincg_rnea / inverse_dynamics", ">=", 2.0),
+    ("pincg_crba / mass_matrix", ">=", 2.0),
 )
 
 
@@ -325,12 +447,20 @@ def format_markdown(result: dict) -> str:
     if result["pinocchio"]:
         lines += ["", "| Pinocchio | ns |", "| --- | ---: |"]
         lines += [f"| {k} | {v:.1f} |" for k, v in result["pinocchio"].items()]
-        lines += ["", "| pair (interleaved) | ours ns | Pinocchio ns | Pinocchio / ours |", "| --- | ---: | ---: | ---: |"]
-        lines += [f"| {p['ours']} vs {p['pinocchio']} | {p['ours_ns']:.1f} | {p['pinocchio_ns']:.1f} | {p['ratio']:.2f} |"
-                  for p in result["pairs"]]
+    if result.get("pincg"):
+        peer = result["pincg"]
+        lines += ["", "| Pinocchio on casadi::SX, CasADi codegen | ns | instructions | largest relative difference "
+                      "to ours |", "| --- | ---: | ---: | ---: |"]
+        lines += [f"| {k} | {v:.1f} | {peer['instructions'][k]} | {peer['max_rel_error'][k]:.1e} |"
+                  for k, v in peer["ns"].items()]
+    if result["pairs"]:
+        lines += ["", "| pair (interleaved) | ours ns | peer ns | peer / ours |", "| --- | ---: | ---: | ---: |"]
+        lines += [f"| {p['ours']} vs {p['pinocchio']} | {p['ours_ns']:.1f} | {p['pinocchio_ns']:.1f} | "
+                  f"{p['ratio']:.2f} |" for p in result["pairs"]]
         lines += ["", "| ratio (from the pairs) | measured | target |", "| --- | ---: | --- |"]
         for name, op, bar in TARGETS:
-            lines.append(f"| {name} | {result['ratios'][name]:.2f} | {op} {bar} |")
+            if name in result["ratios"]:
+                lines.append(f"| {name} | {result['ratios'][name]:.2f} | {op} {bar} |")
     cldk = result["harness"]["cldk_step_transpose"]
     w = result["wall_s"]
     lines += ["", f"CLDK step, transpose variant: {cldk:.1f} ns (target < 100 ns). Derive {w['derive']:.2f} s, "

@@ -687,6 +687,8 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
                        "generated_data_bss": sum(s["data"] + s["bss"] for s in sizes_gen.values()),
                        "core_data_bss": sum(s["data"] + s["bss"] for s in sizes_core.values())},
             "linked": linked_sizes(m4f.dir / "replay.map"),
+            # fnbench calls every generated function: what the whole model costs in flash
+            "linked_every_function": linked_sizes(m4f.dir / "fnbench.map"),
             "cycle": {k: {"median": float(np.median(v)), "max": float(np.max(v)), "min": float(np.min(v))}
                       for k, v in ins.items()},
             "cycle_stack_max": int(run.stack.max()),
@@ -702,6 +704,7 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
 
 
 TARGETS_M4F = (("text generated + core, float, all objects (bytes)", 40 * 1024),
+               ("text generated + core, float, linked, every function (bytes)", 40 * 1024),
                ("stack of one control cycle, float, measured (bytes)", 2048),
                ("instructions per control cycle, float (median)", 15000))
 
@@ -737,6 +740,8 @@ def format_mcu_table(result: dict) -> str:
                      f"data+bss {t['generated_data_bss'] + t['core_data_bss']} B")
         lines.append("  linked into the replay firmware (code + rodata): "
                      + ", ".join(f"{k} {v} B" for k, v in sorted(b["linked"].items())))
+        lines.append("  linked into fnbench (every generated function; CasADi's metadata functions dropped): "
+                     + ", ".join(f"{k} {v} B" for k, v in sorted(b["linked_every_function"].items())))
         c = b["cycle"]
         lines.append(f"  control cycle: {c['cycle']['median']:.0f} instructions median ({c['cycle']['min']:.0f}.."
                      f"{c['cycle']['max']:.0f}): th_cldk_step {c['cldk']['median']:.0f}, th_path_eval "
@@ -753,8 +758,9 @@ def format_mcu_table(result: dict) -> str:
               f"  tau, double replay vs the simulation: {_stats(result['double_vs_simulation'])}",
               f"  relative error: |a - b| / max(|b|, {RELATIVE_FLOOR:g} * max over the run of |b| of that joint)"]
     f = result["builds"]["float"]
-    measured = (f["totals"]["generated_text"] + f["totals"]["core_text"], f["cycle_stack_max"],
-                f["cycle"]["cycle"]["median"])
+    measured = (f["totals"]["generated_text"] + f["totals"]["core_text"],
+                f["linked_every_function"].get("libtricept_generated.a", 0) + f["linked"].get("libtricept_core.a", 0),
+                f["cycle_stack_max"], f["cycle"]["cycle"]["median"])
     lines += ["", "  targets:"]
     lines += [f"  {name:<54} {value:>8.0f}  {'<=' if value <= bar else '> '} {bar}"
               for (name, bar), value in zip(TARGETS_M4F, measured)]

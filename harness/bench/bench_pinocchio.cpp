@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_pinocchio_chain.hpp"
 #include "bench_subjects.h"
 extern "C" {
 #include "bench_timing.h"
@@ -21,14 +22,6 @@ extern "C" {
 namespace {
 constexpr int kPool = 256;
 constexpr int kStateLen = 49;  // same layout as bench_generated.c
-
-pinocchio::Inertia read_inertia(std::istream& in) {
-  double m, c[3], i[6];
-  in >> m >> c[0] >> c[1] >> c[2] >> i[0] >> i[1] >> i[2] >> i[3] >> i[4] >> i[5];
-  Eigen::Matrix3d inertia;
-  inertia << i[0], i[3], i[4], i[3], i[1], i[5], i[4], i[5], i[2];
-  return pinocchio::Inertia(m, Eigen::Vector3d(c[0], c[1], c[2]), inertia);
-}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -38,29 +31,8 @@ int main(int argc, char** argv) {
   }
   if (bench_subjects_load(argv[2]) != 0) return 2;
   std::ifstream params(argv[1]);
-  double g[3], d_w;
-  params >> g[0] >> g[1] >> g[2] >> d_w;
   pinocchio::Model model;
-  model.gravity = pinocchio::Motion(Eigen::Vector3d(g[0], g[1], g[2]), Eigen::Vector3d::Zero());
-  const Eigen::Vector3d offsets[6] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
-                                      Eigen::Vector3d(0, 0, d_w), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-  pinocchio::JointIndex parent = 0;
-  for (int k = 0; k < 6; ++k) {
-    const pinocchio::SE3 placement(Eigen::Matrix3d::Identity(), offsets[k]);
-    const std::string name = "j" + std::to_string(k);
-    switch (k) {
-      case 0: parent = model.addJoint(parent, pinocchio::JointModelRX(), placement, name); break;
-      case 1: parent = model.addJoint(parent, pinocchio::JointModelRY(), placement, name); break;
-      case 2: parent = model.addJoint(parent, pinocchio::JointModelPZ(), placement, name); break;
-      case 3: parent = model.addJoint(parent, pinocchio::JointModelRZ(), placement, name); break;
-      case 4: parent = model.addJoint(parent, pinocchio::JointModelRY(), placement, name); break;
-      default: parent = model.addJoint(parent, pinocchio::JointModelRZ(), placement, name); break;
-    }
-    model.appendBodyToJoint(parent, read_inertia(params), pinocchio::SE3::Identity());
-    if (k == 2)
-      for (int p = 0; p < 3; ++p) model.appendBodyToJoint(parent, read_inertia(params), pinocchio::SE3::Identity());
-  }
-  if (!params) {
+  if (!bench_chain::build(params, model)) {
     std::cerr << "bench_pinocchio: cannot read " << argv[1] << "\n";
     return 2;
   }
