@@ -16,7 +16,8 @@ beyond (and for infinities; NaN stays NaN). The entries are read in place from t
 (a window of LANES entries, or their span up to WIDE), so the vector loads do not wait on
 scalar stores; each original call becomes a copy from the helper's output arrays.
 Where ``casadi_real`` is not ``double`` (a float build), with ``-ffast-math`` (which would undo
-the rounding trick), or with ``TRICEPT_LIBM_TRIG`` defined, the helper calls the math functions
+the rounding trick), where double expressions are evaluated in a wider type (``FLT_EVAL_METHOD``
+not 0, e.g. x87), or with ``TRICEPT_LIBM_TRIG`` defined, the helper calls the math functions
 instead, for the wanted lanes only and adjacent so that the compiler can merge each pair; that
 build is bit-identical to CasADi's code. The choice is made by ``sizeof`` and the preprocessor,
 so one source serves every case and stays C99.
@@ -38,6 +39,10 @@ HELPER = "casadi_sincos_in"
 # AVX-512) and against windows of 4 or of 6 only: this choice was the best or even everywhere.
 LANES = 4
 WIDE = 8
+# Fewer distinct input angles than this are left to libm's sincos (host, -O3 -march=native: for
+# the two angles of the functions of x_p alone the helper was 1.3-1.9x slower than libm; for the
+# five of the functions of x, 1.1-2.2x faster).
+MIN_INPUTS = 3
 # Beyond this |x| the helper defers to libm: the reduction's products are exact while
 # k = x 2/pi < 2^20, but its error stays within one ulp of libm's only up to about here.
 LIBM_BEYOND = "1e2"
@@ -58,9 +63,11 @@ _HELPER_C = f"""
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < {LIBM_BEYOND} and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
+#include <float.h>
 static void {HELPER}(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {{
   int i;
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__)
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
   if (1) {{
 #else
   if (sizeof(casadi_real) != sizeof(double)) {{
@@ -188,13 +195,17 @@ def _share(lines: list[str], start: int, end: int, fresh: list[int]) -> tuple[li
                 a = _ASSIGN.match(body[w])
                 if a and _INPUT.match(a.group(2)):
                     src = ("input", a.group(2))
-            calls.append((k, target, fn, src if src else ("value", var, w)))
+            calls.append((k, target, fn, src if src else ("value", var, w), ("value", var, w)))
         a = _ASSIGN.match(line)
         if a:
             last_write[a.group(1)] = k
     if not calls:
         return body, [], []
     inputs = sorted({c[3] for c in calls if c[3][0] == "input"}, key=lambda s: min(c[0] for c in calls if c[3] == s))
+    if len(inputs) < MIN_INPUTS:
+        # Too few angles to fill a vector: libm's sincos (each pair made adjacent) is faster.
+        calls = [(k, t, fn, value, value) for k, t, fn, _, value in calls]
+        inputs = []
     new = list(body)
     decls: list[str] = []
     top: list[str] = []

@@ -15,9 +15,19 @@ from tricept.model import Model
 SX = ca.SX
 
 
+def _max(a: SX, b: SX) -> SX:
+    # A select, not fmax: C's fmax is a libm call on common targets, and the arguments here
+    # are sums of absolute values (never NaN where the result is used).
+    return ca.if_else(a >= b, a, b)
+
+
 def _norm1(m: SX) -> SX:
-    cols = [ca.sum1(ca.fabs(m[:, j])) for j in range(m.shape[1])]
-    return ca.fmax(ca.fmax(cols[0], cols[1]), cols[2])
+    """The 1-norm (largest column sum of absolute values) of a matrix."""
+    out = None
+    for j in range(m.shape[1]):
+        col = ca.sum1(ca.fabs(m[:, j]))
+        out = col if out is None else _max(out, col)
+    return out
 
 
 def cldk_inverse_rate(model: Model, x_p: SX, q_pd: SX, qdot_pd: SX, gain: SX) -> list[SX]:
@@ -39,14 +49,6 @@ def cldk_transpose_rate(model: Model, x_p: SX, q_pd: SX, gain: SX) -> list[SX]:
     """``[xdot_p, e]`` of the transpose CLDK: ``xdot_p = (J_p^{-1})^T K e``."""
     e = q_pd - kin.leg_lengths(model, x_p)
     return [ca.mtimes(kin.jac_p_inv(model, x_p).T, gain * e), e]
-
-
-def _norm1_6(m: SX) -> SX:
-    cols = [ca.sum1(ca.fabs(m[:, j])) for j in range(m.shape[1])]
-    out = cols[0]
-    for c in cols[1:]:
-        out = ca.fmax(out, c)
-    return out
 
 
 def jac_e_inverse(model: Model, x: SX) -> tuple[SX, SX]:
@@ -74,7 +76,7 @@ def jac_e_inverse(model: Model, x: SX) -> tuple[SX, SX]:
     lower = -ca.mtimes([d_inv, axes[:, :3], a_inv])
     inv = ca.vertcat(ca.horzcat(a_inv, ca.mtimes(a_inv, s_r)), ca.horzcat(lower, ca.mtimes(lower, s_r) + d_inv))
     j_e = kin.jac_e(model, x)
-    rcond = ca.if_else(ca.fabs(det_a * det_d) > 0, 1 / (_norm1_6(j_e) * _norm1_6(inv)), 0)
+    rcond = ca.if_else(ca.fabs(det_a * det_d) > 0, 1 / (_norm1(j_e) * _norm1(inv)), 0)
     return inv, rcond
 
 

@@ -26,7 +26,6 @@
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_fabs CASADI_PREFIX(fabs)
-#define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
@@ -57,15 +56,6 @@ casadi_real casadi_fabs(casadi_real x) {
 #endif
 }
 
-casadi_real casadi_fmax(casadi_real x, casadi_real y) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x>y ? x : y;
-#else
-  return TRICEPT_FMAX(x, y);
-#endif
-}
-
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_cldk_inverse_rate_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -78,57 +68,6 @@ CASADI_SYMBOL_EXPORT int tricept_cldk_inverse_rate_casadi_real_size(void) { retu
 static const casadi_int casadi_s0[3] = {3, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
 
-/* sin and cos of x[i] for the lanes i < n set in `used` at once (codegen/trig.py): for
- * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
- * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
- * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__)
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
-    }
-    return;
-  }
-  for (i=0; i<n; ++i) {
-    casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
-    /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
-    z=r*r;
-    v=z*r;
-    w=z*z;
-    /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
-    hz=TRICEPT_R(0.5)*z;
-    t=TRICEPT_R(1.0)-hz;
-    cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
-    /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
-  }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
-    }
-  }
-}
-
 /* tricept_cldk_inverse_rate:(x_p[3],q_pd[3],qdot_pd[3],gain)->(xdot_p[3],e[3],rcond) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
@@ -136,18 +75,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37;
-  casadi_real tricept_x0[4], tricept_s0[4], tricept_c0[4];
-  tricept_x0[0]=arg[0]? arg[0][1] : 0;
-  tricept_x0[1]=arg[0]? arg[0][0] : 0;
-  tricept_x0[2]=0;
-  tricept_x0[3]=0;
-  casadi_sincos_in(tricept_x0, 4, 3, tricept_s0, tricept_c0);
+  casadi_real a38, a39;
   a00=arg[0]? arg[0][1] : 0;
-  a01=tricept_s0[0];
+  a38=TRICEPT_COS(a00);
+  a01=TRICEPT_SIN(a00);
   a02=arg[0]? arg[0][2] : 0;
   a03=(a01*a02);
   a04=-TRICEPT_R(1.5588457268100001e-01);
-  a00=tricept_c0[0];
+  a00=a38;
   a05=TRICEPT_FMA(a04,a00,a03);
   a06=-TRICEPT_R(3.8971143170299999e-01);
   a05=(a05-a06);
@@ -155,10 +90,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=(a02*a00);
   a08=TRICEPT_FMA(-a04,a01,a07);
   a09=arg[0]? arg[0][0] : 0;
-  a10=tricept_s0[1];
+  a39=TRICEPT_COS(a09);
+  a10=TRICEPT_SIN(a09);
   a11=(a10*a01);
   a13=-TRICEPT_R(8.9999999999999997e-02);
-  a09=tricept_c0[1];
+  a09=a39;
   a14=(a13*a09);
   a12=TRICEPT_FMA(a04,a11,a14);
   a15=(a10*a00);
@@ -320,40 +256,56 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[1]!=0) res[1][1]=a20;
   if (res[1]!=0) res[1][2]=a15;
   a15=TRICEPT_R(0.);
-  a21=casadi_fabs(a21);
-  a18=casadi_fabs(a18);
-  a21=(a21+a18);
-  a17=casadi_fabs(a17);
-  a21=(a21+a17);
-  a03=casadi_fabs(a03);
-  a08=casadi_fabs(a08);
-  a03=(a03+a08);
-  a27=casadi_fabs(a27);
-  a03=(a03+a27);
-  a21=casadi_fmax(a21,a03);
   a37=casadi_fabs(a37);
   a06=casadi_fabs(a06);
   a37=(a37+a06);
   a28=casadi_fabs(a28);
   a37=(a37+a28);
-  a21=casadi_fmax(a21,a37);
-  a11=casadi_fabs(a11);
-  a36=casadi_fabs(a36);
-  a11=(a11+a36);
-  a22=casadi_fabs(a22);
-  a11=(a11+a22);
-  a19=casadi_fabs(a19);
-  a29=casadi_fabs(a29);
-  a19=(a19+a29);
-  a31=casadi_fabs(a31);
-  a19=(a19+a31);
-  a11=casadi_fmax(a11,a19);
+  a03=casadi_fabs(a03);
+  a08=casadi_fabs(a08);
+  a03=(a03+a08);
+  a27=casadi_fabs(a27);
+  a03=(a03+a27);
+  a21=casadi_fabs(a21);
+  a18=casadi_fabs(a18);
+  a21=(a21+a18);
+  a17=casadi_fabs(a17);
+  a21=(a21+a17);
+  a17=(a03<=a21);
+  a21=(a17?a21:0);
+  a17=(!a17);
+  a17=(a17?a03:0);
+  a21=(a21+a17);
+  a17=(a37<=a21);
+  a21=(a17?a21:0);
+  a17=(!a17);
+  a17=(a17?a37:0);
+  a21=(a21+a17);
   a05=casadi_fabs(a05);
   a14=casadi_fabs(a14);
   a05=(a05+a14);
   a25=casadi_fabs(a25);
   a05=(a05+a25);
-  a11=casadi_fmax(a11,a05);
+  a19=casadi_fabs(a19);
+  a29=casadi_fabs(a29);
+  a19=(a19+a29);
+  a31=casadi_fabs(a31);
+  a19=(a19+a31);
+  a11=casadi_fabs(a11);
+  a36=casadi_fabs(a36);
+  a11=(a11+a36);
+  a22=casadi_fabs(a22);
+  a11=(a11+a22);
+  a22=(a19<=a11);
+  a11=(a22?a11:0);
+  a22=(!a22);
+  a22=(a22?a19:0);
+  a11=(a11+a22);
+  a22=(a05<=a11);
+  a11=(a22?a11:0);
+  a22=(!a22);
+  a22=(a22?a05:0);
+  a11=(a11+a22);
   a21=(a21*a11);
   a15=(a15<a21);
   a33=casadi_fabs(a33);

@@ -62,9 +62,11 @@ static const casadi_int casadi_s1[3] = {1, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
+#include <float.h>
 static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
   int i;
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__)
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
   if (1) {
 #else
   if (sizeof(casadi_real) != sizeof(double)) {

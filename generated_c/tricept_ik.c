@@ -56,77 +56,23 @@ CASADI_SYMBOL_EXPORT int tricept_ik_casadi_real_size(void) { return (int) sizeof
 
 static const casadi_int casadi_s0[3] = {3, 1, 1};
 
-/* sin and cos of x[i] for the lanes i < n set in `used` at once (codegen/trig.py): for
- * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
- * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
- * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__)
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
-    }
-    return;
-  }
-  for (i=0; i<n; ++i) {
-    casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
-    /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
-    z=r*r;
-    v=z*r;
-    w=z*z;
-    /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
-    hz=TRICEPT_R(0.5)*z;
-    t=TRICEPT_R(1.0)-hz;
-    cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
-    /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
-  }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
-    }
-  }
-}
-
 /* tricept_ik:(x_p[3])->(q_p[3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13;
-  casadi_real tricept_x0[4], tricept_s0[4], tricept_c0[4];
-  tricept_x0[0]=arg[0]? arg[0][1] : 0;
-  tricept_x0[1]=arg[0]? arg[0][0] : 0;
-  tricept_x0[2]=0;
-  tricept_x0[3]=0;
-  casadi_sincos_in(tricept_x0, 4, 3, tricept_s0, tricept_c0);
+  casadi_real a14, a15;
   a00=arg[0]? arg[0][1] : 0;
-  a01=tricept_s0[0];
+  a14=TRICEPT_COS(a00);
+  a01=TRICEPT_SIN(a00);
   a02=arg[0]? arg[0][2] : 0;
   a03=(a01*a02);
   a05=TRICEPT_R(1.7999999999999999e-01);
   a06=arg[0]? arg[0][0] : 0;
-  a07=tricept_c0[1];
-  a06=tricept_s0[1];
-  a00=tricept_c0[0];
+  a15=TRICEPT_SIN(a06);
+  a07=TRICEPT_COS(a06);
+  a06=a15;
+  a00=a14;
   a09=(a06*a00);
   a09=(a09*a02);
   a08=TRICEPT_FMA(a05,a07,-a09);

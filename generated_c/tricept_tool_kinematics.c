@@ -26,7 +26,6 @@
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_fabs CASADI_PREFIX(fabs)
-#define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -58,15 +57,6 @@ casadi_real casadi_fabs(casadi_real x) {
 #endif
 }
 
-casadi_real casadi_fmax(casadi_real x, casadi_real y) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x>y ? x : y;
-#else
-  return TRICEPT_FMAX(x, y);
-#endif
-}
-
 casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
@@ -88,9 +78,11 @@ static const casadi_int casadi_s4[3] = {1, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
+#include <float.h>
 static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
   int i;
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__)
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
   if (1) {
 #else
   if (sizeof(casadi_real) != sizeof(double)) {
@@ -698,35 +690,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=(a09*a75);
   a09=casadi_fabs(a09);
   a23=(a23<a09);
-  a11=casadi_fabs(a11);
-  a28=casadi_fabs(a28);
-  a11=(a11+a28);
-  a11=(a11+a34);
-  a36=casadi_fabs(a36);
-  a37=casadi_fabs(a37);
-  a36=(a36+a37);
-  a40=casadi_fabs(a40);
-  a36=(a36+a40);
-  a40=casadi_fabs(a04);
-  a36=(a36+a40);
-  a40=casadi_fabs(a14);
-  a36=(a36+a40);
-  a11=casadi_fmax(a11,a36);
-  a36=casadi_fabs(a01);
-  a40=casadi_fabs(a18);
-  a37=(a36+a40);
-  a34=casadi_fabs(a21);
-  a37=(a37+a34);
-  a11=casadi_fmax(a11,a37);
-  a43=casadi_fabs(a43);
-  a45=casadi_fabs(a45);
-  a43=(a43+a45);
-  a46=casadi_fabs(a46);
-  a43=(a43+a46);
-  a43=(a43+a36);
-  a43=(a43+a40);
-  a43=(a43+a34);
-  a11=casadi_fmax(a11,a43);
+  a53=casadi_fabs(a53);
+  a54=casadi_fabs(a54);
+  a53=(a53+a54);
+  a55=casadi_fabs(a55);
+  a53=(a53+a55);
   a41=casadi_fabs(a41);
   a47=casadi_fabs(a47);
   a41=(a41+a47);
@@ -738,72 +706,57 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a41=(a41+a50);
   a51=casadi_fabs(a51);
   a41=(a41+a51);
-  a11=casadi_fmax(a11,a41);
-  a53=casadi_fabs(a53);
-  a54=casadi_fabs(a54);
-  a53=(a53+a54);
-  a55=casadi_fabs(a55);
-  a53=(a53+a55);
-  a11=casadi_fmax(a11,a53);
-  a25=casadi_fabs(a25);
-  a60=casadi_fabs(a60);
-  a25=(a25+a60);
-  a39=casadi_fabs(a39);
-  a25=(a25+a39);
-  a06=casadi_fabs(a06);
-  a25=(a25+a06);
-  a70=casadi_fabs(a70);
-  a25=(a25+a70);
-  a72=casadi_fabs(a72);
-  a25=(a25+a72);
-  a05=casadi_fabs(a05);
-  a76=casadi_fabs(a76);
-  a05=(a05+a76);
-  a30=casadi_fabs(a30);
-  a05=(a05+a30);
-  a12=casadi_fabs(a12);
-  a05=(a05+a12);
-  a52=casadi_fabs(a52);
-  a05=(a05+a52);
-  a67=casadi_fabs(a67);
-  a05=(a05+a67);
-  a25=casadi_fmax(a25,a05);
-  a08=casadi_fabs(a08);
-  a58=casadi_fabs(a58);
-  a08=(a08+a58);
-  a33=casadi_fabs(a33);
-  a08=(a08+a33);
-  a35=casadi_fabs(a35);
-  a08=(a08+a35);
-  a07=casadi_fabs(a07);
-  a08=(a08+a07);
-  a73=casadi_fabs(a73);
-  a08=(a08+a73);
-  a25=casadi_fmax(a25,a08);
-  a57=casadi_fabs(a57);
-  a32=casadi_fabs(a32);
-  a57=(a57+a32);
-  a22=casadi_fabs(a22);
-  a57=(a57+a22);
-  a38=casadi_fabs(a38);
-  a57=(a57+a38);
-  a65=casadi_fabs(a65);
-  a57=(a57+a65);
-  a71=casadi_fabs(a71);
-  a57=(a57+a71);
-  a25=casadi_fmax(a25,a57);
-  a78=casadi_fabs(a78);
-  a79=casadi_fabs(a79);
-  a78=(a78+a79);
-  a44=casadi_fabs(a44);
-  a78=(a78+a44);
-  a42=casadi_fabs(a42);
-  a78=(a78+a42);
-  a19=casadi_fabs(a19);
-  a78=(a78+a19);
-  a26=casadi_fabs(a26);
-  a78=(a78+a26);
-  a25=casadi_fmax(a25,a78);
+  a43=casadi_fabs(a43);
+  a45=casadi_fabs(a45);
+  a43=(a43+a45);
+  a46=casadi_fabs(a46);
+  a43=(a43+a46);
+  a46=casadi_fabs(a01);
+  a43=(a43+a46);
+  a45=casadi_fabs(a18);
+  a43=(a43+a45);
+  a51=casadi_fabs(a21);
+  a43=(a43+a51);
+  a46=(a46+a45);
+  a46=(a46+a51);
+  a36=casadi_fabs(a36);
+  a37=casadi_fabs(a37);
+  a36=(a36+a37);
+  a40=casadi_fabs(a40);
+  a36=(a36+a40);
+  a40=casadi_fabs(a04);
+  a36=(a36+a40);
+  a40=casadi_fabs(a14);
+  a36=(a36+a40);
+  a11=casadi_fabs(a11);
+  a28=casadi_fabs(a28);
+  a11=(a11+a28);
+  a11=(a11+a34);
+  a34=(a36<=a11);
+  a11=(a34?a11:0);
+  a34=(!a34);
+  a34=(a34?a36:0);
+  a11=(a11+a34);
+  a34=(a46<=a11);
+  a11=(a34?a11:0);
+  a34=(!a34);
+  a34=(a34?a46:0);
+  a11=(a11+a34);
+  a34=(a43<=a11);
+  a11=(a34?a11:0);
+  a34=(!a34);
+  a34=(a34?a43:0);
+  a11=(a11+a34);
+  a34=(a41<=a11);
+  a11=(a34?a11:0);
+  a34=(!a34);
+  a34=(a34?a41:0);
+  a11=(a11+a34);
+  a34=(a53<=a11);
+  a11=(a34?a11:0);
+  a34=(!a34);
+  a34=(a34?a53:0);
+  a11=(a11+a34);
   a27=casadi_fabs(a27);
   a66=casadi_fabs(a66);
   a27=(a27+a66);
@@ -815,7 +768,86 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a27=(a27+a62);
   a13=casadi_fabs(a13);
   a27=(a27+a13);
-  a25=casadi_fmax(a25,a27);
+  a78=casadi_fabs(a78);
+  a79=casadi_fabs(a79);
+  a78=(a78+a79);
+  a44=casadi_fabs(a44);
+  a78=(a78+a44);
+  a42=casadi_fabs(a42);
+  a78=(a78+a42);
+  a19=casadi_fabs(a19);
+  a78=(a78+a19);
+  a26=casadi_fabs(a26);
+  a78=(a78+a26);
+  a57=casadi_fabs(a57);
+  a32=casadi_fabs(a32);
+  a57=(a57+a32);
+  a22=casadi_fabs(a22);
+  a57=(a57+a22);
+  a38=casadi_fabs(a38);
+  a57=(a57+a38);
+  a65=casadi_fabs(a65);
+  a57=(a57+a65);
+  a71=casadi_fabs(a71);
+  a57=(a57+a71);
+  a08=casadi_fabs(a08);
+  a58=casadi_fabs(a58);
+  a08=(a08+a58);
+  a33=casadi_fabs(a33);
+  a08=(a08+a33);
+  a35=casadi_fabs(a35);
+  a08=(a08+a35);
+  a07=casadi_fabs(a07);
+  a08=(a08+a07);
+  a73=casadi_fabs(a73);
+  a08=(a08+a73);
+  a05=casadi_fabs(a05);
+  a76=casadi_fabs(a76);
+  a05=(a05+a76);
+  a30=casadi_fabs(a30);
+  a05=(a05+a30);
+  a12=casadi_fabs(a12);
+  a05=(a05+a12);
+  a52=casadi_fabs(a52);
+  a05=(a05+a52);
+  a67=casadi_fabs(a67);
+  a05=(a05+a67);
+  a25=casadi_fabs(a25);
+  a60=casadi_fabs(a60);
+  a25=(a25+a60);
+  a39=casadi_fabs(a39);
+  a25=(a25+a39);
+  a06=casadi_fabs(a06);
+  a25=(a25+a06);
+  a70=casadi_fabs(a70);
+  a25=(a25+a70);
+  a72=casadi_fabs(a72);
+  a25=(a25+a72);
+  a72=(a05<=a25);
+  a25=(a72?a25:0);
+  a72=(!a72);
+  a72=(a72?a05:0);
+  a25=(a25+a72);
+  a72=(a08<=a25);
+  a25=(a72?a25:0);
+  a72=(!a72);
+  a72=(a72?a08:0);
+  a25=(a25+a72);
+  a72=(a57<=a25);
+  a25=(a72?a25:0);
+  a72=(!a72);
+  a72=(a72?a57:0);
+  a25=(a25+a72);
+  a72=(a78<=a25);
+  a25=(a72?a25:0);
+  a72=(!a72);
+  a72=(a72?a78:0);
+  a25=(a25+a72);
+  a72=(a27<=a25);
+  a25=(a72?a25:0);
+  a72=(!a72);
+  a72=(a72?a27:0);
+  a25=(a25+a72);
   a11=(a11*a25);
   a11=(TRICEPT_R(1.)/a11);
   a23=(a23?a11:0);
@@ -824,8 +856,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_R(1.7999999999999999e-01);
   a18=(a18*a02);
   a25=TRICEPT_FMA(a11,a04,-a18);
-  a27=TRICEPT_R(4.5000000000000001e-01);
-  a25=(a25-a27);
+  a72=TRICEPT_R(4.5000000000000001e-01);
+  a25=(a25-a72);
   a25=casadi_sq(a25);
   a23=TRICEPT_FMA(a01,a01,a25);
   a21=(a21*a02);
@@ -841,8 +873,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=(a25*a04);
   a02=TRICEPT_FMA(a23,a15,a04);
   a02=(a02-a18);
-  a27=-TRICEPT_R(2.2500000000000001e-01);
-  a02=(a02-a27);
+  a72=-TRICEPT_R(2.2500000000000001e-01);
+  a02=(a02-a72);
   a02=casadi_sq(a02);
   a11=TRICEPT_FMA(a11,a11,a02);
   a25=(a25*a14);
@@ -857,7 +889,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=(a01-a00);
   a15=TRICEPT_FMA(a11,a15,a04);
   a15=(a15-a18);
-  a15=(a15-a27);
+  a15=(a15-a72);
   a15=casadi_sq(a15);
   a01=TRICEPT_FMA(a01,a01,a15);
   a25=TRICEPT_FMA(-a11,a24,a25);
