@@ -5,6 +5,7 @@ bench agrees with our functions and is reported. Timings are reported, never ass
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -62,6 +63,10 @@ _HAVE_PEER = _cmeel_prefix() is not None and _casadi_dev() is not None and \
 
 
 @pytest.mark.skipif(not _HAVE_PEER, reason="needs the pin wheel (Pinocchio's casadi support) and CasADi's C++ headers")
+@pytest.mark.skipif(os.environ.get("TRICEPT_FULL_BENCH") != "1",
+                    reason="the full bench with the Pinocchio-on-CasADi peer compiles Pinocchio's templates twice "
+                           "(4-8 min on 2 cores): set TRICEPT_FULL_BENCH=1 to run it; the peer check itself is "
+                           "tested above")
 def test_bench_reports_the_peer_pairs_and_ratios():
     # The compiled generator and Pinocchio object are cached in build/, shared across runs.
     work = ROOT / "build" / "test_bench_peer" / "work"

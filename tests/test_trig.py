@@ -38,17 +38,29 @@ def _statements(code: str) -> list[str]:
 
 def test_trigonometry_of_a_short_input_goes_through_one_helper_call_on_a_copy():
     code = trig.share_trig(_file("a0=arg[0]? arg[0][1] : 0;", "a1=cos(a0);", "a2=(a1*a1);", "a0=sin(a0);",
-                                 "a3=arg[0]? arg[0][2] : 0;", "a3=sin(a3);", "a4=(a0+a3);"))
+                                 "a3=arg[0]? arg[0][2] : 0;", "a3=sin(a3);", "a5=arg[0]? arg[0][0] : 0;",
+                                 "a5=cos(a5);", "a4=(a0+a3+a5);"))
     body = _statements(code)
     assert body[2:9] == ["casadi_real tricept_x0[4], tricept_s0[4], tricept_c0[4];",
                          "tricept_x0[0]=arg[0]? arg[0][1] : 0;", "tricept_x0[1]=arg[0]? arg[0][2] : 0;",
-                         "tricept_x0[2]=0;", "tricept_x0[3]=0;",
-                         "casadi_sincos_in(tricept_x0, 4, 3, tricept_s0, tricept_c0);", "a0=arg[0]? arg[0][1] : 0;"]
-    assert body[9:15] == ["a1=tricept_c0[0];", "a2=(a1*a1);", "a0=tricept_s0[0];",
-                          "a3=arg[0]? arg[0][2] : 0;", "a3=tricept_s0[1];", "a4=(a0+a3);"]
+                         "tricept_x0[2]=arg[0]? arg[0][0] : 0;", "tricept_x0[3]=0;",
+                         "casadi_sincos_in(tricept_x0, 4, 7, tricept_s0, tricept_c0);", "a0=arg[0]? arg[0][1] : 0;"]
+    assert body[9:17] == ["a1=tricept_c0[0];", "a2=(a1*a1);", "a0=tricept_s0[0];", "a3=arg[0]? arg[0][2] : 0;",
+                          "a3=tricept_s0[1];", "a5=arg[0]? arg[0][0] : 0;", "a5=tricept_c0[2];", "a4=(a0+a3+a5);"]
     # The helper is emitted once, before the body's comment line.
     assert code.count(f"static void {trig.HELPER}(") == 1
     assert code.index(f"static void {trig.HELPER}(") < code.index("/* f:(x[3])->(y[3]) */")
+
+
+def test_fewer_than_three_input_angles_keep_libm_with_each_pair_adjacent():
+    """Two angles (the functions of x_p alone) are faster through libm's sincos: no helper, and
+    the sin of a0 moves next to its cos so that the compiler merges them."""
+    code = trig.share_trig(_file("a0=arg[0]? arg[0][1] : 0;", "a1=cos(a0);", "a2=(a1*a1);", "a0=sin(a0);",
+                                 "a3=arg[0]? arg[0][2] : 0;", "a3=sin(a3);", "a4=(a0+a3);"))
+    assert trig.HELPER not in code
+    assert _statements(code)[2:11] == ["casadi_real a5;", "a0=arg[0]? arg[0][1] : 0;", "a5=sin(a0);", "a1=cos(a0);",
+                                       "a2=(a1*a1);", "a0=a5;", "a3=arg[0]? arg[0][2] : 0;", "a3=sin(a3);",
+                                       "a4=(a0+a3);"]
 
 
 def _angles(*entries: int) -> list[str]:

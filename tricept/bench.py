@@ -426,7 +426,7 @@ def write_json(result: dict, path: Path) -> None:
 TARGETS = (
     ("pinocchio_rnea / inverse_dynamics", ">=", 6.0),
     ("pinocchio_crba / mass_matrix", ">=", 3.0),
-    ("control_cycle / pinocchio_rnea", "<", 1.5),
+    ("control_cycle / pinocchio_rnea", "<=", 0.5),
     ("pincg_rnea / inverse_dynamics", ">=", 2.0),
     ("pincg_crba / mass_matrix", ">=", 2.0),
 )

@@ -309,7 +309,7 @@ def build_example(work: Path, real: str, target: str = "m4f", fnbench_table: Pat
     build = Path(work) / f"{target}-{real}"
     flags = [f"-DTRICEPT_REAL={real}", "-DTRICEPT_WERROR=OFF"]
     if generated is not None:
-        flags += [f"-DTRICEPT_GENERATED_DIR={Path(generated[0]).resolve()}", f"-DTRICEPT_MODEL_NAME={generated[1]}"]
+        flags += [f"-DTRICEPT_GENERATED_DIR={Path(generated[0]).resolve()}"]
     if target == "m4f":
         flags += [f"-DCMAKE_TOOLCHAIN_FILE={toolchain_file()}", "-DCMAKE_BUILD_TYPE=Release"]
     else:
@@ -627,7 +627,8 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
     if missing:
         raise McuError(f"--target cortex-m4f needs {', '.join(missing)} on PATH ({INSTALL_HINT})")
     model = load_model(model_path)
-    work = Path(work)
+    # One folder per model: builds of two models must not share objects.
+    work = Path(work) / f"{model.name}-{model.sha256[:12]}"
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     generated = None
