@@ -136,6 +136,20 @@ def _pinocchio_params(model: Model) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _parse_pairs(stdout: str) -> tuple[dict[str, float], list[dict]]:
+    """A benchmark's "<name> <ns>" lines, and its "pair <ours> <peer> <ratio> <ours ns> <peer ns>" lines."""
+    alone, pairs = {}, []
+    for line in stdout.splitlines():
+        if line.startswith("pair "):
+            _, ours, peer, ratio, ours_ns, peer_ns = line.split()
+            pairs.append({"ours": ours, "pinocchio": peer, "ratio": float(ratio), "ours_ns": float(ours_ns),
+                          "pinocchio_ns": float(peer_ns)})
+        elif line.strip():
+            name, ns = line.split()
+            alone[name] = float(ns)
+    return alone, pairs
+
+
 def _parse(stdout: str) -> dict[str, float]:
     return {k: float(v) for k, v in (line.split() for line in stdout.splitlines() if line.strip())}
 
@@ -271,16 +285,7 @@ def _bench_pinocchio(model: Model, work: Path, states_file: Path, subjects: list
     params = work / "pinocchio_params.txt"
     params.write_text(_pinocchio_params(model))
     progress("[bench] timing Pinocchio, alone and interleaved with the generated code")
-    alone, pairs = {}, []
-    for line in _run([str(exe), str(params), str(states_file)]).stdout.splitlines():
-        if line.startswith("pair "):
-            _, ours, pin, ratio, ours_ns, pin_ns = line.split()
-            pairs.append({"ours": ours, "pinocchio": pin, "ratio": float(ratio), "ours_ns": float(ours_ns),
-                          "pinocchio_ns": float(pin_ns)})
-        elif line.strip():
-            name, ns = line.split()
-            alone[name] = float(ns)
-    return alone, pairs
+    return _parse_pairs(_run([str(exe), str(params), str(states_file)]).stdout)
 
 
 def _casadi_dev() -> tuple[Path, Path] | None:
@@ -341,15 +346,7 @@ def _bench_pincg(model: Model, work: Path, states_file: Path, subjects: list[Pat
     errors = check_peer(_run([str(exe), str(states_file), "--dump"]).stdout, np.loadtxt(states_file), functions)
     progress(f"[bench] Pinocchio-on-CasADi peer agrees with ours (largest relative difference: RNEA "
              f"{errors['pincg_rnea']:.1e}, CRBA {errors['pincg_crba']:.1e}); timing it interleaved")
-    alone, pairs = {}, []
-    for line in _run([str(exe), str(states_file)]).stdout.splitlines():
-        if line.startswith("pair "):
-            _, ours, peer, ratio, ours_ns, peer_ns = line.split()
-            pairs.append({"ours": ours, "pinocchio": peer, "ratio": float(ratio), "ours_ns": float(ours_ns),
-                          "pinocchio_ns": float(peer_ns)})
-        elif line.strip():
-            name, ns = line.split()
-            alone[name] = float(ns)
+    alone, pairs = _parse_pairs(_run([str(exe), str(states_file)]).stdout)
     return {"ns": alone, "instructions": {k: int(v) for k, v in instructions.items()},
             "max_rel_error": errors}, pairs
 

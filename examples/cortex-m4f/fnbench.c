@@ -24,14 +24,7 @@ int main(void) {
   char* p;
 
   plat_init();
-  c0 = plat_counter();
-  c1 = plat_counter();
-  p = plat_fmt_str(line, "calib ");
-  p = plat_fmt_uint(p, plat_ticks(c0, c1));
-  p = plat_fmt_str(p, " ");
-  p = plat_fmt_uint(p, plat_calibrate());
-  plat_fmt_str(p, "\n");
-  plat_puts(line);
+  plat_put_calibration(line);
 
   for (f = 0; f < FNBENCH_N_FUNCTIONS; ++f) {
     const fnbench_entry* e = &fnbench_entries[f];

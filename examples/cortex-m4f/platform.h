@@ -23,6 +23,8 @@ uint32_t plat_ticks(uint32_t start, uint32_t end);
 /* Ticks of a block of exactly 1000 instructions (nop), counter readings included: with the
  * ticks of an empty reading, the instructions per tick. */
 uint32_t plat_calibrate(void);
+/* Prints "calib <ticks of an empty reading> <ticks of 1000 nop>\n" through line (>= 48 chars). */
+void plat_put_calibration(char* line);
 
 /* Paints the free stack below the caller's stack pointer; plat_stack_used then gives the
  * deepest use below that pointer since (0 on the host). */

@@ -50,3 +50,16 @@ uint32_t plat_calibrate(void) {
   c1 = plat_counter();
   return plat_ticks(c0, c1);
 }
+
+void plat_put_calibration(char* line) {
+  uint32_t c0, c1;
+  char* p;
+  c0 = plat_counter();
+  c1 = plat_counter();
+  p = plat_fmt_str(line, "calib ");
+  p = plat_fmt_uint(p, plat_ticks(c0, c1));
+  p = plat_fmt_str(p, " ");
+  p = plat_fmt_uint(p, plat_calibrate());
+  plat_fmt_str(p, "\n");
+  plat_puts(line);
+}

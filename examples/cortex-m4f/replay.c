@@ -108,7 +108,7 @@ static int replay(const char* path) {
   th_ctrl_state ctrl;
   th_frame_motion desired;
   char magic[8], line[256], *p;
-  uint32_t head[5], c0, c1;
+  uint32_t head[5];
   long k;
   int st, i;
 
@@ -134,14 +134,7 @@ static int replay(const char* path) {
   p = plat_fmt_uint(p, head[3]);
   plat_fmt_str(p, "\n");
   plat_puts(line);
-  c0 = plat_counter();
-  c1 = plat_counter();
-  p = plat_fmt_str(line, "calib ");
-  p = plat_fmt_uint(p, plat_ticks(c0, c1));
-  p = plat_fmt_str(p, " ");
-  p = plat_fmt_uint(p, plat_calibrate());
-  plat_fmt_str(p, "\n");
-  plat_puts(line);
+  plat_put_calibration(line);
 
   for (k = 0; k < (long)head[3]; ++k) {
     th_real rec[REPLAY_N_FIELDS], x[6], xdot[6], tau[6];
