@@ -178,7 +178,8 @@ def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]],
     files = {
         header: _ENV.get_template("header.h.j2").render(
             filename=header, guard=f"{model.name.upper()}_GENERATED_H", NAME=model.name.upper(),
-            constants=model_constants(model), functions=views, max=maxima, math=MATH, **common,
+            constants=model_constants(model), functions=views, max=maxima, math=MATH,
+            has_exact=int(any(spec.needs_exact for spec, _ in built)), **common,
         )
     }
     # A hyphen keeps the binding's name out of the model names' space ([a-z][a-z0-9_]*).

@@ -49,7 +49,7 @@ def generate(model: Model, config: CodegenConfig | None = None,
     config = config or CodegenConfig()
     known = dict(functions or {})
     built: list[tuple[FunctionSpec, ca.Function]] = []
-    for spec in function_specs(tuple(config.groups)):
+    for spec in function_specs(tuple(config.groups), model):
         if spec.suffix not in known:
             known[spec.suffix] = build_function(model, spec)
         built.append((spec, known[spec.suffix]))

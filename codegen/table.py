@@ -17,7 +17,9 @@ import casadi as ca
 from tricept.derive import dynamics as dyn
 from tricept.derive import fused
 from tricept.derive import kinematics as kin
+from tricept.derive import legs
 from tricept.derive import rnea
+from tricept.derive.dynamics import EXACT
 from tricept.errors import UnknownFunctionError
 from tricept.model import Model
 from tricept.validate import closest_hint
@@ -45,6 +47,7 @@ class FunctionSpec:
     build: Callable[..., list]  # (model, *input symbols) -> list of output expressions
     doc: str
     group: str = "kinematics"
+    needs_exact: bool = False  # generated only for a model with the exact leg keys (spec 3b)
 
 
 def _ik(m: Model, x_p):
@@ -89,9 +92,14 @@ def _coriolis(m: Model, x, xdot):
 
 def _gravity(m: Model, x):
     """The cheaper of two exact forms, dU/dx or the RNEA at rest, by instruction count."""
-    forms = [dyn.gravity_vector(m, x), rnea.inverse_dynamics_rnea(m, x, ca.SX.zeros(6, 1), ca.SX.zeros(6, 1))]
+    return [_cheapest(x, [dyn.gravity_vector(m, x), rnea.inverse_dynamics_rnea(m, x, ca.SX.zeros(6, 1),
+                                                                                   ca.SX.zeros(6, 1))])]
+
+
+def _cheapest(x, forms: list) -> ca.SX:
+    """The form with the fewest instructions once common subexpressions are merged."""
     cost = [ca.Function("g", [x], [ca.cse(f)]).n_instructions() for f in forms]
-    return [forms[cost.index(min(cost))]]
+    return forms[cost.index(min(cost))]
 
 
 def _inverse_dynamics(m: Model, x, xdot, y):
@@ -108,6 +116,32 @@ def _actuator_forces(m: Model, x, gamma):
 
 def _forward_dynamics(m: Model, x, xdot, gamma):
     return [rnea.forward_dynamics(m, x, xdot, gamma)]
+
+
+def _exact_mass_matrix(m: Model, x):
+    return [rnea.mass_matrix_crba(m, x, EXACT)]
+
+
+def _exact_coriolis(m: Model, x, xdot):
+    return [dyn.christoffel_coriolis(rnea.mass_matrix_crba(m, x, EXACT), x, xdot)]
+
+
+def _exact_gravity(m: Model, x):
+    forms = [dyn.gravity_vector(m, x, EXACT),
+             rnea.inverse_dynamics_rnea(m, x, ca.SX.zeros(6, 1), ca.SX.zeros(6, 1), EXACT)]
+    return [_cheapest(x, forms)]
+
+
+def _exact_inverse_dynamics(m: Model, x, xdot, y):
+    return [rnea.inverse_dynamics_rnea(m, x, xdot, y, EXACT)]
+
+
+def _exact_forward_dynamics(m: Model, x, xdot, gamma):
+    return [rnea.forward_dynamics(m, x, xdot, gamma, EXACT)]
+
+
+def _exact_energy(m: Model, x, xdot):
+    return list(dyn.energies(m, x, xdot, EXACT))
 
 
 X = Port("x", 6, doc="(alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad")
@@ -156,9 +190,32 @@ DYNAMIC_FUNCTIONS: tuple[FunctionSpec, ...] = (
                  "Forward dynamics xddot = B^-1 (gamma - C xdot - g), by a fixed-size Cholesky factorisation of B."),
 )
 
+# The exact model, legs as rigid bodies (spec sections 3b and 5): only for a model file with the
+# exact leg keys. Not finite on the Cardan singular set u_i = +-c_i (see cardan_sines).
+EXACT_FUNCTIONS: tuple[FunctionSpec, ...] = tuple(replace(s, needs_exact=True) for s in (
+    FunctionSpec("exact_mass_matrix", (X,), (Port("B", 6, 6, doc="kg, kg m, kg m^2 by entry"),), _exact_mass_matrix,
+                 "Exact model: mass matrix B(x), the chain's by the composite-rigid-body algorithm plus each leg's "
+                 "J_s^T M_s J_s."),
+    FunctionSpec("exact_coriolis", (X, XDOT), (Port("C", 6, 6),), _exact_coriolis,
+                 "Exact model: C(x, xdot) from the Christoffel symbols of B (Bdot - 2C skew-symmetric)."),
+    FunctionSpec("exact_gravity", (X,), (Port("g", 6, doc="N (r row), N m (angle rows)"),), _exact_gravity,
+                 "Exact model: gravity vector g(x) = dU/dx."),
+    FunctionSpec("exact_inverse_dynamics", (X, XDOT, Port("y", 6, doc="acceleration xddot")),
+                 (Port("gamma", 6, doc="generalized forces in x"),), _exact_inverse_dynamics,
+                 "Exact model: B y + C xdot + g by recursive Newton-Euler, each leg's force entering at the platform."),
+    FunctionSpec("exact_forward_dynamics", (X, XDOT, Port("gamma", 6, doc="generalized forces in x")),
+                 (Port("xddot", 6, doc="acceleration"),), _exact_forward_dynamics,
+                 "Exact model: xddot = B^-1 (gamma - C xdot - g), by a fixed-size Cholesky factorisation of B."),
+    FunctionSpec("exact_energy", (X, XDOT), (Port("T", 1, doc="kinetic energy, J"),
+                                             Port("U", 1, doc="potential energy, J, zero at the base origin and "
+                                                              "the cylinders' at their Cardan centres")),
+                 _exact_energy, "Exact model: kinetic and potential energy, legs included."),
+))
+
 
 Q_PD = Port("q_pd", 3, doc="measured leg lengths, m")
 GAIN = Port("gain", 1, doc="CLDK gain K, 1/s")
+SCALE = Port("payload_scale", 1, doc="wrist3's mass and inertia over the model's")
 
 # Extensions beyond the spec's table: fused passes for the control cycle (derive/fused.py).
 FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
@@ -180,15 +237,37 @@ FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
     FunctionSpec("inverse_dynamics_tau", (X, XDOT, Port("y", 6), Port("gamma_ext", 6, doc="added to gamma")),
                  (Port("gamma", 6), Port("tau", 6)), lambda m, *a: fused.inverse_dynamics_tau(m, *a),
                  "gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma in one pass."),
+    FunctionSpec("forward_dynamics_payload", (X, XDOT, Port("gamma", 6), SCALE), (Port("xddot", 6),),
+                 lambda m, *a: [rnea.forward_dynamics_payload(m, *a)],
+                 "Simulation: forward dynamics with the tool and payload (wrist3) scale times the model's."),
+    FunctionSpec("exact_forward_dynamics_payload", (X, XDOT, Port("gamma", 6), SCALE), (Port("xddot", 6),),
+                 lambda m, *a: [rnea.forward_dynamics_payload(m, *a, EXACT)],
+                 "Simulation: exact forward dynamics with the tool and payload (wrist3) scale times the model's.",
+                 needs_exact=True),
+    FunctionSpec("cardan_sines", (X_P,), (Port("sigma", 3, doc="|c_i x u_i|, sine of the leg axis' angle to +-c_i"),),
+                 lambda m, x_p: [legs.cardan_sines(m, x_p)],
+                 "Distance of each leg from its Cardan joint's singular set u_i = +-c_i (exact model).",
+                 needs_exact=True),
+    FunctionSpec("exact_inverse_dynamics_tau", (X, XDOT, Port("y", 6), Port("gamma_ext", 6, doc="added to gamma")),
+                 (Port("gamma", 6), Port("tau", 6)), lambda m, *a: fused.inverse_dynamics_tau(m, *a, EXACT),
+                 "Exact model: gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma in one pass.",
+                 needs_exact=True),
 )
 
 
-def function_specs(groups: tuple[str, ...] | frozenset[str] = GROUPS) -> tuple[FunctionSpec, ...]:
-    """The functions of ``groups``, in header order: the spec's table, then the fused
-    extensions."""
-    rows = KINEMATIC_FUNCTIONS + tuple(replace(s, group="dynamics") for s in DYNAMIC_FUNCTIONS) + \
+def function_specs(groups: tuple[str, ...] | frozenset[str] = GROUPS,
+                   model: Model | None = None) -> tuple[FunctionSpec, ...]:
+    """The functions of ``groups``, in header order: the spec's table, the exact model's, then the
+    fused extensions. With ``model``, only those it can have: the exact model's need the exact
+    leg keys."""
+    rows = KINEMATIC_FUNCTIONS + tuple(replace(s, group="dynamics") for s in DYNAMIC_FUNCTIONS + EXACT_FUNCTIONS) + \
         tuple(replace(s, group="control") for s in FUSED_FUNCTIONS)
-    return tuple(s for s in rows if s.group in groups)
+    return tuple(s for s in rows if s.group in groups and (model is None or has_function(model, s)))
+
+
+def has_function(model: Model, spec: FunctionSpec) -> bool:
+    """Whether ``model`` has the function: the exact model's need the exact leg keys."""
+    return not spec.needs_exact or model.legs.exact is not None
 
 
 def function_spec(name: str) -> FunctionSpec:
@@ -202,6 +281,10 @@ def function_spec(name: str) -> FunctionSpec:
 
 def build_function(model: Model, spec: FunctionSpec) -> ca.Function:
     """Build the SX Function ``{model.name}_{spec.suffix}``, with common subexpressions merged."""
+    if not has_function(model, spec):
+        raise UnknownFunctionError(f"{model.name}_{spec.suffix} is a function of the exact model: the model file needs "
+                                   "the exact leg keys ([legs] cardan_axes, cylinder_com, cylinder_inertia, piston_com, "
+                                   "piston_inertia; spec sections 3b and 4)")
     syms = [ca.SX.sym(p.name, p.rows, p.cols) for p in spec.inputs]
     outs = spec.build(model, *syms)
     outs = [ca.densify(o) for o in ca.cse(outs)]
@@ -216,5 +299,5 @@ def build_function(model: Model, spec: FunctionSpec) -> ca.Function:
 
 def build_named(model: Model, *suffixes: str) -> dict[str, ca.Function]:
     """``{suffix: Function}`` for the named functions (all of them if none is named)."""
-    specs = [function_spec(n) for n in suffixes] if suffixes else list(function_specs())
+    specs = [function_spec(n) for n in suffixes] if suffixes else list(function_specs(model=model))
     return {s.suffix: build_function(model, s) for s in specs}

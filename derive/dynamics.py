@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from tricept.derive import kinematics as kin
+from tricept.derive import legs
 from tricept.model import Body, Model
 
 SX = ca.SX
@@ -33,16 +34,23 @@ class LegAssumptions:
     neglect_leg_rotational_energy: bool = True
 
 
+    @property
+    def exact(self) -> bool:
+        """None of the simplifications: the exact model, legs as rigid bodies (spec 3b)."""
+        return not (self.pistons_as_point_masses_at_b or self.cylinders_as_point_masses_at_a
+                    or self.neglect_leg_rotational_energy)
+
+
 APPROXIMATE = LegAssumptions()
+EXACT = LegAssumptions(False, False, False)
 
 
 def check_assumptions(assumptions: LegAssumptions) -> None:
-    """Only the approximate model is derived so far; any other choice is refused by name."""
-    for field in ("pistons_as_point_masses_at_b", "cylinders_as_point_masses_at_a",
-                  "neglect_leg_rotational_energy"):
-        if not getattr(assumptions, field):
-            raise NotImplementedError(f"LegAssumptions.{field} = False needs the exact leg model, "
-                                      "a separate variant that is not derived yet")
+    """The two models are derived: all the simplifications (approximate) or none (exact).
+    A mixture is refused by name."""
+    if assumptions not in (APPROXIMATE, EXACT):
+        raise NotImplementedError(f"{assumptions}: only all three simplifying assumptions (the approximate model) or "
+                                  "none of them (the exact model, spec section 3b) are derived")
 
 
 @dataclass(frozen=True)
@@ -76,8 +84,11 @@ def body_motions(model: Model, x: SX) -> list[BodyMotion]:
 
 
 def _point_masses(model: Model, assumptions: LegAssumptions) -> list[tuple[str, float, tuple]]:
-    """(body carrying it, mass, position in that body's frame) of each leg point mass that moves."""
+    """(body carrying it, mass, position in that body's frame) of each leg point mass that moves
+    with an arm body: the pistons, under the simplifying assumptions; none in the exact model."""
     check_assumptions(assumptions)
+    if assumptions.exact:
+        return []
     return [("platform", model.legs.piston_mass, b) for b in model.geometry.platform_joints]
 
 
@@ -93,7 +104,8 @@ def _body_energy(body: Body, motion: BodyMotion, axes: SX, x: SX, xdot: SX, grav
 
 
 def energies(model: Model, x: SX, xdot: SX, assumptions: LegAssumptions = APPROXIMATE) -> tuple[SX, SX]:
-    """Kinetic energy T (J) and potential energy U (J, zero at the base origin) of the robot."""
+    """Kinetic energy T (J) and potential energy U (J, zero at the base origin; the cylinders'
+    constant share, theirs at the Cardan centres, is left out) of the robot."""
     gravity = ca.DM(model.gravity)
     axes = kin.joint_axes(x)
     motions = {m.name: m for m in body_motions(model, x)}
@@ -105,6 +117,9 @@ def energies(model: Model, x: SX, xdot: SX, assumptions: LegAssumptions = APPROX
         point = Body(mass, position, (0.0,) * 6)  # type: ignore[arg-type]
         tb, ub = _body_energy(point, motions[carrier], axes, x, xdot, gravity)
         t, u = t + tb, u + ub
+    if assumptions.exact:
+        tl, ul = legs.energies(model, x, xdot)
+        t, u = t + tl, u + ul
     return t, u
 
 

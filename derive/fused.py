@@ -10,6 +10,7 @@ import casadi as ca
 from tricept.derive import dynamics as dyn
 from tricept.derive import kinematics as kin
 from tricept.derive import rnea
+from tricept.derive.dynamics import APPROXIMATE, LegAssumptions
 from tricept.model import Model
 
 SX = ca.SX
@@ -90,7 +91,9 @@ def tool_kinematics(model: Model, x: SX, xdot: SX) -> list[SX]:
     return [p_e, r_e, j_e, ca.jtimes(ca.mtimes(j_e, xdot), x, xdot), inv, rcond, kin.leg_lengths(model, x[:3])]
 
 
-def inverse_dynamics_tau(model: Model, x: SX, xdot: SX, y: SX, gamma_ext: SX) -> list[SX]:
-    """``[gamma, tau]`` with ``gamma = B y + C xdot + g + gamma_ext`` and ``tau = J^T gamma``."""
-    gamma = rnea.inverse_dynamics_rnea(model, x, xdot, y) + gamma_ext
+def inverse_dynamics_tau(model: Model, x: SX, xdot: SX, y: SX, gamma_ext: SX,
+                         assumptions: LegAssumptions = APPROXIMATE) -> list[SX]:
+    """``[gamma, tau]`` with ``gamma = B y + C xdot + g + gamma_ext`` and ``tau = J^T gamma``, of
+    the approximate model or (``assumptions`` EXACT) the exact one."""
+    gamma = rnea.inverse_dynamics_rnea(model, x, xdot, y, assumptions) + gamma_ext
     return [gamma, dyn.actuator_forces(model, x, gamma)]

@@ -13,12 +13,14 @@ operations. Gravity enters as a base acceleration ``-g``.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Callable
 
 import casadi as ca
 import numpy as np
 
 from tricept.derive import kinematics as kin
 from tricept.derive import dynamics as dyn
+from tricept.derive import legs as leg_bodies
 from tricept.derive.dynamics import APPROXIMATE, LegAssumptions, check_assumptions
 from tricept.model import Body, Model
 
@@ -57,14 +59,16 @@ def _point_inertia(mass: float, point: np.ndarray) -> np.ndarray:
 
 
 def chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
-    """The equivalent open chain of the model, pistons lumped into the platform.
+    """The equivalent open chain of the model: pistons lumped into the platform under the
+    simplifying assumptions, the arm bodies alone for the exact model (whose legs are added by
+    :mod:`tricept.derive.legs`).
 
     The platform link's frame origin is put at the wrist centre, ``d_w`` along the radial axis
     from the platform frame's, so that the prismatic joint's offset is ``r + d_w`` and the wrist
     joints all sit at the origin of their parent: no lever arm is left to propagate in the wrist.
     """
     check_assumptions(assumptions)
-    pistons = [Body(model.legs.piston_mass, b, (0.0,) * 6) for b in model.geometry.platform_joints]  # type: ignore[arg-type]
+    pistons = [] if assumptions.exact else [Body(model.legs.piston_mass, b, (0.0,) * 6) for b in model.geometry.platform_joints]  # type: ignore[arg-type]
     wrist_centre = np.array([0.0, 0.0, model.geometry.wrist_offset])
     layout = [("gimbal", "R", 0, (0.0, 0.0, 0.0)), ("sleeve", "R", 1, (0.0, 0.0, 0.0)),
               ("platform", "P", 2, tuple(wrist_centre)), ("wrist1", "R", 2, (0.0, 0.0, 0.0)),
@@ -140,13 +144,23 @@ def _link_frame(link: ChainLink, q: SX) -> tuple[SX, SX]:
 def inverse_dynamics_rnea(model: Model, x: SX, xdot: SX, y: SX, assumptions: LegAssumptions = APPROXIMATE,
                           gravity: bool = True) -> SX:
     """``gamma = B(x) y + C(x, xdot) xdot + g(x)`` by one forward and one backward pass over the
-    regrouped chain (:func:`regroup`)."""
+    regrouped chain (:func:`regroup`); in the exact model plus each leg's Newton-Euler force
+    projected through its spherical-joint Jacobian (:func:`tricept.derive.legs.generalized_forces`)."""
     g = model.gravity if gravity else (0.0, 0.0, 0.0)
-    return newton_euler(regroup(chain(model, assumptions)), g, x, xdot, y)
+    legs = None
+    if assumptions.exact:
+        def legs(omega, omega_dot, acc):
+            return leg_bodies.platform_wrench(model, x, xdot, omega, omega_dot, acc, g)
+    return newton_euler(regroup(chain(model, assumptions)), g, x, xdot, y, platform_legs=legs)
 
 
-def newton_euler(links: list[ChainLink], gravity: tuple[float, float, float], x: SX, xdot: SX, y: SX) -> SX:
+def newton_euler(links: list[ChainLink], gravity: tuple[float, float, float], x: SX, xdot: SX, y: SX,
+                 platform_legs: Callable[[SX, SX, SX], tuple[SX, SX]] | None = None) -> SX:
     """Joint forces of the chain ``links`` by recursive Newton-Euler, in body frames.
+
+    ``platform_legs(omega, omega_dot, acc)``, if given, returns a wrench (force, moment about the
+    origin, in the frame) that the platform link must supply on top of its own body's, from its
+    motion in its frame (``acc``: origin acceleration minus gravity): the exact model's legs.
 
     Gravity ``gravity`` (m/s^2, base frame) enters as a base acceleration ``-g``. A link with
     ``point_mass`` set is taken about its centre of mass (``f = m a_c``, ``n = c x f``); the others
@@ -170,7 +184,11 @@ def newton_euler(links: list[ChainLink], gravity: tuple[float, float, float], x:
         else:
             omega = omega_parent
             acc = acc + e * y[i] + 2 * ca.cross(omega, e * xdot[i])
-        wrenches.append(_body_wrench(link, omega, omega_dot, acc))
+        force, moment = _body_wrench(link, omega, omega_dot, acc)
+        if platform_legs is not None and link.body == "platform":
+            f_legs, n_legs = platform_legs(omega, omega_dot, acc)
+            force, moment = force + f_legs, moment + n_legs
+        wrenches.append((force, moment))
         frames.append((rot, p))
 
     gamma = [None] * len(links)
@@ -254,7 +272,25 @@ def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
     for i in range(n):
         for j in range(i):
             b[i][j] = b[j][i]
-    return ca.vertcat(*[ca.horzcat(*row) for row in b])
+    out = ca.vertcat(*[ca.horzcat(*row) for row in b])
+    return out + leg_bodies.mass_matrix(model, x) if assumptions.exact else out
+
+
+def forward_dynamics_payload(model: Model, x: SX, xdot: SX, gamma: SX, scale: SX,
+                             assumptions: LegAssumptions = APPROXIMATE) -> SX:
+    """Forward dynamics with the last wrist body (tool and payload) ``scale`` times as heavy, mass
+    and inertia about its centre of mass alike: a plant whose payload differs from the model's.
+
+    The dynamics is linear in each body's inertial parameters, so ``B = B_model + (scale - 1) B_3``
+    and likewise the bias, with ``B_3`` that of the model stripped to body wrist3."""
+    zero = Body(0.0, (0.0, 0.0, 0.0), (0.0,) * 6)
+    alone = replace(model, bodies={n: (b if n == "wrist3" else zero) for n, b in model.bodies.items()},
+                    legs=replace(model.legs, piston_mass=0.0))
+    zeros = SX.zeros(6, 1)
+    extra = scale - 1
+    b = mass_matrix_crba(model, x, assumptions) + extra * mass_matrix_crba(alone, x)
+    bias = inverse_dynamics_rnea(model, x, xdot, zeros, assumptions) + extra * inverse_dynamics_rnea(alone, x, xdot, zeros)
+    return dyn.cholesky_solve(b, gamma - bias)
 
 
 def forward_dynamics(model: Model, x: SX, xdot: SX, gamma: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:

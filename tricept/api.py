@@ -42,7 +42,7 @@ class Robot(Model):
     def function_names(self) -> tuple[str, ...]:
         """The names accepted by :meth:`function`: every row of the spec's table (section 5) and
         the fused extensions, without the model prefix."""
-        return tuple(s.suffix for s in function_specs())
+        return tuple(s.suffix for s in function_specs(model=self))
 
     def function(self, name: str) -> ca.Function:
         """The ``casadi.Function`` ``{model.name}_{name}``, e.g. ``function("mass_matrix")``.

@@ -162,12 +162,12 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
         raise BenchError(f"--work {work}: cannot create the build folder: {exc.strerror or exc}") from None
     bench_dir, include_dir = harness_dir() / "bench", harness_dir() / "include"
     t0 = time.perf_counter()
-    functions = {spec.suffix: build_function(model, spec) for spec in function_specs()}
+    functions = {spec.suffix: build_function(model, spec) for spec in function_specs(model=model)}
     t_derive = time.perf_counter() - t0
     t0 = time.perf_counter()
     code = generate(model, functions=functions)
     files = code.files
-    built = [(spec, functions[spec.suffix]) for spec in function_specs()]
+    built = [(spec, functions[spec.suffix]) for spec in function_specs(model=model)]
     gen_dir = work / f"{model.name}_generated_c"
     write_tree(files, gen_dir)
     t_generate = time.perf_counter() - t0

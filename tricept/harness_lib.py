@@ -44,7 +44,8 @@ class FrameMotion(C.Structure):
 class CtrlParams(C.Structure):
     _fields_ = [(n, D3) for n in ("kp_position", "kd_position", "kp_orientation", "kd_orientation", "mass",
                                   "damping", "stiffness", "rot_mass", "rot_damping", "rot_stiffness")] + [
-        ("dt", C.c_double), ("min_rcond", C.c_double), ("singular_policy", C.c_int), ("damping_factor", C.c_double)]
+        ("dt", C.c_double), ("min_rcond", C.c_double), ("singular_policy", C.c_int), ("damping_factor", C.c_double),
+        ("dynamics_model", C.c_int)]
 
 
 class CtrlState(C.Structure):
@@ -74,7 +75,9 @@ class SimConfig(C.Structure):
     _fields_ = [("duration", C.c_double), ("dt", C.c_double), ("substeps", C.c_int), ("output_every", C.c_int),
                 ("x0", D6), ("target_p", D3), ("target_quat", D4), ("move_time", C.c_double),
                 ("osc_position", D3), ("osc_rotation", D3), ("osc_frequency", C.c_double), ("ctrl", CtrlParams),
-                ("cldk", CldkOptions), ("env", Environment)]
+                ("cldk", CldkOptions), ("env", Environment), ("plant_model", C.c_int), ("payload_error", C.c_double),
+                ("noise_leg_length", C.c_double), ("noise_force", C.c_double), ("noise_moment", C.c_double),
+                ("noise_seed", C.c_ulong), ("delay_cycles", C.c_int)]
 
 
 class SimStats(C.Structure):

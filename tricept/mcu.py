@@ -163,7 +163,7 @@ class _Loop:
             f.argtypes, f.restype = [p] * n_args, C.c_int
             self.gen[fn] = f
         lib.th_contact_wrench.argtypes = [C.c_void_p, p, p, C.c_double, p]
-        lib.th_plant_accel.argtypes = [p, p, p, p, p]
+        lib.th_plant_accel.argtypes = [C.c_int, p, p, p, p, p]
         lib.th_contact_wrench.restype = lib.th_plant_accel.restype = C.c_int
 
     def call(self, fn: str, *arrays: np.ndarray) -> None:
@@ -190,7 +190,7 @@ class _Loop:
     def deriv(self, env, x, xdot, tau, t):
         _, _, hw = self.tool_contact(env, x, xdot, t)
         xddot = np.zeros(6)
-        self.check(self.h.lib.th_plant_accel(as_ptr(x), as_ptr(xdot), as_ptr(tau), as_ptr(hw), as_ptr(xddot)),
+        self.check(self.h.lib.th_plant_accel(0, as_ptr(x), as_ptr(xdot), as_ptr(tau), as_ptr(hw), as_ptr(xddot)),
                    "plant")
         return xdot.copy(), xddot
 
@@ -518,7 +518,7 @@ def fnbench_table(model: Model, n_states: int = FNBENCH_STATES) -> tuple[str, di
     should reproduce: {function: [(inputs, outputs) per state]}."""
     from tricept.codegen.table import build_function, function_specs
 
-    specs = function_specs()
+    specs = function_specs(model=model)
     functions = {s.suffix: build_function(model, s) for s in specs}
     rng = np.random.default_rng(11)
     states = [_inputs(model, functions, rng) for _ in range(n_states)]

@@ -15,6 +15,7 @@ files.
 from __future__ import annotations
 
 import hashlib
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,9 +29,12 @@ from tricept.validate import (Problems, Section, ValidationError, fail, file_pro
                               read_toml, vector)
 
 BODY_NAMES: tuple[str, ...] = ("gimbal", "sleeve", "platform", "wrist1", "wrist2", "wrist3")
-# Keys the spec defines for the exact model with the legs' own inertia, which this version does
-# not implement yet: refused by name, not as unknown keys.
+# The exact model's leg keys (spec sections 3b and 4): all together or none.
 EXACT_LEG_KEYS = ("cardan_axes", "cylinder_com", "cylinder_inertia", "piston_com", "piston_inertia")
+# A Cardan axis must be a unit vector to this tolerance; it is never normalised silently.
+CARDAN_UNIT_TOL = 1e-9
+# The home pose must keep every leg axis this far from its Cardan singular set u_i = +-c_i.
+CARDAN_HOME_MARGIN_DEG = 30.0
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]{0,30}")
 SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "tricept.toml"
 
@@ -68,9 +72,31 @@ class Limits:
 
 
 @dataclass(frozen=True)
+class ExactLegs:
+    """The legs' own bodies for the exact model (spec section 3b), the same for the three legs.
+
+    Inertias are about each body's centre of mass in the leg frame ``z_l = u_i``,
+    ``y_l = c_i x u_i / |c_i x u_i|``, ``x_l = y_l x z_l``, written ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]``.
+    """
+
+    cardan_axes: tuple[Vec3, Vec3, Vec3]  # c_i, base frame, unit
+    cylinder_com: float  # m, along u_i from a_i
+    cylinder_inertia: tuple[float, float, float, float, float, float]  # kg m^2
+    piston_com: float  # m, along u_i from the spherical joint centre (negative: towards the base)
+    piston_inertia: tuple[float, float, float, float, float, float]  # kg m^2
+
+    def cylinder_inertia_matrix(self) -> np.ndarray:
+        return Body(0.0, (0.0, 0.0, 0.0), self.cylinder_inertia).inertia_matrix()
+
+    def piston_inertia_matrix(self) -> np.ndarray:
+        return Body(0.0, (0.0, 0.0, 0.0), self.piston_inertia).inertia_matrix()
+
+
+@dataclass(frozen=True)
 class Legs:
-    piston_mass: float  # kg, lumped at b_i under the simplifying assumptions
-    cylinder_mass: float  # kg, lumped at a_i under the simplifying assumptions
+    piston_mass: float  # kg; at b_i under the simplifying assumptions
+    cylinder_mass: float  # kg; at a_i under the simplifying assumptions
+    exact: ExactLegs | None = None  # the exact model's leg bodies, if the model file gives them
 
 
 @dataclass(frozen=True)
@@ -188,23 +214,70 @@ def parse_model(data: dict, sha256: str = "") -> Model:
     b = top.section("bodies", set(BODY_NAMES))
     bodies = {n: _body(b, n) for n in BODY_NAMES}
 
-    legs_raw = top.data.get("legs")
-    if isinstance(legs_raw, dict):
-        for key in EXACT_LEG_KEYS:
-            if key in legs_raw:
-                p.add(f"legs.{key}", "the exact model's leg keys (spec sections 3b and 4) are not supported by this "
-                                     "version of tricept yet; remove them to use the approximate model")
-        legs_raw = {k: v for k, v in legs_raw.items() if k not in EXACT_LEG_KEYS}
-    legs_t = Section(p, legs_raw, "legs", {"piston_mass", "cylinder_mass"}, report="legs" in top.data)
+    legs_t = Section(p, top.data.get("legs"), "legs", {"piston_mass", "cylinder_mass"}, set(EXACT_LEG_KEYS),
+                     report="legs" in top.data)
     piston, cylinder = legs_t.get("piston_mass", _mass), legs_t.get("cylinder_mass", _mass)
+    exact = _exact_legs(legs_t)
 
     home = top.get("home", vector, 6)
     if home is None and not top.has("home") and radial is not None:
         home = (0.0, 0.0, 0.5 * sum(radial), 0.0, 0.0, 0.0)
     if home is not None and geometry is not None and limits is not None:
         p.take(_check_home, home, geometry, limits)
+    if home is not None and geometry is not None and exact is not None:
+        p.take(_check_cardan_home, home, geometry, exact)
     p.check()
-    return Model(name, gravity, home, geometry, limits, bodies, Legs(piston, cylinder), sha256)  # type: ignore[arg-type]
+    return Model(name, gravity, home, geometry, limits, bodies, Legs(piston, cylinder, exact),  # type: ignore[arg-type]
+                 sha256)
+
+
+def _unit_axes(value: Any, key: str) -> tuple[Vec3, Vec3, Vec3]:
+    axes = items(value, key, 3, vector, "unit vectors [cx, cy, cz]", 3)
+    for i, c in enumerate(axes):
+        norm = float(np.linalg.norm(c))
+        if abs(norm - 1.0) > CARDAN_UNIT_TOL:
+            raise fail(f"{key}[{i}]", f"must be a unit vector within {CARDAN_UNIT_TOL:g} (it is not normalised "
+                                      f"silently: its sign and direction pick the Cardan branch), got norm {norm:.12g}")
+    return axes  # type: ignore[return-value]
+
+
+def _exact_legs(legs: Section) -> ExactLegs | None:
+    """The exact model's leg bodies: all five keys or none of them (spec section 4)."""
+    present = [k for k in EXACT_LEG_KEYS if legs.has(k)]
+    if not present:
+        return None
+    if len(present) < len(EXACT_LEG_KEYS):
+        missing = [k for k in EXACT_LEG_KEYS if k not in present]
+        for k in missing:
+            legs.problems.add(legs.dotted(k), f"missing: the exact model's leg keys come all together or none "
+                                              f"(given: {', '.join(present)})")
+        return None
+    values = (legs.get("cardan_axes", _unit_axes), legs.get("cylinder_com", number),
+              legs.get("cylinder_inertia", _inertia), legs.get("piston_com", number), legs.get("piston_inertia", _inertia))
+    if any(v is None for v in values):
+        return None
+    return ExactLegs(*values)  # type: ignore[arg-type]
+
+
+def cardan_angles_deg(geometry: Geometry, exact: ExactLegs, x_p) -> np.ndarray:
+    """For each leg, the angle (degrees, in [0, 90]) between its axis ``u_i`` and the line of
+    ``+-c_i``: the distance from the Cardan joint's singular set (spec section 3b)."""
+    lv = pose.leg_vectors(geometry, x_p)
+    out = np.empty(3)
+    for i in range(3):
+        u = lv[i] / np.linalg.norm(lv[i])
+        out[i] = math.degrees(math.acos(min(1.0, abs(float(np.dot(u, exact.cardan_axes[i]))))))
+    return out
+
+
+def _check_cardan_home(home: tuple[float, ...], geometry: Geometry, exact: ExactLegs) -> None:
+    p = Problems()
+    for i, angle in enumerate(cardan_angles_deg(geometry, exact, home[:3])):
+        if angle < CARDAN_HOME_MARGIN_DEG:
+            p.add(f"legs.cardan_axes[{i}]", f"the home pose puts leg {i + 1}'s axis {angle:.3g} deg from +-c_{i + 1}, "
+                                            f"the Cardan joint's singular set; at least {CARDAN_HOME_MARGIN_DEG:g} deg "
+                                            "is needed")
+    p.check()
 
 
 def _check_home(home: tuple[float, ...], geometry: Geometry, limits: Limits) -> None:

@@ -10,6 +10,15 @@ Beyond the spec's minimum keys, a scenario may set (defaults in brackets):
 ``position`` (m), ``rotation`` (rad, a rotation vector in the base frame, |.| < pi/2) and
 ``frequency`` (Hz) [none]: a periodic motion added to the desired pose (see th_sim_config).
 
+Model choice and robustness: ``simulation.plant`` ["approximate"] or "exact" (the model the
+simulated robot follows) and ``controller.model`` ["approximate"] or "exact" (the one the
+controller's inverse dynamics uses), "exact" needing a model file with the exact leg keys;
+``simulation.payload_scale`` [1] the plant's tool and payload (wrist3) mass and inertia over the
+model's, which the controller keeps; ``simulation.delay_cycles`` [0] control periods between the
+controller's command and the plant (at most 16); ``[sensors]`` ``leg_length_noise`` (m),
+``force_noise`` (N), ``moment_noise`` (N m) [0: ideal], standard deviations of white Gaussian
+noise on the measured leg lengths and wrench, drawn repeatably from ``seed`` [0].
+
 Loading a scenario derives nothing: the checks against the model (initial state and target
 within the limits, tool outside the planes, stable time step and gains) use the numeric
 kinematics of :mod:`tricept.pose` and the bounds of :mod:`tricept.stability`.
@@ -73,6 +82,13 @@ class Scenario:
     oscillation_rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
     oscillation_frequency: float = 0.0
     target_x: tuple[float, ...] = ()  # the target's closed-form IK, on a wrist branch within the limits
+    controller_model: str = "approximate"  # the dynamic model of the controller's inverse dynamics
+    payload_scale: float = 1.0  # the plant's wrist3 (tool, payload) mass and inertia over the model's
+    noise_leg_length: float = 0.0  # m, std of the measured leg lengths' noise
+    noise_force: float = 0.0  # N, std of the measured force's noise
+    noise_moment: float = 0.0  # N m, std of the measured moment's noise
+    noise_seed: int = 0
+    delay_cycles: int = 0  # control periods between the controller's tau and the plant
     source: str = ""  # the file it was read from, for messages
 
 
@@ -91,12 +107,16 @@ def _unit_quaternion(value, key: str) -> tuple[float, ...]:
     return quat
 
 
-def _plant(value, key: str) -> str:
-    if value == "exact":
-        # The spec names it; the exact model with the legs' own inertia is not generated yet.
-        raise fail(key, "'exact' is not available in this version of tricept (the exact model of spec section 3b "
-                        "is not generated yet); use 'approximate'")
-    return choice(value, key, ("approximate",))
+DYNAMICS_MODELS = ("approximate", "exact")
+MAX_DELAY_CYCLES = 16  # TH_MAX_DELAY
+
+
+def _dynamics_model(value, key: str, model: Model) -> str:
+    out = choice(value, key, DYNAMICS_MODELS)
+    if out == "exact" and model.legs.exact is None:
+        raise fail(key, f"'exact' needs the exact model, and model '{model.name}' has no exact leg keys ([legs] "
+                        "cardan_axes, cylinder_com, cylinder_inertia, piston_com, piston_inertia; spec section 4)")
+    return out
 
 
 def _rotation_amplitude(value, key: str) -> tuple[float, ...]:
@@ -231,17 +251,23 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     problem found."""
     p = Problems()
     top = Section(p, data, "", {"simulation", "target", "controller", "impedance"},
-                  {"initial", "environment", "disturbances", "cldk"})
+                  {"initial", "environment", "disturbances", "cldk", "sensors"})
     if not isinstance(data, dict):
         p.check()
-    sim = top.section("simulation", {"duration", "dt"}, {"plant", "substeps", "output_every"})
+    sim = top.section("simulation", {"duration", "dt"}, {"plant", "substeps", "output_every", "payload_scale",
+                                                         "delay_cycles"})
     duration, dt = sim.get("duration", positive), sim.get("dt", positive)
     if duration is not None and dt is not None:
         if dt > duration:
             p.add("simulation.dt", f"time step {dt} s is longer than the simulation ({duration} s)")
         elif duration / dt > 2e7:
             p.add("simulation.duration", f"{duration / dt:.3g} control steps: more than 2e7")
-    plant = sim.get("plant", _plant, default="approximate")
+    plant = sim.get("plant", _dynamics_model, model, default="approximate")
+    payload_scale = sim.get("payload_scale", positive, default=1.0)
+    delay_cycles = sim.get("delay_cycles", whole, 0, MAX_DELAY_CYCLES, default=0)
+    sens = top.section("sensors", set(), {"leg_length_noise", "force_noise", "moment_noise", "seed"})
+    noise = tuple(sens.get(k, non_negative, default=0.0) for k in ("leg_length_noise", "force_noise", "moment_noise"))
+    seed = sens.get("seed", whole, 0, 2 ** 32 - 1, default=0)
     substeps = sim.get("substeps", whole, 1, 1000, default=4)
     output_every = sim.get("output_every", whole, 1, default=1)
 
@@ -258,7 +284,8 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     osc_rotation = osc.get("rotation", _rotation_amplitude, default=(0.0, 0.0, 0.0))
     osc_frequency = osc.get("frequency", non_negative, default=0.0)
 
-    ctl = top.section("controller", set(GAIN_KEYS), {"min_rcond", "singular_policy", "damping_factor"})
+    ctl = top.section("controller", set(GAIN_KEYS), {"min_rcond", "singular_policy", "damping_factor", "model"})
+    controller_model = ctl.get("model", _dynamics_model, model, default="approximate")
     gains = {k: ctl.get(k, positive_vector, 3) for k in GAIN_KEYS}
     min_rcond = ctl.get("min_rcond", number, default=1e-4)
     if min_rcond is not None and not 0 <= min_rcond < 1:
@@ -301,7 +328,9 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     return Scenario(duration, dt, plant, substeps, tuple(x0), position, orientation, move_time,  # type: ignore[arg-type]
                     gains, impedance, min_rcond, policy, damping_factor, variant, gain, integrator,  # type: ignore[arg-type]
                     tuple(planes), tuple(disturbances), output_every, osc_position, osc_rotation,  # type: ignore[arg-type]
-                    osc_frequency, tuple(x_target))
+                    osc_frequency, tuple(x_target), controller_model=controller_model,  # type: ignore[arg-type]
+                    payload_scale=payload_scale, noise_leg_length=noise[0], noise_force=noise[1],  # type: ignore[arg-type]
+                    noise_moment=noise[2], noise_seed=seed, delay_cycles=delay_cycles)  # type: ignore[arg-type]
 
 
 def resolve_scenario_path(name: str) -> Path:

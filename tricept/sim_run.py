@@ -12,6 +12,7 @@ from tricept.harness_lib import (TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness
 from tricept.scenario import Scenario, check_contact_period
 
 _POLICY = {"damped": TH_SINGULAR_DAMPED, "refuse": TH_SINGULAR_REFUSE}
+_MODEL = {"approximate": 0, "exact": 1}  # th_dynamics_model
 
 
 def sim_config(h: Harness, sc: Scenario) -> SimConfig:
@@ -30,6 +31,12 @@ def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     cfg.ctrl.min_rcond = sc.min_rcond
     cfg.ctrl.singular_policy = _POLICY[sc.singular_policy]
     cfg.ctrl.damping_factor = sc.damping_factor
+    cfg.ctrl.dynamics_model = _MODEL[sc.controller_model]
+    cfg.plant_model = _MODEL[sc.plant]
+    cfg.payload_error = sc.payload_scale - 1
+    cfg.noise_leg_length, cfg.noise_force, cfg.noise_moment = sc.noise_leg_length, sc.noise_force, sc.noise_moment
+    cfg.noise_seed = sc.noise_seed
+    cfg.delay_cycles = sc.delay_cycles
     cfg.cldk = cldk_options(h, sc.cldk_variant, sc.dt, np.array(sc.x0), sc.cldk_gain, sc.cldk_integrator)
     cfg.env.n_planes = len(sc.planes)
     for i, pl in enumerate(sc.planes):
@@ -43,11 +50,11 @@ def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     return cfg
 
 
-def translational_inverse_inertia(h: Harness, x) -> np.ndarray:
+def translational_inverse_inertia(h: Harness, x, plant: str = "approximate") -> np.ndarray:
     """``(J_e B^-1 J_e^T)`` of the tool point's translation at ``x`` (3x3, 1/kg): how the robot
-    accelerates under a force at the tool."""
+    (of the ``plant`` model) accelerates under a force at the tool."""
     jac = np.array(h.functions["jac_e"](x))
-    b = np.array(h.functions["mass_matrix"](x))
+    b = np.array(h.functions["exact_mass_matrix" if plant == "exact" else "mass_matrix"](x))
     return (jac @ np.linalg.solve(b, jac.T))[:3, :3]
 
 
@@ -57,7 +64,7 @@ def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> t
     contact with a plane (at the initial or the target pose) is refused with InputError."""
     if sc.planes:
         poses = [sc.x0] + ([sc.target_x] if sc.target_x else [])
-        check_contact_period(sc, [translational_inverse_inertia(h, x) for x in poses])
+        check_contact_period(sc, [translational_inverse_inertia(h, x, sc.plant) for x in poses])
     cfg = sim_config(h, sc)
     rows = C.c_long()
     h.check(h.lib.th_sim_rows(C.byref(cfg), C.byref(rows)), "simulation size")

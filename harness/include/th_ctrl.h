@@ -10,6 +10,19 @@ extern "C" {
 
 typedef enum { TH_SINGULAR_REFUSE = 0, TH_SINGULAR_DAMPED = 1 } th_singular_policy;
 
+/* Which dynamic model a controller or a simulated plant uses (spec sections 3 and 3b). */
+typedef enum {
+  TH_MODEL_APPROXIMATE = 0, /* the legs under the simplifying assumptions */
+  TH_MODEL_EXACT = 1        /* the legs as rigid bodies: needs a model file with the exact leg keys */
+} th_dynamics_model;
+
+/* The exact model treats a leg axis within 5 degrees of its Cardan axis' line as singular
+ * (spec 3b): sin(5 deg). */
+#define TH_CARDAN_MIN_SIN TH_R(0.0871557427476581736)
+
+/* *available = 1 if this build's model has the exact model's generated functions, else 0. */
+th_status th_exact_model_available(int* available);
+
 typedef struct {
   th_real kp_position[3], kd_position[3], kp_orientation[3], kd_orientation[3]; /* inner loop (15)-(16) */
   th_real mass[3], damping[3], stiffness[3];                 /* translational impedance (17)-(18) */
@@ -18,6 +31,7 @@ typedef struct {
   th_real min_rcond;   /* J_e reciprocal condition (1-norm) below which the policy applies */
   int singular_policy;
   th_real damping_factor; /* lambda of the damped least-squares inverse, TH_SINGULAR_DAMPED */
+  int dynamics_model;     /* th_dynamics_model of the inverse dynamics (default: approximate) */
 } th_ctrl_params;
 
 typedef struct {

@@ -1,5 +1,5 @@
-/* Simulation only: environment, plant (the approximate model) and the closed loop; not
- * needed on a controller. */
+/* Simulation only: environment, plant (the approximate or the exact model) and the closed
+ * loop; not needed on a controller. */
 #ifndef TH_SIM_H
 #define TH_SIM_H
 
@@ -34,9 +34,12 @@ typedef struct {
 th_status th_contact_wrench(const th_environment* env, const th_real p_e[3], const th_real pdot_e[3], th_real t,
                       th_real h[6]);
 
-/* Forward dynamics of the approximate model: xddot from B xddot = gamma(tau) - C xdot - g - J_e^T h. */
-th_status th_plant_accel(const th_real x[6], const th_real xdot[6], const th_real tau[6], const th_real h[6],
-                   th_real xddot[6]);
+/* Forward dynamics of the plant, model a th_dynamics_model: xddot from
+ * B xddot = gamma(tau) - C xdot - g - J_e^T h, by the generated N_forward_dynamics or
+ * N_exact_forward_dynamics. TH_E_PARAM for the exact model when the build's model has none,
+ * TH_E_SINGULAR within 5 degrees of a Cardan singularity. */
+th_status th_plant_accel(int model, const th_real x[6], const th_real xdot[6], const th_real tau[6],
+                         const th_real h[6], th_real xddot[6]);
 
 /* ------------------------------------------------------------------ closed-loop simulation */
 
@@ -50,10 +53,23 @@ typedef struct {
    * position A (1 - cos 2 pi f t) / 2 and a rotation about the base-frame rotation vector's
    * axis by |rot| (1 - cos 2 pi f t) / 2, applied on the left of the path's orientation. */
   th_real osc_position[3], osc_rotation[3], osc_frequency;
-  th_ctrl_params ctrl;
+  th_ctrl_params ctrl;       /* ctrl.dynamics_model: the model the controller uses */
   th_cldk_options cldk;
   th_environment env;
+  int plant_model;           /* th_dynamics_model the simulated robot follows */
+  /* The plant's tool and payload (body wrist3) have (1 + payload_error) times the model's mass
+   * and inertia, the controller keeps the model's: 0 for none, e.g. 0.2 for a payload 20 %
+   * heavier than the controller believes (> -1). */
+  th_real payload_error;
+  /* Sensor noise, white and Gaussian, standard deviations (0: ideal sensors): on each measured
+   * leg length (m), and on the measured force (N) and moment (N m) of h. Drawn from a
+   * generator seeded by noise_seed, so a run is repeatable. */
+  th_real noise_leg_length, noise_force, noise_moment;
+  unsigned long noise_seed;
+  int delay_cycles;          /* tau reaches the plant this many control periods late, 0..TH_MAX_DELAY */
 } th_sim_config;
+
+#define TH_MAX_DELAY 16
 
 /* The stages of one simulated control cycle, for th_sim_stats.stage_last. */
 typedef enum {

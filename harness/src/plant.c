@@ -45,28 +45,31 @@ th_status th_contact_wrench(const th_environment* env, const th_real p_e[3], con
   return TH_OK;
 }
 
-th_status th_plant_accel(const th_real x[6], const th_real xdot[6], const th_real tau[6], const th_real h[6],
-                   th_real xddot[6]) {
-  static const th_real zero[6] = {0, 0, 0, 0, 0, 0};
-  th_real jinv[9], gamma[6], bias[6], b[36], l[36], j[36], rhs[6];
+th_status th_plant_accel(int model, const th_real x[6], const th_real xdot[6], const th_real tau[6],
+                         const th_real h[6], th_real xddot[6]) {
+  th_real jinv[9], gamma[6], j[36], out[6];
   int i, k, st;
   if (!x || !xdot || !tau || !h || !xddot) return TH_E_NULL;
   if (!th_all_finite(x, 6) || !th_all_finite(xdot, 6) || !th_all_finite(tau, 6) || !th_all_finite(h, 6))
     return TH_E_NONFINITE;
+  if (model != TH_MODEL_APPROXIMATE && !(model == TH_MODEL_EXACT && TH_HAS_EXACT)) return TH_E_PARAM;
   /* gamma = J^-T tau: gamma_p = (J_p^-1)^T tau_p needs no inverse in this direction. */
   if ((st = TH_GEN(jac_p_inv, x, jinv)) != TH_OK) return st;
   th_mat3_tmul_vec(jinv, tau, gamma);
   for (i = 3; i < 6; ++i) gamma[i] = tau[i];
-  if ((st = TH_GEN(inverse_dynamics, x, xdot, zero, bias)) != TH_OK) return st; /* C xdot + g */
+  /* The contact wrench enters as -J_e^T h. */
   if ((st = TH_GEN(jac_e, x, j)) != TH_OK) return st;
-  for (i = 0; i < 6; ++i) {
-    rhs[i] = gamma[i] - bias[i];
-    for (k = 0; k < 6; ++k) rhs[i] -= j[k + 6 * i] * h[k];
-  }
-  if ((st = TH_GEN(mass_matrix, x, b)) != TH_OK) return st;
-  if ((st = th_cholesky(6, b, l)) != TH_OK) return st;
-  th_cholesky_solve(6, l, rhs);
-  if (!th_all_finite(rhs, 6)) return TH_E_DIVERGED;
-  memcpy(xddot, rhs, sizeof rhs);
+  for (i = 0; i < 6; ++i)
+    for (k = 0; k < 6; ++k) gamma[i] -= j[k + 6 * i] * h[k];
+#if TH_HAS_EXACT
+  if (model == TH_MODEL_EXACT) {
+    if ((st = th_m_check_cardan(x)) != TH_OK) return st;
+    st = TH_GEN(exact_forward_dynamics, x, xdot, gamma, out);
+  } else
+#endif
+    st = TH_GEN(forward_dynamics, x, xdot, gamma, out);
+  if (st != TH_OK) return st;
+  if (!th_all_finite(out, 6)) return TH_E_DIVERGED;
+  memcpy(xddot, out, sizeof out);
   return TH_OK;
 }

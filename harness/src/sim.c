@@ -73,6 +73,65 @@ typedef struct {
   th_real x[6], xdot[6];
 } plant_state;
 
+/* The plant's dynamic model: which one, and the scale of its payload (th_sim_config). */
+typedef struct {
+  int model;
+  th_real payload_scale; /* 1 + payload_error */
+} plant_model;
+
+/* Forward dynamics of the plant, its payload scaled (N_[exact_]forward_dynamics_payload). */
+static int plant_accel(const plant_model* pm, const th_real x[6], const th_real xdot[6], const th_real tau[6],
+                       const th_real h[6], th_real xddot[6]) {
+  th_real zero[6] = {0, 0, 0, 0, 0, 0}, xdd0[6], jinv[9], gamma[6], j[36];
+  int i, k, st;
+  if (pm->payload_scale == 1) return th_plant_accel(pm->model, x, xdot, tau, h, xddot);
+  /* Same forces as th_plant_accel, then the generated forward dynamics with the scale. */
+  if ((st = th_plant_accel(pm->model, x, xdot, zero, zero, xdd0)) != TH_OK) return st; /* validates x, the model */
+  if ((st = TH_GEN(jac_p_inv, x, jinv)) != TH_OK) return st;
+  th_mat3_tmul_vec(jinv, tau, gamma);
+  for (i = 3; i < 6; ++i) gamma[i] = tau[i];
+  if ((st = TH_GEN(jac_e, x, j)) != TH_OK) return st;
+  for (i = 0; i < 6; ++i)
+    for (k = 0; k < 6; ++k) gamma[i] -= j[k + 6 * i] * h[k];
+#if TH_HAS_EXACT
+  if (pm->model == TH_MODEL_EXACT)
+    st = TH_GEN(exact_forward_dynamics_payload, x, xdot, gamma, &pm->payload_scale, xddot);
+  else
+#endif
+    st = TH_GEN(forward_dynamics_payload, x, xdot, gamma, &pm->payload_scale, xddot);
+  if (st != TH_OK) return st;
+  return th_all_finite(xddot, 6) ? TH_OK : TH_E_DIVERGED;
+}
+
+/* Sensor noise: xorshift64* and Box-Muller, all state in the run. */
+typedef struct {
+  unsigned long long s;
+  th_real spare;
+  int has_spare;
+} noise_gen;
+
+static th_real noise_uniform(noise_gen* g) {
+  g->s ^= g->s >> 12;
+  g->s ^= g->s << 25;
+  g->s ^= g->s >> 27;
+  /* 53 (float: 24) random bits in (0, 1]. */
+  return ((th_real)((g->s * 2685821657736338717ULL) >> 11) + 1) * (TH_R(1.0) / TH_R(9007199254740992.0));
+}
+
+static th_real noise_normal(noise_gen* g) {
+  th_real u, v, r;
+  if (g->has_spare) {
+    g->has_spare = 0;
+    return g->spare;
+  }
+  u = noise_uniform(g);
+  v = noise_uniform(g);
+  r = TH_SQRT(-2 * TH_LOG(u));
+  g->spare = r * TH_SIN(2 * M_PI_VALUE * v);
+  g->has_spare = 1;
+  return r * TH_COS(2 * M_PI_VALUE * v);
+}
+
 /* The tool's pose and the contact wrench it meets, from the plant's state. */
 static int tool_contact(const plant_state* s, const th_environment* env, th_real t, th_real p_e[3], th_real r_e[9],
                         th_real h[6]) {
@@ -87,13 +146,13 @@ static int tool_contact(const plant_state* s, const th_environment* env, th_real
   return th_contact_wrench(env, p_e, pdot, t, h);
 }
 
-static int plant_deriv(const plant_state* s, const th_real tau[6], const th_environment* env, th_real t,
-                       plant_state* ds) {
+static int plant_deriv(const plant_model* pm, const plant_state* s, const th_real tau[6], const th_environment* env,
+                       th_real t, plant_state* ds) {
   th_real p_e[3], r_e[9], h[6];
   int st;
   if ((st = tool_contact(s, env, t, p_e, r_e, h)) != TH_OK) return st;
   memcpy(ds->x, s->xdot, sizeof ds->x);
-  return th_plant_accel(s->x, s->xdot, tau, h, ds->xdot);
+  return plant_accel(pm, s->x, s->xdot, tau, h, ds->xdot);
 }
 
 static void axpy(const plant_state* s, th_real a, const plant_state* d, plant_state* out) {
@@ -104,16 +163,17 @@ static void axpy(const plant_state* s, th_real a, const plant_state* d, plant_st
   }
 }
 
-static int plant_rk4(plant_state* s, const th_real tau[6], const th_environment* env, th_real t, th_real h) {
+static int plant_rk4(const plant_model* pm, plant_state* s, const th_real tau[6], const th_environment* env, th_real t,
+                     th_real h) {
   plant_state k1, k2, k3, k4, tmp;
   int i, st;
-  if ((st = plant_deriv(s, tau, env, t, &k1)) != TH_OK) return st;
+  if ((st = plant_deriv(pm, s, tau, env, t, &k1)) != TH_OK) return st;
   axpy(s, TH_R(0.5) * h, &k1, &tmp);
-  if ((st = plant_deriv(&tmp, tau, env, t + TH_R(0.5) * h, &k2)) != TH_OK) return st;
+  if ((st = plant_deriv(pm, &tmp, tau, env, t + TH_R(0.5) * h, &k2)) != TH_OK) return st;
   axpy(s, TH_R(0.5) * h, &k2, &tmp);
-  if ((st = plant_deriv(&tmp, tau, env, t + TH_R(0.5) * h, &k3)) != TH_OK) return st;
+  if ((st = plant_deriv(pm, &tmp, tau, env, t + TH_R(0.5) * h, &k3)) != TH_OK) return st;
   axpy(s, h, &k3, &tmp);
-  if ((st = plant_deriv(&tmp, tau, env, t + h, &k4)) != TH_OK) return st;
+  if ((st = plant_deriv(pm, &tmp, tau, env, t + h, &k4)) != TH_OK) return st;
   for (i = 0; i < 6; ++i) {
     s->x[i] += h / 6 * (k1.x[i] + 2 * k2.x[i] + 2 * k3.x[i] + k4.x[i]);
     s->xdot[i] += h / 6 * (k1.xdot[i] + 2 * k2.xdot[i] + 2 * k3.xdot[i] + k4.xdot[i]);
@@ -155,6 +215,9 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
   th_ctrl_state ctrl;
   th_frame_motion desired;
   th_real p0[3], r0[9], quat0[4];
+  th_real tau_queue[TH_MAX_DELAY + 1][6];
+  plant_model pm;
+  noise_gen noise;
   int st, i;
 
   if (!cfg || !out || !rows_done) return TH_E_NULL;
@@ -168,6 +231,20 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
       !th_all_finite(cfg->osc_position, 3) || !th_all_finite(cfg->osc_rotation, 3) || !isfinite(cfg->osc_frequency))
     return TH_E_NONFINITE;
   if (cfg->osc_frequency < 0) return TH_E_PARAM;
+  if (!isfinite(cfg->payload_error) || !isfinite(cfg->noise_leg_length) || !isfinite(cfg->noise_force) ||
+      !isfinite(cfg->noise_moment))
+    return TH_E_NONFINITE;
+  if (!(cfg->payload_error > -1) || cfg->noise_leg_length < 0 || cfg->noise_force < 0 || cfg->noise_moment < 0 ||
+      cfg->delay_cycles < 0 || cfg->delay_cycles > TH_MAX_DELAY)
+    return TH_E_PARAM;
+  if (cfg->plant_model != TH_MODEL_APPROXIMATE && !(cfg->plant_model == TH_MODEL_EXACT && TH_HAS_EXACT))
+    return TH_E_PARAM;
+  pm.model = cfg->plant_model;
+  pm.payload_scale = 1 + cfg->payload_error;
+  noise.s = 0x9E3779B97F4A7C15ULL ^ (unsigned long long)cfg->noise_seed;
+  noise.has_spare = 0;
+  noise.spare = 0;
+  memset(tau_queue, 0, sizeof tau_queue);
   cycles = sim_cycles(cfg);
   memcpy(st_acc.x_last, cfg->x0, sizeof st_acc.x_last);
   memcpy(st_acc.x_hat_last, cfg->x0, sizeof st_acc.x_hat_last);
@@ -196,6 +273,10 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
     memcpy(st_acc.x_hat_last, plant.x, sizeof plant.x);
     st_acc.stage_last = TH_SIM_STAGE_SENSORS;
     if ((st = measure(&plant, &cfg->env, t, q_p, qdot_p, h, p_e, quat_e)) != TH_OK) goto stop;
+    if (cfg->noise_leg_length > 0)
+      for (i = 0; i < 3; ++i) q_p[i] += cfg->noise_leg_length * noise_normal(&noise);
+    if (cfg->noise_force > 0 || cfg->noise_moment > 0)
+      for (i = 0; i < 6; ++i) h[i] += (i < 3 ? cfg->noise_force : cfg->noise_moment) * noise_normal(&noise);
     st_acc.stage_last = TH_SIM_STAGE_CLDK;
     if ((st = th_cldk_step(&cldk, q_p, qdot_p, x_hat, xdot_hat)) != TH_OK) goto stop;
     for (i = 3; i < 6; ++i) {
@@ -244,10 +325,17 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
 
     if (k < cycles) {
       const th_real hstep = cfg->dt / cfg->substeps;
+      const th_real* applied = tau;
       int sub;
+      if (cfg->delay_cycles > 0) {
+        /* tau of cycle k reaches the plant at cycle k + delay; until the first one arrives the
+         * actuators hold the first command, so the run does not start with a free fall. */
+        memcpy(tau_queue[k % (cfg->delay_cycles + 1)], tau, sizeof tau_queue[0]);
+        applied = tau_queue[k < cfg->delay_cycles ? 0 : (k + 1) % (cfg->delay_cycles + 1)];
+      }
       st_acc.stage_last = TH_SIM_STAGE_PLANT;
       for (sub = 0; sub < cfg->substeps; ++sub)
-        if ((st = plant_rk4(&plant, tau, &cfg->env, t + sub * hstep, hstep)) != TH_OK) goto stop;
+        if ((st = plant_rk4(&pm, &plant, applied, &cfg->env, t + sub * hstep, hstep)) != TH_OK) goto stop;
     }
   }
   st = TH_OK;

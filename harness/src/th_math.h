@@ -19,6 +19,7 @@
 #define TH_ATAN2 atan2f
 #define TH_FLOOR floorf
 #define TH_FMAX fmaxf
+#define TH_LOG logf
 #else
 #define TH_SQRT sqrt
 #define TH_FABS fabs
@@ -28,6 +29,7 @@
 #define TH_ATAN2 atan2
 #define TH_FLOOR floor
 #define TH_FMAX fmax
+#define TH_LOG log
 #endif
 
 static inline int th_all_finite(const th_real* v, int n) {

@@ -28,3 +28,23 @@ th_status th_m_check_limits(const th_real x[6]) {
   if ((st = TH_GEN(ik, x, q)) != TH_OK) return st;
   return th_m_check_limits_legs(x, q);
 }
+
+th_status th_m_check_cardan(const th_real x_p[3]) {
+#if TH_HAS_EXACT
+  th_real sigma[3];
+  int i, st;
+  if ((st = TH_GEN(cardan_sines, x_p, sigma)) != TH_OK) return st;
+  for (i = 0; i < 3; ++i)
+    if (!(sigma[i] >= TH_CARDAN_MIN_SIN)) return TH_E_SINGULAR;
+  return TH_OK;
+#else
+  (void)x_p;
+  return TH_E_PARAM;
+#endif
+}
+
+th_status th_exact_model_available(int* available) {
+  if (!available) return TH_E_NULL;
+  *available = TH_HAS_EXACT;
+  return TH_OK;
+}

@@ -6,6 +6,7 @@
 
 #include "th_status.h"
 #include "tricept-model.h"
+#include "th_ctrl.h"
 
 /* TH_GEN(fk, x, p_e, r_e) calls N_fk_eval(x, p_e, r_e) of the configured model N. */
 #define TH_GEN(fn, ...) (TM_FN(fn##_eval)(__VA_ARGS__) == 0 ? TH_OK : TH_E_GENERATED)
@@ -22,5 +23,13 @@ th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]);
 th_status th_m_check_limits(const th_real x[6]);
 /* The same with the leg lengths q_p = k(x_p) already computed. */
 th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]);
+
+/* 1 if this build's model has the exact model's generated functions (spec 3b), else 0. */
+#define TH_HAS_EXACT TM_MACRO(HAS_EXACT_MODEL)
+
+/* TH_OK if every leg axis is at least 5 degrees from its Cardan axis' line (spec 3b:
+ * sigma_i = |c_i x u_i| >= TH_CARDAN_MIN_SIN), TH_E_SINGULAR if not, TH_E_PARAM if the model
+ * has no exact leg keys. */
+th_status th_m_check_cardan(const th_real x_p[3]);
 
 #endif

@@ -233,9 +233,16 @@ contact:
     th_real bad[6];
     memcpy(bad, zero6, sizeof bad);
     bad[5] = NAN;
-    CHECK(th_plant_accel(home, zero6, bad, zero6, out6) == TH_E_NONFINITE, "NaN tau");
-    CHECK(th_plant_accel(home, zero6, zero6, 0, out6) == TH_E_NULL, "NULL h");
+    CHECK(th_plant_accel(TH_MODEL_APPROXIMATE, home, zero6, bad, zero6, out6) == TH_E_NONFINITE, "NaN tau");
+    CHECK(th_plant_accel(TH_MODEL_APPROXIMATE, home, zero6, zero6, 0, out6) == TH_E_NULL, "NULL h");
+    CHECK(th_plant_accel(2, home, zero6, zero6, zero6, out6) == TH_E_PARAM, "unknown plant model");
     CHECK(untouched(out6, 6), "xddot touched on error");
+    {
+      int exact = -1;
+      CHECK(th_exact_model_available(&exact) == TH_OK && exact == TH_HAS_EXACT, "exact model availability");
+      CHECK(th_plant_accel(TH_MODEL_EXACT, home, zero6, zero6, zero6, out6) == (exact ? TH_OK : TH_E_PARAM),
+            "exact plant with or without the exact model");
+    }
   }
 
   /* --- simulation configuration, names, sizes */

@@ -1,0 +1,277 @@
+"""The outer legs as rigid bodies: the exact model's leg terms (spec section 3b).
+
+Leg i is a 3-DOF subsystem whose configuration is fixed by the spherical-joint centre
+``s = p + R_p b_i`` alone: its cylinder turns in the Cardan joint at ``a`` (first axis ``c``
+fixed in the base, second axis ``y_l`` fixed in the cylinder) and its piston slides along the
+leg axis ``u = (s - a) / q``, ``q = |s - a|``, without spinning. So the leg's equations need only
+``s, sdot, sddot``, and its generalized force on x is ``J_s^T F_s`` with ``J_s = ds/dx_p``: the
+Newton-Euler / d'Alembert form that the issue asks for, in place of expanding the Lagrangian.
+
+Leg frame (shared by cylinder and piston, body fixed): ``z_l = u``,
+``y_l = c x u / sigma``, ``sigma = |c x u|``, ``x_l = y_l x z_l``. Writing the leg's angular
+velocity as ``omega = a c + b y_l`` (the Cardan's two rates) and matching ``udot = omega x u =
+P sdot / q`` (``P = I - u u^T``) gives, in leg-frame components,
+
+    omega_l = W sdot,   W = (1/q) [ -y_l^T ; x_l^T ; kappa y_l^T ],   kappa = (c . u) / sigma,
+
+which is singular where ``sigma = 0`` (``u = +-c``, the Cardan singular set). Because
+``omega_l = R_l^T omega``, its time derivative is the angular acceleration in leg-frame
+components. Centres of mass: cylinder ``a + l_c u``, piston ``s + l_p u``; with
+``A_c = (l_c / q) P`` and ``A_p = I + (l_p / q) P`` their velocities are ``A sdot``.
+
+By d'Alembert's principle (virtual power over ``sdot``) the force the leg needs at ``s``:
+
+    F_s = A_p^T m_p (a_p - g) + A_c^T m_c (a_c - g) + W^T (I_l alpha_l + omega_l x I_l omega_l),
+
+with ``I_l`` the sum of the two inertias about their centres of mass, in the leg frame. Its mass
+matrix in ``s`` is ``M_s = m_p I + (m_p (2 l_p / q + l_p^2 / q^2) + m_c l_c^2 / q^2) P + W^T I_l W``
+(``P^2 = P``). The energies are ``T = sdot^T M_s sdot / 2`` and
+``U = -m_p g . (s + l_p u) - m_c g . (l_c u)``: the cylinders' potential is measured from their
+Cardan centres, which drops the constant ``-m_c g . a`` exactly as the approximate model does,
+so that with zero leg centres of mass and inertias every term equals the approximate model's.
+docs/exact_model.md shows that ``F_s`` projected through ``J_s`` equals the Euler-Lagrange
+equations of ``T - U``; the tests check it symbolically and numerically. Units: SI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from tricept.derive import kinematics as kin
+from tricept.model import ExactLegs, Model
+
+SX = ca.SX
+
+
+@dataclass(frozen=True)
+class LegFrame:
+    """One leg's geometry at a configuration: length, axis, leg frame, and the map W."""
+
+    q: SX  # leg length, m
+    u: SX  # unit leg axis z_l, base frame
+    x_l: SX
+    y_l: SX
+    sigma: SX  # |c x u|: sin of the angle between u and the line of +-c (0 on the singular set)
+    w: SX  # 3x3: omega_l = W sdot, leg-frame components, 1/m
+
+
+def exact_legs(model: Model) -> ExactLegs:
+    """The model's exact leg data; a model file without the exact keys cannot give them."""
+    if model.legs.exact is None:
+        raise ValueError(f"model '{model.name}' has no exact leg keys ([legs] cardan_axes, cylinder_com, "
+                         "cylinder_inertia, piston_com, piston_inertia): the exact model needs them")
+    return model.legs.exact
+
+
+def spherical_centres(model: Model, x_p: SX) -> list[SX]:
+    """``s_i = p + R_p b_i``, base frame, m."""
+    rp, p = kin.platform_rotation(x_p), kin.platform_origin(x_p)
+    return [p + ca.mtimes(rp, ca.DM(b)) for b in model.geometry.platform_joints]
+
+
+def leg_frame(a, c, s: SX) -> LegFrame:
+    """The leg frame of a leg with Cardan centre ``a`` and first axis ``c`` (unit) whose spherical
+    joint is at ``s``."""
+    d = s - ca.DM(a)
+    q = ca.sqrt(ca.dot(d, d))
+    u = d / q
+    cross = ca.cross(ca.DM(c), u)
+    sigma = ca.sqrt(ca.dot(cross, cross))
+    y_l = cross / sigma
+    x_l = ca.cross(y_l, u)
+    kappa = ca.dot(ca.DM(c), u) / sigma
+    w = ca.vertcat(-y_l.T, x_l.T, kappa * y_l.T) / q
+    return LegFrame(q, u, x_l, y_l, sigma, w)
+
+
+def cardan_sines(model: Model, x_p: SX) -> SX:
+    """``sigma_i = |c_i x u_i|`` of the three legs: 0 on the Cardan singular set (spec 3b)."""
+    legs = exact_legs(model)
+    return ca.vertcat(*[leg_frame(a, c, s).sigma for a, c, s in
+                        zip(model.geometry.base_joints, legs.cardan_axes, spherical_centres(model, x_p))])
+
+
+def _project(u: SX, v: SX) -> SX:
+    """``P v = v - (u . v) u``."""
+    return v - ca.dot(u, v) * u
+
+
+def leg_force(model: Model, legs: ExactLegs, a, c, s: SX, sdot: SX, sddot: SX, gravity) -> SX:
+    """``F_s``: the generalized force (N) the leg needs at its spherical-joint centre to move with
+    ``s, sdot, sddot`` under ``gravity`` (m/s^2, base frame), by d'Alembert's principle. The
+    arguments may be any expressions: the force is built on symbols and then applied to them."""
+    sym = [SX.sym(n, 3) for n in ("s", "sdot", "sddot")]
+    f = ca.Function("leg_force", sym, [_leg_force(model, legs, a, c, *sym, gravity)])
+    return f(s, sdot, sddot)
+
+
+def _leg_force(model: Model, legs: ExactLegs, a, c, s: SX, sdot: SX, sddot: SX, gravity) -> SX:
+    f = leg_frame(a, c, s)
+    g = ca.DM(gravity)
+    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
+    # From u = d / q: q udot = P sdot and q uddot = P sddot - 2 qdot udot - q |udot|^2 u.
+    udot = _project(f.u, sdot) / f.q
+    qdot = ca.dot(f.u, sdot)
+    uddot = (_project(f.u, sddot) - 2 * qdot * udot) / f.q - ca.dot(udot, udot) * f.u
+    force = SX.zeros(3, 1)
+    piston = m_p * (sddot + l_p * uddot - g)  # A_p^T of this, A_p = I + (l_p / q) P
+    force += piston + (l_p / f.q) * _project(f.u, piston)
+    force += (l_c / f.q) * _project(f.u, m_c * (l_c * uddot - g))  # A_c^T m_c (a_c - g)
+    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
+    omega = ca.mtimes(f.w, sdot)
+    # omega_l holds the components in a body-fixed frame, so their rates are alpha_l.
+    alpha = ca.jtimes(omega, ca.vertcat(s, sdot), ca.vertcat(sdot, sddot))
+    moment = ca.mtimes(inertia, alpha) + ca.cross(omega, ca.mtimes(inertia, omega))
+    return force + ca.mtimes(f.w.T, moment)
+
+
+def leg_mass_matrix(model: Model, legs: ExactLegs, a, c, s: SX) -> SX:
+    """``M_s`` (3x3, kg): the leg's kinetic energy is ``sdot^T M_s sdot / 2``."""
+    f = leg_frame(a, c, s)
+    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
+    proj = ca.DM.eye(3) - ca.mtimes(f.u, f.u.T)
+    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
+    scale = m_p * (2 * l_p / f.q + l_p ** 2 / f.q ** 2) + m_c * l_c ** 2 / f.q ** 2
+    return m_p * ca.DM.eye(3) + scale * proj + ca.mtimes([f.w.T, inertia, f.w])
+
+
+def leg_potential(model: Model, legs: ExactLegs, a, c, s: SX, gravity) -> SX:
+    """``U`` of one leg (J), cylinder measured from its Cardan centre (see the module notes)."""
+    f = leg_frame(a, c, s)
+    g = ca.DM(gravity)
+    m_p, m_c = model.legs.piston_mass, model.legs.cylinder_mass
+    return -m_p * ca.dot(g, s + legs.piston_com * f.u) - m_c * legs.cylinder_com * ca.dot(g, f.u)
+
+
+def _legs(model: Model, x_p: SX):
+    legs = exact_legs(model)
+    return legs, zip(model.geometry.base_joints, legs.cardan_axes, spherical_centres(model, x_p))
+
+
+def generalized_forces(model: Model, x: SX, xdot: SX, y: SX, gravity=None) -> SX:
+    """The legs' share of ``B y + C xdot + g`` (6; the wrist rows are zero): ``sum J_s^T F_s``,
+    with ``sdot = J_s xdot_p`` and ``sddot = J_s y_p + Jdot_s xdot_p``. ``gravity`` defaults to the
+    model's."""
+    gravity = model.gravity if gravity is None else gravity
+    x_p, xdot_p, y_p = x[:3], xdot[:3], y[:3]
+    legs, joints = _legs(model, x_p)
+    out = SX.zeros(3, 1)
+    for a, c, s in joints:
+        sdot = ca.jtimes(s, x_p, xdot_p)
+        sddot = ca.jtimes(sdot, x_p, xdot_p) + ca.jtimes(s, x_p, y_p)
+        out += ca.jtimes(s, x_p, leg_force(model, legs, a, c, s, sdot, sddot, gravity), True)
+    return ca.vertcat(out, SX.zeros(3, 1))
+
+
+def mass_matrix(model: Model, x: SX) -> SX:
+    """The legs' share of B (6x6; zero outside the x_p block): ``sum J_s^T M_s J_s``."""
+    x_p = x[:3]
+    legs, joints = _legs(model, x_p)
+    block = SX.zeros(3, 3)
+    for a, c, s in joints:
+        j = ca.jacobian(s, x_p)
+        block += ca.mtimes([j.T, leg_mass_matrix(model, legs, a, c, s), j])
+    return ca.diagcat(block, SX.zeros(3, 3))
+
+
+def energies(model: Model, x: SX, xdot: SX) -> tuple[SX, SX]:
+    """The legs' kinetic and potential energy (J)."""
+    x_p, xdot_p = x[:3], xdot[:3]
+    legs, joints = _legs(model, x_p)
+    t, u = SX(0), SX(0)
+    for a, c, s in joints:
+        sdot = ca.jtimes(s, x_p, xdot_p)
+        t += 0.5 * ca.dot(sdot, ca.mtimes(leg_mass_matrix(model, legs, a, c, s), sdot))
+        u += leg_potential(model, legs, a, c, s, model.gravity)
+    return t, u
+
+
+# ------------------------------------------------------------------ the fast form, for the RNEA
+#
+# The same F_s in closed form, in any frame in which the Cardan centre, its axis, gravity and the
+# motion of s are expressed (the RNEA's platform frame, where s is a constant point). With the
+# leg-frame components v = R_l^T sdot, w = R_l^T sddot and the Cardan rates a, b
+# (omega = a c + b y_l): b = v1 / q, a sigma = v2 / q, qdot = v3, and differentiating them with
+# ydot = omega x y_l, xdot_l = omega x x_l, sigmadot = b (c . u):
+#     adot = w2 / (q sigma) - 2 a b (c . u) / sigma - 2 a v3 / q,
+#     bdot = a^2 sigma (c . u) + w1 / q - 2 b v3 / q,
+#     alpha_l = (-adot sigma - a b (c . u), bdot, adot (c . u) - a b sigma),
+#     uddot_l = (alpha_y + omega_z omega_x, -alpha_x + omega_z omega_y, -(omega_x^2 + omega_y^2)),
+# so no derivative of the frame is ever formed.
+
+
+def _reciprocal_sqrt(square: SX) -> tuple[SX, SX]:
+    """``(1 / sqrt(square), sqrt(square))``. Written ``sqrt(square) / square`` because CasADi folds
+    ``v * (1 / r)`` into ``v / r``: one division then serves every product with the reciprocal."""
+    root = ca.sqrt(square)
+    return root / square, root
+
+
+def leg_force_closed_form(model: Model, legs: ExactLegs, a: SX, c: SX, s: SX, sdot: SX, sddot_g: SX, g: SX) -> SX:
+    """``F_s`` (N) of one leg, every vector in one common frame: Cardan centre ``a``, unit axis
+    ``c``, spherical-joint centre ``s``, its velocity, its acceleration minus gravity
+    ``sddot_g = sddot - g`` (as the RNEA propagates it), and gravity ``g``."""
+    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
+    d = s - a
+    iq, q = _reciprocal_sqrt(ca.dot(d, d))
+    u = d * iq
+    cross = ca.cross(c, u)
+    cu = ca.dot(c, u)
+    isig, sigma = _reciprocal_sqrt(ca.dot(cross, cross))
+    y_l = cross * isig
+    x_l = ca.cross(y_l, u)
+    frame = ca.horzcat(x_l, y_l, u)
+    v = ca.mtimes(frame.T, sdot)
+    w_g = ca.mtimes(frame.T, sddot_g)  # (sddot - g) in the leg frame
+    g_l = ca.vertcat(ca.dot(x_l, g), ca.dot(y_l, g))  # only the components across the leg are needed
+    w = w_g[:2] + g_l
+    b = v[0] * iq
+    a_sig = v[1] * iq
+    rate_a = a_sig * isig
+    kappa = cu * isig
+    omega = ca.vertcat(-a_sig, b, kappa * a_sig)
+    adot = w[1] * iq * isig - 2 * rate_a * b * kappa - 2 * rate_a * v[2] * iq
+    bdot = rate_a * a_sig * cu + w[0] * iq - 2 * b * v[2] * iq
+    ab = rate_a * b
+    alpha = ca.vertcat(-adot * sigma - ab * cu, bdot, adot * cu - ab * sigma)
+    uddot = ca.vertcat(alpha[1] + omega[2] * omega[0], -alpha[0] + omega[2] * omega[1],
+                       -(omega[0] ** 2 + omega[1] ** 2))
+    piston = m_p * (w_g + l_p * uddot)
+    cylinder = m_c * (l_c * uddot[:2] - g_l)
+    across = 1 + l_p * iq  # A_p^T and A_c^T act on the components across the leg
+    force_l = ca.vertcat(piston[0] * across + l_c * iq * cylinder[0], piston[1] * across + l_c * iq * cylinder[1],
+                         piston[2])
+    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
+    moment = ca.mtimes(inertia, alpha) + ca.cross(omega, ca.mtimes(inertia, omega))
+    # W^T in leg-frame components: (M2, -M1 + kappa M3, 0) / q.
+    force_l = force_l + ca.vertcat(moment[1] * iq, (kappa * moment[2] - moment[0]) * iq, 0)
+    return ca.mtimes(frame, force_l)
+
+
+def platform_wrench(model: Model, x: SX, xdot: SX, omega: SX, omega_dot: SX, acc: SX, gravity) -> tuple[SX, SX]:
+    """The legs' forces on the platform link of the RNEA, as the (force, moment about its origin)
+    that link must supply, in its frame.
+
+    The link's frame has orientation ``R_p`` and origin at the wrist centre, ``r + d_w`` up the
+    radial axis, so each spherical-joint centre is the constant point ``b_i - d_w e_z`` in it.
+    ``omega``, ``omega_dot`` are the platform's angular velocity and acceleration and ``acc`` the
+    origin's acceleration minus gravity, all in that frame (as the RNEA has them)."""
+    legs = exact_legs(model)
+    rot_t = kin.platform_rotation(x[:3]).T
+    length = x[2] + model.geometry.wrist_offset
+    g = ca.mtimes(rot_t, ca.DM(gravity))
+    v_origin = ca.cross(omega, kin.e_z(length)) + kin.e_z(xdot[2])
+    force, moment = SX.zeros(3, 1), SX.zeros(3, 1)
+    omega_sq = ca.dot(omega, omega)
+    for a, c, b in zip(model.geometry.base_joints, legs.cardan_axes, model.geometry.platform_joints):
+        rho = ca.DM(b) - kin.e_z(model.geometry.wrist_offset)
+        sdot = v_origin + ca.cross(omega, rho)
+        # omega x (omega x rho) = omega (omega . rho) - rho |omega|^2, |omega|^2 shared by the legs.
+        sddot_g = acc + ca.cross(omega_dot, rho) + omega * ca.dot(omega, rho) - rho * omega_sq
+        f = leg_force_closed_form(model, legs, ca.mtimes(rot_t, ca.DM(a)) - kin.e_z(length), ca.mtimes(rot_t, ca.DM(c)),
+                                  rho, sdot, sddot_g, g)
+        force += f
+        moment += ca.cross(rho, f)
+    return force, moment
