@@ -215,13 +215,18 @@ def test_arrays_of_tables_are_named_as_such(tmp_path, text, phrase):
     assert phrase in line, line
 
 
-def test_the_exact_model_keys_are_refused_by_name(tmp_path):
-    bad = tmp_path / "exact.toml"
-    bad.write_text(SHIPPED_MODEL.read_text() + "cylinder_com = 0.25\n")
-    proc = _run(["generate", "--model", str(bad), "--out", str(tmp_path / "gen")])
+def test_the_exact_model_needs_the_exact_keys(tmp_path):
+    """A scenario that asks for the exact model of a model file without the exact leg keys is
+    refused naming the scenario key and the missing model keys."""
+    text = SHIPPED_MODEL.read_text()
+    model = tmp_path / "approximate_only.toml"
+    model.write_text(text[:text.index("cardan_axes")])
+    scenario = tmp_path / "exact.toml"
+    scenario.write_text(PUSH.replace('plant = "approximate"', 'plant = "exact"'))
+    proc = _run(["simulate", str(scenario), "--model", str(model), "--out", str(tmp_path / "r.csv")])
     assert proc.returncode == EXIT_BAD_INPUT
     (line,) = _lines(proc)
-    assert "legs.cylinder_com: the exact model's leg keys (spec sections 3b and 4) are not supported" in line, line
+    assert "simulation.plant: 'exact' needs the exact model" in line and "cardan_axes" in line, line
 
 
 def test_bench_and_abi_failures_are_one_line_with_exit_3(tmp_path, monkeypatch, capsys):

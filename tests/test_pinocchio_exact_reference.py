@@ -151,3 +151,20 @@ def test_flipping_cardan_axes_flips_ixz_iyz(case):
     for x, xd, y in states:
         assert _rel(ex.mass_matrix(ref_a, x), ex.mass_matrix(ref_i, x)) < 1e-12
         assert _rel(ex.inverse_dynamics(ref_a, x, xd, y), ex.inverse_dynamics(ref_i, x, xd, y)) < 1e-12
+
+
+def test_benchmark_params_layout(case):
+    """tricept/bench_exact.py's PARAMS text, in the order bench_pinocchio_exact.cpp reads it."""
+    from tricept.bench_exact import PARAMS_TAG, pinocchio_exact_params
+
+    model, _, _ = case
+    tag, *numbers = pinocchio_exact_params(model).split()
+    assert tag == PARAMS_TAG
+    values = np.array(numbers, float)
+    assert values.size == 3 + 1 + 6 * 10 + 3 * 9 + 8 + 8
+    assert list(values[:3]) == list(model.gravity) and values[3] == model.geometry.wrist_offset
+    legs = values[64:91].reshape(3, 9)
+    assert np.array_equal(legs[:, 6:], np.array(model.legs.exact.cardan_axes))
+    assert np.array_equal(legs[:, :3], np.array(model.geometry.base_joints))
+    assert values[91] == model.legs.cylinder_mass and values[99] == model.legs.piston_mass
+    assert values[100] == model.legs.exact.piston_com

@@ -1,4 +1,5 @@
-"""Command line (spec section 6): ``tricept generate | docs | cldk | simulate | plot | demo | bench``.
+"""Command line (spec section 6): ``tricept generate | docs | cldk | simulate | plot | demo | bench |
+exact-study``.
 
 Exit status: 0 success; 1 ``--check`` found differences; 2 bad input (each line names the file
 and the key, nothing is written); 3 a run that failed (each line says what failed, where and
@@ -183,6 +184,33 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_exact_study(args: argparse.Namespace) -> int:
+    from tricept.exact_study import run_exact_study
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {args.out}: exists and is not a folder")
+    if args.states < 1:
+        raise UsageError(f"--states {args.states}: must be at least 1")
+    result = run_exact_study(args.model, out, args.states, _progress)
+    rel = result["states"]["relative"]
+    push = result["closed_loop"]["push"]
+    print(f"{out}: {', '.join(result['files'])}")
+    print(f"relative difference approximate vs exact over {args.states} states: B median {rel['B']['median']:.3g} "
+          f"max {rel['B']['max']:.3g}; g median {rel['g']['median']:.3g} max {rel['g']['max']:.3g}; "
+          f"gamma median {rel['gamma']['median']:.3g} max {rel['gamma']['max']:.3g}")
+    for ctl in ("approximate", "exact"):
+        r = push[ctl]
+        print(f"push on the exact plant, {ctl} controller: " + (
+            f"failed: {r['error']}" if r["failed"] else
+            f"steady fz {r['steady_force']['mean_fz']:.6g} N vs {push['prediction']['force']:.6g} N predicted"))
+    failed = [f"{case} ({ctl})" for case, runs in result["robustness"].items() for ctl in ("approximate", "exact")
+              if runs[ctl]["failed"]]
+    if failed:
+        print(f"failed robustness runs: {', '.join(failed)} (see exact_study.json)")
+    return EXIT_OK
+
+
 MODEL_HELP = "model TOML file (default: the shipped model, tricept/models/tricept.toml)"
 
 
@@ -273,6 +301,16 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--model", metavar="FILE", help=MODEL_HELP)
     demo.add_argument("--out", metavar="DIR", default="out",
                       help="output folder; written only when every step succeeded (default: out)")
+
+    study = _sub(sub, "exact-study", "compare the approximate and the exact dynamic model, open and closed loop",
+                 ["tricept exact-study", "tricept exact-study --states 500 --out /tmp/study",
+                  "tricept exact-study --model my_robot.toml --out study_mine"], _cmd_exact_study)
+    study.add_argument("--model", metavar="FILE", help=MODEL_HELP + "; it needs the exact leg keys, and the "
+                       "shipped free and push scenarios must be valid for it")
+    study.add_argument("--out", metavar="DIR", default="docs/exact_model",
+                       help="folder for the PNG plots, exact_study.json and tables.md (default: docs/exact_model)")
+    study.add_argument("--states", metavar="N", type=int, default=2000,
+                       help="random states of the open-loop comparison (default: 2000)")
     return parser
 
 

@@ -222,9 +222,10 @@ def parse_model(data: dict, sha256: str = "") -> Model:
     home = top.get("home", vector, 6)
     if home is None and not top.has("home") and radial is not None:
         home = (0.0, 0.0, 0.5 * sum(radial), 0.0, 0.0, 0.0)
-    if home is not None and geometry is not None and limits is not None:
-        p.take(_check_home, home, geometry, limits)
-    if home is not None and geometry is not None and exact is not None:
+    home_ok = home is not None and geometry is not None and limits is not None and \
+        p.take(_check_home, home, geometry, limits) is not None
+    if home_ok and exact is not None:
+        # Judged only on a home pose inside the limits: a refused one would only cascade.
         p.take(_check_cardan_home, home, geometry, exact)
     p.check()
     return Model(name, gravity, home, geometry, limits, bodies, Legs(piston, cylinder, exact),  # type: ignore[arg-type]
@@ -280,7 +281,7 @@ def _check_cardan_home(home: tuple[float, ...], geometry: Geometry, exact: Exact
     p.check()
 
 
-def _check_home(home: tuple[float, ...], geometry: Geometry, limits: Limits) -> None:
+def _check_home(home: tuple[float, ...], geometry: Geometry, limits: Limits) -> bool:
     p = Problems()
     lo, hi = limits.radial_length
     if not lo <= home[2] <= hi:
@@ -292,6 +293,7 @@ def _check_home(home: tuple[float, ...], geometry: Geometry, limits: Limits) -> 
     for problem in leg_limit_problems(geometry, limits, home):
         p.add("home", problem)
     p.check()
+    return True
 
 
 def leg_limit_problems(geometry: Geometry, limits: Limits, x) -> list[str]:
