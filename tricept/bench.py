@@ -204,7 +204,7 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
     states_file = work / "states.txt"
     np.savetxt(states_file, _states(model, fns), fmt="%.17g")
     progress("[bench] timing the generated functions")
-    timings = _parse(_run([str(exe), str(states_file)]).stdout)
+    timings, own_pairs = _parse_pairs(_run([str(exe), str(states_file)]).stdout)
 
     figures = []
     header = files[f"{model.name}.h"]
@@ -223,11 +223,21 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
                                     "total": t_derive + t_generate + t_compile},
         "functions": [asdict(f) for f in figures], "pinocchio": {}, "pairs": [], "ratios": {},
     }
-    result["pincg"] = {}
+    result["pincg"], result["exact_anchor"] = {}, {}
+    result["pairs"] = list(own_pairs)
     if with_pinocchio:
-        result["pinocchio"], result["pairs"] = _bench_pinocchio(model, work, states_file, subjects, progress)
+        result["pinocchio"], pin_pairs = _bench_pinocchio(model, work, states_file, subjects, progress)
+        result["pairs"] += pin_pairs
         result["pincg"], peer_pairs = _bench_pincg(model, work, states_file, subjects, includes, fns, progress)
         result["pairs"] += peer_pairs
+        if model.legs.exact is not None:
+            from tricept.bench_exact import run_exact_anchor
+
+            def reference(x, xdot, gamma):
+                return np.array(fns["exact_forward_dynamics"](x, xdot, gamma)).ravel()
+            alone, anchor_pairs, accuracy = run_exact_anchor(model, work, states_file, subjects, progress, reference)
+            result["exact_anchor"] = {"ns": alone, **accuracy}
+            result["pairs"] += anchor_pairs
     result["harness"] = {k: timings[k] for k in ("cldk_step_inverse", "cldk_step_transpose", "control_cycle")}
     pairs = {(p["ours"], p["pinocchio"]): p["ratio"] for p in result["pairs"]}
     if result["pinocchio"]:
@@ -237,6 +247,12 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
             "pinocchio_gravity / gravity": pairs[("gravity", "pinocchio_gravity")],
             "control_cycle / pinocchio_rnea": 1.0 / pairs[("control_cycle", "pinocchio_rnea")],
         }
+    if ("inverse_dynamics", "exact_inverse_dynamics") in pairs:
+        result["ratios"]["exact_inverse_dynamics / inverse_dynamics"] = pairs[("inverse_dynamics",
+                                                                              "exact_inverse_dynamics")]
+    if ("exact_forward_dynamics", "pinocchio_constrained_fd") in pairs:
+        result["ratios"]["pinocchio_constrained_fd / exact_forward_dynamics"] = pairs[
+            ("exact_forward_dynamics", "pinocchio_constrained_fd")]
     if result["pincg"]:
         result["ratios"]["pincg_rnea / inverse_dynamics"] = pairs[("inverse_dynamics", "pincg_rnea")]
         result["ratios"]["pincg_crba / mass_matrix"] = pairs[("mass_matrix", "pincg_crba")]
@@ -426,6 +442,8 @@ TARGETS = (
     ("control_cycle / pinocchio_rnea", "<=", 0.5),
     ("pincg_rnea / inverse_dynamics", ">=", 2.0),
     ("pincg_crba / mass_matrix", ">=", 2.0),
+    ("exact_inverse_dynamics / inverse_dynamics", "<=", 2.0),
+    ("pinocchio_constrained_fd / exact_forward_dynamics", ">=", 10.0),
 )
 
 

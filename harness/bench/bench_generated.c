@@ -80,6 +80,16 @@ int main(int argc, char** argv) {
   }
   BENCH_MEASURE(ns, { sink += bench_control_cycle(it); });
   printf("control_cycle %.3f\n", ns);
+#if TM_MACRO(HAS_EXACT_MODEL)
+  {
+    /* What the legs' own inertia costs: the exact inverse dynamics interleaved with the
+     * approximate one; ratio = exact / approximate. */
+    double ratio, approx_ns, exact_ns;
+    BENCH_PAIRED(ratio, approx_ns, exact_ns, sink += bench_inverse_dynamics(it),
+                 sink += bench_exact_inverse_dynamics(it));
+    printf("pair inverse_dynamics exact_inverse_dynamics %.6f %.3f %.3f\n", ratio, approx_ns, exact_ns);
+  }
+#endif
   if (bench_failures()) {
     fprintf(stderr, "bench_generated: %ld harness calls failed\n", bench_failures());
     return 1;

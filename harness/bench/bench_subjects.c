@@ -104,6 +104,32 @@ th_real bench_inverse_dynamics(long it) {
     return out[0];                                   \
   }
 
+#if TH_HAS_EXACT
+th_real bench_exact_inverse_dynamics(long it) {
+  const th_real* s = bench_state(it);
+  const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
+  casadi_real gamma[6], *res[TM_MACRO(SZ_RES_MAX)];
+  arg[0] = s + BENCH_X;
+  arg[1] = s + BENCH_XDOT;
+  arg[2] = s + BENCH_Y;
+  res[0] = gamma;
+  CALL_GENERATED(exact_inverse_dynamics, arg, res);
+  return gamma[0];
+}
+
+th_real bench_exact_forward_dynamics(long it) {
+  const th_real* s = bench_state(it);
+  const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
+  casadi_real xddot[6], *res[TM_MACRO(SZ_RES_MAX)];
+  arg[0] = s + BENCH_X;
+  arg[1] = s + BENCH_XDOT;
+  arg[2] = s + BENCH_GAMMA;
+  res[0] = xddot;
+  CALL_GENERATED(exact_forward_dynamics, arg, res);
+  return xddot[0];
+}
+#endif
+
 SUBJECT_OF_X(bench_mass_matrix, mass_matrix, 36)
 SUBJECT_OF_X(bench_gravity, gravity, 6)
 

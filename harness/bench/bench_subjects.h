@@ -30,6 +30,10 @@ double bench_cldk_step(int variant, long it);
 /* Measured q, qdot and h in, tau out: CLDK step, tool kinematics, impedance, inner loop,
  * inverse dynamics, actuator mapping. */
 double bench_control_cycle(long it);
+/* The exact model's inverse and forward dynamics (gamma from the pool); defined only for a
+ * model with the exact leg keys (TM_MACRO(HAS_EXACT_MODEL)). */
+double bench_exact_inverse_dynamics(long it);
+double bench_exact_forward_dynamics(long it);
 /* Harness calls that did not return TH_OK so far (must stay 0). */
 long bench_failures(void);
 
