@@ -78,7 +78,8 @@ def test_a_file_with_several_mistakes_reports_all_of_them(tmp_path):
     assert "tool_offset: missing" not in text  # the misspelling is reported once, as itself
     assert "geometry.wrist_offset: expected a number" in text
     assert "bodies.sleeve.mass: mass must be non-negative" in text
-    assert "legs.colour: unknown key (known keys: cylinder_mass, piston_mass)" in text
+    assert ("legs.colour: unknown key (known keys: cardan_axes, cylinder_com, cylinder_inertia, cylinder_mass, "
+            "piston_com, piston_inertia, piston_mass)") in text
     assert not (tmp_path / "r.csv").exists()
 
 

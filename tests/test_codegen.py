@@ -30,6 +30,8 @@ def _inputs(compiled, spec, rng, x):
             out.append(x[:3])
         elif port.name == "q_pd":
             out.append(np.array(compiled.functions["ik"](x[:3])).ravel())
+        elif port.name == "payload_scale":
+            out.append(rng.uniform(0.5, 1.5, 1))
         elif port.name == "quat":
             q = rng.normal(size=4)
             out.append(q / np.linalg.norm(q))

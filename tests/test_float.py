@@ -61,6 +61,8 @@ def _inputs(port, at: dict, rng) -> np.ndarray:
         return (a @ a.T + np.eye(3)).ravel(order="F") * 50
     if name == "gain":
         return np.array([500.0])
+    if name == "payload_scale":
+        return rng.uniform(0.5, 1.5, 1)
     raise KeyError(f"test_float: no sampler for input '{name}': add one")
 
 

@@ -509,7 +509,7 @@ def _inputs(model: Model, functions: dict, rng: np.random.Generator) -> dict[str
     a = rng.normal(size=(3, 3))
     return {"x": x, "xdot": rng.uniform(-1, 1, 6), "y": rng.uniform(-5, 5, 6), "gamma": rng.uniform(-100, 100, 6),
             "gamma_ext": rng.uniform(-100, 100, 6), "x_p": x[:3], "q_pd": q_p + rng.uniform(-1e-3, 1e-3, 3),
-            "qdot_pd": rng.uniform(-0.1, 0.1, 3), "gain": np.array([500.0]), "p_e": p_e, "R_e": r_e,
+            "qdot_pd": rng.uniform(-0.1, 0.1, 3), "gain": np.array([500.0]), "payload_scale": rng.uniform(0.5, 1.5, 1), "p_e": p_e, "R_e": r_e,
             "quat": quat / np.linalg.norm(quat), "K_o": (a @ a.T + np.eye(3)).ravel(order="F")}
 
 
