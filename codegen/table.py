@@ -123,7 +123,7 @@ def _exact_mass_matrix(m: Model, x):
 
 
 def _exact_coriolis(m: Model, x, xdot):
-    return [dyn.christoffel_coriolis(rnea.mass_matrix_crba(m, x, EXACT), x, xdot)]
+    return [rnea.coriolis_exact(m, x, xdot)]
 
 
 def _exact_gravity(m: Model, x):
@@ -215,7 +215,6 @@ EXACT_FUNCTIONS: tuple[FunctionSpec, ...] = tuple(replace(s, needs_exact=True) f
 
 Q_PD = Port("q_pd", 3, doc="measured leg lengths, m")
 GAIN = Port("gain", 1, doc="CLDK gain K, 1/s")
-SCALE = Port("payload_scale", 1, doc="wrist3's mass and inertia over the model's")
 
 # Extensions beyond the spec's table: fused passes for the control cycle (derive/fused.py).
 FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
@@ -237,13 +236,9 @@ FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
     FunctionSpec("inverse_dynamics_tau", (X, XDOT, Port("y", 6), Port("gamma_ext", 6, doc="added to gamma")),
                  (Port("gamma", 6), Port("tau", 6)), lambda m, *a: fused.inverse_dynamics_tau(m, *a),
                  "gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma in one pass."),
-    FunctionSpec("forward_dynamics_payload", (X, XDOT, Port("gamma", 6), SCALE), (Port("xddot", 6),),
-                 lambda m, *a: [rnea.forward_dynamics_payload(m, *a)],
-                 "Simulation: forward dynamics with the tool and payload (wrist3) scale times the model's."),
-    FunctionSpec("exact_forward_dynamics_payload", (X, XDOT, Port("gamma", 6), SCALE), (Port("xddot", 6),),
-                 lambda m, *a: [rnea.forward_dynamics_payload(m, *a, EXACT)],
-                 "Simulation: exact forward dynamics with the tool and payload (wrist3) scale times the model's.",
-                 needs_exact=True),
+    FunctionSpec("payload_dynamics", (X, XDOT), (Port("B_3", 6, 6), Port("h_3", 6)),
+                 lambda m, *a: rnea.payload_dynamics(m, *a),
+                 "Simulation: mass matrix and bias C xdot + g of the tool and payload body (wrist3) alone."),
     FunctionSpec("cardan_sines", (X_P,), (Port("sigma", 3, doc="|c_i x u_i|, sine of the leg axis' angle to +-c_i"),),
                  lambda m, x_p: [legs.cardan_sines(m, x_p)],
                  "Distance of each leg from its Cardan joint's singular set u_i = +-c_i (exact model).",

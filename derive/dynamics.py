@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from tricept.derive import kinematics as kin
-from tricept.derive import legs
+from tricept.derive import lagrange, legs
 from tricept.model import Body, Model
 
 SX = ca.SX
@@ -144,9 +144,7 @@ def coriolis(model: Model, x: SX, xdot: SX, assumptions: LegAssumptions = APPROX
 
 def christoffel_coriolis(b: SX, x: SX, xdot: SX) -> SX:
     """C from any symbolic expression of B(x), by the Christoffel form above."""
-    b_dot = ca.jtimes(b, x, xdot)
-    d = ca.jacobian(ca.mtimes(b, xdot), x)
-    return 0.5 * (b_dot + d - d.T)
+    return lagrange.christoffel(b, x, xdot)
 
 
 def gravity_vector(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from tricept.derive import kinematics as kin
+from tricept.derive import lagrange
 from tricept.model import ExactLegs, Model
 
 SX = ca.SX
@@ -176,14 +177,58 @@ def mass_matrix(model: Model, x: SX) -> SX:
     return ca.diagcat(block, SX.zeros(3, 3))
 
 
-def energies(model: Model, x: SX, xdot: SX) -> tuple[SX, SX]:
-    """The legs' kinetic and potential energy (J)."""
+def coriolis(model: Model, x: SX, xdot: SX) -> SX:
+    """The legs' share of the Christoffel-form C (6x6; zero outside the x_p block).
+
+    The legs' kinetic energy is the pull-back through ``s(x_p)`` of ``sdot^T M_s sdot / 2``, and
+    Christoffel symbols of the first kind pull back as
+    ``Gamma_x = J_s^T Gamma_s J_s J_s + M_s d2s/dx_p2``, so
+    ``C = sum J_s^T C_s(s, sdot) J_s + J_s^T M_s Jdot_s``, with ``C_s = (Mdot_s + D - D^T) / 2``
+    the Christoffel form of ``M_s`` in s, ``D = d(M_s sdot)/ds``. Both come from the leg's
+    momentum ``M_s w`` (:func:`leg_momentum`, never the matrix): the derivatives of three
+    numbers in three coordinates instead of a 6x6 matrix in six."""
     x_p, xdot_p = x[:3], xdot[:3]
     legs, joints = _legs(model, x_p)
+    s_sym, v_sym, w_sym = SX.sym("s", 3), SX.sym("sdot", 3), SX.sym("w", 3)
+    block = SX.zeros(3, 3)
+    for a, c, s in joints:
+        p_w = leg_momentum(model, legs, a, c, s_sym, w_sym)
+        m_s = ca.jacobian(p_w, w_sym)
+        m_dot = ca.jacobian(ca.jtimes(p_w, s_sym, v_sym), w_sym)
+        d = ca.jacobian(ca.substitute(p_w, w_sym, v_sym), s_sym)
+        leg = ca.Function("leg", [s_sym, v_sym], [0.5 * (m_dot + d - d.T), m_s])
+        j = ca.jacobian(s, x_p)
+        c_leg, m_leg = leg(s, ca.mtimes(j, xdot_p))
+        block += ca.mtimes([j.T, c_leg, j]) + ca.mtimes([j.T, m_leg, ca.jtimes(j, x_p, xdot_p)])
+    return ca.diagcat(block, SX.zeros(3, 3))
+
+
+def leg_momentum(model: Model, legs: ExactLegs, a, c, s: SX, w: SX) -> SX:
+    """``M_s w`` (kg m/s for a velocity w) without forming ``M_s``:
+    ``m_p w + (m_p (2 l_p / q + l_p^2 / q^2) + m_c l_c^2 / q^2) P w + W^T I_l W w``."""
+    f = leg_frame(a, c, s)
+    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
+    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
+    scale = m_p * (2 * l_p / f.q + l_p ** 2 / f.q ** 2) + m_c * l_c ** 2 / f.q ** 2
+    return m_p * w + scale * _project(f.u, w) + ca.mtimes(f.w.T, ca.mtimes(inertia, ca.mtimes(f.w, w)))
+
+
+def energies(model: Model, x: SX, xdot: SX) -> tuple[SX, SX]:
+    """The legs' kinetic and potential energy (J): ``T = m_p |sdot + l_p udot|^2 / 2 +
+    m_c l_c^2 |udot|^2 / 2 + omega_l^T I_l omega_l / 2`` (the same as ``sdot^T M_s sdot / 2``)."""
+    x_p, xdot_p = x[:3], xdot[:3]
+    legs, joints = _legs(model, x_p)
+    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
+    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
     t, u = SX(0), SX(0)
     for a, c, s in joints:
+        f = leg_frame(a, c, s)
         sdot = ca.jtimes(s, x_p, xdot_p)
-        t += 0.5 * ca.dot(sdot, ca.mtimes(leg_mass_matrix(model, legs, a, c, s), sdot))
+        udot = _project(f.u, sdot) / f.q
+        omega = ca.mtimes(f.w, sdot)
+        v_p = sdot + l_p * udot
+        t += 0.5 * (m_p * ca.dot(v_p, v_p) + m_c * l_c ** 2 * ca.dot(udot, udot)
+                    + ca.dot(omega, ca.mtimes(inertia, omega)))
         u += leg_potential(model, legs, a, c, s, model.gravity)
     return t, u
 

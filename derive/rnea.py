@@ -21,7 +21,7 @@ import numpy as np
 from tricept.derive import kinematics as kin
 from tricept.derive import dynamics as dyn
 from tricept.derive import legs as leg_bodies
-from tricept.derive.dynamics import APPROXIMATE, LegAssumptions, check_assumptions
+from tricept.derive.dynamics import APPROXIMATE, EXACT, LegAssumptions, check_assumptions
 from tricept.model import Body, Model
 
 SX = ca.SX
@@ -227,7 +227,7 @@ def mass_matrix_rnea(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
     return ca.jacobian(inverse_dynamics_rnea(model, x, SX.zeros(6, 1), y, assumptions, gravity=False), y)
 
 
-def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:
+def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMATE, with_legs: bool = True) -> SX:
     """B(x) by the composite-rigid-body algorithm over the equivalent chain.
 
     Backward pass: the subtree inertia of each link about its frame origin, (mass m, first
@@ -273,24 +273,26 @@ def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
         for j in range(i):
             b[i][j] = b[j][i]
     out = ca.vertcat(*[ca.horzcat(*row) for row in b])
-    return out + leg_bodies.mass_matrix(model, x) if assumptions.exact else out
+    return out + leg_bodies.mass_matrix(model, x) if assumptions.exact and with_legs else out
 
 
-def forward_dynamics_payload(model: Model, x: SX, xdot: SX, gamma: SX, scale: SX,
-                             assumptions: LegAssumptions = APPROXIMATE) -> SX:
-    """Forward dynamics with the last wrist body (tool and payload) ``scale`` times as heavy, mass
-    and inertia about its centre of mass alike: a plant whose payload differs from the model's.
+def coriolis_exact(model: Model, x: SX, xdot: SX) -> SX:
+    """The exact model's Christoffel-form C: the arm chain's from its CRBA mass matrix, plus the
+    legs' pulled back through their spherical-joint centres (:func:`tricept.derive.legs.coriolis`).
+    Equal to the Christoffel form of the whole exact B, in a fraction of the operations."""
+    return (dyn.christoffel_coriolis(mass_matrix_crba(model, x, EXACT, with_legs=False), x, xdot)
+            + leg_bodies.coriolis(model, x, xdot))
 
-    The dynamics is linear in each body's inertial parameters, so ``B = B_model + (scale - 1) B_3``
-    and likewise the bias, with ``B_3`` that of the model stripped to body wrist3."""
+
+def payload_dynamics(model: Model, x: SX, xdot: SX) -> list[SX]:
+    """``[B_3, h_3]``: the mass matrix and the bias ``C xdot + g`` of the last wrist body (tool and
+    payload) alone. The dynamics is linear in each body's inertial parameters, so a plant whose
+    payload is ``1 + e`` times the model's has ``B + e B_3`` and ``C xdot + g + e h_3``, in either
+    model (the legs do not carry the payload)."""
     zero = Body(0.0, (0.0, 0.0, 0.0), (0.0,) * 6)
     alone = replace(model, bodies={n: (b if n == "wrist3" else zero) for n, b in model.bodies.items()},
-                    legs=replace(model.legs, piston_mass=0.0))
-    zeros = SX.zeros(6, 1)
-    extra = scale - 1
-    b = mass_matrix_crba(model, x, assumptions) + extra * mass_matrix_crba(alone, x)
-    bias = inverse_dynamics_rnea(model, x, xdot, zeros, assumptions) + extra * inverse_dynamics_rnea(alone, x, xdot, zeros)
-    return dyn.cholesky_solve(b, gamma - bias)
+                    legs=replace(model.legs, piston_mass=0.0, exact=None))
+    return [mass_matrix_crba(alone, x), inverse_dynamics_rnea(alone, x, xdot, SX.zeros(6, 1))]
 
 
 def forward_dynamics(model: Model, x: SX, xdot: SX, gamma: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:

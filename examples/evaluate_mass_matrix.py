@@ -24,6 +24,11 @@ T, U = robot.function("energy")(x, xdot)
 assert abs(float(T) - 0.5 * xdot @ Bx @ xdot) < 1e-12
 print(f"T = {float(T):.6f} J, U = {float(U):.4f} J")
 
+# A model file with the exact leg keys also has the exact model (legs as rigid bodies, spec 3b).
+if robot.legs.exact is not None:
+    B_exact = np.array(robot.function("exact_mass_matrix")(x))
+    print(f"the legs' own inertia changes B by {np.linalg.norm(B_exact - Bx) / np.linalg.norm(B_exact):.1%} at home")
+
 # Called with symbols, the same Function expands into an expression: here the sensitivity of
 # the inertia about the alpha axis, B[0, 0], to the pose.
 x_sym = ca.SX.sym("x", 6)

@@ -1018,81 +1018,41 @@ void tricept_inverse_dynamics_tau_casadi_version(int* major, int* minor, int* pa
 int tricept_inverse_dynamics_tau_casadi_int_size(void);
 int tricept_inverse_dynamics_tau_casadi_real_size(void);
 
-/* tricept_forward_dynamics_payload: Simulation: forward dynamics with the tool and payload (wrist3) scale times the model's.
+/* tricept_payload_dynamics: Simulation: mass matrix and bias C xdot + g of the tool and payload body (wrist3) alone.
  *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
  *   in  1 xdot [6x1] time derivative of x
- *   in  2 gamma [6x1]
- *   in  3 payload_scale [1x1] wrist3's mass and inertia over the model's
- *   out 0 xddot [6x1]
+ *   out 0 B_3 [6x6]
+ *   out 1 h_3 [6x1]
  */
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_N_IN 4
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_N_OUT 1
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_SZ_ARG 4
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_SZ_RES 1
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_SZ_IW 0
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_SZ_W 0
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_NNZ_IN_X 6
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_NNZ_IN_XDOT 6
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_NNZ_IN_GAMMA 6
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_NNZ_IN_PAYLOAD_SCALE 1
-#define TRICEPT_FORWARD_DYNAMICS_PAYLOAD_NNZ_OUT_XDDOT 6
+#define TRICEPT_PAYLOAD_DYNAMICS_N_IN 2
+#define TRICEPT_PAYLOAD_DYNAMICS_N_OUT 2
+#define TRICEPT_PAYLOAD_DYNAMICS_SZ_ARG 2
+#define TRICEPT_PAYLOAD_DYNAMICS_SZ_RES 2
+#define TRICEPT_PAYLOAD_DYNAMICS_SZ_IW 0
+#define TRICEPT_PAYLOAD_DYNAMICS_SZ_W 0
+#define TRICEPT_PAYLOAD_DYNAMICS_NNZ_IN_X 6
+#define TRICEPT_PAYLOAD_DYNAMICS_NNZ_IN_XDOT 6
+#define TRICEPT_PAYLOAD_DYNAMICS_NNZ_OUT_B_3 36
+#define TRICEPT_PAYLOAD_DYNAMICS_NNZ_OUT_H_3 6
 /* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
-int tricept_forward_dynamics_payload_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real gamma[6], const casadi_real payload_scale[1], casadi_real xddot[6]);
-int tricept_forward_dynamics_payload(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int tricept_forward_dynamics_payload_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
-int tricept_forward_dynamics_payload_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
-int tricept_forward_dynamics_payload_checkout(void);
-void tricept_forward_dynamics_payload_release(int mem);
-void tricept_forward_dynamics_payload_incref(void);
-void tricept_forward_dynamics_payload_decref(void);
-casadi_int tricept_forward_dynamics_payload_n_in(void);
-casadi_int tricept_forward_dynamics_payload_n_out(void);
-casadi_real tricept_forward_dynamics_payload_default_in(casadi_int i);
-const char* tricept_forward_dynamics_payload_name_in(casadi_int i);
-const char* tricept_forward_dynamics_payload_name_out(casadi_int i);
-const casadi_int* tricept_forward_dynamics_payload_sparsity_in(casadi_int i);
-const casadi_int* tricept_forward_dynamics_payload_sparsity_out(casadi_int i);
-void tricept_forward_dynamics_payload_casadi_version(int* major, int* minor, int* patch);
-int tricept_forward_dynamics_payload_casadi_int_size(void);
-int tricept_forward_dynamics_payload_casadi_real_size(void);
-
-/* tricept_exact_forward_dynamics_payload: Simulation: exact forward dynamics with the tool and payload (wrist3) scale times the model's.
- *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
- *   in  1 xdot [6x1] time derivative of x
- *   in  2 gamma [6x1]
- *   in  3 payload_scale [1x1] wrist3's mass and inertia over the model's
- *   out 0 xddot [6x1]
- */
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_N_IN 4
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_N_OUT 1
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_SZ_ARG 4
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_SZ_RES 1
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_SZ_IW 0
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_SZ_W 0
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_NNZ_IN_X 6
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_NNZ_IN_XDOT 6
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_NNZ_IN_GAMMA 6
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_NNZ_IN_PAYLOAD_SCALE 1
-#define TRICEPT_EXACT_FORWARD_DYNAMICS_PAYLOAD_NNZ_OUT_XDDOT 6
-/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
-int tricept_exact_forward_dynamics_payload_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real gamma[6], const casadi_real payload_scale[1], casadi_real xddot[6]);
-int tricept_exact_forward_dynamics_payload(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int tricept_exact_forward_dynamics_payload_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
-int tricept_exact_forward_dynamics_payload_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
-int tricept_exact_forward_dynamics_payload_checkout(void);
-void tricept_exact_forward_dynamics_payload_release(int mem);
-void tricept_exact_forward_dynamics_payload_incref(void);
-void tricept_exact_forward_dynamics_payload_decref(void);
-casadi_int tricept_exact_forward_dynamics_payload_n_in(void);
-casadi_int tricept_exact_forward_dynamics_payload_n_out(void);
-casadi_real tricept_exact_forward_dynamics_payload_default_in(casadi_int i);
-const char* tricept_exact_forward_dynamics_payload_name_in(casadi_int i);
-const char* tricept_exact_forward_dynamics_payload_name_out(casadi_int i);
-const casadi_int* tricept_exact_forward_dynamics_payload_sparsity_in(casadi_int i);
-const casadi_int* tricept_exact_forward_dynamics_payload_sparsity_out(casadi_int i);
-void tricept_exact_forward_dynamics_payload_casadi_version(int* major, int* minor, int* patch);
-int tricept_exact_forward_dynamics_payload_casadi_int_size(void);
-int tricept_exact_forward_dynamics_payload_casadi_real_size(void);
+int tricept_payload_dynamics_eval(const casadi_real x[6], const casadi_real xdot[6], casadi_real B_3[36], casadi_real h_3[6]);
+int tricept_payload_dynamics(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_payload_dynamics_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_payload_dynamics_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_payload_dynamics_checkout(void);
+void tricept_payload_dynamics_release(int mem);
+void tricept_payload_dynamics_incref(void);
+void tricept_payload_dynamics_decref(void);
+casadi_int tricept_payload_dynamics_n_in(void);
+casadi_int tricept_payload_dynamics_n_out(void);
+casadi_real tricept_payload_dynamics_default_in(casadi_int i);
+const char* tricept_payload_dynamics_name_in(casadi_int i);
+const char* tricept_payload_dynamics_name_out(casadi_int i);
+const casadi_int* tricept_payload_dynamics_sparsity_in(casadi_int i);
+const casadi_int* tricept_payload_dynamics_sparsity_out(casadi_int i);
+void tricept_payload_dynamics_casadi_version(int* major, int* minor, int* patch);
+int tricept_payload_dynamics_casadi_int_size(void);
+int tricept_payload_dynamics_casadi_real_size(void);
 
 /* tricept_cardan_sines: Distance of each leg from its Cardan joint's singular set u_i = +-c_i (exact model).
  *   in  0 x_p [3x1] (alpha, beta, r)
@@ -1167,7 +1127,7 @@ int tricept_exact_inverse_dynamics_tau_casadi_int_size(void);
 int tricept_exact_inverse_dynamics_tau_casadi_real_size(void);
 
 /* Every generated function's suffix, for code that iterates over them: X(ik) X(fk) ... */
-#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(inverse_dynamics_tau) X(forward_dynamics_payload) X(exact_forward_dynamics_payload) X(cardan_sines) X(exact_inverse_dynamics_tau)
+#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(inverse_dynamics_tau) X(payload_dynamics) X(cardan_sines) X(exact_inverse_dynamics_tau)
 
 #define TRICEPT_SZ_ARG_MAX 4
 #define TRICEPT_SZ_RES_MAX 7

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,11 +30,21 @@ def render_model(model: Model, fma: bool = True) -> dict[str, str]:
 
 
 def compile_shared(sources: list[Path], out: Path, extra: list[str] | None = None) -> Path:
-    cmd = ["cc", *STRICT_CFLAGS, "-O2", "-shared", "-fPIC", *map(str, sources), "-lm", "-o", str(out)]
-    cmd[1:1] = extra or []
+    """A shared library of ``sources``, warning-free, one compiler per core (a user's build runs
+    in parallel too), then linked."""
+    flags = [*(extra or []), *STRICT_CFLAGS, "-O2", "-fPIC"]
+    obj_dir = out.parent / f"{out.stem}.objects"
+    obj_dir.mkdir(exist_ok=True)
+    objects = [obj_dir / f"{s.stem}.o" for s in sources]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
+        procs = list(pool.map(lambda so: subprocess.run(["cc", *flags, "-c", str(so[0]), "-o", str(so[1])],
+                                                        capture_output=True, text=True), zip(sources, objects)))
+    for src, proc in zip(sources, procs):
+        assert proc.returncode == 0, f"cc {' '.join(flags)} -c {src}\n{proc.stderr}"
+        assert proc.stderr == "", f"compiler warnings in {src}:\n{proc.stderr}"
+    cmd = ["cc", *flags, "-shared", *map(str, objects), "-lm", "-o", str(out)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
-    assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stderr}"
-    assert proc.stderr == "", f"compiler warnings:\n{proc.stderr}"
+    assert proc.returncode == 0 and proc.stderr == "", f"{' '.join(cmd)}\n{proc.stderr}"
     return out
 
 

@@ -235,3 +235,48 @@ def test_cli_model_option_rebuilds_the_harness_for_that_model(tmp_path):
     assert proc.returncode == 0, proc.stderr
     data = np.loadtxt(sim, delimiter=",", skiprows=1)
     assert np.max(np.abs(data[-1, 1:4] - (p_home + np.array([0.02, -0.03, 0.04])))) < 1e-6
+
+
+def _springs_in_series(sc) -> float:
+    plane = sc.planes[0]
+    depth = float(np.dot(np.array(plane.point) - np.array(sc.target_position), np.array(plane.normal)))
+    k = sc.impedance["stiffness"][2]
+    return k * plane.stiffness * depth / (k + plane.stiffness)
+
+
+def test_exact_plant_with_either_controller(shipped_model):
+    """On the exact plant (legs as rigid bodies) the exact controller settles on the
+    springs-in-series force to 1e-9 relative; the approximate one misses it by a small, nonzero
+    amount (it compensates the wrong gravity), and the two runs differ."""
+    h = load_harness(shipped_model)
+    forces = {}
+    for controller in ("approximate", "exact"):
+        sc = _scenario(shipped_model, "push", **{"simulation.plant": "exact", "controller.model": controller})
+        c = _columns(*run_simulation(h, sc))
+        forces[controller] = -float(np.array([c["fx"][-1], c["fy"][-1], c["fz"][-1]]) @ np.array(sc.planes[0].normal))
+    expected = _springs_in_series(sc)
+    assert abs(forces["exact"] - expected) <= 1e-9 * expected, forces
+    assert 1e-6 * expected < abs(forces["approximate"] - expected) < 0.01 * expected, forces
+
+
+def test_robustness_options_change_the_run_and_noise_is_repeatable(shipped_model):
+    """Payload error, sensor noise and delay each change the run; the same seed gives the same
+    run bit for bit, another seed another one; without any of them the run is the nominal one."""
+    h = load_harness(shipped_model)
+
+    def run(**overrides):
+        sc = _scenario(shipped_model, "push", **{"simulation.duration": 1.0, **overrides})
+        return run_simulation(h, sc)[1]
+    nominal = run()
+    assert np.array_equal(run(**{"simulation.payload_scale": 1.0, "simulation.delay_cycles": 0}), nominal)
+    for overrides in ({"simulation.payload_scale": 1.2}, {"simulation.delay_cycles": 1},
+                      {"sensors.leg_length_noise": 1e-5}, {"sensors.force_noise": 0.5}):
+        assert not np.array_equal(run(**overrides), nominal), overrides
+    noisy = {"sensors.leg_length_noise": 1e-5, "sensors.force_noise": 0.5, "sensors.moment_noise": 0.05}
+    a, b = run(**noisy, **{"sensors.seed": 7}), run(**noisy, **{"sensors.seed": 7})
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, run(**noisy, **{"sensors.seed": 8}))
+    # The measured force's noise has the requested spread (before contact, at rest: t < 0.05 s).
+    free = run(**{"sensors.force_noise": 0.5, "sensors.seed": 3})
+    early = free[:50, 8:11].ravel()
+    assert 0.3 < np.std(early) < 0.7, np.std(early)

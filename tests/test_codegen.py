@@ -15,29 +15,12 @@ from tricept.codegen.tree import TreeError, check_tree, write_tree
 from tricept.codegen.table import function_specs
 from tests.conftest import ASYMMETRIC, ROOT, STRICT_CFLAGS
 from tests.conftest import render_model
-from tricept.sampling import random_configurations
+from tricept.sampling import function_inputs, inputs_of, random_configurations
 
 
 def _inputs(compiled, spec, rng, x):
-    """Valid random inputs for one function: poses from FK, unit quaternions."""
-    if spec.suffix == "ik_pose":
-        return [np.array(v) for v in compiled.functions["fk"](x)]
-    out = []
-    for port in spec.inputs:
-        if port.name == "x":
-            out.append(x)
-        elif port.name == "x_p":
-            out.append(x[:3])
-        elif port.name == "q_pd":
-            out.append(np.array(compiled.functions["ik"](x[:3])).ravel())
-        elif port.name == "payload_scale":
-            out.append(rng.uniform(0.5, 1.5, 1))
-        elif port.name == "quat":
-            q = rng.normal(size=4)
-            out.append(q / np.linalg.norm(q))
-        else:
-            out.append(rng.normal(size=(port.rows, port.cols)))
-    return out
+    """Valid random inputs for one function (tricept.sampling, the one sampler)."""
+    return inputs_of(spec, function_inputs(x, compiled.functions["fk"], compiled.functions["ik"], rng), shaped=True)
 
 
 def test_every_function_matches_in_process_casadi(compiled):

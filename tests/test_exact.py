@@ -192,8 +192,7 @@ def _zero_legs(model):
 
 PAIRS = [("mass_matrix", "exact_mass_matrix"), ("coriolis", "exact_coriolis"), ("gravity", "exact_gravity"),
          ("inverse_dynamics", "exact_inverse_dynamics"), ("forward_dynamics", "exact_forward_dynamics"),
-         ("energy", "exact_energy"), ("inverse_dynamics_tau", "exact_inverse_dynamics_tau"),
-         ("forward_dynamics_payload", "exact_forward_dynamics_payload")]
+         ("energy", "exact_energy"), ("inverse_dynamics_tau", "exact_inverse_dynamics_tau")]
 
 
 @pytest.mark.parametrize("approximate,exact", PAIRS, ids=[p[1] for p in PAIRS])
@@ -206,7 +205,7 @@ def test_zero_leg_parameters_give_the_approximate_model(model, approximate, exac
     rng = np.random.default_rng(3)
     for x in random_configurations(model, 50, rng):
         args = [x, rng.uniform(-1.5, 1.5, 6), rng.uniform(-5, 5, 6), rng.uniform(-50, 50, 6), np.array([1.2])]
-        inputs = args[:fa.n_in()] if approximate != "forward_dynamics_payload" else [*args[:3], args[4]]
+        inputs = args[:fa.n_in()]
         for out_a, out_e in zip(fa(*inputs) if fa.n_out() > 1 else [fa(*inputs)],
                                 fe(*inputs) if fe.n_out() > 1 else [fe(*inputs)]):
             assert _rel(out_e, out_a) <= 1e-12, (approximate, x)
@@ -225,12 +224,23 @@ def test_the_exact_model_differs_from_the_approximate_one(compiled, states):
     assert np.median(rel) > 0.005 and max(wrist) <= 1e-12
 
 
-def test_payload_scale_one_is_the_model(compiled, states):
-    fd, fdp = compiled.external("exact_forward_dynamics"), compiled.external("exact_forward_dynamics_payload")
-    xs, xds, ys = states
-    for x, xd, g in zip(xs[:50], xds[:50], 50 * ys[:50]):
-        assert _rel(fdp(x, xd, g, 1.0), fd(x, xd, g)) <= 1e-12
-        assert _rel(fdp(x, xd, g, 1.2), fd(x, xd, g)) > 1e-6
+def test_payload_dynamics_is_the_payload_body_alone(compiled, states):
+    """B_3 and h_3 of N_payload_dynamics are what the whole model's B and C xdot + g gain when the
+    tool and payload body (wrist3) is scaled: the plant's payload error in the simulation."""
+    from tricept.codegen.table import build_function, function_spec
+    model = compiled.model
+    w3 = model.body("wrist3")
+    heavier = replace(model, bodies={**model.bodies, "wrist3": replace(w3, mass=1.2 * w3.mass,
+                                                                         inertia=tuple(1.2 * v for v in w3.inertia))})
+    b_h, id_h = (build_function(heavier, function_spec(s)) for s in ("exact_mass_matrix", "exact_inverse_dynamics"))
+    b, idf = compiled.external("exact_mass_matrix"), compiled.external("exact_inverse_dynamics")
+    pay = compiled.external("payload_dynamics")
+    xs, xds, _ = states
+    zero = np.zeros(6)
+    for x, xd in zip(xs[:50], xds[:50]):
+        b3, h3 = pay(x, xd)
+        assert _rel(_a(b(x)) + 0.2 * _a(b3), b_h(x)) <= 1e-12
+        assert _rel(_a(idf(x, xd, zero)) + 0.2 * _a(h3), id_h(x, xd, zero)) <= 1e-12
 
 
 def test_cardan_sines_are_the_distance_to_the_singular_set(compiled, states):

@@ -18,7 +18,7 @@ import pytest
 
 from tests.conftest import compile_shared
 from tricept.codegen.table import function_specs
-from tricept.sampling import random_configurations
+from tricept.sampling import function_inputs, inputs_of, random_configurations
 
 N_STATES = 300
 BAR = 1e-4
@@ -31,39 +31,9 @@ FLT_EPSILON = float(np.finfo(np.float32).eps)
 
 
 def _at(x: np.ndarray, rng, functions) -> dict:
-    """What the samplers need at configuration x, evaluated once."""
-    p_e, r_e = (np.array(v) for v in functions["fk"](x))
-    q = np.array(functions["ik"](x[:3])).ravel()
-    return {"x": x, "p_e": p_e.ravel(), "R_e": r_e.ravel(order="F"), "q_pd": q + rng.uniform(-1e-3, 1e-3, 3),
+    """Every input at configuration x (tricept.sampling, the one sampler), and ||J_p||_1 there."""
+    return {**function_inputs(x, functions["fk"], functions["ik"], rng),
             "jac_p_norm": np.linalg.norm(np.array(functions["jac_p"](x[:3])), 1)}
-
-
-def _inputs(port, at: dict, rng) -> np.ndarray:
-    """A valid value for an input port, by its name, at configuration at["x"]."""
-    name, x = port.name, at["x"]
-    if name == "x":
-        return x
-    if name == "x_p":
-        return x[:3]
-    if name in ("xdot", "qdot_pd"):
-        return rng.uniform(-1, 1, port.rows)
-    if name == "y":
-        return rng.uniform(-5, 5, 6)
-    if name in ("gamma", "gamma_ext"):
-        return rng.uniform(-100, 100, 6)
-    if name in ("p_e", "R_e", "q_pd"):
-        return at[name]
-    if name == "quat":
-        q = rng.normal(size=4)
-        return q / np.linalg.norm(q)
-    if name == "K_o":
-        a = rng.normal(size=(3, 3))
-        return (a @ a.T + np.eye(3)).ravel(order="F") * 50
-    if name == "gain":
-        return np.array([500.0])
-    if name == "payload_scale":
-        return rng.uniform(0.5, 1.5, 1)
-    raise KeyError(f"test_float: no sampler for input '{name}': add one")
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +67,7 @@ def test_every_function_in_float_is_within_1e_4_of_double(compiled, libraries, c
         for at in states:
             # Both builds get the same numbers (the float ones): what is measured is the
             # computation's rounding, not that of writing the inputs in float.
-            inputs = [_inputs(p, at, rng).astype(np.float32) for p in spec.inputs]
+            inputs = [v.astype(np.float32) for v in inputs_of(spec, at)]
             d = _call(double, name, spec, inputs, np.float64)
             f = _call(single, name, spec, inputs, np.float32)
             bound = BAR

@@ -11,7 +11,7 @@ from tricept.errors import InputError
 from tricept.harness_lib import (SIM_STAGES, TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE, TH_E_RANGE, TH_E_SINGULAR,
                                  TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN, CldkOptions, CldkState, Harness,
                                  HarnessError)
-from tricept.model import Model, limit_problems
+from tricept.model import CARDAN_SINGULAR_DEG, Model, cardan_angles_deg, limit_problems
 from tricept.scenario import check_cldk_gain
 from tricept.validate import ValidationError
 
@@ -55,6 +55,15 @@ def failure_detail(model: Model, status: int, x: np.ndarray, x_hat: np.ndarray |
         return where + "; ".join(found) + "; " if found else where
     if status == TH_E_SINGULAR:
         state = x_hat if x_hat is not None else x
+        if model.legs.exact is not None:
+            # The exact model (plant or controller) refuses a leg near its Cardan singular set.
+            near = [(i, a) for s in (state, x) if s is not None
+                    for i, a in enumerate(cardan_angles_deg(model.geometry, model.legs.exact, s[:3]))
+                    if a < CARDAN_SINGULAR_DEG]
+            if near:
+                i, angle = near[0]
+                return (f"{where}leg {i + 1}'s axis is {angle:.3g} deg from the line of its Cardan axis c_{i + 1} "
+                        f"(the exact model treats {CARDAN_SINGULAR_DEG:g} deg as singular); ")
         if controller and functions is not None:
             rcond = pose.rcond(np.array(functions["jac_e"](state)))
             return (f"{where}J_e at x = ({', '.join(f'{v:.4g}' for v in state)}) has reciprocal condition {rcond:.2g} "

@@ -500,17 +500,10 @@ def linked_sizes(map_file: Path) -> dict[str, int]:
 # ------------------------------------------------------------------------------------------ per-function benchmark
 
 def _inputs(model: Model, functions: dict, rng: np.random.Generator) -> dict[str, np.ndarray]:
-    from tricept.sampling import random_configurations
+    from tricept.sampling import function_inputs, random_configurations
 
     x = random_configurations(model, 1, rng, min_abs_sin_q5=0.1, margin=0.02)[0]
-    p_e, r_e = (np.array(v).ravel(order="F") for v in functions["fk"](x))
-    q_p = np.array(functions["ik"](x[:3])).ravel()
-    quat = rng.normal(size=4)
-    a = rng.normal(size=(3, 3))
-    return {"x": x, "xdot": rng.uniform(-1, 1, 6), "y": rng.uniform(-5, 5, 6), "gamma": rng.uniform(-100, 100, 6),
-            "gamma_ext": rng.uniform(-100, 100, 6), "x_p": x[:3], "q_pd": q_p + rng.uniform(-1e-3, 1e-3, 3),
-            "qdot_pd": rng.uniform(-0.1, 0.1, 3), "gain": np.array([500.0]), "payload_scale": rng.uniform(0.5, 1.5, 1), "p_e": p_e, "R_e": r_e,
-            "quat": quat / np.linalg.norm(quat), "K_o": (a @ a.T + np.eye(3)).ravel(order="F")}
+    return function_inputs(x, functions["fk"], functions["ik"], rng)
 
 
 def fnbench_table(model: Model, n_states: int = FNBENCH_STATES) -> tuple[str, dict]:

@@ -35,6 +35,8 @@ EXACT_LEG_KEYS = ("cardan_axes", "cylinder_com", "cylinder_inertia", "piston_com
 CARDAN_UNIT_TOL = 1e-9
 # The home pose must keep every leg axis this far from its Cardan singular set u_i = +-c_i.
 CARDAN_HOME_MARGIN_DEG = 30.0
+# At run time the harness treats a leg axis this close to +-c_i as singular (TH_CARDAN_MIN_SIN).
+CARDAN_SINGULAR_DEG = 5.0
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]{0,30}")
 SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "tricept.toml"
 

@@ -36,3 +36,35 @@ def random_configurations(model: Model, n: int, rng: np.random.Generator,
         if np.all(q >= lim.leg_length[0] + margin) and np.all(q <= lim.leg_length[1] - margin):
             out.append(x)
     return np.array(out)
+
+
+def function_inputs(x: np.ndarray, fk, ik, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """A valid value for every input port of the generated functions (codegen/table.py), by
+    port name, at configuration ``x``: the tool pose and leg lengths from ``fk`` and ``ik``
+    (callables of the generated ``fk`` and ``ik``), velocities, accelerations and forces of a
+    realistic size, unit quaternions, a positive definite stiffness. Matrices are flattened in
+    column-major order, as the generated code stores them. The one sampler of the tests and
+    benchmarks: a new input port needs a line here, and a caller that meets an unknown port
+    fails naming it (:func:`inputs_of`)."""
+    p_e, r_e = (np.array(v, dtype=float).ravel(order="F") for v in fk(x))
+    q_p = np.array(ik(x[:3]), dtype=float).ravel()
+    quat = rng.normal(size=4)
+    a = rng.normal(size=(3, 3))
+    return {"x": np.asarray(x, dtype=float), "x_p": np.asarray(x[:3], dtype=float), "xdot": rng.uniform(-1, 1, 6),
+            "y": rng.uniform(-5, 5, 6), "gamma": rng.uniform(-100, 100, 6), "gamma_ext": rng.uniform(-100, 100, 6),
+            "q_pd": q_p + rng.uniform(-1e-3, 1e-3, 3), "qdot_pd": rng.uniform(-0.1, 0.1, 3),
+            "gain": np.array([500.0]), "p_e": p_e, "R_e": r_e,
+            "quat": quat / np.linalg.norm(quat), "K_o": (50 * (a @ a.T) + np.eye(3)).ravel(order="F")}
+
+
+def inputs_of(spec, values: dict[str, np.ndarray], shaped: bool = False) -> list[np.ndarray]:
+    """The inputs of the table row ``spec`` from :func:`function_inputs`'s ``values``, flat or
+    (``shaped``) as ``rows x cols`` matrices for a casadi.Function."""
+    out = []
+    for port in spec.inputs:
+        if port.name not in values:
+            raise KeyError(f"tricept.sampling.function_inputs has no sampler for input port '{port.name}' "
+                           f"of {spec.suffix}: add one")
+        v = values[port.name]
+        out.append(np.reshape(v, (port.rows, port.cols), order="F") if shaped else v)
+    return out

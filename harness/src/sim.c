@@ -76,31 +76,40 @@ typedef struct {
 /* The plant's dynamic model: which one, and the scale of its payload (th_sim_config). */
 typedef struct {
   int model;
-  th_real payload_scale; /* 1 + payload_error */
+  th_real payload_error;
 } plant_model;
 
-/* Forward dynamics of the plant, its payload scaled (N_[exact_]forward_dynamics_payload). */
+/* Forward dynamics of the plant with its payload scaled: the model's B and bias plus e times
+ * the payload body's own (N_payload_dynamics; the dynamics is linear in each body's inertial
+ * parameters), solved by Cholesky. */
 static int plant_accel(const plant_model* pm, const th_real x[6], const th_real xdot[6], const th_real tau[6],
                        const th_real h[6], th_real xddot[6]) {
-  th_real zero[6] = {0, 0, 0, 0, 0, 0}, xdd0[6], jinv[9], gamma[6], j[36];
-  int i, k, st;
-  if (pm->payload_scale == 1) return th_plant_accel(pm->model, x, xdot, tau, h, xddot);
-  /* Same forces as th_plant_accel, then the generated forward dynamics with the scale. */
-  if ((st = th_plant_accel(pm->model, x, xdot, zero, zero, xdd0)) != TH_OK) return st; /* validates x, the model */
-  if ((st = TH_GEN(jac_p_inv, x, jinv)) != TH_OK) return st;
-  th_mat3_tmul_vec(jinv, tau, gamma);
-  for (i = 3; i < 6; ++i) gamma[i] = tau[i];
-  if ((st = TH_GEN(jac_e, x, j)) != TH_OK) return st;
-  for (i = 0; i < 6; ++i)
-    for (k = 0; k < 6; ++k) gamma[i] -= j[k + 6 * i] * h[k];
+  th_real xdd_free[6], b[36], b3[36], bias[6], h3[6], l[36], rhs[6];
+  const th_real e = pm->payload_error;
+  int i, st;
+  if (e == 0) return th_plant_accel(pm->model, x, xdot, tau, h, xddot);
+  /* The model's own forward dynamics at gamma(tau, h) gives B^-1 (gamma - bias); B and bias
+   * recover gamma - bias = B xdd_free without forming gamma here. */
+  if ((st = th_plant_accel(pm->model, x, xdot, tau, h, xdd_free)) != TH_OK) return st;
 #if TH_HAS_EXACT
   if (pm->model == TH_MODEL_EXACT)
-    st = TH_GEN(exact_forward_dynamics_payload, x, xdot, gamma, &pm->payload_scale, xddot);
+    st = TH_GEN(exact_mass_matrix, x, b);
   else
 #endif
-    st = TH_GEN(forward_dynamics_payload, x, xdot, gamma, &pm->payload_scale, xddot);
-  if (st != TH_OK) return st;
-  return th_all_finite(xddot, 6) ? TH_OK : TH_E_DIVERGED;
+    st = TH_GEN(mass_matrix, x, b);
+  if (st != TH_OK || (st = TH_GEN(payload_dynamics, x, xdot, b3, h3)) != TH_OK) return st;
+  /* (B + e B_3) xddot = B xdd_free - e h_3. */
+  for (i = 0; i < 6; ++i) {
+    int k;
+    rhs[i] = -e * h3[i];
+    for (k = 0; k < 6; ++k) rhs[i] += b[i + 6 * k] * xdd_free[k];
+  }
+  for (i = 0; i < 36; ++i) b[i] += e * b3[i];
+  if ((st = th_cholesky(6, b, l)) != TH_OK) return st;
+  th_cholesky_solve(6, l, rhs);
+  if (!th_all_finite(rhs, 6)) return TH_E_DIVERGED;
+  memcpy(xddot, rhs, sizeof rhs);
+  return TH_OK;
 }
 
 /* Sensor noise: xorshift64* and Box-Muller, all state in the run. */
@@ -240,7 +249,7 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
   if (cfg->plant_model != TH_MODEL_APPROXIMATE && !(cfg->plant_model == TH_MODEL_EXACT && TH_HAS_EXACT))
     return TH_E_PARAM;
   pm.model = cfg->plant_model;
-  pm.payload_scale = 1 + cfg->payload_error;
+  pm.payload_error = cfg->payload_error;
   noise.s = 0x9E3779B97F4A7C15ULL ^ (unsigned long long)cfg->noise_seed;
   noise.has_spare = 0;
   noise.spare = 0;
