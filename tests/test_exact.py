@@ -296,3 +296,28 @@ def test_harness_refuses_a_state_near_the_cardan_singularity(compiled_shipped):
     four, six = path[int(np.argmax(angles >= 4.0))], path[int(np.argmax(angles >= 6.0))]
     assert status(singular) == 4 and status(four) == 4  # TH_E_SINGULAR
     assert status(six) == 0, (angle(six), math.degrees(0))
+
+
+def test_flipping_every_cardan_axis_flips_the_leg_products_of_inertia(model):
+    """Spec 3b: the sign of c_i picks the Cardan branch; flipping it turns the leg frame by pi
+    about z_l, which flips the leg inertias' Ixz and Iyz. So negating every c_i together with the
+    Ixz and Iyz of both leg bodies describes the same robot: B and the inverse dynamics agree."""
+    def flip(inertia):
+        ixx, iyy, izz, ixy, ixz, iyz = inertia
+        return (ixx, iyy, izz, ixy, -ixz, -iyz)
+    e = model.legs.exact
+    flipped = replace(model, legs=replace(model.legs, exact=replace(
+        e, cardan_axes=tuple(tuple(-v for v in c) for c in e.cardan_axes),
+        cylinder_inertia=flip(e.cylinder_inertia), piston_inertia=flip(e.piston_inertia))))
+    only_axes = replace(model, legs=replace(model.legs, exact=replace(
+        e, cardan_axes=tuple(tuple(-v for v in c) for c in e.cardan_axes))))
+    fs = {k: build_function(v, function_spec("exact_inverse_dynamics"))
+          for k, v in (("model", model), ("flipped", flipped), ("only", only_axes))}
+    rng = np.random.default_rng(9)
+    changed = 0.0
+    for x in random_configurations(model, 30, rng):
+        args = (x, rng.uniform(-1.5, 1.5, 6), rng.uniform(-5, 5, 6))
+        assert _rel(fs["flipped"](*args), fs["model"](*args)) <= 1e-12
+        changed = max(changed, _rel(fs["only"](*args), fs["model"](*args)))
+    products = any(abs(v) > 0 for v in (*e.cylinder_inertia[4:], *e.piston_inertia[4:]))
+    assert (changed > 1e-9) is products, changed  # axes alone matter exactly when Ixz or Iyz do

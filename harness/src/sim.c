@@ -84,7 +84,7 @@ typedef struct {
  * parameters), solved by Cholesky. */
 static int plant_accel(const plant_model* pm, const th_real x[6], const th_real xdot[6], const th_real tau[6],
                        const th_real h[6], th_real xddot[6]) {
-  th_real xdd_free[6], b[36], b3[36], bias[6], h3[6], l[36], rhs[6];
+  th_real xdd_free[6], b[36], b3[36], h3[6], l[36], rhs[6];
   const th_real e = pm->payload_error;
   int i, st;
   if (e == 0) return th_plant_accel(pm->model, x, xdot, tau, h, xddot);
