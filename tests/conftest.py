@@ -108,3 +108,23 @@ def compiled_asymmetric(asymmetric_model, tmp_path_factory) -> Compiled:
 @pytest.fixture(scope="session", params=["shipped", "asymmetric"])
 def compiled(request, compiled_shipped, compiled_asymmetric) -> Compiled:
     return compiled_shipped if request.param == "shipped" else compiled_asymmetric
+
+
+@pytest.fixture(scope="session")
+def harness_build(tmp_path_factory):
+    """``harness_build(compiled, **options)``: the CMake build of the harness for a compiled
+    tree with ``tricept.build.build_harness``'s options, built once per session and shared by
+    the tests that only read it (ctest, valgrind, nm, cmake --install)."""
+    from tricept.build import build_harness
+
+    builds: dict = {}
+
+    defaults = {"sanitize": False, "build_type": "Release", "real": "double", "core_only": False}
+
+    def get(compiled: Compiled, **options) -> Path:
+        options = {**defaults, **options}
+        key = (str(compiled.tree), tuple(sorted(options.items())))
+        if key not in builds:
+            builds[key] = build_harness(compiled.model, compiled.tree, tmp_path_factory.mktemp("harness"), **options)
+        return builds[key]
+    return get

@@ -12,7 +12,7 @@ from tests.conftest import ROOT
 
 def test_bench_reports_every_function(tmp_path):
     out = tmp_path / "bench.json"
-    proc = subprocess.run([sys.executable, "-m", "tricept.cli", "bench", "--no-pinocchio", "--json", str(out),
+    proc = subprocess.run([sys.executable, "-m", "tricept.cli", "bench", "--no-pinocchio", "--quick", "--json", str(out),
                            "--work", str(tmp_path / "work")], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     result = json.loads(out.read_text())

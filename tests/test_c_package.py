@@ -35,16 +35,16 @@ def test_float_build_is_warning_free_and_its_ctest_passes(compiled, tmp_path):
     assert "float): all checks passed" in out, out
 
 
-def _install(compiled, tmp_path, real: str, core_only: bool) -> Path:
-    build = build_harness(compiled.model, compiled.tree, tmp_path / "build", real=real, core_only=core_only)
+def _install(compiled, harness_build, tmp_path, real: str, core_only: bool) -> Path:
+    build = harness_build(compiled, real=real, core_only=core_only)
     prefix = tmp_path / f"prefix-{real}"
     _run(["cmake", "--install", build, "--prefix", prefix])
     return prefix
 
 
 @pytest.mark.parametrize("real,core_only", [("double", False), ("float", True)], ids=["double", "float-core-only"])
-def test_installed_package_serves_cmake_and_pkg_config_consumers(compiled, tmp_path, real, core_only):
-    prefix = _install(compiled, tmp_path, real, core_only)
+def test_installed_package_serves_cmake_and_pkg_config_consumers(compiled, harness_build, tmp_path, real, core_only):
+    prefix = _install(compiled, harness_build, tmp_path, real, core_only)
     name = compiled.model.name
     headers = {p.name for p in (prefix / "include" / "tricept").iterdir()}
     assert {"th_status.h", "th_cldk.h", "th_path.h", "th_ctrl.h", f"{name}.h", "tricept-model.h"} <= headers

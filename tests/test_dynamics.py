@@ -184,7 +184,10 @@ def test_unforced_motion_conserves_energy(compiled, with_gravity, tmp_path_facto
         from tricept.codegen.tree import write_tree
         from tests.conftest import render_model
 
-        model = replace(compiled.model, gravity=(0.0, 0.0, 0.0), name=compiled.model.name + "_g0")
+        # The approximate model's functions are what this checks: the exact ones, which have their
+        # own energy test (tests/test_exact.py), are left out of this tree.
+        model = replace(compiled.model, gravity=(0.0, 0.0, 0.0), name=compiled.model.name + "_g0",
+                        legs=replace(compiled.model.legs, exact=None))
         tree = tmp_path_factory.mktemp("g0") / "out"
         write_tree(render_model(model), tree)
         compiled = _compiled(model, tree, tmp_path_factory.mktemp("g0lib"))

@@ -10,8 +10,8 @@ from tricept.codegen.tree import write_tree
 from tricept.model import load_model
 
 
-def test_harness_builds_and_ctest_passes(compiled, tmp_path_factory):
-    build = build_harness(compiled.model, compiled.tree, tmp_path_factory.mktemp("harness"))
+def test_harness_builds_and_ctest_passes(compiled, harness_build):
+    build = harness_build(compiled)
     out = run_ctest(build)
     assert "100% tests passed" in out, out
 
@@ -51,12 +51,12 @@ def _sections(archive) -> dict[str, dict[str, int]]:
     return objects
 
 
-def test_core_has_no_heap_and_no_mutable_globals(compiled_shipped, tmp_path_factory):
+def test_core_has_no_heap_and_no_mutable_globals(compiled_shipped, harness_build):
     """The core (CLDK, controller, path, model bindings) calls no allocator and has no writable
     static data: every piece of state lives in structs the caller owns."""
     import subprocess
 
-    build = build_harness(compiled_shipped.model, compiled_shipped.tree, tmp_path_factory.mktemp("core"))
+    build = harness_build(compiled_shipped)
     archive = build / "libtricept_core.a"
     undefined = subprocess.run(["nm", "-u", str(archive)], capture_output=True, text=True, check=True).stdout.split()
     assert not HEAP_FUNCTIONS & set(undefined), HEAP_FUNCTIONS & set(undefined)

@@ -86,9 +86,9 @@ def test_valgrind_catches_an_uninitialised_read(tmp_path):
     assert proc.returncode == 99
 
 
-def test_valgrind_memcheck_reports_nothing(compiled, tmp_path_factory):
+def test_valgrind_memcheck_reports_nothing(compiled, harness_build):
     valgrind = _require("valgrind")
-    build = build_harness(compiled.model, compiled.tree, tmp_path_factory.mktemp("vg"))
+    build = harness_build(compiled)
     for name in PROGRAMS:
         proc = subprocess.run([valgrind, "-q", "--error-exitcode=99", "--leak-check=full",
                                "--errors-for-leak-kinds=all", str(Path(build) / name)],

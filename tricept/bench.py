@@ -154,7 +154,13 @@ def _parse(stdout: str) -> dict[str, float]:
     return {k: float(v) for k, v in (line.split() for line in stdout.splitlines() if line.strip())}
 
 
-def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, progress=print) -> dict:
+# tricept bench --quick: short batches and few repeats, to check that everything builds, agrees and
+# runs (the tests use it); its figures are noise, not for reading.
+QUICK_DEFINES = ["-DBENCH_MIN_BATCH_S=0.002", "-DBENCH_REPEATS=3", "-DBENCH_PAIR_BATCH_S=0.002", "-DBENCH_PAIR_ROUNDS=3"]
+
+
+def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, progress=print,
+              quick: bool = False) -> dict:
     model = load_model(model_path)
     try:
         work.mkdir(parents=True, exist_ok=True)
@@ -197,7 +203,9 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
         _run_clean(["cc", *CFLAGS, *WARNINGS, *includes, "-c", str(src), "-o", str(obj)])
         subjects.append(obj)
     exe = work / "bench_generated"
-    _run_clean(["cc", *CFLAGS, *WARNINGS, *includes, str(bench_dir / "bench_generated.c"), *map(str, subjects), "-lm",
+    timing = QUICK_DEFINES if quick else []
+    _run_clean(["cc", *CFLAGS, *WARNINGS, *timing, *includes, str(bench_dir / "bench_generated.c"), *map(str, subjects),
+                "-lm",
                 "-o", str(exe)])
 
     fns = {spec.suffix: f for spec, f in built}

@@ -175,7 +175,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             Path(args.markdown).write_text("```text\n" + table + "\n```\n")
         return EXIT_OK
     result = run_bench(args.model, Path(args.work), with_pinocchio=not args.no_pinocchio,
-                       progress=lambda m: print(m, file=sys.stderr, flush=True))
+                       progress=lambda m: print(m, file=sys.stderr, flush=True), quick=args.quick)
     print(format_table(result))
     if args.json:
         write_json(result, Path(args.json))
@@ -258,6 +258,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--markdown", metavar="FILE", help="also write the tables as Markdown")
     bench.add_argument("--work", metavar="DIR", default="build/bench", help="build folder (default: build/bench)")
     bench.add_argument("--no-pinocchio", action="store_true", help="skip the Pinocchio comparison")
+    bench.add_argument("--quick", action="store_true",
+                       help="a smoke run: the generated code timed in 2 ms batches, 3 repeats (checks that "
+                            "everything builds and runs; its timings are noise, not for reading)")
     bench.add_argument("--target", choices=("host", "cortex-m4f"), default="host",
                        help="host: time on this machine (default); cortex-m4f: cross-compile, run under qemu "
                             "(mps2-an386) and report text, data, stack and instructions per call, float and double")

@@ -8,8 +8,13 @@
 
 #include <time.h>
 
+/* Overridable with -D for a smoke run (tricept bench --quick), whose figures are not for reading. */
+#ifndef BENCH_MIN_BATCH_S
 #define BENCH_MIN_BATCH_S 0.2
+#endif
+#ifndef BENCH_REPEATS
 #define BENCH_REPEATS 7
+#endif
 
 static double bench_now(void) {
   struct timespec ts;
@@ -64,8 +69,12 @@ static void bench_sort(double* v, int n) {
     (result_ns) = samples_[BENCH_REPEATS / 2];                           \
   } while (0)
 
+#ifndef BENCH_PAIR_BATCH_S
 #define BENCH_PAIR_BATCH_S 0.05
+#endif
+#ifndef BENCH_PAIR_ROUNDS
 #define BENCH_PAIR_ROUNDS 21
+#endif
 
 /* BENCH_PAIRED(ratio, ns_a, ns_b, body_a, body_b): a and b run in alternating batches of
  * about BENCH_PAIR_BATCH_S, the order swapped every round; `ratio` is the median over the
