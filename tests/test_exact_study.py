@@ -68,3 +68,18 @@ def test_cli_refuses_a_model_without_exact_keys(tmp_path, capsys):
     err = capsys.readouterr().err
     assert all(k in err for k in EXACT_LEG_KEYS) and str(WIDE_STROKE) in err
     assert not out.exists()
+
+
+def test_a_model_the_shipped_scenarios_do_not_fit_gets_the_demo_task(tmp_path):
+    """On the asymmetric model the shipped push scenario is invalid (the tool would start inside
+    the plane): the study places the demo's push task instead, and the exact controller on the
+    exact plant still meets the springs-in-series force along the tilted normal."""
+    from tests.conftest import ASYMMETRIC
+
+    lines = []
+    result = run_exact_study(ASYMMETRIC, tmp_path, n_states=20, progress=lines.append, grid=5)
+    assert any("do not fit model 'asym'" in line for line in lines), lines
+    exact = result["closed_loop"]["push"]["exact"]["steady_force"]
+    assert abs(exact["relative_error"]) < 0.01, exact
+    approximate = result["closed_loop"]["push"]["approximate"]["steady_force"]
+    assert approximate["relative_error"] != exact["relative_error"]

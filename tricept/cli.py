@@ -203,7 +203,7 @@ def _cmd_exact_study(args: argparse.Namespace) -> int:
         r = push[ctl]
         print(f"push on the exact plant, {ctl} controller: " + (
             f"failed: {r['error']}" if r["failed"] else
-            f"steady fz {r['steady_force']['mean_fz']:.6g} N vs {push['prediction']['force']:.6g} N predicted"))
+            f"steady force along the normal {r['steady_force']['mean_normal']:.6g} N vs {push['prediction']['force']:.6g} N predicted"))
     failed = [f"{case} ({ctl})" for case, runs in result["robustness"].items() for ctl in ("approximate", "exact")
               if runs[ctl]["failed"]]
     if failed:
@@ -308,8 +308,8 @@ def build_parser() -> argparse.ArgumentParser:
     study = _sub(sub, "exact-study", "compare the approximate and the exact dynamic model, open and closed loop",
                  ["tricept exact-study", "tricept exact-study --states 500 --out /tmp/study",
                   "tricept exact-study --model my_robot.toml --out study_mine"], _cmd_exact_study)
-    study.add_argument("--model", metavar="FILE", help=MODEL_HELP + "; it needs the exact leg keys, and the "
-                       "shipped free and push scenarios must be valid for it")
+    study.add_argument("--model", metavar="FILE", help=MODEL_HELP + "; it needs the exact leg keys (where the "
+                       "shipped free and push scenarios do not fit, the demo's push task is placed for the model)")
     study.add_argument("--out", metavar="DIR", default="docs/exact_model",
                        help="folder for the PNG plots, exact_study.json and tables.md (default: docs/exact_model)")
     study.add_argument("--states", metavar="N", type=int, default=2000,

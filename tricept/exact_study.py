@@ -14,8 +14,9 @@ b. maps over (alpha, beta) at the home r and wrist of the relative difference of
 c. closed-loop runs of the shipped ``free`` and ``push`` scenarios on the EXACT plant, with the
    approximate and with the exact controller: tracking errors, steady contact force against the
    springs-in-series prediction, peak actuator forces;
-   The shipped scenarios are used as they are: on a model for which they are invalid (target out
-   of reach, tool starting inside the plane) the study stops with the scenario's InputError;
+   The shipped scenarios are used where they are valid for the model; otherwise (target out of
+   reach, tool starting inside the plane) the demo's push task placed about the model's home pose
+   (tricept.demo.push_scenario) and the same motion without the surface (:func:`study_scenarios`);
 d. robustness on ``push`` (exact plant, both controllers): payload scale 0.8 and 1.2, leg-length
    noise, wrench noise, one control period of delay. A run that fails is reported as failed.
 
@@ -40,6 +41,7 @@ import numpy as np
 from tricept.errors import InputError
 from tricept.harness_lib import HarnessError, load_harness
 from tricept.model import EXACT_LEG_KEYS, Model, cardan_angles_deg, leg_lengths, load_model
+from tricept.demo import push_scenario
 from tricept.sampling import random_configurations
 from tricept.scenario import SHIPPED_SCENARIOS, Scenario, load_scenario
 from tricept.sim_run import run_simulation
@@ -266,7 +268,9 @@ def closed_loop(h, sc: Scenario) -> tuple[dict, dict | None]:
                                "true_relative_error": (true - pred) / pred,
                                "in_contact_whole_window": bool(np.all(ps > 0)),
                                "peak_normal": float(fn.max())}
-    return out, {"t": t, "fz": c["fz"], "e_d": e_d, "e_c": e_c, "o_d": o_d}
+    # The contact-force trace is the force along the plane's normal (fz for the shipped ceiling).
+    force = fn if sc.planes else c["fz"]
+    return out, {"t": t, "fz": force, "e_d": e_d, "e_c": e_c, "o_d": o_d}
 
 
 # ---------------------------------------------------------------- plots
@@ -342,9 +346,9 @@ def _plots(result: dict, samples: dict, traces: dict, out: Path) -> list[Path]:
         pad = 0.1 * max(hi - lo, 1e-3)
         axes[1].set_ylim(lo - pad, hi + pad)
     axes[0].axhline(pred, color="k", ls=":", label=f"springs in series {pred:.4g} N")
-    axes[0].set_ylabel("fz [N]")
+    axes[0].set_ylabel("normal force [N]")
     axes[0].set_title("c. push on the exact plant: contact force", fontsize=9)
-    axes[1].set_ylabel("fz - prediction [N]")
+    axes[1].set_ylabel("normal force - prediction [N]")
     axes[1].set_xlim(1.5, None)
     axes[1].set_xlabel("t [s]")
     for ax in axes:
@@ -398,6 +402,20 @@ def _clean(value):
     return value
 
 
+def study_scenarios(model: Model, progress: Callable[[str], None] = print) -> tuple[Scenario, Scenario]:
+    """(free, push): the shipped scenarios where they fit the model; otherwise the demo's push
+    task placed about the model's home pose (tricept.demo.push_scenario) and the same motion
+    without the surface, so that the study runs on any valid model with the exact leg keys."""
+    try:
+        return (load_scenario(SHIPPED_SCENARIOS / "free.toml", model),
+                load_scenario(SHIPPED_SCENARIOS / "push.toml", model))
+    except InputError as exc:
+        progress(f"the shipped scenarios do not fit model '{model.name}' ({exc.problems[0]}); using the demo's "
+                 "push task placed about its home pose, and the same motion without the surface")
+    push = push_scenario(model)
+    return replace(push, planes=(), source="demo push task without the surface"), push
+
+
 def run_exact_study(model_path, out_dir, n_states: int = 2000, progress: Callable[[str], None] = print,
                     grid: int = 41) -> dict:
     """Run parts a-d (module docstring) on the model file ``model_path`` (None: the shipped one),
@@ -409,8 +427,7 @@ def run_exact_study(model_path, out_dir, n_states: int = 2000, progress: Callabl
         raise InputError(f"--states {n_states}: must be at least 1")
     if grid < 3:
         raise InputError(f"grid {grid}: must be at least 3")
-    free = load_scenario(SHIPPED_SCENARIOS / "free.toml", model)
-    push = load_scenario(SHIPPED_SCENARIOS / "push.toml", model)
+    free, push = study_scenarios(model, progress)
     out = Path(out_dir)
     h = load_harness(model, progress)
     functions = h.functions
@@ -485,7 +502,8 @@ def format_tables(result: dict) -> str:
     pred = result["closed_loop"]["push"]["prediction"]
     lines += ["", f"Prediction: K k_e delta / (K + k_e) = {pred['K']:g} * {pred['k_e']:g} * {pred['delta']:.6g} / "
                   f"({pred['K']:g} + {pred['k_e']:g}) = {pred['force']:.10g} N.", ""]
-    lines += ["| push, exact plant | steady fz, mean of last 0.5 s [N] | minus prediction [N] | "
+    lines += ["| push, exact plant | steady force along the normal (fz for the ceiling), mean of last 0.5 s [N] | "
+              "minus prediction [N] | "
               "inner-loop err. max / RMS [mm] | orient. err. vs compliant frame max [mrad] | peak abs tau1..3 [N] | "
               "peak abs tau4..6 [N m] |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for ctl in CONTROLLERS:
@@ -494,11 +512,11 @@ def format_tables(result: dict) -> str:
             lines.append(f"| {ctl} controller | **failed**: {r['error']} | | | | | |")
             continue
         sf, pc = r["steady_force"], r["position_error_compliant"]
-        lines.append(f"| {ctl} controller | {sf['mean_fz']:.10g} | {sf['error']:+.3g} "
+        lines.append(f"| {ctl} controller | {sf['mean_normal']:.10g} | {sf['error']:+.3g} "
                      f"({sf['relative_error'] * 100:+.3g} %) | {pc['max'] * 1e3:.3g} / {pc['rms'] * 1e3:.3g} | "
                      f"{r['orientation_error_compliant']['max'] * 1e3:.3g} | {r['peak_tau_legs']:.4g} | "
                      f"{r['peak_tau_wrist']:.4g} |")
-    lines += ["", "| case (push, exact plant) | controller | measured fz, mean [N] | minus prediction [N] | "
+    lines += ["", "| case (push, exact plant) | controller | measured normal force, mean [N] | minus prediction [N] | "
                   "std of measured [N] | true force minus prediction [N] | inner-loop err. max / RMS [mm] | "
                   "orient. err. max [mrad] | peak abs tau1..3 [N] | peak abs tau4..6 [N m] |",
               "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
