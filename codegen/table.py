@@ -90,16 +90,13 @@ def _coriolis(m: Model, x, xdot):
     return [dyn.christoffel_coriolis(rnea.mass_matrix_crba(m, x), x, xdot)]
 
 
-def _gravity(m: Model, x):
-    """The cheaper of two exact forms, dU/dx or the RNEA at rest, by instruction count."""
-    return [_cheapest(x, [dyn.gravity_vector(m, x), rnea.inverse_dynamics_rnea(m, x, ca.SX.zeros(6, 1),
-                                                                                   ca.SX.zeros(6, 1))])]
-
-
-def _cheapest(x, forms: list) -> ca.SX:
-    """The form with the fewest instructions once common subexpressions are merged."""
+def _gravity(m: Model, x, assumptions=dyn.APPROXIMATE):
+    """The cheaper of two exact forms, dU/dx or the RNEA at rest, by instruction count once common
+    subexpressions are merged."""
+    zero = ca.SX.zeros(6, 1)
+    forms = [dyn.gravity_vector(m, x, assumptions), rnea.inverse_dynamics_rnea(m, x, zero, zero, assumptions)]
     cost = [ca.Function("g", [x], [ca.cse(f)]).n_instructions() for f in forms]
-    return forms[cost.index(min(cost))]
+    return [forms[cost.index(min(cost))]]
 
 
 def _inverse_dynamics(m: Model, x, xdot, y):
@@ -127,9 +124,7 @@ def _exact_coriolis(m: Model, x, xdot):
 
 
 def _exact_gravity(m: Model, x):
-    forms = [dyn.gravity_vector(m, x, EXACT),
-             rnea.inverse_dynamics_rnea(m, x, ca.SX.zeros(6, 1), ca.SX.zeros(6, 1), EXACT)]
-    return [_cheapest(x, forms)]
+    return _gravity(m, x, EXACT)
 
 
 def _exact_inverse_dynamics(m: Model, x, xdot, y):

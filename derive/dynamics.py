@@ -33,7 +33,6 @@ class LegAssumptions:
     cylinders_as_point_masses_at_a: bool = True
     neglect_leg_rotational_energy: bool = True
 
-
     @property
     def exact(self) -> bool:
         """None of the simplifications: the exact model, legs as rigid bodies (spec 3b)."""

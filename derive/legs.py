@@ -58,6 +58,31 @@ class LegFrame:
     w: SX  # 3x3: omega_l = W sdot, leg-frame components, 1/m
 
 
+@dataclass(frozen=True)
+class LegInertia:
+    """What each of the three identical legs weighs: piston and cylinder masses (kg), their
+    centres of mass along the leg (m: ``l_p`` from the spherical joint, ``l_c`` from the Cardan
+    centre) and the two bodies' inertias about their centres of mass, summed in the leg frame
+    (kg m^2): the piston does not spin in the cylinder, so both turn with that frame."""
+
+    m_p: float
+    m_c: float
+    l_p: float
+    l_c: float
+    inertia: ca.DM
+
+    def across(self, q: SX) -> SX:
+        """``m_p (2 l_p / q + l_p^2 / q^2) + m_c l_c^2 / q^2`` (kg): what the centres of mass off the
+        joints add to the mass across the leg, ``M_s = m_p I + across P + W^T I_l W``."""
+        return self.m_p * (2 * self.l_p / q + self.l_p ** 2 / q ** 2) + self.m_c * self.l_c ** 2 / q ** 2
+
+
+def leg_inertia(model: Model) -> LegInertia:
+    legs = exact_legs(model)
+    return LegInertia(model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com,
+                      ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix()))
+
+
 def exact_legs(model: Model) -> ExactLegs:
     """The model's exact leg data; a model file without the exact keys cannot give them."""
     if model.legs.exact is None:
@@ -99,19 +124,19 @@ def _project(u: SX, v: SX) -> SX:
     return v - ca.dot(u, v) * u
 
 
-def leg_force(model: Model, legs: ExactLegs, a, c, s: SX, sdot: SX, sddot: SX, gravity) -> SX:
+def leg_force(p: LegInertia, a, c, s: SX, sdot: SX, sddot: SX, gravity) -> SX:
     """``F_s``: the generalized force (N) the leg needs at its spherical-joint centre to move with
     ``s, sdot, sddot`` under ``gravity`` (m/s^2, base frame), by d'Alembert's principle. The
     arguments may be any expressions: the force is built on symbols and then applied to them."""
     sym = [SX.sym(n, 3) for n in ("s", "sdot", "sddot")]
-    f = ca.Function("leg_force", sym, [_leg_force(model, legs, a, c, *sym, gravity)])
+    f = ca.Function("leg_force", sym, [_leg_force(p, a, c, *sym, gravity)])
     return f(s, sdot, sddot)
 
 
-def _leg_force(model: Model, legs: ExactLegs, a, c, s: SX, sdot: SX, sddot: SX, gravity) -> SX:
+def _leg_force(p: LegInertia, a, c, s: SX, sdot: SX, sddot: SX, gravity) -> SX:
     f = leg_frame(a, c, s)
     g = ca.DM(gravity)
-    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
+    m_p, m_c, l_p, l_c = p.m_p, p.m_c, p.l_p, p.l_c
     # From u = d / q: q udot = P sdot and q uddot = P sddot - 2 qdot udot - q |udot|^2 u.
     udot = _project(f.u, sdot) / f.q
     qdot = ca.dot(f.u, sdot)
@@ -120,7 +145,7 @@ def _leg_force(model: Model, legs: ExactLegs, a, c, s: SX, sdot: SX, sddot: SX, 
     piston = m_p * (sddot + l_p * uddot - g)  # A_p^T of this, A_p = I + (l_p / q) P
     force += piston + (l_p / f.q) * _project(f.u, piston)
     force += (l_c / f.q) * _project(f.u, m_c * (l_c * uddot - g))  # A_c^T m_c (a_c - g)
-    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
+    inertia = p.inertia
     omega = ca.mtimes(f.w, sdot)
     # omega_l holds the components in a body-fixed frame, so their rates are alpha_l.
     alpha = ca.jtimes(omega, ca.vertcat(s, sdot), ca.vertcat(sdot, sddot))
@@ -128,27 +153,23 @@ def _leg_force(model: Model, legs: ExactLegs, a, c, s: SX, sdot: SX, sddot: SX, 
     return force + ca.mtimes(f.w.T, moment)
 
 
-def leg_mass_matrix(model: Model, legs: ExactLegs, a, c, s: SX) -> SX:
+def leg_mass_matrix(p: LegInertia, a, c, s: SX) -> SX:
     """``M_s`` (3x3, kg): the leg's kinetic energy is ``sdot^T M_s sdot / 2``."""
-    f = leg_frame(a, c, s)
-    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
-    proj = ca.DM.eye(3) - ca.mtimes(f.u, f.u.T)
-    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
-    scale = m_p * (2 * l_p / f.q + l_p ** 2 / f.q ** 2) + m_c * l_c ** 2 / f.q ** 2
-    return m_p * ca.DM.eye(3) + scale * proj + ca.mtimes([f.w.T, inertia, f.w])
+    w = SX.sym("w", 3)
+    return ca.jacobian(leg_momentum(p, a, c, s, w), w)
 
 
-def leg_potential(model: Model, legs: ExactLegs, a, c, s: SX, gravity) -> SX:
+def leg_potential(p: LegInertia, a, c, s: SX, gravity) -> SX:
     """``U`` of one leg (J), cylinder measured from its Cardan centre (see the module notes)."""
     f = leg_frame(a, c, s)
     g = ca.DM(gravity)
-    m_p, m_c = model.legs.piston_mass, model.legs.cylinder_mass
-    return -m_p * ca.dot(g, s + legs.piston_com * f.u) - m_c * legs.cylinder_com * ca.dot(g, f.u)
+    return -p.m_p * ca.dot(g, s + p.l_p * f.u) - p.m_c * p.l_c * ca.dot(g, f.u)
 
 
 def _legs(model: Model, x_p: SX):
-    legs = exact_legs(model)
-    return legs, zip(model.geometry.base_joints, legs.cardan_axes, spherical_centres(model, x_p))
+    """(the legs' inertia, (a_i, c_i, s_i) of each leg)."""
+    return leg_inertia(model), zip(model.geometry.base_joints, exact_legs(model).cardan_axes,
+                                   spherical_centres(model, x_p))
 
 
 def generalized_forces(model: Model, x: SX, xdot: SX, y: SX, gravity=None) -> SX:
@@ -162,7 +183,7 @@ def generalized_forces(model: Model, x: SX, xdot: SX, y: SX, gravity=None) -> SX
     for a, c, s in joints:
         sdot = ca.jtimes(s, x_p, xdot_p)
         sddot = ca.jtimes(sdot, x_p, xdot_p) + ca.jtimes(s, x_p, y_p)
-        out += ca.jtimes(s, x_p, leg_force(model, legs, a, c, s, sdot, sddot, gravity), True)
+        out += ca.jtimes(s, x_p, leg_force(legs, a, c, s, sdot, sddot, gravity), True)
     return ca.vertcat(out, SX.zeros(3, 1))
 
 
@@ -173,7 +194,7 @@ def mass_matrix(model: Model, x: SX) -> SX:
     block = SX.zeros(3, 3)
     for a, c, s in joints:
         j = ca.jacobian(s, x_p)
-        block += ca.mtimes([j.T, leg_mass_matrix(model, legs, a, c, s), j])
+        block += ca.mtimes([j.T, leg_mass_matrix(legs, a, c, s), j])
     return ca.diagcat(block, SX.zeros(3, 3))
 
 
@@ -192,7 +213,7 @@ def coriolis(model: Model, x: SX, xdot: SX) -> SX:
     s_sym, v_sym, w_sym = SX.sym("s", 3), SX.sym("sdot", 3), SX.sym("w", 3)
     block = SX.zeros(3, 3)
     for a, c, s in joints:
-        p_w = leg_momentum(model, legs, a, c, s_sym, w_sym)
+        p_w = leg_momentum(legs, a, c, s_sym, w_sym)
         m_s = ca.jacobian(p_w, w_sym)
         m_dot = ca.jacobian(ca.jtimes(p_w, s_sym, v_sym), w_sym)
         d = ca.jacobian(ca.substitute(p_w, w_sym, v_sym), s_sym)
@@ -203,14 +224,11 @@ def coriolis(model: Model, x: SX, xdot: SX) -> SX:
     return ca.diagcat(block, SX.zeros(3, 3))
 
 
-def leg_momentum(model: Model, legs: ExactLegs, a, c, s: SX, w: SX) -> SX:
+def leg_momentum(p: LegInertia, a, c, s: SX, w: SX) -> SX:
     """``M_s w`` (kg m/s for a velocity w) without forming ``M_s``:
-    ``m_p w + (m_p (2 l_p / q + l_p^2 / q^2) + m_c l_c^2 / q^2) P w + W^T I_l W w``."""
+    ``m_p w + across(q) P w + W^T I_l W w`` (:meth:`LegInertia.across`)."""
     f = leg_frame(a, c, s)
-    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
-    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
-    scale = m_p * (2 * l_p / f.q + l_p ** 2 / f.q ** 2) + m_c * l_c ** 2 / f.q ** 2
-    return m_p * w + scale * _project(f.u, w) + ca.mtimes(f.w.T, ca.mtimes(inertia, ca.mtimes(f.w, w)))
+    return p.m_p * w + p.across(f.q) * _project(f.u, w) + ca.mtimes(f.w.T, ca.mtimes(p.inertia, ca.mtimes(f.w, w)))
 
 
 def energies(model: Model, x: SX, xdot: SX) -> tuple[SX, SX]:
@@ -218,18 +236,16 @@ def energies(model: Model, x: SX, xdot: SX) -> tuple[SX, SX]:
     m_c l_c^2 |udot|^2 / 2 + omega_l^T I_l omega_l / 2`` (the same as ``sdot^T M_s sdot / 2``)."""
     x_p, xdot_p = x[:3], xdot[:3]
     legs, joints = _legs(model, x_p)
-    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
-    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
     t, u = SX(0), SX(0)
     for a, c, s in joints:
         f = leg_frame(a, c, s)
         sdot = ca.jtimes(s, x_p, xdot_p)
         udot = _project(f.u, sdot) / f.q
         omega = ca.mtimes(f.w, sdot)
-        v_p = sdot + l_p * udot
-        t += 0.5 * (m_p * ca.dot(v_p, v_p) + m_c * l_c ** 2 * ca.dot(udot, udot)
-                    + ca.dot(omega, ca.mtimes(inertia, omega)))
-        u += leg_potential(model, legs, a, c, s, model.gravity)
+        v_p = sdot + legs.l_p * udot
+        t += 0.5 * (legs.m_p * ca.dot(v_p, v_p) + legs.m_c * legs.l_c ** 2 * ca.dot(udot, udot)
+                    + ca.dot(omega, ca.mtimes(legs.inertia, omega)))
+        u += leg_potential(legs, a, c, s, model.gravity)
     return t, u
 
 
@@ -254,11 +270,11 @@ def _reciprocal_sqrt(square: SX) -> tuple[SX, SX]:
     return root / square, root
 
 
-def leg_force_closed_form(model: Model, legs: ExactLegs, a: SX, c: SX, s: SX, sdot: SX, sddot_g: SX, g: SX) -> SX:
+def leg_force_closed_form(p: LegInertia, a: SX, c: SX, s: SX, sdot: SX, sddot_g: SX, g: SX) -> SX:
     """``F_s`` (N) of one leg, every vector in one common frame: Cardan centre ``a``, unit axis
     ``c``, spherical-joint centre ``s``, its velocity, its acceleration minus gravity
     ``sddot_g = sddot - g`` (as the RNEA propagates it), and gravity ``g``."""
-    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
+    m_p, m_c, l_p, l_c = p.m_p, p.m_c, p.l_p, p.l_c
     d = s - a
     iq, q = _reciprocal_sqrt(ca.dot(d, d))
     u = d * iq
@@ -288,8 +304,7 @@ def leg_force_closed_form(model: Model, legs: ExactLegs, a: SX, c: SX, s: SX, sd
     across = 1 + l_p * iq  # A_p^T and A_c^T act on the components across the leg
     force_l = ca.vertcat(piston[0] * across + l_c * iq * cylinder[0], piston[1] * across + l_c * iq * cylinder[1],
                          piston[2])
-    inertia = ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix())
-    moment = ca.mtimes(inertia, alpha) + ca.cross(omega, ca.mtimes(inertia, omega))
+    moment = ca.mtimes(p.inertia, alpha) + ca.cross(omega, ca.mtimes(p.inertia, omega))
     # W^T in leg-frame components: (M2, -M1 + kappa M3, 0) / q.
     force_l = force_l + ca.vertcat(moment[1] * iq, (kappa * moment[2] - moment[0]) * iq, 0)
     return ca.mtimes(frame, force_l)
@@ -303,7 +318,7 @@ def platform_wrench(model: Model, x: SX, xdot: SX, omega: SX, omega_dot: SX, acc
     radial axis, so each spherical-joint centre is the constant point ``b_i - d_w e_z`` in it.
     ``omega``, ``omega_dot`` are the platform's angular velocity and acceleration and ``acc`` the
     origin's acceleration minus gravity, all in that frame (as the RNEA has them)."""
-    legs = exact_legs(model)
+    legs, inertia = exact_legs(model), leg_inertia(model)
     rot_t = kin.platform_rotation(x[:3]).T
     length = x[2] + model.geometry.wrist_offset
     g = ca.mtimes(rot_t, ca.DM(gravity))
@@ -315,7 +330,7 @@ def platform_wrench(model: Model, x: SX, xdot: SX, omega: SX, omega_dot: SX, acc
         sdot = v_origin + ca.cross(omega, rho)
         # omega x (omega x rho) = omega (omega . rho) - rho |omega|^2, |omega|^2 shared by the legs.
         sddot_g = acc + ca.cross(omega_dot, rho) + omega * ca.dot(omega, rho) - rho * omega_sq
-        f = leg_force_closed_form(model, legs, ca.mtimes(rot_t, ca.DM(a)) - kin.e_z(length), ca.mtimes(rot_t, ca.DM(c)),
+        f = leg_force_closed_form(inertia, ca.mtimes(rot_t, ca.DM(a)) - kin.e_z(length), ca.mtimes(rot_t, ca.DM(c)),
                                   rho, sdot, sddot_g, g)
         force += f
         moment += ca.cross(rho, f)

@@ -132,14 +132,19 @@ def test_free_space_motion_reaches_the_target(shipped_model):
     assert np.max(np.abs([c["cldk_e1"][-1], c["cldk_e2"][-1], c["cldk_e3"][-1]])) < 1e-10
 
 
+def _springs_in_series(sc) -> float:
+    plane = sc.planes[0]
+    depth = float(np.dot(np.array(plane.point) - np.array(sc.target_position), np.array(plane.normal)))
+    k = sc.impedance["stiffness"][2]
+    return k * plane.stiffness * depth / (k + plane.stiffness)
+
+
 def test_contact_force_is_springs_in_series(shipped_model):
     h = load_harness(shipped_model)
     sc = _scenario(shipped_model, "push")
     c = _columns(*run_simulation(h, sc))
     plane = sc.planes[0]
-    depth = float(np.dot(np.array(plane.point) - np.array(sc.target_position), np.array(plane.normal)))
-    k = sc.impedance["stiffness"][2]
-    expected = k * plane.stiffness * depth / (k + plane.stiffness)
+    expected = _springs_in_series(sc)
     f = np.array([c["fx"][-1], c["fy"][-1], c["fz"][-1]])
     normal_force = -float(f @ np.array(plane.normal))
     assert abs(normal_force - expected) < 0.01 * expected, (normal_force, expected)
@@ -235,13 +240,6 @@ def test_cli_model_option_rebuilds_the_harness_for_that_model(tmp_path):
     assert proc.returncode == 0, proc.stderr
     data = np.loadtxt(sim, delimiter=",", skiprows=1)
     assert np.max(np.abs(data[-1, 1:4] - (p_home + np.array([0.02, -0.03, 0.04])))) < 1e-6
-
-
-def _springs_in_series(sc) -> float:
-    plane = sc.planes[0]
-    depth = float(np.dot(np.array(plane.point) - np.array(sc.target_position), np.array(plane.normal)))
-    k = sc.impedance["stiffness"][2]
-    return k * plane.stiffness * depth / (k + plane.stiffness)
 
 
 def test_exact_plant_with_either_controller(shipped_model):

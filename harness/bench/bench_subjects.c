@@ -81,17 +81,26 @@ int bench_subjects_load(const char* states_file) {
 
 const th_real* bench_state(long i) { return pool[i & (BENCH_POOL - 1)]; }
 
-th_real bench_inverse_dynamics(long it) {
-  const th_real* s = bench_state(it);
-  const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
-  casadi_real gamma[6], *res[TM_MACRO(SZ_RES_MAX)];
-  arg[0] = s + BENCH_X;
-  arg[1] = s + BENCH_XDOT;
-  arg[2] = s + BENCH_Y;
-  res[0] = gamma;
-  CALL_GENERATED(inverse_dynamics, arg, res);
-  return gamma[0];
-}
+/* A subject calling a generated function of (x, xdot, third) with third the pool entry's y or
+ * gamma, returning its first output entry. */
+#define SUBJECT_OF_X_XDOT(name, fn, third)             \
+  th_real name(long it) {                              \
+    const th_real* s = bench_state(it);                \
+    const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];      \
+    casadi_real out[6], *res[TM_MACRO(SZ_RES_MAX)];    \
+    arg[0] = s + BENCH_X;                              \
+    arg[1] = s + BENCH_XDOT;                           \
+    arg[2] = s + (third);                              \
+    res[0] = out;                                      \
+    CALL_GENERATED(fn, arg, res);                      \
+    return out[0];                                     \
+  }
+
+SUBJECT_OF_X_XDOT(bench_inverse_dynamics, inverse_dynamics, BENCH_Y)
+#if TH_HAS_EXACT
+SUBJECT_OF_X_XDOT(bench_exact_inverse_dynamics, exact_inverse_dynamics, BENCH_Y)
+SUBJECT_OF_X_XDOT(bench_exact_forward_dynamics, exact_forward_dynamics, BENCH_GAMMA)
+#endif
 
 /* A subject calling a generated function of x alone, returning its first output entry. */
 #define SUBJECT_OF_X(name, fn, n_out)                \
@@ -103,32 +112,6 @@ th_real bench_inverse_dynamics(long it) {
     CALL_GENERATED(fn, arg, res);                    \
     return out[0];                                   \
   }
-
-#if TH_HAS_EXACT
-th_real bench_exact_inverse_dynamics(long it) {
-  const th_real* s = bench_state(it);
-  const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
-  casadi_real gamma[6], *res[TM_MACRO(SZ_RES_MAX)];
-  arg[0] = s + BENCH_X;
-  arg[1] = s + BENCH_XDOT;
-  arg[2] = s + BENCH_Y;
-  res[0] = gamma;
-  CALL_GENERATED(exact_inverse_dynamics, arg, res);
-  return gamma[0];
-}
-
-th_real bench_exact_forward_dynamics(long it) {
-  const th_real* s = bench_state(it);
-  const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
-  casadi_real xddot[6], *res[TM_MACRO(SZ_RES_MAX)];
-  arg[0] = s + BENCH_X;
-  arg[1] = s + BENCH_XDOT;
-  arg[2] = s + BENCH_GAMMA;
-  res[0] = xddot;
-  CALL_GENERATED(exact_forward_dynamics, arg, res);
-  return xddot[0];
-}
-#endif
 
 SUBJECT_OF_X(bench_mass_matrix, mass_matrix, 36)
 SUBJECT_OF_X(bench_gravity, gravity, 6)

@@ -41,24 +41,7 @@ static int check_params(const th_ctrl_params* p) {
   if (!(p->dt > 0) || !(p->min_rcond >= 0) || !(p->min_rcond < 1)) return TH_E_PARAM;
   if (p->singular_policy != TH_SINGULAR_REFUSE && p->singular_policy != TH_SINGULAR_DAMPED) return TH_E_PARAM;
   if (p->singular_policy == TH_SINGULAR_DAMPED && !(p->damping_factor > 0)) return TH_E_PARAM;
-  if (p->dynamics_model != TH_MODEL_APPROXIMATE && !(p->dynamics_model == TH_MODEL_EXACT && TH_HAS_EXACT))
-    return TH_E_PARAM;
-  return TH_OK;
-}
-
-/* gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma of the chosen model. */
-static int inverse_dynamics_tau(int model, const th_real x[6], const th_real xdot[6], const th_real y[6],
-                                const th_real gamma_ext[6], th_real gamma[6], th_real tau[6]) {
-#if TH_HAS_EXACT
-  if (model == TH_MODEL_EXACT) {
-    int st;
-    if ((st = th_m_check_cardan(x)) != TH_OK) return st;
-    return TH_GEN(exact_inverse_dynamics_tau, x, xdot, y, gamma_ext, gamma, tau);
-  }
-#else
-  (void)model;
-#endif
-  return TH_GEN(inverse_dynamics_tau, x, xdot, y, gamma_ext, gamma, tau);
+  return th_m_check_dynamics_model(p->dynamics_model);
 }
 
 static int check_motion(const th_frame_motion* m) {
@@ -220,7 +203,7 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     jth[i] = 0;
     for (k = 0; k < 6; ++k) jth[i] += j[k + 6 * i] * h[k];
   }
-  if ((st = inverse_dynamics_tau(p->dynamics_model, x, xdot, y, jth, gamma, out_tau)) != TH_OK) return st;
+  if ((st = th_m_inverse_dynamics_tau(p->dynamics_model, x, xdot, y, jth, gamma, out_tau)) != TH_OK) return st;
   if (!th_all_finite(out_tau, 6) || !th_all_finite(y, 6)) return TH_E_DIVERGED;
 
   /* Advance the impedance deviation (semi-implicit Euler; exact rotation update). */

@@ -52,7 +52,7 @@ th_status th_plant_accel(int model, const th_real x[6], const th_real xdot[6], c
   if (!x || !xdot || !tau || !h || !xddot) return TH_E_NULL;
   if (!th_all_finite(x, 6) || !th_all_finite(xdot, 6) || !th_all_finite(tau, 6) || !th_all_finite(h, 6))
     return TH_E_NONFINITE;
-  if (model != TH_MODEL_APPROXIMATE && !(model == TH_MODEL_EXACT && TH_HAS_EXACT)) return TH_E_PARAM;
+  if ((st = th_m_check_dynamics_model(model)) != TH_OK) return st;
   /* gamma = J^-T tau: gamma_p = (J_p^-1)^T tau_p needs no inverse in this direction. */
   if ((st = TH_GEN(jac_p_inv, x, jinv)) != TH_OK) return st;
   th_mat3_tmul_vec(jinv, tau, gamma);
@@ -61,14 +61,7 @@ th_status th_plant_accel(int model, const th_real x[6], const th_real xdot[6], c
   if ((st = TH_GEN(jac_e, x, j)) != TH_OK) return st;
   for (i = 0; i < 6; ++i)
     for (k = 0; k < 6; ++k) gamma[i] -= j[k + 6 * i] * h[k];
-#if TH_HAS_EXACT
-  if (model == TH_MODEL_EXACT) {
-    if ((st = th_m_check_cardan(x)) != TH_OK) return st;
-    st = TH_GEN(exact_forward_dynamics, x, xdot, gamma, out);
-  } else
-#endif
-    st = TH_GEN(forward_dynamics, x, xdot, gamma, out);
-  if (st != TH_OK) return st;
+  if ((st = th_m_forward_dynamics(model, x, xdot, gamma, out)) != TH_OK) return st;
   if (!th_all_finite(out, 6)) return TH_E_DIVERGED;
   memcpy(xddot, out, sizeof out);
   return TH_OK;

@@ -91,13 +91,8 @@ static int plant_accel(const plant_model* pm, const th_real x[6], const th_real 
   /* The model's own forward dynamics at gamma(tau, h) gives B^-1 (gamma - bias); B and bias
    * recover gamma - bias = B xdd_free without forming gamma here. */
   if ((st = th_plant_accel(pm->model, x, xdot, tau, h, xdd_free)) != TH_OK) return st;
-#if TH_HAS_EXACT
-  if (pm->model == TH_MODEL_EXACT)
-    st = TH_GEN(exact_mass_matrix, x, b);
-  else
-#endif
-    st = TH_GEN(mass_matrix, x, b);
-  if (st != TH_OK || (st = TH_GEN(payload_dynamics, x, xdot, b3, h3)) != TH_OK) return st;
+  if ((st = th_m_mass_matrix(pm->model, x, b)) != TH_OK || (st = TH_GEN(payload_dynamics, x, xdot, b3, h3)) != TH_OK)
+    return st;
   /* (B + e B_3) xddot = B xdd_free - e h_3. */
   for (i = 0; i < 6; ++i) {
     int k;
@@ -246,8 +241,7 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
   if (!(cfg->payload_error > -1) || cfg->noise_leg_length < 0 || cfg->noise_force < 0 || cfg->noise_moment < 0 ||
       cfg->delay_cycles < 0 || cfg->delay_cycles > TH_MAX_DELAY)
     return TH_E_PARAM;
-  if (cfg->plant_model != TH_MODEL_APPROXIMATE && !(cfg->plant_model == TH_MODEL_EXACT && TH_HAS_EXACT))
-    return TH_E_PARAM;
+  if ((st = th_m_check_dynamics_model(cfg->plant_model)) != TH_OK) return st;
   pm.model = cfg->plant_model;
   pm.payload_error = cfg->payload_error;
   noise.s = 0x9E3779B97F4A7C15ULL ^ (unsigned long long)cfg->noise_seed;

@@ -48,3 +48,43 @@ th_status th_exact_model_available(int* available) {
   *available = TH_HAS_EXACT;
   return TH_OK;
 }
+
+th_status th_m_check_dynamics_model(int model) {
+  if (model == TH_MODEL_APPROXIMATE || (model == TH_MODEL_EXACT && TH_HAS_EXACT)) return TH_OK;
+  return TH_E_PARAM;
+}
+
+/* The exact model's functions are not finite on the Cardan singular set: checked first. */
+#if TH_HAS_EXACT
+#define TH_M_DISPATCH(model, x, fn, ...)                                         \
+  do {                                                                           \
+    th_status st_;                                                               \
+    if ((st_ = th_m_check_dynamics_model(model)) != TH_OK) return st_;          \
+    if ((model) == TH_MODEL_EXACT) {                                             \
+      if ((st_ = th_m_check_cardan(x)) != TH_OK) return st_;                     \
+      return TH_GEN(exact_##fn, __VA_ARGS__);                                    \
+    }                                                                            \
+    return TH_GEN(fn, __VA_ARGS__);                                              \
+  } while (0)
+#else
+#define TH_M_DISPATCH(model, x, fn, ...)                                         \
+  do {                                                                           \
+    th_status st_;                                                               \
+    if ((st_ = th_m_check_dynamics_model(model)) != TH_OK) return st_;          \
+    return TH_GEN(fn, __VA_ARGS__);                                              \
+  } while (0)
+#endif
+
+th_status th_m_forward_dynamics(int model, const th_real x[6], const th_real xdot[6], const th_real gamma[6],
+                                th_real xddot[6]) {
+  TH_M_DISPATCH(model, x, forward_dynamics, x, xdot, gamma, xddot);
+}
+
+th_status th_m_mass_matrix(int model, const th_real x[6], th_real b[36]) {
+  TH_M_DISPATCH(model, x, mass_matrix, x, b);
+}
+
+th_status th_m_inverse_dynamics_tau(int model, const th_real x[6], const th_real xdot[6], const th_real y[6],
+                                    const th_real gamma_ext[6], th_real gamma[6], th_real tau[6]) {
+  TH_M_DISPATCH(model, x, inverse_dynamics_tau, x, xdot, y, gamma_ext, gamma, tau);
+}

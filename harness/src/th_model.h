@@ -32,4 +32,17 @@ th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]);
  * has no exact leg keys. */
 th_status th_m_check_cardan(const th_real x_p[3]);
 
+/* The generated dynamics of one th_dynamics_model, chosen at run time: the approximate model's
+ * functions or, for TH_MODEL_EXACT, the exact model's after th_m_check_cardan. TH_E_PARAM for an
+ * unknown model or the exact one in a build whose model has none (th_m_check_dynamics_model). */
+th_status th_m_check_dynamics_model(int model);
+/* xddot = B^-1 (gamma - C xdot - g): N_forward_dynamics or N_exact_forward_dynamics. */
+th_status th_m_forward_dynamics(int model, const th_real x[6], const th_real xdot[6], const th_real gamma[6],
+                                th_real xddot[6]);
+/* B(x): N_mass_matrix or N_exact_mass_matrix. */
+th_status th_m_mass_matrix(int model, const th_real x[6], th_real b[36]);
+/* gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma: N_[exact_]inverse_dynamics_tau. */
+th_status th_m_inverse_dynamics_tau(int model, const th_real x[6], const th_real xdot[6], const th_real y[6],
+                                    const th_real gamma_ext[6], th_real gamma[6], th_real tau[6]);
+
 #endif
