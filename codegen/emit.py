@@ -85,6 +85,12 @@ def _c_float(value: float) -> str:
     return f"TRICEPT_R({text if any(c in text for c in '.en') else text + '.0'})"
 
 
+def _c_double(value: float) -> str:
+    """A literal of type double in every build, shortest round-trip digits."""
+    text = repr(float(value))
+    return text if any(c in text for c in '.en') else text + '.0'
+
+
 def model_constants(model: Model) -> list[tuple[str, str]]:
     """Model data the harness needs at compile time, as (MACRO suffix, C literal) pairs."""
     g, lim = model.geometry, model.limits
@@ -100,6 +106,11 @@ def model_constants(model: Model) -> list[tuple[str, str]]:
         out += [(f"Q{4 + i}_MIN", _c_float(lo)), (f"Q{4 + i}_MAX", _c_float(hi))]
     out.append(("GRAVITY_INIT", "{" + ", ".join(_c_float(v) for v in model.gravity) + "}"))
     out.append(("HOME_INIT", "{" + ", ".join(_c_float(v) for v in model.home) + "}"))
+    # In double in every build: the direct kinematics' degree-28 polynomial needs it (th_dk.c).
+    rows = lambda points: "{" + ", ".join("{" + ", ".join(_c_double(v) for v in p) + "}" for p in points) + "}"
+    out.append(("BASE_JOINTS_DOUBLE_INIT", rows(g.base_joints)))
+    out.append(("PLATFORM_JOINTS_DOUBLE_INIT", rows(g.platform_joints)))
+    out.append(("LIMITS_DOUBLE_INIT", "{" + ", ".join(_c_double(v) for v in (*lim.leg_length, *lim.radial_length)) + "}"))
     return out
 
 

@@ -124,7 +124,9 @@ extern "C" {
  * the exact leg keys. */
 #define TRICEPT_HAS_EXACT_MODEL 1
 
-/* Model constants (SI units, radians). */
+/* Model constants (SI units, radians). The _DOUBLE_ ones are plain double literals in every build,
+ * for the direct kinematics (th_dk.h), which solves in double; LIMITS_DOUBLE_INIT is
+ * {leg min, leg max, r min, r max}. */
 #define TRICEPT_WRIST_OFFSET TRICEPT_R(0.2)
 #define TRICEPT_TOOL_OFFSET TRICEPT_R(0.15)
 #define TRICEPT_LEG_LENGTH_MIN TRICEPT_R(0.65)
@@ -139,6 +141,9 @@ extern "C" {
 #define TRICEPT_Q6_MAX TRICEPT_R(3.1)
 #define TRICEPT_GRAVITY_INIT {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(-9.81)}
 #define TRICEPT_HOME_INIT {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.85), TRICEPT_R(0.0), TRICEPT_R(0.5), TRICEPT_R(0.0)}
+#define TRICEPT_BASE_JOINTS_DOUBLE_INIT {{0.0, 0.45, 0.0}, {-0.389711431703, -0.225, 0.0}, {0.389711431703, -0.225, 0.0}}
+#define TRICEPT_PLATFORM_JOINTS_DOUBLE_INIT {{0.0, 0.18, 0.0}, {-0.155884572681, -0.09, 0.0}, {0.155884572681, -0.09, 0.0}}
+#define TRICEPT_LIMITS_DOUBLE_INIT {0.65, 1.2, 0.6, 1.1}
 
 /* tricept_ik: Inverse kinematics of the parallel structure, q_p = k(x_p).
  *   in  0 x_p [3x1] (alpha, beta, r)

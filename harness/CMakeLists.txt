@@ -63,7 +63,7 @@ target_link_libraries(tricept_generated PUBLIC m)
 target_compile_definitions(tricept_generated PUBLIC casadi_real=${TRICEPT_REAL})
 
 # The core: no heap, no global state (checked by the tests' link map and by ASan builds).
-add_library(tricept_core STATIC src/status.c src/th_model.c src/cldk.c src/path.c src/controller.c)
+add_library(tricept_core STATIC src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c)
 add_library(tricept::core ALIAS tricept_core)
 set_target_properties(tricept_core PROPERTIES EXPORT_NAME core)
 target_include_directories(tricept_core PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>"
@@ -71,7 +71,7 @@ target_include_directories(tricept_core PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURREN
                            PRIVATE src)
 target_link_libraries(tricept_core PUBLIC tricept_generated)
 set(TRICEPT_INSTALL_TARGETS tricept_generated tricept_core)
-set(TRICEPT_CORE_HEADERS include/th_status.h include/th_cldk.h include/th_path.h include/th_ctrl.h)
+set(TRICEPT_CORE_HEADERS include/th_status.h include/th_dk.h include/th_cldk.h include/th_path.h include/th_ctrl.h)
 
 if(NOT TRICEPT_CORE_ONLY)
   # Simulation only: plant, environment, closed loop.
@@ -110,7 +110,7 @@ endif()
 
 if(TRICEPT_REAL STREQUAL "double")
   # One shared library for the command line (ctypes mirrors the structs in double).
-  add_library(tricept_harness SHARED src/status.c src/th_model.c src/cldk.c src/path.c src/controller.c
+  add_library(tricept_harness SHARED src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c
               src/plant.c src/sim.c ${TRICEPT_GENERATED_SOURCES})
   target_include_directories(tricept_harness PRIVATE include src "${TRICEPT_GENERATED_DIR}")
   target_compile_definitions(tricept_harness PRIVATE casadi_real=double)

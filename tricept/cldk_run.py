@@ -23,15 +23,14 @@ OUTPUT_HEADER = ["t", "alpha", "beta", "r", "q4", "q5", "q6", "e1", "e2", "e3",
 
 def cldk_options(h: Harness, variant: str, dt: float, x0: np.ndarray, gain: float | None = None,
                  integrator: str = "euler", min_rcond: float | None = None) -> CldkOptions:
+    """The harness's default options; an explicit ``gain`` replaces the transpose variant's
+    automatic one (half its stability bound, re-evaluated as the pose moves)."""
     opt = CldkOptions()
     h.check(h.lib.th_cldk_default_options(VARIANTS[variant], dt, C.byref(opt)), "cldk options")
     opt.integrator = INTEGRATORS[integrator]
     if gain is not None:
         opt.gain = gain
-    elif variant == "transpose":
-        g = C.c_double()
-        h.check(h.lib.th_cldk_transpose_gain((C.c_double * 3)(*x0[:3]), dt, C.byref(g)), "transpose gain")
-        opt.gain = g.value
+        opt.gain_auto = 0
     if min_rcond is not None:
         opt.min_rcond = min_rcond
     return opt
@@ -96,6 +95,19 @@ def run_cldk(h: Harness, traj: np.ndarray, dt: float, variant: str, x0: np.ndarr
     return out
 
 
+def start_from_legs(h: Harness, row: np.ndarray, variant: str, dt: float) -> np.ndarray:
+    """The initial estimate x from a trajectory row's leg lengths alone (th_cldk_init_from_legs:
+    the direct-kinematics solution within limits nearest the home pose) and its wrist angles."""
+    opt = cldk_options(h, variant, dt, np.asarray(h.model.home, dtype=float))
+    state, n_within = CldkState(), C.c_int()
+    q = (C.c_double * 3)(*row[1:4])
+    st = h.lib.th_cldk_init_from_legs(C.byref(state), C.byref(opt), q, None, C.byref(n_within))
+    if st != 0:
+        raise HarnessError(st, f"row 2 (t = {row[0]:.6g} s): starting from the leg lengths q_p = "
+                               f"({', '.join(f'{v:.6g}' for v in row[1:4])}) m without --x0: {h.describe(st)}")
+    return np.array([*state.x_p, *row[4:7]])
+
+
 def check_gain(gain: float | None, dt: float, variant: str, model: Model, x0: np.ndarray) -> None:
     """Refuse a --gain that is not positive or whose error dynamics are unstable at dt."""
     if gain is None:
@@ -108,10 +120,10 @@ def check_gain(gain: float | None, dt: float, variant: str, model: Model, x0: np
         raise InputError(*exc.problems) from None
 
 
-def parse_x0(text: str | None, model: Model) -> np.ndarray:
-    """--x0 as 6 numbers inside the model's limits; the model's home pose if not given."""
+def parse_x0(text: str | None, model: Model) -> np.ndarray | None:
+    """--x0 as 6 numbers inside the model's limits; None if not given (start from the legs)."""
     if text is None:
-        return np.array(model.home, dtype=float)
+        return None
     try:
         values = [float(v) for v in text.split(",")]
     except ValueError:

@@ -1,5 +1,5 @@
-"""Command line (spec section 6): ``tricept generate | docs | cldk | simulate | plot | demo | bench |
-exact-study``.
+"""Command line (spec section 6): ``tricept generate | docs | cldk | simulate | dk | plot | demo |
+bench | exact-study``.
 
 Exit status: 0 success; 1 ``--check`` found differences; 2 bad input (each line names the file
 and the key, nothing is written); 3 a run that failed (each line says what failed, where and
@@ -97,7 +97,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_cldk(args: argparse.Namespace) -> int:
-    from tricept.cldk_run import OUTPUT_HEADER, check_gain, parse_x0, run_cldk
+    from tricept.cldk_run import OUTPUT_HEADER, check_gain, parse_x0, run_cldk, start_from_legs
     from tricept.csvio import check_output_path, write_csv
     from tricept.harness_lib import load_harness
     from tricept.model import load_model
@@ -111,8 +111,10 @@ def _cmd_cldk(args: argparse.Namespace) -> int:
     _warn("cldk", model_mismatch(Path(args.trajectory), model, _model_given(args)))
     traj, dt = load_trajectory(Path(args.trajectory), model)
     x0 = parse_x0(args.x0, model)
-    check_gain(args.gain, dt, args.variant, model, x0)
     harness = load_harness(model, _progress)
+    if x0 is None:
+        x0 = start_from_legs(harness, traj[0], args.variant, dt)
+    check_gain(args.gain, dt, args.variant, model, x0)
     out = run_cldk(harness, traj, dt, args.variant, x0, args.gain, args.integrator)
     write_csv(Path(args.out), OUTPUT_HEADER, out)
     write_sidecar(Path(args.out), model, trajectory=str(args.trajectory))
@@ -142,6 +144,32 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print(f"{args.out}: {len(rows)} rows over {scenario.duration} s; contact force peak {force.max():.4g} N, "
           f"final {force[-1]:.4g} N")
     return EXIT_OK
+
+
+def _cmd_dk(args: argparse.Namespace) -> int:
+    import json
+
+    from tricept.dk import format_table, parse_leg_lengths, solve
+    from tricept.harness_lib import load_harness
+    from tricept.model import load_model
+
+    q_p = parse_leg_lengths(args.legs)
+    model = load_model(args.model)
+    result = solve(load_harness(model, _progress), q_p)
+    if args.json:
+        print(json.dumps(result.as_json()))
+    else:
+        print(format_table(result, model.name, model.limits.leg_length))
+    return EXIT_OK
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """A bad argument is one line on stderr, with the usage in it, and exit status 2."""
+
+    def error(self, message: str):
+        usage = " ".join(self.format_usage().split())
+        print(f"{self.prog}: error: {message} ({usage})", file=sys.stderr)
+        sys.exit(EXIT_BAD_INPUT)
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -229,7 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
                "3 a run failed. Docs: docs/spec.md (contract), docs/python.md (Python API).")
     parser.add_argument("--version", action="version", version=f"tricept {__version__}",
                         help="print the version and exit")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_OneLineParser)
 
     gen = _sub(sub, "generate", "derive the model and write (or --check) its generated C",
                ["tricept generate", "tricept generate --model my_robot.toml --out my_robot_c",
@@ -276,10 +304,13 @@ def build_parser() -> argparse.ArgumentParser:
                       help="inverse: J_p (qdot + K e); transpose: (J_p^-1)^T K e, no inversion")
     cldk.add_argument("--out", metavar="CSV", required=True, help="result CSV (and its NAME.meta.json sidecar)")
     cldk.add_argument("--model", metavar="FILE", help=MODEL_HELP)
-    cldk.add_argument("--x0", metavar="ALPHA,BETA,R,Q4,Q5,Q6", help="initial estimate (default: the home pose)")
+    cldk.add_argument("--x0", metavar="ALPHA,BETA,R,Q4,Q5,Q6",
+                      help="initial estimate (default: from the first row's leg lengths, the direct-kinematics "
+                           "solution within limits nearest the home pose)")
     cldk.add_argument("--gain", type=float, metavar="K",
                       help="CLDK gain K, 1/s; refused if unstable at the trajectory's time step "
-                           "(default: inverse 0.5/dt, transpose 0.5/(dt ||J_p^-1(x0)||_F^2))")
+                           "(default: inverse 0.5/dt; transpose 1/(dt lambda_max(J_p^-1 J_p^-T)), half its "
+                           "stability bound, re-evaluated as the pose moves)")
     cldk.add_argument("--integrator", choices=("euler", "heun"), default="euler",
                       help="integration of the estimate (default: euler)")
 
@@ -290,6 +321,15 @@ def build_parser() -> argparse.ArgumentParser:
                           help="scenario TOML (spec section 7), or a shipped one: push, free")
     simulate.add_argument("--model", metavar="FILE", help=MODEL_HELP)
     simulate.add_argument("--out", metavar="CSV", required=True, help="result CSV (and its NAME.meta.json sidecar)")
+
+    dk = _sub(sub, "dk", "every real direct-kinematics solution x_p = (alpha, beta, r) for three leg lengths",
+              ["tricept dk 0.93,0.79,0.94", "tricept dk 0.93,0.79,0.94 --json",
+               "tricept dk 1.0,1.05,0.98 --model my_robot.toml"], _cmd_dk)
+    dk.add_argument("legs", metavar="Q1,Q2,Q3", help="leg lengths q1,q2,q3, m")
+    dk.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    dk.add_argument("--json", action="store_true",
+                    help='print {"solutions": [{"x_p": [alpha, beta, r], "within_limits": true}, ...]} '
+                         "(within limits first; an unreachable triple gives an empty list)")
 
     plot = _sub(sub, "plot", "PNG plots of a simulate or cldk result CSV",
                 ["tricept plot push.csv --out plots", "tricept plot x.csv --out plots --model my_robot.toml"],
@@ -317,8 +357,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _protect_negative_lists(argv: list[str]) -> list[str]:
+    """``tricept dk -1,2,3``: argparse would take the list for an option; a leading space keeps
+    it a value, so that the command can say what is wrong with it."""
+    if "dk" not in argv:
+        return argv
+    at = argv.index("dk")
+    return argv[:at + 1] + [" " + a if len(a) > 1 and a[0] == "-" and (a[1].isdigit() or a[1] in ".,") else a
+                            for a in argv[at + 1:]]
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(_protect_negative_lists(sys.argv[1:] if argv is None else list(argv)))
     try:
         return args.func(args)
     except TriceptError as exc:

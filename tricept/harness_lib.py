@@ -20,7 +20,8 @@ D3, D4, D6 = C.c_double * 3, C.c_double * 4, C.c_double * 6
 
 TH_OK, TH_E_RANGE, TH_E_SINGULAR = 0, 3, 4
 STATUS_NAMES = ("TH_OK", "TH_E_NULL", "TH_E_NONFINITE", "TH_E_RANGE", "TH_E_SINGULAR", "TH_E_PARAM",
-                "TH_E_NOT_UNIT", "TH_E_GENERATED", "TH_E_DIVERGED", "TH_E_CAPACITY")
+                "TH_E_NOT_UNIT", "TH_E_GENERATED", "TH_E_DIVERGED", "TH_E_CAPACITY",
+                "TH_E_AMBIGUOUS", "TH_E_UNREACHABLE")
 TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE = 0, 1
 TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN = 0, 1
 TH_SINGULAR_REFUSE, TH_SINGULAR_DAMPED = 0, 1
@@ -30,11 +31,21 @@ TH_MAX_PLANES = TH_MAX_DISTURBANCES = 8
 
 class CldkOptions(C.Structure):
     _fields_ = [("variant", C.c_int), ("integrator", C.c_int), ("gain", C.c_double), ("dt", C.c_double),
-                ("min_rcond", C.c_double), ("check_limits", C.c_int)]
+                ("min_rcond", C.c_double), ("check_limits", C.c_int), ("gain_auto", C.c_int),
+                ("gain_margin", C.c_double), ("gain_refresh", C.c_double), ("min_separation", C.c_double)]
 
 
 class CldkState(C.Structure):
-    _fields_ = [("opt", CldkOptions), ("x_p", D3), ("error", D3), ("steps", C.c_long)]
+    _fields_ = [("opt", CldkOptions), ("x_p", D3), ("error", D3), ("steps", C.c_long), ("gain", C.c_double),
+                ("gain_x_p", D3)]
+
+
+TH_DK_MAX_SOLUTIONS = 28
+
+
+class DkInfo(C.Structure):
+    _fields_ = [("n_roots", C.c_int), ("n_candidates", C.c_int), ("pair", C.c_int), ("iterations", C.c_int),
+                ("tail", C.c_double), ("max_residual", C.c_double)]
 
 
 class FrameMotion(C.Structure):
@@ -87,7 +98,8 @@ class SimStats(C.Structure):
                 ("t_last", C.c_double), ("x_last", D6), ("x_hat_last", D6), ("stage_last", C.c_int)]
 
 
-_MIRRORS = (CldkOptions, CldkState, FrameMotion, CtrlParams, CtrlState, Environment, SimConfig, CtrlDiag, SimStats)
+_MIRRORS = (CldkOptions, CldkState, FrameMotion, CtrlParams, CtrlState, Environment, SimConfig, CtrlDiag, SimStats,
+            DkInfo)
 _P = C.POINTER
 
 
@@ -140,7 +152,11 @@ def _declare(lib: C.CDLL) -> None:
         "th_abi_sizes": [_P(C.c_long)],
         "th_cldk_default_options": [C.c_int, C.c_double, _P(CldkOptions)],
         "th_cldk_transpose_gain": [_P(C.c_double), C.c_double, _P(C.c_double)],
+        "th_cldk_transpose_bound": [_P(C.c_double), C.c_double, _P(C.c_double)],
         "th_cldk_init": [_P(CldkState), _P(CldkOptions), _P(C.c_double)],
+        "th_cldk_init_from_legs": [_P(CldkState), _P(CldkOptions), _P(C.c_double), _P(C.c_double), _P(C.c_int)],
+        "th_dk_solve": [_P(C.c_double), _P(C.c_double), _P(C.c_int), C.c_int, _P(C.c_int), _P(DkInfo)],
+        "th_dk_leg_lengths": [_P(C.c_double), _P(C.c_double)],
         "th_cldk_step": [_P(CldkState), _P(C.c_double), _P(C.c_double), _P(C.c_double), _P(C.c_double)],
         "th_path_eval": [_P(C.c_double), _P(C.c_double), _P(C.c_double), _P(C.c_double), C.c_double, C.c_double,
                          _P(FrameMotion)],

@@ -4,6 +4,7 @@
 #define TH_H
 
 #include "th_status.h"
+#include "th_dk.h"
 #include "th_cldk.h"
 #include "th_path.h"
 #include "th_ctrl.h"

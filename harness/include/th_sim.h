@@ -4,6 +4,7 @@
 #define TH_SIM_H
 
 #include "th_cldk.h"
+#include "th_dk.h"
 #include "th_ctrl.h"
 
 #ifdef __cplusplus
@@ -110,9 +111,10 @@ th_status th_sim_rows(const th_sim_config* cfg, long* rows);
 th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows, long* rows_done, th_sim_stats* stats);
 
 /* sizeof of the public structs, in the order th_cldk_options, th_cldk_state, th_frame_motion,
- * th_ctrl_params, th_ctrl_state, th_environment, th_sim_config, th_ctrl_diag, th_sim_stats:
+ * th_ctrl_params, th_ctrl_state, th_environment, th_sim_config, th_ctrl_diag, th_sim_stats,
+ * th_dk_info:
  * lets a binding in another language check its mirror of the layout. */
-#define TH_ABI_STRUCTS 9
+#define TH_ABI_STRUCTS 10
 th_status th_abi_sizes(long sizes[TH_ABI_STRUCTS]);
 
 #ifdef __cplusplus

@@ -5,6 +5,7 @@
 #include <math.h>
 
 #include "th_cldk.h"
+#include "th_dk.h"
 #include "th_math.h"
 #include "th_model.h"
 
@@ -19,54 +20,158 @@ th_status th_cldk_default_options(int variant, th_real dt, th_cldk_options* opt)
   opt->dt = dt;
   opt->min_rcond = TH_DEFAULT_MIN_RCOND;
   opt->check_limits = 1;
+  opt->gain_auto = variant == TH_CLDK_TRANSPOSE;
+  opt->gain_margin = TH_R(2.0);
+  opt->gain_refresh = TH_R(0.05);
+  opt->min_separation = TH_R(1e-3);
+  return TH_OK;
+}
+
+/* Largest eigenvalue of the symmetric 3x3 (a00, a11, a22, a01, a02, a12), closed form:
+ * with q = tr/3 and B = (A - q I) / p, lambda_max = q + 2 p cos(acos(det(B) / 2) / 3). */
+static th_real sym3_max_eig(const th_real a[6]) {
+  const th_real q = (a[0] + a[1] + a[2]) / 3, off = a[3] * a[3] + a[4] * a[4] + a[5] * a[5];
+  const th_real b0 = a[0] - q, b1 = a[1] - q, b2 = a[2] - q;
+  th_real p, r, det;
+  p = TH_SQRT((b0 * b0 + b1 * b1 + b2 * b2 + 2 * off) / 6);
+  if (!(p > 0)) return q;
+  det = b0 * (b1 * b2 - a[5] * a[5]) - a[3] * (a[3] * b2 - a[5] * a[4]) + a[4] * (a[3] * a[5] - b1 * a[4]);
+  r = det / (2 * p * p * p);
+  if (r > 1) r = 1;
+  if (r < -1) r = -1;
+  return q + 2 * p * TH_COS(TH_ACOS(r) / 3);
+}
+
+th_status th_cldk_transpose_bound(const th_real x_p[3], th_real dt, th_real* bound) {
+  th_real j[9], a[6], lmax;
+  int st;
+  if (!x_p || !bound) return TH_E_NULL;
+  if (!th_all_finite(x_p, 3) || !isfinite(dt)) return TH_E_NONFINITE;
+  if (!(dt > 0)) return TH_E_PARAM;
+  if ((st = TH_GEN(jac_p_inv, x_p, j)) != TH_OK) return st;
+  /* A = J J^T, J column-major: A_ik = sum_m J[i + 3m] J[k + 3m] */
+  a[0] = j[0] * j[0] + j[3] * j[3] + j[6] * j[6];
+  a[1] = j[1] * j[1] + j[4] * j[4] + j[7] * j[7];
+  a[2] = j[2] * j[2] + j[5] * j[5] + j[8] * j[8];
+  a[3] = j[0] * j[1] + j[3] * j[4] + j[6] * j[7];
+  a[4] = j[0] * j[2] + j[3] * j[5] + j[6] * j[8];
+  a[5] = j[1] * j[2] + j[4] * j[5] + j[7] * j[8];
+  lmax = sym3_max_eig(a);
+  if (!(lmax > 0) || !isfinite(lmax)) return TH_E_SINGULAR;
+  *bound = 2 / (dt * lmax);
   return TH_OK;
 }
 
 th_status th_cldk_transpose_gain(const th_real x_p[3], th_real dt, th_real* gain) {
-  th_real jinv[9], fro = 0;
-  int i, st;
-  if (!x_p || !gain) return TH_E_NULL;
-  if (!th_all_finite(x_p, 3) || !isfinite(dt)) return TH_E_NONFINITE;
-  if (!(dt > 0)) return TH_E_PARAM;
-  if ((st = TH_GEN(jac_p_inv, x_p, jinv)) != TH_OK) return st;
-  for (i = 0; i < 9; ++i) fro += jinv[i] * jinv[i];
-  if (!(fro > 0) || !isfinite(fro)) return TH_E_SINGULAR;
-  *gain = TH_R(0.5) / (dt * fro);
+  th_real bound;
+  int st;
+  if (!gain) return TH_E_NULL;
+  if ((st = th_cldk_transpose_bound(x_p, dt, &bound)) != TH_OK) return st;
+  *gain = bound / 2;
   return TH_OK;
 }
 
+static int auto_gain(const th_cldk_options* o) { return o->variant == TH_CLDK_TRANSPOSE && o->gain_auto; }
+
 static int check_options(const th_cldk_options* o) {
-  if (!isfinite(o->gain) || !isfinite(o->dt) || !isfinite(o->min_rcond)) return TH_E_NONFINITE;
+  if (!isfinite(o->gain) || !isfinite(o->dt) || !isfinite(o->min_rcond) || !isfinite(o->gain_margin) ||
+      !isfinite(o->gain_refresh) || !isfinite(o->min_separation))
+    return TH_E_NONFINITE;
   if (o->variant != TH_CLDK_INVERSE && o->variant != TH_CLDK_TRANSPOSE) return TH_E_PARAM;
   if (o->integrator != TH_INTEGRATOR_EULER && o->integrator != TH_INTEGRATOR_HEUN) return TH_E_PARAM;
-  if (!(o->gain > 0) || !(o->dt > 0) || !(o->min_rcond >= 0) || o->min_rcond >= 1) return TH_E_PARAM;
+  if ((!auto_gain(o) && !(o->gain > 0)) || !(o->dt > 0) || !(o->min_rcond >= 0) || o->min_rcond >= 1) return TH_E_PARAM;
+  if (auto_gain(o) && (!(o->gain_margin > 1) || !(o->gain_refresh > 0))) return TH_E_PARAM;
+  if (!(o->min_separation >= 0)) return TH_E_PARAM;
   return TH_OK;
+}
+
+/* The automatic gain at x_p: the stability bound over the margin. */
+static int gain_at(const th_cldk_options* o, const th_real x_p[3], th_real* gain) {
+  th_real bound;
+  int st = th_cldk_transpose_bound(x_p, o->dt, &bound);
+  if (st == TH_OK) *gain = bound / o->gain_margin;
+  return st;
 }
 
 th_status th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const th_real x_p0[3]) {
+  th_real gain;
   int st, i;
   if (!s || !opt || !x_p0) return TH_E_NULL;
   if ((st = check_options(opt)) != TH_OK) return st;
   if (!th_all_finite(x_p0, 3)) return TH_E_NONFINITE;
   if (x_p0[2] < TH_RADIAL_MIN || x_p0[2] > TH_RADIAL_MAX) return TH_E_RANGE;
+  gain = opt->gain;
+  if (auto_gain(opt) && (st = gain_at(opt, x_p0, &gain)) != TH_OK) return st;
   s->opt = *opt;
   for (i = 0; i < 3; ++i) {
     s->x_p[i] = x_p0[i];
+    s->gain_x_p[i] = x_p0[i];
     s->error[i] = 0;
   }
+  s->gain = gain;
   s->steps = 0;
   return TH_OK;
 }
 
-/* xdot_p for the estimate x_p against the measurement (q_pd, qdot_pd); e receives the error. */
-static int cldk_rate(const th_cldk_options* o, const th_real x_p[3], const th_real q_pd[3], const th_real qdot_pd[3],
-                     th_real xdot_p[3], th_real e[3]) {
+static th_real wrap_angle(th_real a) {
+  const th_real two_pi = TH_R(6.283185307179586);
+  a -= two_pi * TH_FLOOR(a / two_pi + TH_R(0.5));
+  return a;
+}
+
+th_status th_cldk_init_from_legs(th_cldk_state* s, const th_cldk_options* opt, const th_real q_p[3],
+                                 const th_real hint[3], int* n_within) {
+  static const th_real home[6] = TM_MACRO(HOME_INIT);
+  const th_real* ref = hint ? hint : home;
+  double q[3], sols[TH_DK_MAX_SOLUTIONS][3];
+  int within[TH_DK_MAX_SOLUTIONS], n, count = 0, best = -1, i, k, st;
+  th_real best_d2 = 0, x0[3];
+  if (!s || !opt || !q_p) return TH_E_NULL;
+  if ((st = check_options(opt)) != TH_OK) return st;
+  if (!th_all_finite(q_p, 3) || (hint && !th_all_finite(hint, 3))) return TH_E_NONFINITE;
+  for (i = 0; i < 3; ++i) {
+    if (opt->check_limits && (q_p[i] < TH_LEG_MIN || q_p[i] > TH_LEG_MAX)) return TH_E_RANGE;
+    q[i] = (double)q_p[i];
+  }
+  if ((st = th_dk_all(q, sols, within, TH_DK_MAX_SOLUTIONS, &n)) != TH_OK) return st;
+  for (k = 0; k < n; ++k) {
+    th_real d[3], d2;
+    if (!within[k]) continue;
+    ++count;
+    d[0] = wrap_angle((th_real)sols[k][0] - ref[0]);
+    d[1] = wrap_angle((th_real)sols[k][1] - ref[1]);
+    d[2] = (th_real)sols[k][2] - ref[2];
+    d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    if (best < 0 || d2 < best_d2) {
+      best = k;
+      best_d2 = d2;
+    }
+  }
+  if (best < 0) return TH_E_UNREACHABLE;
+  for (k = 0; k < n; ++k) {
+    double d[3];
+    if (!within[k] || k == best) continue;
+    d[0] = remainder(sols[k][0] - sols[best][0], 6.283185307179586);
+    d[1] = remainder(sols[k][1] - sols[best][1], 6.283185307179586);
+    d[2] = sols[k][2] - sols[best][2];
+    if (sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) < (double)opt->min_separation) return TH_E_AMBIGUOUS;
+  }
+  for (i = 0; i < 3; ++i) x0[i] = (th_real)sols[best][i];
+  if ((st = th_cldk_init(s, opt, x0)) != TH_OK) return st;
+  if (n_within) *n_within = count;
+  return TH_OK;
+}
+
+/* xdot_p for the estimate x_p against the measurement (q_pd, qdot_pd) with gain K; e receives
+ * the error. */
+static int cldk_rate(const th_cldk_options* o, th_real gain, const th_real x_p[3], const th_real q_pd[3],
+                     const th_real qdot_pd[3], th_real xdot_p[3], th_real e[3]) {
   int st;
   if (o->variant == TH_CLDK_TRANSPOSE) {
-    if ((st = TH_GEN(cldk_transpose_rate, x_p, q_pd, &o->gain, xdot_p, e)) != TH_OK) return st;
+    if ((st = TH_GEN(cldk_transpose_rate, x_p, q_pd, &gain, xdot_p, e)) != TH_OK) return st;
   } else {
     th_real rcond;
-    if ((st = TH_GEN(cldk_inverse_rate, x_p, q_pd, qdot_pd, &o->gain, xdot_p, e, &rcond)) != TH_OK) return st;
+    if ((st = TH_GEN(cldk_inverse_rate, x_p, q_pd, qdot_pd, &gain, xdot_p, e, &rcond)) != TH_OK) return st;
     /* Checked before the rate is used: near the singular set it is huge or not finite. */
     if (!(rcond >= o->min_rcond) || !(rcond > 0)) return TH_E_SINGULAR;
   }
@@ -75,33 +180,41 @@ static int cldk_rate(const th_cldk_options* o, const th_real x_p[3], const th_re
 
 th_status th_cldk_step(th_cldk_state* s, const th_real q_pd[3], const th_real qdot_pd[3], th_real x_p[3], th_real xdot_p[3]) {
   const th_cldk_options* o;
-  th_real rate[3], e[3], next[3];
-  int st, i;
+  th_real rate[3], e[3], next[3], gain;
+  int st, i, refresh = 0;
   if (!s || !q_pd || !qdot_pd || !x_p || !xdot_p) return TH_E_NULL;
   if (!th_all_finite(q_pd, 3) || !th_all_finite(qdot_pd, 3)) return TH_E_NONFINITE;
   o = &s->opt;
   if (o->check_limits)
     for (i = 0; i < 3; ++i)
       if (q_pd[i] < TH_LEG_MIN || q_pd[i] > TH_LEG_MAX) return TH_E_RANGE;
-  if ((st = cldk_rate(o, s->x_p, q_pd, qdot_pd, rate, e)) != TH_OK) return st;
+  gain = s->gain;
+  if (auto_gain(o)) {
+    for (i = 0; i < 3; ++i)
+      if (TH_FABS(s->x_p[i] - s->gain_x_p[i]) > o->gain_refresh) refresh = 1;
+    if (refresh && (st = gain_at(o, s->x_p, &gain)) != TH_OK) return st;
+  }
+  if ((st = cldk_rate(o, gain, s->x_p, q_pd, qdot_pd, rate, e)) != TH_OK) return st;
   if (o->integrator == TH_INTEGRATOR_HEUN) {
     th_real pred[3], q_next[3], rate2[3], e2[3];
     for (i = 0; i < 3; ++i) {
       pred[i] = s->x_p[i] + o->dt * rate[i];
       q_next[i] = q_pd[i] + o->dt * qdot_pd[i];
     }
-    if ((st = cldk_rate(o, pred, q_next, qdot_pd, rate2, e2)) != TH_OK) return st;
+    if ((st = cldk_rate(o, gain, pred, q_next, qdot_pd, rate2, e2)) != TH_OK) return st;
     for (i = 0; i < 3; ++i) next[i] = s->x_p[i] + TH_R(0.5) * o->dt * (rate[i] + rate2[i]);
   } else {
     for (i = 0; i < 3; ++i) next[i] = s->x_p[i] + o->dt * rate[i];
   }
   if (!th_all_finite(next, 3)) return TH_E_DIVERGED;
   for (i = 0; i < 3; ++i) {
+    if (refresh) s->gain_x_p[i] = s->x_p[i];
     x_p[i] = s->x_p[i];
     xdot_p[i] = rate[i];
     s->error[i] = e[i];
     s->x_p[i] = next[i];
   }
+  s->gain = gain;
   s->steps++;
   return TH_OK;
 }

@@ -358,5 +358,6 @@ th_status th_abi_sizes(long sizes[TH_ABI_STRUCTS]) {
   sizes[6] = (long)sizeof(th_sim_config);
   sizes[7] = (long)sizeof(th_ctrl_diag);
   sizes[8] = (long)sizeof(th_sim_stats);
+  sizes[9] = (long)sizeof(th_dk_info);
   return TH_OK;
 }

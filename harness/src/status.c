@@ -12,6 +12,8 @@ th_status th_status_message(int status, const char** message) {
       "a generated function reported failure",
       "the result came out non-finite",
       "an output buffer or fixed-size table is too small",
+      "two direct-kinematics solutions within the limits are too close to tell apart",
+      "no direct-kinematics solution is within the model's limits for these leg lengths",
   };
   if (!message) return TH_E_NULL;
   if (status < 0 || status >= (int)(sizeof text / sizeof text[0])) {

@@ -1,0 +1,736 @@
+/* Every real solution of the direct kinematics (docs/direct_kinematics.md has the derivation).
+ *
+ * Leg i, with a'_i = R_x(alpha)^T a_i and (cb, sb) = (cos beta, sin beta):
+ *   e_i = r^2 + r (p0 + pc cb + ps sb) + (k0 + kc cb + ks sb) = 0,            (1)
+ *   p0 = 2 b_z, pc = -2 a'_z, ps = -2 a'_x,
+ *   k0 = |a|^2 + |b|^2 - q^2 - 2 a'_y b_y, kc = -2 (a'_x b_x + a'_z b_z), ks = -2 (a'_x b_z - a'_z b_x).
+ * With t = tan(beta / 2) each e_i (1 + t^2) = (1 + t^2) r^2 + P_i(t) r + Q_i(t), P_i and Q_i
+ * quadratics. For fixed alpha the three have a common root r iff
+ *   D(t) = det[1, P_i, Q_i] = 0 (degree 4)   and   R_jk(t) = Res_r(e_j, e_k) = 0 (degree 6),
+ * so the resultant Res_t(D, R_jk) vanishes at every solution's alpha. It is a trigonometric
+ * polynomial of degree 22 in alpha and contains S_jk(alpha)^2, where S_jk = 0 says that e_j - e_k
+ * vanishes identically in r for some beta (a spurious solution); the quotient is the class's
+ * polynomial, degree 14 in alpha, 28 in z = e^{i alpha}. It is sampled at NS angles (the
+ * division done sample by sample), turned into coefficients by a DFT (the coefficients above 14
+ * must vanish: the solve's own check), and its 28 roots found by Aberth-Ehrlich iterations.
+ * Roots near |z| = 1 are real alphas; each gives beta from D(t) = 0 and r from e_j - e_k,
+ * and Newton's method on the leg lengths themselves polishes the candidate (and rejects it
+ * when it is not a solution). */
+#include <math.h>
+
+#include "th_dk.h"
+#include "th_model.h"
+
+#define NS 32          /* samples of alpha: at least 2 * 14 + 1, two more to check the tail */
+#define DEG 14         /* trigonometric degree of the class's polynomial */
+#define NZ (2 * DEG)   /* its degree in z = e^{i alpha} */
+#define NSYL 10        /* Sylvester matrix of D (degree 4) and R_jk (degree 6) */
+#define CIRCLE_TOL 2e-2  /* |log|z|| below this: an alpha worth back-substituting */
+#define BETA_TOL 2e-2    /* imaginary part of beta below this: a beta worth polishing */
+#define CANDIDATE_TOL 1e-3 /* relative residual of (1) at a candidate worth polishing */
+#define TAIL_TOL 1e-6
+#define NEWTON_MAX 60
+#define ABERTH_MAX 200
+#define ABERTH_TOL 1e-8
+#define PI 3.14159265358979323846
+
+typedef struct {
+  double re, im;
+} cx;
+
+static cx cx_of(double re, double im) {
+  cx z;
+  z.re = re;
+  z.im = im;
+  return z;
+}
+static cx cx_add(cx a, cx b) { return cx_of(a.re + b.re, a.im + b.im); }
+static cx cx_sub(cx a, cx b) { return cx_of(a.re - b.re, a.im - b.im); }
+static cx cx_mul(cx a, cx b) { return cx_of(a.re * b.re - a.im * b.im, a.re * b.im + a.im * b.re); }
+/* a / b as a conj(b) / |b|^2: the magnitudes here stay far from overflow (the polynomials are
+ * evaluated in 1/z outside the unit circle). */
+static cx cx_div(cx a, cx b) {
+  const double d = b.re * b.re + b.im * b.im;
+  return cx_of((a.re * b.re + a.im * b.im) / d, (a.im * b.re - a.re * b.im) / d);
+}
+static double cx_abs(cx a) { return sqrt(a.re * a.re + a.im * a.im); }
+
+typedef struct {
+  double a[3][3], b[3][3], k[3];  /* k_i = |a_i|^2 + |b_i|^2 - q_i^2 */
+  double q[3];
+} problem;
+
+/* (p0, pc, ps, k0, kc, ks) of (1) for each leg at (cos alpha, sin alpha). */
+static void leg_coeffs(const problem* pr, double ca, double sa, double c[3][6]) {
+  int i;
+  for (i = 0; i < 3; ++i) {
+    const double* a = pr->a[i];
+    const double* b = pr->b[i];
+    const double apy = ca * a[1] + sa * a[2], apz = -sa * a[1] + ca * a[2];
+    c[i][0] = 2 * b[2];
+    c[i][1] = -2 * apz;
+    c[i][2] = -2 * a[0];
+    c[i][3] = pr->k[i] - 2 * apy * b[1];
+    c[i][4] = -2 * (a[0] * b[0] + apz * b[2]);
+    c[i][5] = -2 * (a[0] * b[2] - apz * b[0]);
+  }
+}
+
+/* (c0 + cc cos(beta0 + th) + cs sin(beta0 + th)) (1 + t^2), t = tan(th / 2), ascending in t. */
+static void half_angle(double c0, double cc, double cs, double cb0, double sb0, double out[3]) {
+  const double c = cc * cb0 + cs * sb0, s = cs * cb0 - cc * sb0;
+  out[0] = c0 + c;
+  out[1] = 2 * s;
+  out[2] = c0 - c;
+}
+
+/* out (degree 4) = x y - u v for quadratics. */
+static void quad_cross(const double x[3], const double y[3], const double u[3], const double v[3], double out[5]) {
+  int i, j;
+  for (i = 0; i < 5; ++i) out[i] = 0;
+  for (i = 0; i < 3; ++i)
+    for (j = 0; j < 3; ++j) out[i + j] += x[i] * y[j] - u[i] * v[j];
+}
+
+/* D(t) and R_jk(t) at alpha, with beta = beta0 + 2 atan t. */
+static void beta_polys(double c[3][6], int j, int k, double cb0, double sb0, double d[5], double rjk[7]) {
+  double p[3][3], q[3][3], m[5], dq[3], dp[3], x[5];
+  int i, l;
+  for (i = 0; i < 3; ++i) {
+    half_angle(c[i][0], c[i][1], c[i][2], cb0, sb0, p[i]);
+    half_angle(c[i][3], c[i][4], c[i][5], cb0, sb0, q[i]);
+  }
+  /* det[1, P_i, Q_i], expanded along the column of ones */
+  quad_cross(p[1], q[2], p[2], q[1], d);
+  quad_cross(p[0], q[2], p[2], q[0], m);
+  for (i = 0; i < 5; ++i) d[i] -= m[i];
+  quad_cross(p[0], q[1], p[1], q[0], m);
+  for (i = 0; i < 5; ++i) d[i] += m[i];
+  /* Res_r of two monic-in-r quadratics (times (1 + t^2)^3): (Q_j - Q_k)^2 (1 + t^2) + (P_j - P_k)(P_j Q_k - P_k Q_j) */
+  for (i = 0; i < 3; ++i) {
+    dq[i] = q[j][i] - q[k][i];
+    dp[i] = p[j][i] - p[k][i];
+  }
+  quad_cross(p[j], q[k], p[k], q[j], x);
+  for (i = 0; i < 7; ++i) rjk[i] = 0;
+  for (i = 0; i < 3; ++i)
+    for (l = 0; l < 3; ++l) {
+      const double sq = dq[i] * dq[l];
+      rjk[i + l] += sq;
+      rjk[i + l + 2] += sq;
+    }
+  for (i = 0; i < 3; ++i)
+    for (l = 0; l < 5; ++l) rjk[i + l] += dp[i] * x[l];
+}
+
+/* Determinant by Gaussian elimination with partial pivoting (destroys m). */
+static double det_lu(double m[NSYL][NSYL]) {
+  double det = 1, inv;
+  int i, j, k;
+  for (k = 0; k < NSYL; ++k) {
+    int piv = k;
+    for (i = k + 1; i < NSYL; ++i)
+      if (fabs(m[i][k]) > fabs(m[piv][k])) piv = i;
+    if (m[piv][k] == 0) return 0;
+    if (piv != k) {
+      for (j = 0; j < NSYL; ++j) {
+        const double t = m[k][j];
+        m[k][j] = m[piv][j];
+        m[piv][j] = t;
+      }
+      det = -det;
+    }
+    det *= m[k][k];
+    inv = 1 / m[k][k];
+    for (i = k + 1; i < NSYL; ++i) {
+      const double f = m[i][k] * inv;
+      if (f != 0)
+        for (j = k + 1; j < NSYL; ++j) m[i][j] -= f * m[k][j];
+    }
+  }
+  return det;
+}
+
+/* Res_t(D, R_jk) from the Sylvester matrix, formal degrees 4 and 6 (a common root at t = inf,
+ * beta = pi, counts). */
+static double resultant(const double d[5], const double rjk[7]) {
+  double m[NSYL][NSYL];
+  int i, j;
+  for (i = 0; i < NSYL; ++i)
+    for (j = 0; j < NSYL; ++j) m[i][j] = 0;
+  for (i = 0; i < 6; ++i)
+    for (j = 0; j < 5; ++j) m[i][i + j] = d[4 - j];
+  for (i = 0; i < 4; ++i)
+    for (j = 0; j < 7; ++j) m[6 + i][i + j] = rjk[6 - j];
+  return det_lu(m);
+}
+
+/* S_jk(alpha): e_j - e_k = L1 r + L2 with L1, L2 linear in (cos beta, sin beta, 1) vanishes
+ * for some beta iff the two lines meet on the unit circle. */
+static double spurious(double c[3][6], int j, int k) {
+  const double w1 = c[j][0] - c[k][0], u1 = c[j][1] - c[k][1], v1 = c[j][2] - c[k][2];
+  const double w2 = c[j][3] - c[k][3], u2 = c[j][4] - c[k][4], v2 = c[j][5] - c[k][5];
+  const double x = v1 * w2 - v2 * w1, y = w1 * u2 - w2 * u1, z = u1 * v2 - u2 * v1;
+  return x * x + y * y - z * z;
+}
+
+static const int PAIRS[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+
+/* p(z) / p'(z) for ascending coefficients c[0..n], evaluated in 1/z outside the unit circle
+ * so that neither overflows. */
+static cx newton_ratio(const cx* c, int n, cx z) {
+  cx p, dp;
+  int i;
+  if (cx_abs(z) <= 1) {
+    p = c[n];
+    dp = cx_of(0, 0);
+    for (i = n - 1; i >= 0; --i) {
+      dp = cx_add(cx_mul(dp, z), p);
+      p = cx_add(cx_mul(p, z), c[i]);
+    }
+    return cx_div(p, dp);
+  } else {
+    /* p(z) = z^n pr(w), w = 1/z, pr reversed: p/p' = z / (n - w pr'(w) / pr(w)) */
+    const cx w = cx_div(cx_of(1, 0), z);
+    cx pr = c[0], dpr = cx_of(0, 0);
+    for (i = 1; i <= n; ++i) {
+      dpr = cx_add(cx_mul(dpr, w), pr);
+      pr = cx_add(cx_mul(pr, w), c[i]);
+    }
+    return cx_div(z, cx_sub(cx_of(n, 0), cx_div(cx_mul(w, dpr), pr)));
+  }
+}
+
+/* newton_ratio for two roots at once: two independent Horner recurrences interleaved, so that
+ * their latencies overlap. down[k] = c[n - k] runs Horner in z, c itself runs it in 1/z. */
+static void newton_ratio2(const cx* c, const cx* down, int n, cx za, cx zb, cx* ra, cx* rb) {
+  const int ina = cx_abs(za) <= 1, inb = cx_abs(zb) <= 1;
+  const cx ua = ina ? za : cx_div(cx_of(1, 0), za), ub = inb ? zb : cx_div(cx_of(1, 0), zb);
+  const cx* sa = ina ? down : c;
+  const cx* sb = inb ? down : c;
+  cx pa = sa[0], pb = sb[0], da = cx_of(0, 0), db = cx_of(0, 0);
+  int k;
+  for (k = 1; k <= n; ++k) {
+    da = cx_add(cx_mul(da, ua), pa);
+    db = cx_add(cx_mul(db, ub), pb);
+    pa = cx_add(cx_mul(pa, ua), sa[k]);
+    pb = cx_add(cx_mul(pb, ub), sb[k]);
+  }
+  *ra = ina ? cx_div(pa, da) : cx_div(za, cx_sub(cx_of(n, 0), cx_div(cx_mul(ua, da), pa)));
+  *rb = inb ? cx_div(pb, db) : cx_div(zb, cx_sub(cx_of(n, 0), cx_div(cx_mul(ub, db), pb)));
+}
+
+/* Bini's starting points: for each edge of the upper convex hull of (i, log|c_i|), as many
+ * points as the edge is long on the circle of radius (|c_lo| / |c_hi|)^(1/length), where that
+ * many roots' moduli cluster. */
+static void aberth_start(const cx* c, int n, cx* z, double phase) {
+  int hull[NZ + 1], h = 0, i, e, m = 0;
+  double lg[NZ + 1];
+  for (i = 0; i <= n; ++i) {
+    const double a = cx_abs(c[i]);
+    lg[i] = log(fmax(a, 1e-300)); /* a zero coefficient: a tiny circle, not a point */
+  }
+  for (i = 0; i <= n; ++i) {
+    while (h >= 2) {
+      const int p = hull[h - 2], q = hull[h - 1];
+      /* drop q unless it lies strictly above the chord p-i */
+      if ((lg[q] - lg[p]) * (i - p) <= (lg[i] - lg[p]) * (q - p)) --h;
+      else break;
+    }
+    hull[h++] = i;
+  }
+  for (e = 0; e + 1 < h; ++e) {
+    const int lo = hull[e], hi = hull[e + 1], len = hi - lo;
+    const double rad = exp((lg[lo] - lg[hi]) / len);
+    int j;
+    for (j = 0; j < len; ++j, ++m) {
+      const double ang = 2 * PI * j / len + 2 * PI * e / n + phase;
+      z[m] = cx_of(rad * cos(ang), rad * sin(ang));
+    }
+  }
+}
+
+/* Every root of sum c[i] z^i (c[0], c[n] != 0) by Aberth-Ehrlich, Gauss-Seidel style; returns
+ * the iterations used (ABERTH_MAX + 1 if some root did not settle). Only roots near the unit
+ * circle matter, so one far from it stops at a relative step of 1e-4: the others' iterations
+ * still converge to their roots, the far root's position only sets how fast. */
+static int aberth(const cx* c, int n, cx* z, double phase, const double* hints, int n_hints) {
+  int done[NZ], it, i, j, left = n;
+  cx ratio[NZ], crev[NZ + 1];
+  double zr[NZ], zi[NZ]; /* z in two arrays, for the sums (n is always even) */
+  if (n > 4) {
+    int used[NZ], h;
+    aberth_start(c, n, z, phase);
+    /* Known real roots (sign changes of the samples) replace the start points nearest the
+     * unit circle: those converge in a few iterations instead of wandering there. */
+    for (i = 0; i < n; ++i) used[i] = 0;
+    for (h = 0; h < n_hints && h < n; ++h) {
+      int best = -1;
+      for (i = 0; i < n; ++i)
+        if (!used[i] && (best < 0 || fabs(log(cx_abs(z[i]))) < fabs(log(cx_abs(z[best]))))) best = i;
+      z[best] = cx_of(cos(hints[h]), sin(hints[h]));
+      used[best] = 1;
+    }
+  } else {
+    /* a quartic: one circle, of the roots' geometric mean modulus */
+    const double rad = sqrt(sqrt(fmax(cx_abs(c[0]), 1e-300) / cx_abs(c[n])));
+    for (i = 0; i < n; ++i) z[i] = cx_of(rad * cos(2 * PI * i / n + phase), rad * sin(2 * PI * i / n + phase));
+  }
+  for (i = 0; i <= n; ++i) crev[i] = c[n - i];
+  for (i = 0; i < n; ++i) {
+    zr[i] = z[i].re;
+    zi[i] = z[i].im;
+  }
+  for (i = 0; i < n; ++i) done[i] = 0;
+  for (it = 1; it <= ABERTH_MAX && left > 0; ++it) {
+    /* Newton ratios first, all roots at once: each depends on its own root only, and the
+     * independent Horner chains overlap in the CPU; the updates stay Gauss-Seidel. */
+    for (i = 0; i < n; i += 2) {
+      if (i + 1 < n && !done[i] && !done[i + 1])
+        newton_ratio2(c, crev, n, z[i], z[i + 1], &ratio[i], &ratio[i + 1]);
+      else {
+        if (!done[i]) ratio[i] = newton_ratio(c, n, z[i]);
+        if (i + 1 < n && !done[i + 1]) ratio[i + 1] = newton_ratio(c, n, z[i + 1]);
+      }
+    }
+    for (i = 0; i < n; ++i) {
+      cx sum = cx_of(0, 0), step;
+      double mag;
+      if (done[i]) continue;
+      {
+        /* sum of 1 / (z_i - z_j), j != i: one division each, no branch, two lanes that the
+         * compiler can pack */
+        double sr[2] = {0, 0}, si[2] = {0, 0};
+        for (j = 0; j < n; j += 2) {
+          int l;
+          for (l = 0; l < 2; ++l) {
+            const double dr = zr[i] - zr[j + l], di = zi[i] - zi[j + l];
+            const double inv = (j + l == i) ? 0 : 1 / (dr * dr + di * di + (j + l == i));
+            sr[l] += dr * inv;
+            si[l] -= di * inv;
+          }
+        }
+        sum = cx_of(sr[0] + sr[1], si[0] + si[1]);
+      }
+      step = cx_div(ratio[i], cx_sub(cx_of(1, 0), cx_mul(ratio[i], sum)));
+      if (!isfinite(step.re) || !isfinite(step.im)) {
+        done[i] = 1;
+        --left;
+        continue;
+      }
+      z[i] = cx_sub(z[i], step);
+      zr[i] = z[i].re;
+      zi[i] = z[i].im;
+      /* The convergence is cubic, so a step this small leaves an error far below it; the
+       * Newton polish on the leg equations, quadratic from there, gives the last digits. */
+      mag = cx_abs(z[i]);
+      if (cx_abs(step) <= ABERTH_TOL * (1 + mag) ||
+          (cx_abs(step) <= 1e-4 * mag && fabs(log(mag)) > 10 * CIRCLE_TOL)) {
+        done[i] = 1;
+        --left;
+      }
+    }
+  }
+  return left > 0 ? ABERTH_MAX + 1 : it - 1;
+}
+
+static double wrap(double a) {
+  double w = remainder(a, 2 * PI);
+  if (w <= -PI) w += 2 * PI;
+  return w;
+}
+
+/* Leg residuals e = k(x) - q and, if jac, the rows of J_p^-1 = dk/dx_p. */
+static void legs(const problem* pr, const double x[3], double e[3], double jac[3][3]) {
+  const double ca = cos(x[0]), sa = sin(x[0]), cb = cos(x[1]), sb = sin(x[1]);
+  /* R_p = R_x(alpha) R_y(beta) and its partial derivatives, row-major */
+  const double rp[3][3] = {{cb, 0, sb}, {sa * sb, ca, -sa * cb}, {-ca * sb, sa, ca * cb}};
+  const double ra[3][3] = {{0, 0, 0}, {ca * sb, -sa, -ca * cb}, {sa * sb, ca, -sa * cb}};
+  const double rb[3][3] = {{-sb, 0, cb}, {sa * cb, 0, sa * sb}, {-ca * cb, 0, -ca * sb}};
+  int i, m;
+  for (i = 0; i < 3; ++i) {
+    const double v[3] = {pr->b[i][0], pr->b[i][1], pr->b[i][2] + x[2]};
+    double l[3], len;
+    for (m = 0; m < 3; ++m) l[m] = rp[m][0] * v[0] + rp[m][1] * v[1] + rp[m][2] * v[2] - pr->a[i][m];
+    len = sqrt(l[0] * l[0] + l[1] * l[1] + l[2] * l[2]);
+    e[i] = len - pr->q[i];
+    if (jac) {
+      double ua = 0, ub = 0, ur = 0;
+      for (m = 0; m < 3; ++m) {
+        ua += l[m] * (ra[m][0] * v[0] + ra[m][1] * v[1] + ra[m][2] * v[2]);
+        ub += l[m] * (rb[m][0] * v[0] + rb[m][1] * v[1] + rb[m][2] * v[2]);
+        ur += l[m] * rp[m][2];
+      }
+      jac[i][0] = ua / len;
+      jac[i][1] = ub / len;
+      jac[i][2] = ur / len;
+    }
+  }
+}
+
+static double max_abs3(const double v[3]) { return fmax(fabs(v[0]), fmax(fabs(v[1]), fabs(v[2]))); }
+
+/* Solves J dx = e (3x3, partial pivoting); 0 if J is singular to working precision. */
+static int solve3(double j[3][3], double e[3], double dx[3]) {
+  int k, i, m;
+  for (k = 0; k < 3; ++k) {
+    int piv = k;
+    for (i = k + 1; i < 3; ++i)
+      if (fabs(j[i][k]) > fabs(j[piv][k])) piv = i;
+    if (!(fabs(j[piv][k]) > 0)) return 0;
+    if (piv != k) {
+      double t;
+      for (m = 0; m < 3; ++m) {
+        t = j[k][m];
+        j[k][m] = j[piv][m];
+        j[piv][m] = t;
+      }
+      t = e[k];
+      e[k] = e[piv];
+      e[piv] = t;
+    }
+    for (i = k + 1; i < 3; ++i) {
+      const double f = j[i][k] / j[k][k];
+      for (m = k; m < 3; ++m) j[i][m] -= f * j[k][m];
+      e[i] -= f * e[k];
+    }
+  }
+  for (k = 2; k >= 0; --k) {
+    double s = e[k];
+    for (m = k + 1; m < 3; ++m) s -= j[k][m] * dx[m];
+    dx[k] = s / j[k][k];
+  }
+  return 1;
+}
+
+/* Newton's method on k(x) = q from x; 1 if it converged to a residual within TH_DK_RESIDUAL_TOL.
+ * Steps are capped so that a candidate that is no solution cannot run off. */
+static int polish(const problem* pr, double x[3], double* residual) {
+  double e[3], jac[3][3], dx[3];
+  int it, m;
+  for (it = 0; it < NEWTON_MAX; ++it) {
+    double step, scale;
+    legs(pr, x, e, jac);
+    if (it == 12 && max_abs3(e) > 1e-6) return 0; /* a true solution's candidate is far closer by now, even
+                                                 * near the singular set where convergence is linear */
+    if (!solve3(jac, e, dx)) return 0;
+    step = max_abs3(dx);
+    if (!isfinite(step)) return 0;
+    scale = step > 0.5 ? 0.5 / step : 1;
+    for (m = 0; m < 3; ++m) x[m] -= scale * dx[m];
+    /* Quadratic convergence: after a step this small the error is at rounding level. */
+    if (step <= 1e-12 * (1 + max_abs3(x))) break;
+  }
+  legs(pr, x, e, 0);
+  *residual = max_abs3(e);
+  x[0] = wrap(x[0]);
+  x[1] = wrap(x[1]);
+  return *residual <= TH_DK_RESIDUAL_TOL;
+}
+
+typedef struct {
+  double x[TH_DK_MAX_SOLUTIONS][3];
+  int n;
+  int overflow;
+  double max_residual;
+} solution_set;
+
+static void add_solution(solution_set* set, const double x[3], double residual) {
+  int k;
+  for (k = 0; k < set->n; ++k)
+    if (fabs(wrap(x[0] - set->x[k][0])) < TH_DK_SAME_TOL && fabs(wrap(x[1] - set->x[k][1])) < TH_DK_SAME_TOL &&
+        fabs(x[2] - set->x[k][2]) < TH_DK_SAME_TOL)
+      return;
+  if (set->n == TH_DK_MAX_SOLUTIONS) {
+    set->overflow = 1;
+    return;
+  }
+  set->x[set->n][0] = x[0];
+  set->x[set->n][1] = x[1];
+  set->x[set->n][2] = x[2];
+  set->max_residual = fmax(set->max_residual, residual);
+  set->n++;
+}
+
+/* Every beta (and r) for one alpha, each polished. */
+static int back_substitute(const problem* pr, double alpha, solution_set* set) {
+  double c[3][6], d[5], rjk[7], best = -1, cb0 = 1, sb0 = 0;
+  cx dc[5], t[4];
+  int i, k, tried = 0;
+  leg_coeffs(pr, cos(alpha), sin(alpha), c);
+  /* beta0 among four quarter turns, the first that keeps D's leading coefficient at least a
+   * tenth of its largest (else the one that keeps it largest): no root of D(t) near t = inf,
+   * where beta0 + pi would be lost. */
+  for (k = 0; k < 4 && best < 0.1; ++k) {
+    const double cb = k == 1 ? 0 : k == 3 ? 0 : k == 0 ? 1 : -1, sb = k == 1 ? 1 : k == 3 ? -1 : 0;
+    double mx = 0;
+    beta_polys(c, 0, 1, cb, sb, d, rjk);
+    for (i = 0; i < 5; ++i) mx = fmax(mx, fabs(d[i]));
+    if (mx > 0 && fabs(d[4]) / mx > best) {
+      best = fabs(d[4]) / mx;
+      cb0 = cb;
+      sb0 = sb;
+    }
+  }
+  if (!(best > 0)) return 0;
+  beta_polys(c, 0, 1, cb0, sb0, d, rjk);
+  for (i = 0; i < 5; ++i) dc[i] = cx_of(d[i], 0);
+  aberth(dc, 4, t, 0.3, 0, 0);
+  for (k = 0; k < 4; ++k) {
+    const double tr = t[k].re, mag = 1 + tr * tr + t[k].im * t[k].im;
+    double beta, cb, sb, x[3], residual, r, scale, rs[2];
+    int j, m, n_r;
+    if (!(2 * fabs(t[k].im) / mag < BETA_TOL)) continue;
+    beta = atan2(sb0, cb0) + 2 * atan(tr);
+    cb = cos(beta);
+    sb = sin(beta);
+    /* r: both roots of leg 1's quadratic (1), one of which is the solution's if (alpha, beta)
+     * is; the other two legs' equations pick it. (The difference of two legs' equations,
+     * linear in r, would do it in one, but not where the legs' equations coincide: on the
+     * spurious set S = 0, which a symmetric robot's home pose with equal legs lies on.) */
+    scale = fmax(pr->q[0] * pr->q[0], fmax(pr->q[1] * pr->q[1], pr->q[2] * pr->q[2]));
+    n_r = 0;
+    {
+      const double a0 = c[0][0] + c[0][1] * cb + c[0][2] * sb, b0 = c[0][3] + c[0][4] * cb + c[0][5] * sb;
+      const double disc = a0 * a0 - 4 * b0;
+      if (disc >= -CANDIDATE_TOL * scale) {
+        /* the larger root without cancellation, the other from the product b0 */
+        const double big = -(a0 + copysign(sqrt(fmax(disc, 0)), a0)) / 2;
+        rs[n_r++] = big;
+        if (big != 0) rs[n_r++] = b0 / big;
+      }
+    }
+    for (m = 0; m < n_r; ++m) {
+      /* Worth polishing only if the three equations (1) nearly hold: D(t) = 0 has two roots
+       * that are no solution for every one that is. */
+      double worst = 0;
+      r = rs[m];
+      for (j = 0; j < 3; ++j) {
+        const double ej = r * r + r * (c[j][0] + c[j][1] * cb + c[j][2] * sb) + (c[j][3] + c[j][4] * cb + c[j][5] * sb);
+        worst = fmax(worst, fabs(ej));
+      }
+      if (!(worst <= CANDIDATE_TOL * scale)) continue;
+      x[0] = alpha;
+      x[1] = beta;
+      x[2] = r;
+      ++tried;
+      if (polish(pr, x, &residual)) add_solution(set, x, residual);
+    }
+  }
+  return tried;
+}
+
+static int geometry(problem* pr, const double q_p[3]) {
+  static const double base[3][3] = TM_MACRO(BASE_JOINTS_DOUBLE_INIT);
+  static const double plat[3][3] = TM_MACRO(PLATFORM_JOINTS_DOUBLE_INIT);
+  int i, m;
+  for (i = 0; i < 3; ++i) {
+    double aa = 0, bb = 0;
+    for (m = 0; m < 3; ++m) {
+      pr->a[i][m] = base[i][m];
+      pr->b[i][m] = plat[i][m];
+      aa += base[i][m] * base[i][m];
+      bb += plat[i][m] * plat[i][m];
+    }
+    if (q_p) {
+      pr->q[i] = q_p[i];
+      pr->k[i] = aa + bb - q_p[i] * q_p[i];
+    }
+  }
+  return 0;
+}
+
+th_status th_dk_leg_lengths(const double x_p[3], double q_p[3]) {
+  problem pr;
+  double e[3];
+  int i;
+  if (!x_p || !q_p) return TH_E_NULL;
+  for (i = 0; i < 3; ++i)
+    if (!isfinite(x_p[i])) return TH_E_NONFINITE;
+  geometry(&pr, 0);
+  for (i = 0; i < 3; ++i) pr.q[i] = 0;
+  legs(&pr, x_p, e, 0);
+  for (i = 0; i < 3; ++i) q_p[i] = e[i];
+  return TH_OK;
+}
+
+static int within(const double x[3], const double q_p[3]) {
+  static const double lim[4] = TM_MACRO(LIMITS_DOUBLE_INIT);
+  int i;
+  for (i = 0; i < 3; ++i)
+    if (q_p[i] < lim[0] || q_p[i] > lim[1]) return 0;
+  return x[2] >= lim[2] && x[2] <= lim[3];
+}
+
+static int before(const double a[3], int wa, const double b[3], int wb) {
+  int m;
+  if (wa != wb) return wa > wb;
+  for (m = 0; m < 3; ++m)
+    if (a[m] != b[m]) return a[m] < b[m];
+  return 0;
+}
+
+th_status th_dk_solve(const double q_p[3], double x_p[][3], int within_limits[], int capacity, int* n,
+                      th_dk_info* info) {
+  problem pr;
+  solution_set set;
+  double c[3][6], v[NS], sv[NS], best_score = -1, offset = 0, fmax_all = 0, tail = 0;
+  cx f[DEG + 3], coef[NZ + 1], z[NZ];
+  int flags[TH_DK_MAX_SOLUTIONS], order[TH_DK_MAX_SOLUTIONS];
+  int i, j, k, pair = 0, deg, iterations, candidates = 0;
+  if (!q_p || !x_p || !within_limits || !n) return TH_E_NULL;
+  for (i = 0; i < 3; ++i) {
+    if (!isfinite(q_p[i])) return TH_E_NONFINITE;
+    if (!(q_p[i] > 0)) return TH_E_PARAM;
+  }
+  if (capacity < 0) return TH_E_PARAM;
+  geometry(&pr, q_p);
+
+  /* The pair of legs and the samples' phase that keep |S| away from zero at every sample: the
+   * division by S^2 is exact for the polynomials, not for the rounding in the resultant. The
+   * first phase that keeps min |S| / max |S| above 1e-2 (it costs at most a factor 1e4 in
+   * the quotient's rounding error) will do. */
+  for (j = 0; j < 4 && best_score < 1e-2; ++j) {
+    const double off = 0.1234 + j * (2 * PI / NS) / 4;
+    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {0, 0, 0};
+    for (i = 0; i < NS; ++i) {
+      const double al = off + 2 * PI * i / NS;
+      leg_coeffs(&pr, cos(al), sin(al), c);
+      for (k = 0; k < 3; ++k) {
+        const double s = fabs(spurious(c, PAIRS[k][0], PAIRS[k][1]));
+        lo[k] = fmin(lo[k], s);
+        hi[k] = fmax(hi[k], s);
+      }
+    }
+    for (k = 0; k < 3; ++k)
+      if (hi[k] > 0 && lo[k] / hi[k] > best_score) {
+        best_score = lo[k] / hi[k];
+        pair = k;
+        offset = off;
+      }
+  }
+  if (!(best_score > 0)) return TH_E_DIVERGED;
+
+  /* F_k = (1/NS) sum_i v_i e^{-i k alpha_i}, k = 0..NS/2; F_{-k} = conj(F_k). */
+  for (k = 0; k <= DEG + 2; ++k) f[k] = cx_of(0, 0);
+  for (i = 0; i < NS; ++i) {
+    const double al = offset + 2 * PI * i / NS, ca = cos(al), sa = sin(al);
+    double d[5], rjk[7], s;
+    cx w = cx_of(1, 0);
+    leg_coeffs(&pr, ca, sa, c);
+    beta_polys(c, PAIRS[pair][0], PAIRS[pair][1], 1, 0, d, rjk);
+    s = spurious(c, PAIRS[pair][0], PAIRS[pair][1]);
+    v[i] = resultant(d, rjk) / (s * s) / NS;
+    sv[i] = s / NS;
+    for (k = 0; k <= DEG + 2; ++k) {
+      f[k].re += v[i] * w.re;
+      f[k].im += v[i] * w.im;
+      w = cx_mul(w, cx_of(ca, -sa));
+    }
+  }
+  for (k = 0; k <= DEG + 2; ++k) {
+    if (k <= DEG)
+      fmax_all = fmax(fmax_all, cx_abs(f[k]));
+    else
+      tail = fmax(tail, cx_abs(f[k]));
+  }
+  if (!(fmax_all > 0) || !isfinite(fmax_all)) return TH_E_DIVERGED;
+  tail /= fmax_all;
+  if (!(tail <= TAIL_TOL)) return TH_E_DIVERGED;
+
+  /* z^deg R(z), trimming a leading degree that vanishes (roots at 0 and infinity, never real) */
+  for (deg = DEG; deg > 0 && cx_abs(f[deg]) <= 1e-14 * fmax_all; --deg) {
+  }
+  set.n = 0;
+  set.overflow = 0;
+  set.max_residual = 0;
+  iterations = 0;
+  if (deg > 0) {
+    for (k = -deg; k <= deg; ++k) coef[k + deg] = k >= 0 ? f[k] : cx_of(f[-k].re, -f[-k].im);
+    double hints[NS];
+    int n_hints = 0;
+    for (i = 0; i < NS; ++i) {
+      const double a = v[i], b = v[(i + 1) % NS];
+      if ((a < 0) != (b < 0) && a != b) hints[n_hints++] = offset + 2 * PI * (i + a / (a - b)) / NS;
+    }
+    iterations = aberth(coef, 2 * deg, z, 0.4, hints, n_hints);
+    for (k = 0; k < 2 * deg; ++k) {
+      const double mag = cx_abs(z[k]);
+      if (!(mag > 0) || !(fabs(log(mag)) < CIRCLE_TOL)) continue;
+      candidates += back_substitute(&pr, atan2(z[k].im, z[k].re), &set);
+    }
+  }
+  /* The alphas where S = 0 too: dividing by S^2 removes a solution that lies on the spurious
+   * set, as the home pose of a symmetric robot with equal legs does (there all three legs'
+   * equations coincide). S has degree 4 in alpha, so its samples give it exactly. */
+  {
+    cx g[5], sc[9], sz[8];
+    double gmax = 0;
+    int dg;
+    for (k = 0; k <= 4; ++k) {
+      double re = 0, im = 0;
+      for (i = 0; i < NS; ++i) {
+        const double ang = k * (offset + 2 * PI * i / NS);
+        re += sv[i] * cos(ang);
+        im -= sv[i] * sin(ang);
+      }
+      g[k] = cx_of(re, im);
+      gmax = fmax(gmax, cx_abs(g[k]));
+    }
+    for (dg = 4; dg > 0 && cx_abs(g[dg]) <= 1e-14 * gmax; --dg) {
+    }
+    if (dg > 0) {
+      for (k = -dg; k <= dg; ++k) sc[k + dg] = k >= 0 ? g[k] : cx_of(g[-k].re, -g[-k].im);
+      int merged[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+      aberth(sc, 2 * dg, sz, 0.4, 0, 0);
+      for (k = 0; k < 2 * dg; ++k) {
+        /* S's roots are often multiple (a symmetric robot's S has fourfold roots), found only
+         * to eps^(1/m); the mean of a cluster is accurate, and one candidate. */
+        cx mean = sz[k];
+        int count = 1, l;
+        double mag;
+        if (merged[k]) continue;
+        for (l = k + 1; l < 2 * dg; ++l)
+          if (!merged[l] && cx_abs(cx_sub(sz[l], sz[k])) < 1e-3) {
+            mean = cx_add(mean, sz[l]);
+            merged[l] = 1;
+            ++count;
+          }
+        mean = cx_of(mean.re / count, mean.im / count);
+        mag = cx_abs(mean);
+        if (mag > 0 && fabs(log(mag)) < CIRCLE_TOL) candidates += back_substitute(&pr, atan2(mean.im, mean.re), &set);
+      }
+    }
+  }
+  if (set.overflow) return TH_E_DIVERGED;
+  if (set.n > capacity) return TH_E_CAPACITY;
+
+  for (k = 0; k < set.n; ++k) {
+    flags[k] = within(set.x[k], q_p);
+    order[k] = k;
+  }
+  for (k = 1; k < set.n; ++k) /* insertion sort: at most 28 */
+    for (j = k; j > 0 && before(set.x[order[j]], flags[order[j]], set.x[order[j - 1]], flags[order[j - 1]]); --j) {
+      const int t = order[j];
+      order[j] = order[j - 1];
+      order[j - 1] = t;
+    }
+  for (k = 0; k < set.n; ++k) {
+    for (j = 0; j < 3; ++j) x_p[k][j] = set.x[order[k]][j];
+    within_limits[k] = flags[order[k]];
+  }
+  *n = set.n;
+  if (info) {
+    info->n_roots = 2 * deg;
+    info->n_candidates = candidates;
+    info->pair = pair;
+    info->iterations = iterations;
+    info->tail = tail;
+    info->max_residual = set.max_residual;
+  }
+  return TH_OK;
+}
+
+th_status th_dk_all(const double q_p[3], double x_p[][3], int within_limits[], int capacity, int* n) {
+  return th_dk_solve(q_p, x_p, within_limits, capacity, n, 0);
+}
