@@ -22,36 +22,45 @@ How it works
    trigonometric in the angles, so nothing blows up at ``l_i = 0``), with the analytic
    Jacobian ``dg_i/dx = l_i . dl_i/dx`` written out below from the formulas above. The 3x3
    systems are solved by the adjugate (Cramer), so a start at a singular Jacobian does not
-   stop the batch (it takes a gradient step instead). Each step is clipped (at most 0.5 rad in
-   either angle, at most ``0.2 r_max`` in r) and then backtracked (halving, up to 8 times)
-   until the merit ``sum g_i^2`` decreases; a start that cannot decrease it is dropped as
-   stalled. Starts leave the active set once converged, which keeps the work small.
-4. Polish: the converged points get plain Newton steps on the leg residual itself
-   ``f_i = |l_i| - q_i``; a point is kept only if ``max_i |f_i| <= 1e-12`` m (``tol``).
+   stop the batch (it takes a short steepest-descent step instead). Each step is clipped (at
+   most 0.5 rad in either angle, at most ``0.2 r_max`` in r) and then backtracked (halving, up
+   to 8 times) until the merit ``sum g_i^2`` decreases. A start leaves the active set when it
+   has converged, when no backtracked step decreases its merit (stalled), or when its merit
+   has not dropped fourfold over 5 iterations (stagnating at a non-zero local minimum of the
+   merit, typically the shadow of a pair of complex solutions); at most 60 iterations.
+4. Polish: the points whose merit reached 1e-14 get 4 plain Newton steps on the leg residual
+   itself ``f_i = |l_i| - q_i``; a point is kept only if ``max_i |f_i| <= 1e-12`` m (``tol``).
 5. Angles are wrapped to (-pi, pi]; points are deduplicated with an angle-wrapping distance
    (max-norm, ``dedup_tol = 1e-8``), one representative per solution (the one with the
    smallest residual), and sorted by alpha.
 
+Cost: the default 32768 starts take about 0.6-1.1 s on an idle core (numpy only, single
+threaded), about 2 s on a busy machine; 200 000 starts about 5-13 s.
+
 Why it is independent of the code under test
 --------------------------------------------
 ``brute_force_dk`` uses numpy only: it imports nothing from ``tricept`` (not ``tricept.pose``,
-nor the model loader: it takes plain arrays), it writes its own residual and Jacobian from the
-definition of ``k`` above, and it uses no elimination, resultant or polynomial at all, unlike
-the solver under test (which reduces the system to a univariate polynomial). A bug in the
-elimination (a lost factor, a spurious or missing root, a branch of beta taken wrongly) cannot
-be repeated here.
+nor the model loader: it takes plain arrays; the self-check below reads the model files with
+``tomllib``), it writes its own residual and Jacobian from the definition of ``k`` above, and
+it uses no elimination, resultant or polynomial at all, unlike a solver that reduces the
+system to a univariate polynomial. A bug in an elimination (a lost factor, a spurious root, a
+missing root, a branch of beta taken wrongly, a real alpha whose beta is complex) cannot be
+repeated here.
 
-Limits
-------
+Limits and coverage
+-------------------
 A multi-start method can miss a solution whose basin of attraction is smaller than the start
-spacing, e.g. one of two solutions that nearly coincide close to a singular pose. Coverage was
-checked (see ``full_output=True``, which also returns how many starts converged to each
-solution): on every case stored in ``tests/dk_cases.json`` every solution is reached from many
-starts (the smallest basin count is reported by the generator, typically well above 50 of
-32768 starts, and several seeds give the same set), and the counts agree with an independent
-count of real roots of the degree-28 resultant in alpha. A solution found by only a handful
-of starts would be a warning that the grid is too coarse for that case; rerun with more
-starts (``starts=200_000`` takes a few seconds).
+spacing (one cell is 0.196 rad x 0.196 rad x 2 r_max / 32), e.g. one of two solutions that
+nearly coincide next to a singular pose; it proves nothing about solutions it does not find.
+Coverage was checked on every case of ``tests/dk_cases.json`` (``full_output=True`` also
+returns how many starts converged to each solution): every solution is reached from at least
+295 of the 32768 default starts (at least 947 in the two near-singular cases, whose two close
+solutions are 2e-3 apart), the same solution set comes out of 8 000 starts (seed 2) and of
+200 000 starts (seed 1), and the number and the alphas of the solutions agree with the real
+roots of the alpha resultant (a separate, elimination-based count used only to cross-check).
+The true pose that generated ``q`` is always among the solutions (``python
+tests/dk_reference.py`` re-checks all this). A solution reached from only a handful of starts
+would be a warning that the grid is too coarse for that case: rerun with more starts.
 """
 
 from __future__ import annotations
@@ -241,7 +250,7 @@ def brute_force_dk(base_joints, platform_joints, q, starts=32768, seed=0, tol=1e
     cand, res = cand[order], res[order]
     sols, hits, sres = [], [], []
     if len(cand):
-        keys = np.round(cand / 1e-6).astype(np.int64)
+        keys = np.round(cand / 1e-9).astype(np.int64)   # a bucket spans < dedup_tol
         _, first, counts = np.unique(keys, axis=0, return_index=True, return_counts=True)
         for i in np.argsort(first):
             y = cand[first[i]]
@@ -278,3 +287,35 @@ def contains(solutions, x_p, tol: float = 1e-8) -> bool:
     y = np.array(x_p, dtype=float)
     y[:2] = wrap(y[:2])
     return bool(np.min(_distance(sols, y)) <= tol)
+
+
+def _self_check(cases_path=None) -> int:
+    """Re-solve every case of ``tests/dk_cases.json`` (model files read with ``tomllib``)."""
+    import json
+    import time
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    cases = json.loads(Path(cases_path or root / "tests" / "dk_cases.json").read_text())
+    failures = 0
+    for k, case in enumerate(cases):
+        with open(root / case["model"], "rb") as fh:
+            geometry = tomllib.load(fh)["geometry"]
+        a, b = geometry["base_joints"], geometry["platform_joints"]
+        q = np.array(case["q"])
+        t0 = time.perf_counter()
+        sols, hits, res = brute_force_dk(a, b, q, full_output=True)
+        dt = time.perf_counter() - t0
+        ref = np.array(case["solutions"])
+        ok = (len(sols) == case["n_solutions"] == len(ref) and contains(sols, case["x_p_true"])
+              and np.max(np.abs(leg_lengths(a, b, case["x_p_true"]) - q)) <= 1e-12
+              and all(contains(sols, x, 1e-9) for x in ref))
+        failures += not ok
+        print(f"case {k:2d} {case['model']:30s} n={len(sols):2d} min hits {hits.min():5d} "
+              f"max residual {res.max():.1e} m  {dt:.2f} s  {'ok' if ok else 'MISMATCH'}")
+    return failures
+
+
+if __name__ == "__main__":
+    raise SystemExit(1 if _self_check() else 0)

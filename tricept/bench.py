@@ -246,7 +246,8 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
             alone, anchor_pairs, accuracy = run_exact_anchor(model, work, states_file, subjects, progress, reference)
             result["exact_anchor"] = {"ns": alone, **accuracy}
             result["pairs"] += anchor_pairs
-    result["harness"] = {k: timings[k] for k in ("cldk_step_inverse", "cldk_step_transpose", "control_cycle")}
+    result["harness"] = {k: timings[k] for k in ("cldk_step_inverse", "cldk_step_transpose", "control_cycle",
+                                                 "dk_all")}
     pairs = {(p["ours"], p["pinocchio"]): p["ratio"] for p in result["pairs"]}
     if result["pinocchio"]:
         result["ratios"] = {
@@ -444,6 +445,8 @@ def write_json(result: dict, path: Path) -> None:
     path.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
 
 
+DK_TARGET_US = 100.0  # issue 13: th_dk_all on this machine
+
 TARGETS = (
     ("pinocchio_rnea / inverse_dynamics", ">=", 6.0),
     ("pinocchio_crba / mass_matrix", ">=", 3.0),
@@ -485,7 +488,10 @@ def format_markdown(result: dict) -> str:
             if name in result["ratios"]:
                 lines.append(f"| {name} | {result['ratios'][name]:.2f} | {op} {bar} |")
     cldk = result["harness"]["cldk_step_transpose"]
+    dk = result["harness"]["dk_all"]
     w = result["wall_s"]
+    lines += ["", f"Every direct-kinematics solution (th_dk_all, the pool's leg lengths): {dk / 1e3:.1f} us "
+                  f"(target <= {DK_TARGET_US:g} us)."]
     lines += ["", f"CLDK step, transpose variant: {cldk:.1f} ns (target < 100 ns). Derive {w['derive']:.2f} s, "
                   f"generate {w['generate']:.2f} s, compile {w['compile']:.2f} s: {w['total']:.2f} s in all "
                   "(target < 30 s)."]

@@ -1,5 +1,5 @@
-"""Command line (spec section 6): ``tricept generate | docs | cldk | simulate | dk | plot | demo |
-bench | exact-study``.
+"""Command line (spec section 6): ``tricept generate | docs | cldk | simulate | dk | dk-map | plot |
+demo | bench | exact-study``.
 
 Exit status: 0 success; 1 ``--check`` found differences; 2 bad input (each line names the file
 and the key, nothing is written); 3 a run that failed (each line says what failed, where and
@@ -160,6 +160,19 @@ def _cmd_dk(args: argparse.Namespace) -> int:
         print(json.dumps(result.as_json()))
     else:
         print(format_table(result, model.name, model.limits.leg_length))
+    return EXIT_OK
+
+
+def _cmd_dk_map(args: argparse.Namespace) -> int:
+    from tricept.dk_map import run_dk_map
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {args.out}: exists and is not a folder")
+    if args.n < 3:
+        raise UsageError(f"--n {args.n}: must be at least 3")
+    result = run_dk_map(args.model, out, args.n, _progress)
+    print(f"{out}: {', '.join(result.get('files', []))}")
     return EXIT_OK
 
 
@@ -330,6 +343,13 @@ def build_parser() -> argparse.ArgumentParser:
     dk.add_argument("--json", action="store_true",
                     help='print {"solutions": [{"x_p": [alpha, beta, r], "within_limits": true}, ...]} '
                          "(within limits first; an unreachable triple gives an empty list)")
+
+    dk_map = _sub(sub, "dk-map", "map the number of direct-kinematics solutions over a slice of the workspace",
+                  ["tricept dk-map", "tricept dk-map --model my_robot.toml --out dk_mine --n 41"], _cmd_dk_map)
+    dk_map.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    dk_map.add_argument("--out", metavar="DIR", default="docs/direct_kinematics",
+                        help="folder for the PNG plots and dk_map.json (default: docs/direct_kinematics)")
+    dk_map.add_argument("--n", metavar="N", type=int, default=61, help="grid points per axis (default: 61)")
 
     plot = _sub(sub, "plot", "PNG plots of a simulate or cldk result CSV",
                 ["tricept plot push.csv --out plots", "tricept plot x.csv --out plots --model my_robot.toml"],

@@ -18,7 +18,8 @@ from tricept.model import Model
 
 D3, D4, D6 = C.c_double * 3, C.c_double * 4, C.c_double * 6
 
-TH_OK, TH_E_RANGE, TH_E_SINGULAR = 0, 3, 4
+TH_OK, TH_E_NONFINITE, TH_E_RANGE, TH_E_SINGULAR, TH_E_PARAM = 0, 2, 3, 4, 5
+TH_E_AMBIGUOUS, TH_E_UNREACHABLE = 10, 11
 STATUS_NAMES = ("TH_OK", "TH_E_NULL", "TH_E_NONFINITE", "TH_E_RANGE", "TH_E_SINGULAR", "TH_E_PARAM",
                 "TH_E_NOT_UNIT", "TH_E_GENERATED", "TH_E_DIVERGED", "TH_E_CAPACITY",
                 "TH_E_AMBIGUOUS", "TH_E_UNREACHABLE")

@@ -80,6 +80,8 @@ int main(int argc, char** argv) {
   }
   BENCH_MEASURE(ns, { sink += bench_control_cycle(it); });
   printf("control_cycle %.3f\n", ns);
+  BENCH_MEASURE(ns, { sink += bench_dk_all(it); });
+  printf("dk_all %.3f\n", ns);
 #if TM_MACRO(HAS_EXACT_MODEL)
   {
     /* What the legs' own inertia costs: the exact inverse dynamics interleaved with the

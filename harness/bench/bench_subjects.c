@@ -139,4 +139,13 @@ th_real bench_control_cycle(long it) {
   return tau[0];
 }
 
+th_real bench_dk_all(long it) {
+  const long s = it & (BENCH_POOL - 1);
+  double q[3], x[TH_DK_MAX_SOLUTIONS][3];
+  int within[TH_DK_MAX_SOLUTIONS], n = 0, k;
+  for (k = 0; k < 3; ++k) q[k] = (double)meas_q[s][k];
+  failures += th_dk_all(q, x, within, TH_DK_MAX_SOLUTIONS, &n) != TH_OK;
+  return n > 0 ? (th_real)x[0][0] : 0;
+}
+
 long bench_failures(void) { return failures; }

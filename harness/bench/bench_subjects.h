@@ -34,6 +34,8 @@ double bench_control_cycle(long it);
  * model with the exact leg keys (TM_MACRO(HAS_EXACT_MODEL)). */
 double bench_exact_inverse_dynamics(long it);
 double bench_exact_forward_dynamics(long it);
+/* Every direct-kinematics solution for the pool entry's leg lengths (th_dk_all). */
+double bench_dk_all(long it);
 /* Harness calls that did not return TH_OK so far (must stay 0). */
 long bench_failures(void);
 
