@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import casadi as ca
 
@@ -23,6 +24,9 @@ from tricept.codegen.table import build_function, function_spec, function_specs
 from tricept.model import Model
 from tricept.model import load_model as _load_model_file
 
+if TYPE_CHECKING:
+    from tricept.dk import DkResult
+
 
 @dataclass(frozen=True, eq=False)
 class Robot(Model):
@@ -31,9 +35,11 @@ class Robot(Model):
     # Not an init field: dataclasses.replace(robot, geometry=...) must not carry over functions
     # derived for the old geometry.
     _functions: dict[str, ca.Function] = field(init=False, repr=False, compare=False)
+    _harness: list = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_functions", {})
+        object.__setattr__(self, "_harness", [])
 
     @classmethod
     def from_model(cls, model: Model) -> "Robot":
@@ -56,6 +62,18 @@ class Robot(Model):
         if name not in self._functions:
             self._functions[name] = build_function(self, function_spec(name))
         return self._functions[name]
+
+    def direct_kinematics(self, q_p) -> "DkResult":
+        """Every real solution ``x_p = (alpha, beta, r)`` for leg lengths ``q_p`` (m), those within
+        the limits first (:class:`tricept.dk.DkResult`), by the C harness's ``th_dk_all``. The first
+        call builds the harness for this model (cached by content, like ``--model`` on the command
+        line); docs/direct_kinematics.md has the method."""
+        from tricept.dk import solve
+        from tricept.harness_lib import load_harness
+
+        if not self._harness:
+            self._harness.append(load_harness(self.generate()))
+        return solve(self._harness[0], q_p)
 
     def generate(self, config: CodegenConfig | None = None) -> GeneratedCode:
         """The generated C of this model (in memory; ``tricept.codegen.tree.write_tree`` writes

@@ -46,7 +46,7 @@ PINOCCHIO_DEFINES = ["-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR
 POOL = 256
 # The benchmark's own C is held to the harness's standard: any warning fails the run.
 WARNINGS = ["-Wall", "-Wextra", "-pedantic"]
-HARNESS_CORE = ("status.c", "th_model.c", "cldk.c", "path.c", "controller.c")  # harness/src
+HARNESS_CORE = ("status.c", "th_model.c", "dk.c", "cldk.c", "path.c", "controller.c")  # harness/src
 
 _OPS = {
     "add": ("OP_ADD", "OP_SUB", "OP_NEG"),

@@ -32,6 +32,7 @@ from typing import Callable
 import numpy as np
 
 from tricept.dk import solve
+from tricept.errors import InputError
 from tricept.harness_lib import HarnessError, load_harness
 from tricept.model import Geometry, Model, load_model
 
@@ -146,7 +147,7 @@ def choose_slice(model: Model) -> dict:
             "nearest_singular_offset": nearest}
 
 
-def _sweep_line(home_ab: np.ndarray, half: float, direction: np.ndarray) -> tuple[np.ndarray, float]:
+def _sweep_line(half: float, direction: np.ndarray) -> tuple[np.ndarray, float]:
     """Parameters s (rad, signed distance from home along the unit ``direction``) of the chord
     of the square slice through home."""
     with np.errstate(divide="ignore"):
@@ -155,7 +156,7 @@ def _sweep_line(home_ab: np.ndarray, half: float, direction: np.ndarray) -> tupl
     return np.linspace(-s_max, s_max, SWEEP), s_max
 
 
-def _solve_point(h, model: Model, x: np.ndarray, q: np.ndarray) -> dict:
+def _solve_point(h, x: np.ndarray, q: np.ndarray) -> dict:
     t0 = time.thread_time_ns()
     try:
         res = solve(h, q)
@@ -187,6 +188,29 @@ def _hist(values) -> dict:
     return {str(int(k)): int(c) for k, c in zip(keys, counts)}
 
 
+def _sig(values, digits: int = 6):
+    """Nested lists of ``values`` rounded to ``digits`` significant digits (NaN, inf kept): the
+    JSON's large arrays, to keep the file small."""
+    return np.vectorize(lambda v: float(f"{v:.{digits}g}") if np.isfinite(v) else v, otypes=[float])(
+        np.asarray(values, float)).tolist()
+
+
+def dumps(value, level: int = 0) -> str:
+    """JSON like ``json.dumps(indent=1)``, but a list of scalars (a row of the grid, one
+    solution) on one line."""
+    pad, inner = " " * level, " " * (level + 1)
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        items = [f"{inner}{json.dumps(k)}: {dumps(v, level + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    if isinstance(value, list):
+        if all(not isinstance(v, (list, dict)) for v in value):
+            return "[" + ", ".join(json.dumps(v) for v in value) + "]"
+        return "[\n" + ",\n".join(inner + dumps(v, level + 1) for v in value) + "\n" + pad + "]"
+    return json.dumps(value)
+
+
 def _clean(value):
     """JSON-safe: NaN and inf become None, numpy scalars plain numbers."""
     if isinstance(value, dict):
@@ -205,7 +229,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
     n x n grid: PNG plots and ``dk_map.json`` written into ``out``; returns the JSON's dict."""
     t_start = time.perf_counter()
     if n < 3:
-        raise ValueError(f"n = {n}: must be at least 3")
+        raise InputError(f"n = {n}: must be at least 3")
     model = load_model(model_path)
     out = Path(out)
     h = load_harness(model, progress)
@@ -234,7 +258,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
     for i in range(n):
         for j in range(n):
             x = np.array([aa[i, j], bb[i, j], r0])
-            pt = _solve_point(h, model, x, q_grid[i, j])
+            pt = _solve_point(h, x, q_grid[i, j])
             times.append(pt["ns"])
             where = {"i_beta": i, "j_alpha": j, "x_p": x.tolist(), "q_p": q_grid[i, j].tolist()}
             if "error" in pt:
@@ -266,14 +290,14 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
     off = sl["nearest_singular_offset"]
     direction = np.array(off if off is not None and np.hypot(*off) > 0 else (1.0, 0.0))
     direction = direction / np.linalg.norm(direction)
-    s_vals, s_max = _sweep_line(np.array([a0, b0]), half, direction)
+    s_vals, s_max = _sweep_line(half, direction)
     sw_a, sw_b = a0 + s_vals * direction[0], b0 + s_vals * direction[1]
     sw_q, sw_det = kinematics_grid(geom, sw_a, sw_b, r0)
     sw_inside = limits_margin(model, sw_q, r0) >= 0
     sweep_points = []
     for k in range(SWEEP):
         x = np.array([sw_a[k], sw_b[k], r0])
-        pt = _solve_point(h, model, x, sw_q[k])
+        pt = _solve_point(h, x, sw_q[k])
         if "error" in pt:
             failures.append({"sweep_s": float(s_vals[k]), "x_p": x.tolist(), "q_p": sw_q[k].tolist(),
                              "error": pt["error"]})
@@ -292,12 +316,12 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
                   for k in range(SWEEP - 1) if sw_sign[k] != sw_sign[k + 1]]
     sweep = {"direction": direction.tolist(), "s_range": [-s_max, s_max], "n_points": SWEEP,
              "s": s_vals.tolist(), "n_real": sw_n, "n_within": [p["within"] if p else None for p in sweep_points],
-             "det_J_p_inv": sw_det.tolist(), "x_p_within_limits": sw_inside.tolist(),
-             "nearest_other": [p["nearest_other"] if p else None for p in sweep_points],
-             "solutions": [[[*x, bool(f)] for x, f in zip(p["solutions"], p["flags"])] if p else None
+             "det_J_p_inv": _sig(sw_det), "x_p_within_limits": sw_inside.tolist(),
+             "nearest_other": [float(f"{p['nearest_other']:.6g}") if p else None for p in sweep_points],
+             "solutions": [[[*_sig(x, 10), bool(f)] for x, f in zip(p["solutions"], p["flags"])] if p else None
                            for p in sweep_points],
              "count_changes": changes, "singular_s": singular_s,
-             "min_nearest_other": _stats([p["nearest_other"] for p in sweep_points if p])}
+             "nearest_other_stats": _stats([p["nearest_other"] for p in sweep_points if p])}
 
     ns = np.array(times, float)
     result = {
@@ -307,8 +331,8 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
                   "alpha": alphas.tolist(), "beta": betas.tolist(),
                   "layout": "2D arrays are [beta index][alpha index]"},
         "grid": {"n_real": n_real.tolist(), "n_within": n_within.tolist(), "x_p_within_limits": inside_grid.tolist(),
-                 "det_J_p_inv": det_grid.tolist(), "nearest_other": nearest.tolist(),
-                 "nearest_other_within": nearest_within.tolist()},
+                 "det_J_p_inv": _sig(det_grid), "nearest_other": _sig(nearest),
+                 "nearest_other_within": _sig(nearest_within)},
         "histogram_n_real": _hist(n_real[ok]),
         "histogram_n_within": _hist(n_within[ok]),
         "histogram_n_real_within_region": _hist(n_real[ins]),
@@ -336,7 +360,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
     result["files"] = [p.name for p in paths] + ["dk_map.json"]
     result["wall_time_s"] = time.perf_counter() - t_start
     result = _clean(result)
-    (out / "dk_map.json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
+    (out / "dk_map.json").write_text(dumps(result) + "\n", encoding="utf-8")
     if not_found or failures:
         progress(f"solver problems: {len(not_found)} point(s) where the query pose was not among the solutions, "
                  f"{len(failures)} failed solve(s) (dk_map.json, solver)")
@@ -457,7 +481,7 @@ def _plots(model: Model, result: dict, out: Path) -> list[Path]:
     axes[1].legend(fontsize=7, loc="upper right", framealpha=0.8)
     axes[2].plot(s, sw["det_J_p_inv"], color="tab:red")
     axes[2].axhline(0, color="k", lw=0.8)
-    axes[2].set_ylabel("det J_p^-1 at the query [m]")
+    axes[2].set_ylabel("det J_p^-1 at the query [m^2]")
     axes[2].set_xlabel(f"s [rad]: x_p = home + s ({direction[0]:.3f}, {direction[1]:.3f}, 0), r = {r0:g} m")
     inside = np.array(sw["x_p_within_limits"], bool)
     for ax in axes:

@@ -176,48 +176,40 @@ static double spurious(double c[3][6], int j, int k) {
 
 static const int PAIRS[3][2] = {{0, 1}, {0, 2}, {1, 2}};
 
-/* p(z) / p'(z) for ascending coefficients c[0..n], evaluated in 1/z outside the unit circle
- * so that neither overflows. */
-static cx newton_ratio(const cx* c, int n, cx z) {
-  cx p, dp;
-  int i;
-  if (cx_abs(z) <= 1) {
-    p = c[n];
-    dp = cx_of(0, 0);
-    for (i = n - 1; i >= 0; --i) {
-      dp = cx_add(cx_mul(dp, z), p);
-      p = cx_add(cx_mul(p, z), c[i]);
-    }
-    return cx_div(p, dp);
-  } else {
-    /* p(z) = z^n pr(w), w = 1/z, pr reversed: p/p' = z / (n - w pr'(w) / pr(w)) */
-    const cx w = cx_div(cx_of(1, 0), z);
-    cx pr = c[0], dpr = cx_of(0, 0);
-    for (i = 1; i <= n; ++i) {
-      dpr = cx_add(cx_mul(dpr, w), pr);
-      pr = cx_add(cx_mul(pr, w), c[i]);
-    }
-    return cx_div(z, cx_sub(cx_of(n, 0), cx_div(cx_mul(w, dpr), pr)));
+/* p(z) / p'(z) for every root at once, the roots in the inner loop so that the compiler can
+ * run several Horner recurrences in one vector register. A root inside the unit circle runs
+ * Horner in z on c[n], c[n-1], ...; one outside runs it in 1/z on c[0], c[1], ... */
+static void newton_ratios(const cx* c, int n, const double* zr, const double* zi, cx* ratio) {
+  double ur[NZ], ui[NZ], pr[NZ], pi[NZ], dr[NZ], di[NZ], in[NZ];
+  int i, k;
+  for (i = 0; i < n; ++i) {
+    const double m2 = zr[i] * zr[i] + zi[i] * zi[i];
+    in[i] = m2 <= 1;
+    ur[i] = in[i] ? zr[i] : zr[i] / m2;
+    ui[i] = in[i] ? zi[i] : -zi[i] / m2;
+    pr[i] = in[i] ? c[n].re : c[0].re;
+    pi[i] = in[i] ? c[n].im : c[0].im;
+    dr[i] = di[i] = 0;
   }
-}
-
-/* newton_ratio for two roots at once: two independent Horner recurrences interleaved, so that
- * their latencies overlap. down[k] = c[n - k] runs Horner in z, c itself runs it in 1/z. */
-static void newton_ratio2(const cx* c, const cx* down, int n, cx za, cx zb, cx* ra, cx* rb) {
-  const int ina = cx_abs(za) <= 1, inb = cx_abs(zb) <= 1;
-  const cx ua = ina ? za : cx_div(cx_of(1, 0), za), ub = inb ? zb : cx_div(cx_of(1, 0), zb);
-  const cx* sa = ina ? down : c;
-  const cx* sb = inb ? down : c;
-  cx pa = sa[0], pb = sb[0], da = cx_of(0, 0), db = cx_of(0, 0);
-  int k;
   for (k = 1; k <= n; ++k) {
-    da = cx_add(cx_mul(da, ua), pa);
-    db = cx_add(cx_mul(db, ub), pb);
-    pa = cx_add(cx_mul(pa, ua), sa[k]);
-    pb = cx_add(cx_mul(pb, ub), sb[k]);
+    const double fr = c[n - k].re, fi = c[n - k].im, br = c[k].re, bi = c[k].im;
+    for (i = 0; i < n; ++i) {
+      const double ar = in[i] ? fr : br, ai = in[i] ? fi : bi;
+      const double ndr = dr[i] * ur[i] - di[i] * ui[i] + pr[i], ndi = dr[i] * ui[i] + di[i] * ur[i] + pi[i];
+      const double npr = pr[i] * ur[i] - pi[i] * ui[i] + ar, npi = pr[i] * ui[i] + pi[i] * ur[i] + ai;
+      dr[i] = ndr;
+      di[i] = ndi;
+      pr[i] = npr;
+      pi[i] = npi;
+    }
   }
-  *ra = ina ? cx_div(pa, da) : cx_div(za, cx_sub(cx_of(n, 0), cx_div(cx_mul(ua, da), pa)));
-  *rb = inb ? cx_div(pb, db) : cx_div(zb, cx_sub(cx_of(n, 0), cx_div(cx_mul(ub, db), pb)));
+  for (i = 0; i < n; ++i) {
+    const cx p = cx_of(pr[i], pi[i]), d = cx_of(dr[i], di[i]);
+    if (in[i])
+      ratio[i] = cx_div(p, d);
+    else /* p(z) = z^n pr(w): p / p' = z / (n - w pr'(w) / pr(w)) */
+      ratio[i] = cx_div(cx_of(zr[i], zi[i]), cx_sub(cx_of(n, 0), cx_div(cx_mul(cx_of(ur[i], ui[i]), d), p)));
+  }
 }
 
 /* Bini's starting points: for each edge of the upper convex hull of (i, log|c_i|), as many
@@ -256,8 +248,8 @@ static void aberth_start(const cx* c, int n, cx* z, double phase) {
  * still converge to their roots, the far root's position only sets how fast. */
 static int aberth(const cx* c, int n, cx* z, double phase, const double* hints, int n_hints) {
   int done[NZ], it, i, j, left = n;
-  cx ratio[NZ], crev[NZ + 1];
-  double zr[NZ], zi[NZ]; /* z in two arrays, for the sums (n is always even) */
+  cx ratio[NZ];
+  double zr[NZ], zi[NZ]; /* z in two arrays, for the vector loops */
   if (n > 4) {
     int used[NZ], h;
     aberth_start(c, n, z, phase);
@@ -276,41 +268,39 @@ static int aberth(const cx* c, int n, cx* z, double phase, const double* hints, 
     const double rad = sqrt(sqrt(fmax(cx_abs(c[0]), 1e-300) / cx_abs(c[n])));
     for (i = 0; i < n; ++i) z[i] = cx_of(rad * cos(2 * PI * i / n + phase), rad * sin(2 * PI * i / n + phase));
   }
-  for (i = 0; i <= n; ++i) crev[i] = c[n - i];
   for (i = 0; i < n; ++i) {
     zr[i] = z[i].re;
     zi[i] = z[i].im;
   }
   for (i = 0; i < n; ++i) done[i] = 0;
   for (it = 1; it <= ABERTH_MAX && left > 0; ++it) {
-    /* Newton ratios first, all roots at once: each depends on its own root only, and the
-     * independent Horner chains overlap in the CPU; the updates stay Gauss-Seidel. */
-    for (i = 0; i < n; i += 2) {
-      if (i + 1 < n && !done[i] && !done[i + 1])
-        newton_ratio2(c, crev, n, z[i], z[i + 1], &ratio[i], &ratio[i + 1]);
-      else {
-        if (!done[i]) ratio[i] = newton_ratio(c, n, z[i]);
-        if (i + 1 < n && !done[i + 1]) ratio[i + 1] = newton_ratio(c, n, z[i + 1]);
-      }
-    }
+    /* Newton ratios first, all roots at once (each depends on its own root only); the updates
+     * stay Gauss-Seidel. */
+    newton_ratios(c, n, zr, zi, ratio);
     for (i = 0; i < n; ++i) {
       cx sum = cx_of(0, 0), step;
       double mag;
       if (done[i]) continue;
       {
-        /* sum of 1 / (z_i - z_j), j != i: one division each, no branch, two lanes that the
+        /* sum of 1 / (z_i - z_j), j != i: one division each, no branch, four lanes that the
          * compiler can pack */
-        double sr[2] = {0, 0}, si[2] = {0, 0};
-        for (j = 0; j < n; j += 2) {
+        double sr[4] = {0, 0, 0, 0}, si[4] = {0, 0, 0, 0};
+        for (j = 0; j + 4 <= n; j += 4) {
           int l;
-          for (l = 0; l < 2; ++l) {
+          for (l = 0; l < 4; ++l) {
             const double dr = zr[i] - zr[j + l], di = zi[i] - zi[j + l];
             const double inv = (j + l == i) ? 0 : 1 / (dr * dr + di * di + (j + l == i));
             sr[l] += dr * inv;
             si[l] -= di * inv;
           }
         }
-        sum = cx_of(sr[0] + sr[1], si[0] + si[1]);
+        for (; j < n; ++j) {
+          const double dr = zr[i] - zr[j], di = zi[i] - zi[j];
+          const double inv = j == i ? 0 : 1 / (dr * dr + di * di + (j == i));
+          sr[0] += dr * inv;
+          si[0] -= di * inv;
+        }
+        sum = cx_of((sr[0] + sr[1]) + (sr[2] + sr[3]), (si[0] + si[1]) + (si[2] + si[3]));
       }
       step = cx_div(ratio[i], cx_sub(cx_of(1, 0), cx_mul(ratio[i], sum)));
       if (!isfinite(step.re) || !isfinite(step.im)) {
