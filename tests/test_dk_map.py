@@ -40,7 +40,7 @@ def test_files_and_json(dk_map):
     model = load_model(None)
     assert result["model"]["name"] == model.name and result["model"]["sha256"] == model.sha256
     assert sum("grid points" in m for m in messages) >= 9  # progress about every 10 %
-    assert wall < 15  # about 2 s: the harness was built, the plots take most of it
+    assert wall < 30  # 3-10 s with the harness built (the plots and the model's code generation take most of it)
 
 
 def test_counts_consistent(dk_map):

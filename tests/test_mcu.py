@@ -54,10 +54,16 @@ def test_firmware_has_no_heap(m4f):
 
 
 def test_float_objects_call_no_double_helpers_or_double_libm(m4f):
+    """Only the direct kinematics (dk.c) computes in double, by design: the roots of its degree-28
+    polynomial need it, and a controller runs it once, at start-up (harness/include/th_dk.h).
+    It must be the one object with double code, and it must have some (else the exemption is
+    stale)."""
     b = m4f["builds"]["m4f"]
     objs = mcu.library_objects(b, "tricept_generated") + mcu.library_objects(b, "tricept_core")
     assert len(objs) >= 20
     offenders = mcu.double_offenders(objs)
+    assert "dk" in offenders and "sin" in offenders["dk"]
+    del offenders["dk"]
     assert offenders == {}, "double code in float objects:\n" + "\n".join(f"  {k}: {', '.join(v)}"
                                                                           for k, v in offenders.items())
 

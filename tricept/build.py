@@ -91,22 +91,31 @@ def build_key(generated: GeneratedCode, build_type: str = "Release", sanitize: b
 
 
 def build_harness(model: Model, generated_dir: Path, build_root: Path, sanitize: bool = False,
-                  build_type: str = "Release", real: str = "double", core_only: bool = False) -> Path:
+                  build_type: str = "Release", real: str = "double", core_only: bool = False,
+                  target: str | None = None) -> Path:
     """Configure and build the harness for ``model`` from the generated C in ``generated_dir``
     into a folder of ``build_root``; returns that folder. ``real`` is the scalar type
-    (CMake's TRICEPT_REAL), ``core_only`` builds only the core and the generated code."""
+    (CMake's TRICEPT_REAL), ``core_only`` builds only the core and the generated code, ``target``
+    one CMake target only (e.g. ``tricept_harness``, the shared library; None: everything)."""
     flavour = "-".join(["asan" if sanitize else build_type.lower()] + ([real] if real != "double" else [])
                        + (["core"] if core_only else []))
     build = Path(build_root) / f"{model.name}-{model.sha256[:12]}-{flavour}"
     _run(["cmake", "-S", str(harness_dir()), "-B", str(build),
           f"-DTRICEPT_GENERATED_DIR={Path(generated_dir).resolve()}", *cmake_flags(model, build_type, sanitize),
           f"-DTRICEPT_REAL={real}", f"-DTRICEPT_CORE_ONLY={'ON' if core_only else 'OFF'}"])
-    _run(["cmake", "--build", str(build), "--parallel", str(os.cpu_count() or 2)])
+    _build(build, target)
     return build
 
 
+def _build(build: Path, target: str | None = None) -> None:
+    _run(["cmake", "--build", str(build), "--parallel", str(os.cpu_count() or 2)]
+         + (["--target", target] if target else []))
+
+
 def run_ctest(build: Path, verbose: bool = False) -> str:
-    """Run the harness's C tests; ``verbose`` keeps every test's own output."""
+    """Run the harness's C tests (building first whatever of them a partial build left out);
+    ``verbose`` keeps every test's own output."""
+    _build(build)
     return _run(["ctest", "--test-dir", str(build), "--verbose" if verbose else "--output-on-failure"])
 
 
@@ -127,9 +136,12 @@ def _locked(path: Path):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def ensure_built(generated: GeneratedCode, progress=lambda message: None) -> Path:
+def ensure_built(generated: GeneratedCode, progress=lambda message: None, full: bool = False) -> Path:
     """The CMake build folder of the harness for ``generated``, built on first use and cached
-    under :func:`cache_root` by :func:`build_key`. A build that was interrupted is redone."""
+    under :func:`cache_root` by :func:`build_key`. A build that was interrupted is redone. By
+    default only the shared library that the command line loads is built (the static libraries,
+    the C tests and the apps take twice as long again); ``full`` builds everything, for
+    :func:`run_ctest`."""
     config = generated.config
     if not config.complete or config.scalar != "double":
         raise BuildError(f"the harness is built from double-precision code with every group of functions; this code "
@@ -137,12 +149,20 @@ def ensure_built(generated: GeneratedCode, progress=lambda message: None) -> Pat
     model = generated.model
     root = cache_root() / f"{model.name}-{build_key(generated)[:20]}"
     done = root / "complete"
+    build = root / "build" / f"{model.name}-{model.sha256[:12]}-release"
+    all_done = root / "complete-all"
     with _locked(root.with_name(root.name + ".lock")):
         if not done.exists():
             progress(f"building the harness for model '{model.name}' (cached in {root})")
             if root.exists():
                 shutil.rmtree(root)
             write_tree(generated.files, root / "generated_c")
-            build_harness(model, root / "generated_c", root / "build")
+            build_harness(model, root / "generated_c", root / "build", target=None if full else "tricept_harness")
             done.write_text("built\n")
-    return root / "build" / f"{model.name}-{model.sha256[:12]}-release"
+            if full:
+                all_done.write_text("built\n")
+        elif full and not all_done.exists():
+            progress(f"building the harness's C tests for model '{model.name}' (cached in {root})")
+            _build(build)
+            all_done.write_text("built\n")
+    return build

@@ -108,12 +108,15 @@ def start_from_legs(h: Harness, row: np.ndarray, variant: str, dt: float) -> np.
     return np.array([*state.x_p, *row[4:7]])
 
 
-def check_gain(gain: float | None, dt: float, variant: str, model: Model, x0: np.ndarray) -> None:
-    """Refuse a --gain that is not positive or whose error dynamics are unstable at dt."""
+def check_gain(gain: float | None, dt: float, variant: str, model: Model, x0: np.ndarray | None) -> None:
+    """Refuse a --gain that is not positive or whose error dynamics are unstable at dt at the
+    initial estimate x0 (None: not known yet, only the sign is checked)."""
     if gain is None:
         return
     if not gain > 0:
         raise InputError(f"--gain: must be positive, got {gain}")
+    if x0 is None:
+        return
     try:
         check_cldk_gain(gain, dt, variant, model, x0, "--gain")
     except ValidationError as exc:

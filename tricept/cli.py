@@ -111,10 +111,11 @@ def _cmd_cldk(args: argparse.Namespace) -> int:
     _warn("cldk", model_mismatch(Path(args.trajectory), model, _model_given(args)))
     traj, dt = load_trajectory(Path(args.trajectory), model)
     x0 = parse_x0(args.x0, model)
+    check_gain(args.gain, dt, args.variant, model, x0)  # before any build: a bad argument is one line
     harness = load_harness(model, _progress)
     if x0 is None:
         x0 = start_from_legs(harness, traj[0], args.variant, dt)
-    check_gain(args.gain, dt, args.variant, model, x0)
+        check_gain(args.gain, dt, args.variant, model, x0)
     out = run_cldk(harness, traj, dt, args.variant, x0, args.gain, args.integrator)
     write_csv(Path(args.out), OUTPUT_HEADER, out)
     write_sidecar(Path(args.out), model, trajectory=str(args.trajectory))

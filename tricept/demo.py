@@ -149,7 +149,7 @@ def run_demo(model_path: str | None, out: Path) -> int:
         write_tree(generated.files, staging / "generated_c")
         clock.step(f"derived {len(generated.functions)} functions and wrote {out / 'generated_c'}")
         progress = lambda m: print(f"[demo] {m}", flush=True)  # noqa: E731
-        build = ensure_built(generated, progress)
+        build = ensure_built(generated, progress, full=True)
         run_ctest(build)
         clock.step("built the harness with CMake and passed its C unit tests")
         harness = load_harness(generated, progress)

@@ -42,7 +42,6 @@ SWEEP = 401  # points of the 1D sweep
 MARGIN_MIN = 0.15  # rad: the least margin around the limits region and the singular point
 MARGIN_REL = 0.25  # margin as a fraction of the limits region's half-width
 QUERY_TOL = 1e-6  # the query pose is "found" if a solution is this close (max-norm)
-MAX_SOLUTIONS = 28
 DPI = 100
 
 
@@ -156,7 +155,20 @@ def _sweep_line(half: float, direction: np.ndarray) -> tuple[np.ndarray, float]:
     return np.linspace(-s_max, s_max, SWEEP), s_max
 
 
-def _solve_point(h, x: np.ndarray, q: np.ndarray) -> dict:
+def _home_choice(sols, flags, home) -> int:
+    """Index of the solution th_cldk_init_from_legs starts from without a hint: of those within
+    the limits, the nearest the home pose (Euclidean over (alpha, beta, r), angles wrapped); -1
+    if none is within."""
+    best, best_d = -1, math.inf
+    for k, (x, f) in enumerate(zip(sols, flags)):
+        if f:
+            d = math.hypot(_wrap(x[0] - home[0]), _wrap(x[1] - home[1]), x[2] - home[2])
+            if d < best_d:
+                best, best_d = k, d
+    return best
+
+
+def _solve_point(h, x: np.ndarray, q: np.ndarray, home) -> dict:
     t0 = time.thread_time_ns()
     try:
         res = solve(h, q)
@@ -173,7 +185,8 @@ def _solve_point(h, x: np.ndarray, q: np.ndarray) -> dict:
     return {"n": len(sols), "within": int(sum(flags)), "found": found, "query_distance": d[k] if d else math.inf,
             "query_flag": flags[k] if found else None, "nearest_other": min(others) if others else math.inf,
             "nearest_other_within": min(others_in) if others_in else math.inf, "solutions": sols, "flags": flags,
-            "ns": ns, "tail": res.tail, "max_residual": res.max_residual}
+            "ns": ns, "tail": res.tail, "max_residual": res.max_residual,
+            "home_rule_picks_query": found and _home_choice(sols, flags, home) == k}
 
 
 def _stats(values) -> dict | None:
@@ -252,13 +265,14 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
     n_within = np.full(shape, -1, int)
     nearest = np.full(shape, np.nan)
     nearest_within = np.full(shape, np.nan)
+    picks = np.zeros(shape, bool)
     times, failures, not_found, flag_mismatch = [], [], [], []
     worst_tail = worst_residual = 0.0
     total, done, next_report = n * n, 0, 0.1
     for i in range(n):
         for j in range(n):
             x = np.array([aa[i, j], bb[i, j], r0])
-            pt = _solve_point(h, x, q_grid[i, j])
+            pt = _solve_point(h, x, q_grid[i, j], model.home)
             times.append(pt["ns"])
             where = {"i_beta": i, "j_alpha": j, "x_p": x.tolist(), "q_p": q_grid[i, j].tolist()}
             if "error" in pt:
@@ -266,6 +280,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
             else:
                 n_real[i, j], n_within[i, j] = pt["n"], pt["within"]
                 nearest[i, j], nearest_within[i, j] = pt["nearest_other"], pt["nearest_other_within"]
+                picks[i, j] = pt["home_rule_picks_query"]
                 worst_tail, worst_residual = max(worst_tail, pt["tail"]), max(worst_residual, pt["max_residual"])
                 if not pt["found"]:
                     not_found.append({**where, "nearest_solution_distance": pt["query_distance"],
@@ -297,7 +312,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
     sweep_points = []
     for k in range(SWEEP):
         x = np.array([sw_a[k], sw_b[k], r0])
-        pt = _solve_point(h, x, sw_q[k])
+        pt = _solve_point(h, x, sw_q[k], model.home)
         if "error" in pt:
             failures.append({"sweep_s": float(s_vals[k]), "x_p": x.tolist(), "q_p": sw_q[k].tolist(),
                              "error": pt["error"]})
@@ -332,7 +347,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
                   "layout": "2D arrays are [beta index][alpha index]"},
         "grid": {"n_real": n_real.tolist(), "n_within": n_within.tolist(), "x_p_within_limits": inside_grid.tolist(),
                  "det_J_p_inv": _sig(det_grid), "nearest_other": _sig(nearest),
-                 "nearest_other_within": _sig(nearest_within)},
+                 "nearest_other_within": _sig(nearest_within), "home_rule_picks_query": picks.tolist()},
         "histogram_n_real": _hist(n_real[ok]),
         "histogram_n_within": _hist(n_within[ok]),
         "histogram_n_real_within_region": _hist(n_real[ins]),
@@ -344,6 +359,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
             "n_real": _stats(n_real[ins]), "n_within": _stats(n_within[ins]),
             "nearest_other": _stats(nearest[ins]), "nearest_other_within": _stats(nearest_within[ins]),
             "abs_det_J_p_inv": _stats(np.abs(det_grid[ins])),
+            "home_rule_picks_query": int(picks[ins].sum()),
             "det_sign_changes": bool(ins.any() and np.sign(det_grid[ins]).min() != np.sign(det_grid[ins]).max()),
         },
         "home": home_index,
@@ -378,12 +394,10 @@ def _plots(model: Model, result: dict, out: Path) -> list[Path]:
     from matplotlib import patheffects
     from matplotlib.lines import Line2D
 
+    from tricept.plot import save_figure
+
     def save(fig, name: str) -> Path:
-        fig.tight_layout()
-        path = out / name
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-        return path
+        return save_figure(fig, out / name, DPI)
 
     sl, grid = result["slice"], result["grid"]
     alphas, betas, r0 = np.array(sl["alpha"]), np.array(sl["beta"]), sl["r"]

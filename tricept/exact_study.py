@@ -281,12 +281,10 @@ def _plots(result: dict, samples: dict, traces: dict, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from tricept.plot import save_figure
+
     def save(fig, name: str) -> Path:
-        fig.tight_layout()
-        path = out / name
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
-        return path
+        return save_figure(fig, out / name, DPI)
 
     paths = []
     # a. percentile bars, log scale (an exact 0 is drawn at the floor)

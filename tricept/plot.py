@@ -18,9 +18,10 @@ SIM_REQUIRED = ["t", "px", "py", "pz", "qw", "qx", "qy", "qz", "fx", "fy", "fz",
 CLDK_REQUIRED = ["t", "alpha", "beta", "r", "e1", "e2", "e3"]
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path, dpi: int = 110) -> Path:
+    """Lay out, write as PNG and close ``fig``; returns ``path``."""
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 
@@ -48,7 +49,7 @@ def plot_simulation(c: dict, out: Path, stem: str) -> list[Path]:
     axes[0].legend(loc="best")
     axes[0].set_title("Tool position")
     axes[-1].set_xlabel("t [s]")
-    paths.append(_save(fig, out / f"{stem}_position.png"))
+    paths.append(save_figure(fig, out / f"{stem}_position.png"))
 
     if "qdw" in c:
         fig, ax = plt.subplots(figsize=(8, 3.5))
@@ -58,7 +59,7 @@ def plot_simulation(c: dict, out: Path, stem: str) -> list[Path]:
         ax.set_ylabel("angle [rad]")
         ax.set_xlabel("t [s]")
         ax.grid(True)
-        paths.append(_save(fig, out / f"{stem}_orientation_error.png"))
+        paths.append(save_figure(fig, out / f"{stem}_orientation_error.png"))
 
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     for k in ("fx", "fy", "fz"):
@@ -72,7 +73,7 @@ def plot_simulation(c: dict, out: Path, stem: str) -> list[Path]:
     for ax in axes:
         ax.grid(True)
         ax.legend(loc="best")
-    paths.append(_save(fig, out / f"{stem}_contact_force.png"))
+    paths.append(save_figure(fig, out / f"{stem}_contact_force.png"))
 
     fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     for i in (1, 2, 3):
@@ -86,7 +87,7 @@ def plot_simulation(c: dict, out: Path, stem: str) -> list[Path]:
     for ax in axes:
         ax.grid(True)
         ax.legend(loc="best")
-    paths.append(_save(fig, out / f"{stem}_actuator_forces.png"))
+    paths.append(save_figure(fig, out / f"{stem}_actuator_forces.png"))
 
     if "cldk_e1" in c:
         paths.append(_plot_cldk_error(t, [c["cldk_e1"], c["cldk_e2"], c["cldk_e3"]], out / f"{stem}_cldk_error.png"))
@@ -102,7 +103,7 @@ def _plot_cldk_error(t, errors, path: Path) -> Path:
     ax.set_xlabel("t [s]")
     ax.grid(True)
     ax.legend(loc="best")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_cldk(c: dict, out: Path, stem: str) -> list[Path]:
@@ -114,7 +115,7 @@ def plot_cldk(c: dict, out: Path, stem: str) -> list[Path]:
         ax.grid(True)
     axes[0].set_title("CLDK estimate of x_p")
     axes[-1].set_xlabel("t [s]")
-    paths.append(_save(fig, out / f"{stem}_cldk_estimate.png"))
+    paths.append(save_figure(fig, out / f"{stem}_cldk_estimate.png"))
     return paths
 
 

@@ -3,14 +3,16 @@
  *
  * The class's direct kinematics reduces to a univariate polynomial of degree 28 in e^{i alpha}
  * (Innocenti and Wenger, ASME J. Mech. Des. 128(1), 2006), so there are at most 28 real
- * solutions; 8 is typical, irregular geometries reach 16. The solver samples the resultant in
- * alpha, divides out its spurious factor, finds the polynomial's 28 roots (Aberth-Ehrlich),
- * back-substitutes those near the unit circle and Newton-polishes every candidate on the leg
- * equations themselves.
+ * solutions; 8 is typical, irregular geometries reach 18 (tests/models/irregular.toml). The
+ * solver samples the resultant in alpha, divides out its spurious factor, finds the
+ * polynomial's 28 roots (Aberth-Ehrlich), back-substitutes those near the unit circle (and the
+ * real roots of the spurious factor) and Newton-polishes every candidate on the leg equations
+ * themselves.
  *
  * It computes in double in every build, float ones included: the roots of a degree-28
  * polynomial need it, and a controller calls it once, at start-up (on a single-precision FPU
- * it runs in software). It uses about 3 KB of stack and no heap. */
+ * it runs in software). No heap; about 8 KB of stack (gcc -fstack-usage, Cortex-M4F: 3.6 KB in
+ * th_dk_solve, 2.8 KB in the root finder, 0.8 KB in the back substitution) and 15 KB of code. */
 #ifndef TH_DK_H
 #define TH_DK_H
 
@@ -50,6 +52,14 @@ th_status th_dk_all(const double q_p[3], double x_p[][3], int within_limits[], i
 /* The same, and *info (may be NULL) says what the solve did. */
 th_status th_dk_solve(const double q_p[3], double x_p[][3], int within_limits[], int capacity, int* n,
                       th_dk_info* info);
+
+/* For th_cldk_init_from_legs, in th_real like the CLDK (all the double arithmetic stays here):
+ * of the solutions within the limits, the one nearest ref (Euclidean in (alpha, beta, r), the
+ * angles wrapped) into x_p, and their count into *n_within. TH_E_UNREACHABLE if none is within
+ * the limits, TH_E_AMBIGUOUS if another one within the limits is closer than min_separation to
+ * it; nothing is written then. */
+th_status th_dk_nearest(const th_real q_p[3], const th_real ref[3], th_real min_separation, th_real x_p[3],
+                        int* n_within);
 
 /* q_p = k(x_p) in double, from the model's geometry (the generated N_ik in double). */
 th_status th_dk_leg_lengths(const double x_p[3], double q_p[3]);

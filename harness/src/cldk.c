@@ -113,50 +113,18 @@ th_status th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const th_re
   return TH_OK;
 }
 
-static th_real wrap_angle(th_real a) {
-  const th_real two_pi = TH_R(6.283185307179586);
-  a -= two_pi * TH_FLOOR(a / two_pi + TH_R(0.5));
-  return a;
-}
-
 th_status th_cldk_init_from_legs(th_cldk_state* s, const th_cldk_options* opt, const th_real q_p[3],
                                  const th_real hint[3], int* n_within) {
   static const th_real home[6] = TM_MACRO(HOME_INIT);
-  const th_real* ref = hint ? hint : home;
-  double q[3], sols[TH_DK_MAX_SOLUTIONS][3];
-  int within[TH_DK_MAX_SOLUTIONS], n, count = 0, best = -1, i, k, st;
-  th_real best_d2 = 0, x0[3];
+  th_real x0[3];
+  int i, st, count;
   if (!s || !opt || !q_p) return TH_E_NULL;
   if ((st = check_options(opt)) != TH_OK) return st;
   if (!th_all_finite(q_p, 3) || (hint && !th_all_finite(hint, 3))) return TH_E_NONFINITE;
-  for (i = 0; i < 3; ++i) {
-    if (opt->check_limits && (q_p[i] < TH_LEG_MIN || q_p[i] > TH_LEG_MAX)) return TH_E_RANGE;
-    q[i] = (double)q_p[i];
-  }
-  if ((st = th_dk_all(q, sols, within, TH_DK_MAX_SOLUTIONS, &n)) != TH_OK) return st;
-  for (k = 0; k < n; ++k) {
-    th_real d[3], d2;
-    if (!within[k]) continue;
-    ++count;
-    d[0] = wrap_angle((th_real)sols[k][0] - ref[0]);
-    d[1] = wrap_angle((th_real)sols[k][1] - ref[1]);
-    d[2] = (th_real)sols[k][2] - ref[2];
-    d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    if (best < 0 || d2 < best_d2) {
-      best = k;
-      best_d2 = d2;
-    }
-  }
-  if (best < 0) return TH_E_UNREACHABLE;
-  for (k = 0; k < n; ++k) {
-    double d[3];
-    if (!within[k] || k == best) continue;
-    d[0] = remainder(sols[k][0] - sols[best][0], 6.283185307179586);
-    d[1] = remainder(sols[k][1] - sols[best][1], 6.283185307179586);
-    d[2] = sols[k][2] - sols[best][2];
-    if (sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) < (double)opt->min_separation) return TH_E_AMBIGUOUS;
-  }
-  for (i = 0; i < 3; ++i) x0[i] = (th_real)sols[best][i];
+  if (opt->check_limits)
+    for (i = 0; i < 3; ++i)
+      if (q_p[i] < TH_LEG_MIN || q_p[i] > TH_LEG_MAX) return TH_E_RANGE;
+  if ((st = th_dk_nearest(q_p, hint ? hint : home, opt->min_separation, x0, &count)) != TH_OK) return st;
   if ((st = th_cldk_init(s, opt, x0)) != TH_OK) return st;
   if (n_within) *n_within = count;
   return TH_OK;

@@ -27,7 +27,9 @@
 #define NSYL 10        /* Sylvester matrix of D (degree 4) and R_jk (degree 6) */
 #define CIRCLE_TOL 2e-2  /* |log|z|| below this: an alpha worth back-substituting */
 #define BETA_TOL 2e-2    /* imaginary part of beta below this: a beta worth polishing */
-#define CANDIDATE_TOL 1e-3 /* relative residual of (1) at a candidate worth polishing */
+#define CANDIDATE_TOL 1e-2 /* relative residual of (1) at a candidate worth polishing: two real roots in
+                            * alpha close together leave each one off by ~1e-4, and 1e-3 then
+                            * missed solutions (found at small r) */
 #define TAIL_TOL 1e-6
 #define NEWTON_MAX 60
 #define ABERTH_MAX 200
@@ -723,4 +725,38 @@ th_status th_dk_solve(const double q_p[3], double x_p[][3], int within_limits[],
 
 th_status th_dk_all(const double q_p[3], double x_p[][3], int within_limits[], int capacity, int* n) {
   return th_dk_solve(q_p, x_p, within_limits, capacity, n, 0);
+}
+
+static double distance2(const double a[3], const double b[3]) {
+  const double d0 = remainder(a[0] - b[0], 2 * PI), d1 = remainder(a[1] - b[1], 2 * PI), d2 = a[2] - b[2];
+  return d0 * d0 + d1 * d1 + d2 * d2;
+}
+
+th_status th_dk_nearest(const th_real q_p[3], const th_real ref[3], th_real min_separation, th_real x_p[3],
+                        int* n_within) {
+  double q[3], r[3], sols[TH_DK_MAX_SOLUTIONS][3], best_d2 = 0;
+  int within[TH_DK_MAX_SOLUTIONS], n, count = 0, best = -1, i, k, st;
+  if (!q_p || !ref || !x_p || !n_within) return TH_E_NULL;
+  for (i = 0; i < 3; ++i) {
+    q[i] = (double)q_p[i];
+    r[i] = (double)ref[i];
+  }
+  if (!isfinite(r[0]) || !isfinite(r[1]) || !isfinite(r[2]) || !isfinite((double)min_separation)) return TH_E_NONFINITE;
+  if ((st = th_dk_all(q, sols, within, TH_DK_MAX_SOLUTIONS, &n)) != TH_OK) return st;
+  for (k = 0; k < n; ++k) {
+    double d2;
+    if (!within[k]) continue;
+    ++count;
+    d2 = distance2(sols[k], r);
+    if (best < 0 || d2 < best_d2) {
+      best = k;
+      best_d2 = d2;
+    }
+  }
+  if (best < 0) return TH_E_UNREACHABLE;
+  for (k = 0; k < n; ++k)
+    if (within[k] && k != best && sqrt(distance2(sols[k], sols[best])) < (double)min_separation) return TH_E_AMBIGUOUS;
+  for (i = 0; i < 3; ++i) x_p[i] = (th_real)sols[best][i];
+  *n_within = count;
+  return TH_OK;
 }
