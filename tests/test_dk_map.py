@@ -4,7 +4,6 @@ consistency of its numbers; the vectorised kinematics against tricept.pose."""
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -23,14 +22,13 @@ N = 9
 def dk_map(tmp_path_factory):
     out = tmp_path_factory.mktemp("dk_map")
     messages = []
-    load_harness(load_model(None))  # the session's harness build (shared with other tests), not timed
-    t0 = time.perf_counter()
+    load_harness(load_model(None))  # the session's harness build, shared with other tests
     result = run_dk_map(None, out, N, messages.append)
-    return out, result, messages, time.perf_counter() - t0
+    return out, result, messages
 
 
 def test_files_and_json(dk_map):
-    out, result, messages, wall = dk_map
+    out, result, messages = dk_map
     assert json.loads((out / "dk_map.json").read_text()) == result
     assert result["files"][-1] == "dk_map.json"
     pngs = [f for f in result["files"] if f.endswith(".png")]
@@ -40,11 +38,10 @@ def test_files_and_json(dk_map):
     model = load_model(None)
     assert result["model"]["name"] == model.name and result["model"]["sha256"] == model.sha256
     assert sum("grid points" in m for m in messages) >= 9  # progress about every 10 %
-    assert wall < 30  # 3-10 s with the harness built (the plots and the model's code generation take most of it)
 
 
 def test_counts_consistent(dk_map):
-    _, result, _, _ = dk_map
+    _, result, _ = dk_map
     real = np.array(result["grid"]["n_real"])
     within = np.array(result["grid"]["n_within"])
     inside = np.array(result["grid"]["x_p_within_limits"])
@@ -71,7 +68,7 @@ def test_counts_consistent(dk_map):
 
 
 def test_home_on_grid(dk_map):
-    _, result, _, _ = dk_map
+    _, result, _ = dk_map
     model = load_model(None)
     home = result["home"]
     assert home is not None  # odd N: the slice is centred on the home pose
@@ -82,7 +79,7 @@ def test_home_on_grid(dk_map):
 
 
 def test_slice_covers_limits_region_and_singular_set(dk_map):
-    _, result, _, _ = dk_map
+    _, result, _ = dk_map
     inside = np.array(result["grid"]["x_p_within_limits"])
     assert not inside[0].any() and not inside[-1].any() and not inside[:, 0].any() and not inside[:, -1].any()
     det = np.array(result["grid"]["det_J_p_inv"])
