@@ -102,7 +102,7 @@ finite_or_not = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=6
 def test_cldk_step_never_returns_nan(harness, q, qd):
     """Any measurement: either a finite estimate, or an error with state and outputs untouched."""
     model = harness.model
-    opt = cldk_options(harness, "inverse", 1e-3, np.array(model.home))
+    opt = cldk_options(harness, "inverse", 1e-3)
     state = CldkState()
     harness.check(harness.lib.th_cldk_init(C.byref(state), C.byref(opt), (C.c_double * 3)(*model.home[:3])), "init")
     before = bytes(state)

@@ -21,8 +21,8 @@ OUTPUT_HEADER = ["t", "alpha", "beta", "r", "q4", "q5", "q6", "e1", "e2", "e3",
                  "alpha_dot", "beta_dot", "r_dot", "q4_dot", "q5_dot", "q6_dot"]
 
 
-def cldk_options(h: Harness, variant: str, dt: float, x0: np.ndarray, gain: float | None = None,
-                 integrator: str = "euler", min_rcond: float | None = None) -> CldkOptions:
+def cldk_options(h: Harness, variant: str, dt: float, gain: float | None = None, integrator: str = "euler",
+                 min_rcond: float | None = None) -> CldkOptions:
     """The harness's default options; an explicit ``gain`` replaces the transpose variant's
     automatic one (half its stability bound, re-evaluated as the pose moves)."""
     opt = CldkOptions()
@@ -77,7 +77,7 @@ def run_cldk(h: Harness, traj: np.ndarray, dt: float, variant: str, x0: np.ndarr
              integrator: str = "euler") -> np.ndarray:
     """Output rows (OUTPUT_HEADER) for every trajectory row; HarnessError names the row, the time
     and what was broken on failure."""
-    opt = cldk_options(h, variant, dt, x0, gain, integrator)
+    opt = cldk_options(h, variant, dt, gain, integrator)
     state = CldkState()
     h.check(h.lib.th_cldk_init(C.byref(state), C.byref(opt), (C.c_double * 3)(*x0[:3])), "cldk init")
     out = np.empty((len(traj), len(OUTPUT_HEADER)))
@@ -98,7 +98,7 @@ def run_cldk(h: Harness, traj: np.ndarray, dt: float, variant: str, x0: np.ndarr
 def start_from_legs(h: Harness, row: np.ndarray, variant: str, dt: float) -> np.ndarray:
     """The initial estimate x from a trajectory row's leg lengths alone (th_cldk_init_from_legs:
     the direct-kinematics solution within limits nearest the home pose) and its wrist angles."""
-    opt = cldk_options(h, variant, dt, np.asarray(h.model.home, dtype=float))
+    opt = cldk_options(h, variant, dt)
     state, n_within = CldkState(), C.c_int()
     q = (C.c_double * 3)(*row[1:4])
     st = h.lib.th_cldk_init_from_legs(C.byref(state), C.byref(opt), q, None, C.byref(n_within))

@@ -23,6 +23,14 @@ class UsageError(InputError):
     """A bad argument: reported as one line, exit status 2."""
 
 
+def _output_folder(text: str) -> Path:
+    """--out DIR: a folder, or a path that does not exist yet."""
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {text}: exists and is not a folder")
+    return out
+
+
 def _progress(message: str) -> None:
     print(f"[tricept] {message}", file=sys.stderr, flush=True)
 
@@ -167,9 +175,7 @@ def _cmd_dk(args: argparse.Namespace) -> int:
 def _cmd_dk_map(args: argparse.Namespace) -> int:
     from tricept.dk_map import run_dk_map
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {args.out}: exists and is not a folder")
+    out = _output_folder(args.out)
     if args.n < 3:
         raise UsageError(f"--n {args.n}: must be at least 3")
     result = run_dk_map(args.model, out, args.n, _progress)
@@ -194,9 +200,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         from tricept.model import load_model
 
         _warn("plot", model_mismatch(Path(args.result), load_model(args.model), _model_given(args)))
-    if Path(args.out).exists() and not Path(args.out).is_dir():
-        raise UsageError(f"--out {args.out}: exists and is not a folder")
-    paths = plot_result(Path(args.result), Path(args.out))
+    paths = plot_result(Path(args.result), _output_folder(args.out))
     print("\n".join(str(p) for p in paths))
     return EXIT_OK
 
@@ -229,9 +233,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_exact_study(args: argparse.Namespace) -> int:
     from tricept.exact_study import run_exact_study
 
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {args.out}: exists and is not a folder")
+    out = _output_folder(args.out)
     if args.states < 1:
         raise UsageError(f"--states {args.states}: must be at least 1")
     result = run_exact_study(args.model, out, args.states, _progress)

@@ -37,7 +37,7 @@ def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     cfg.noise_leg_length, cfg.noise_force, cfg.noise_moment = sc.noise_leg_length, sc.noise_force, sc.noise_moment
     cfg.noise_seed = sc.noise_seed
     cfg.delay_cycles = sc.delay_cycles
-    cfg.cldk = cldk_options(h, sc.cldk_variant, sc.dt, np.array(sc.x0), sc.cldk_gain, sc.cldk_integrator)
+    cfg.cldk = cldk_options(h, sc.cldk_variant, sc.dt, sc.cldk_gain, sc.cldk_integrator)
     cfg.env.n_planes = len(sc.planes)
     for i, pl in enumerate(sc.planes):
         cfg.env.planes[i].point[:] = pl.point

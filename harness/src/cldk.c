@@ -9,6 +9,9 @@
 #include "th_math.h"
 #include "th_model.h"
 
+/* The automatic transpose gain's default distance below its stability bound. */
+#define DEFAULT_GAIN_MARGIN TH_R(2.0)
+
 th_status th_cldk_default_options(int variant, th_real dt, th_cldk_options* opt) {
   if (!opt) return TH_E_NULL;
   if (!isfinite(dt)) return TH_E_NONFINITE;
@@ -21,7 +24,7 @@ th_status th_cldk_default_options(int variant, th_real dt, th_cldk_options* opt)
   opt->min_rcond = TH_DEFAULT_MIN_RCOND;
   opt->check_limits = 1;
   opt->gain_auto = variant == TH_CLDK_TRANSPOSE;
-  opt->gain_margin = TH_R(2.0);
+  opt->gain_margin = DEFAULT_GAIN_MARGIN;
   opt->gain_refresh = TH_R(0.05);
   opt->min_separation = TH_R(1e-3);
   return TH_OK;
@@ -67,7 +70,7 @@ th_status th_cldk_transpose_gain(const th_real x_p[3], th_real dt, th_real* gain
   int st;
   if (!gain) return TH_E_NULL;
   if ((st = th_cldk_transpose_bound(x_p, dt, &bound)) != TH_OK) return st;
-  *gain = bound / 2;
+  *gain = bound / DEFAULT_GAIN_MARGIN;
   return TH_OK;
 }
 

@@ -94,7 +94,7 @@ static void quad_cross(const double x[3], const double y[3], const double u[3], 
     for (j = 0; j < 3; ++j) out[i + j] += x[i] * y[j] - u[i] * v[j];
 }
 
-/* D(t) and R_jk(t) at alpha, with beta = beta0 + 2 atan t. */
+/* D(t) and (unless rjk is NULL) R_jk(t) at alpha, with beta = beta0 + 2 atan t. */
 static void beta_polys(double c[3][6], int j, int k, double cb0, double sb0, double d[5], double rjk[7]) {
   double p[3][3], q[3][3], m[5], dq[3], dp[3], x[5];
   int i, l;
@@ -108,6 +108,7 @@ static void beta_polys(double c[3][6], int j, int k, double cb0, double sb0, dou
   for (i = 0; i < 5; ++i) d[i] -= m[i];
   quad_cross(p[0], q[1], p[1], q[0], m);
   for (i = 0; i < 5; ++i) d[i] += m[i];
+  if (!rjk) return;
   /* Res_r of two monic-in-r quadratics (times (1 + t^2)^3): (Q_j - Q_k)^2 (1 + t^2) + (P_j - P_k)(P_j Q_k - P_k Q_j) */
   for (i = 0; i < 3; ++i) {
     dq[i] = q[j][i] - q[k][i];
@@ -266,8 +267,8 @@ static int aberth(const cx* c, int n, cx* z, double phase, const double* hints, 
       used[best] = 1;
     }
   } else {
-    /* a quartic: one circle, of the roots' geometric mean modulus */
-    const double rad = sqrt(sqrt(fmax(cx_abs(c[0]), 1e-300) / cx_abs(c[n])));
+    /* a quartic or less: one circle, of the roots' geometric mean modulus */
+    const double rad = pow(fmax(cx_abs(c[0]), 1e-300) / cx_abs(c[n]), 1.0 / n);
     for (i = 0; i < n; ++i) z[i] = cx_of(rad * cos(2 * PI * i / n + phase), rad * sin(2 * PI * i / n + phase));
   }
   for (i = 0; i < n; ++i) {
@@ -446,7 +447,8 @@ static void add_solution(solution_set* set, const double x[3], double residual) 
 
 /* Every beta (and r) for one alpha, each polished. */
 static int back_substitute(const problem* pr, double alpha, solution_set* set) {
-  double c[3][6], d[5], rjk[7], best = -1, cb0 = 1, sb0 = 0;
+  static const double QUARTER_TURNS[4][2] = {{1, 0}, {0, 1}, {-1, 0}, {0, -1}}; /* (cos, sin) */
+  double c[3][6], d[5], best = -1, cb0 = 1, sb0 = 0;
   cx dc[5], t[4];
   int i, k, tried = 0;
   leg_coeffs(pr, cos(alpha), sin(alpha), c);
@@ -454,19 +456,17 @@ static int back_substitute(const problem* pr, double alpha, solution_set* set) {
    * tenth of its largest (else the one that keeps it largest): no root of D(t) near t = inf,
    * where beta0 + pi would be lost. */
   for (k = 0; k < 4 && best < 0.1; ++k) {
-    const double cb = k == 1 ? 0 : k == 3 ? 0 : k == 0 ? 1 : -1, sb = k == 1 ? 1 : k == 3 ? -1 : 0;
     double mx = 0;
-    beta_polys(c, 0, 1, cb, sb, d, rjk);
+    beta_polys(c, 0, 1, QUARTER_TURNS[k][0], QUARTER_TURNS[k][1], d, 0);
     for (i = 0; i < 5; ++i) mx = fmax(mx, fabs(d[i]));
     if (mx > 0 && fabs(d[4]) / mx > best) {
       best = fabs(d[4]) / mx;
-      cb0 = cb;
-      sb0 = sb;
+      cb0 = QUARTER_TURNS[k][0];
+      sb0 = QUARTER_TURNS[k][1];
+      for (i = 0; i < 5; ++i) dc[i] = cx_of(d[i], 0);
     }
   }
   if (!(best > 0)) return 0;
-  beta_polys(c, 0, 1, cb0, sb0, d, rjk);
-  for (i = 0; i < 5; ++i) dc[i] = cx_of(d[i], 0);
   aberth(dc, 4, t, 0.3, 0, 0);
   for (k = 0; k < 4; ++k) {
     const double tr = t[k].re, mag = 1 + tr * tr + t[k].im * t[k].im;
@@ -566,8 +566,8 @@ th_status th_dk_solve(const double q_p[3], double x_p[][3], int within_limits[],
                       th_dk_info* info) {
   problem pr;
   solution_set set;
-  double c[3][6], v[NS], sv[NS], best_score = -1, offset = 0, fmax_all = 0, tail = 0;
-  cx f[DEG + 3], coef[NZ + 1], z[NZ];
+  double c[3][6], v[NS], best_score = -1, offset = 0, fmax_all = 0, tail = 0;
+  cx f[DEG + 3], g[5], coef[NZ + 1], z[NZ];
   int flags[TH_DK_MAX_SOLUTIONS], order[TH_DK_MAX_SOLUTIONS];
   int i, j, k, pair = 0, deg, iterations, candidates = 0;
   if (!q_p || !x_p || !within_limits || !n) return TH_E_NULL;
@@ -605,6 +605,7 @@ th_status th_dk_solve(const double q_p[3], double x_p[][3], int within_limits[],
 
   /* F_k = (1/NS) sum_i v_i e^{-i k alpha_i}, k = 0..NS/2; F_{-k} = conj(F_k). */
   for (k = 0; k <= DEG + 2; ++k) f[k] = cx_of(0, 0);
+  for (k = 0; k <= 4; ++k) g[k] = cx_of(0, 0);
   for (i = 0; i < NS; ++i) {
     const double al = offset + 2 * PI * i / NS, ca = cos(al), sa = sin(al);
     double d[5], rjk[7], s;
@@ -613,10 +614,13 @@ th_status th_dk_solve(const double q_p[3], double x_p[][3], int within_limits[],
     beta_polys(c, PAIRS[pair][0], PAIRS[pair][1], 1, 0, d, rjk);
     s = spurious(c, PAIRS[pair][0], PAIRS[pair][1]);
     v[i] = resultant(d, rjk) / (s * s) / NS;
-    sv[i] = s / NS;
     for (k = 0; k <= DEG + 2; ++k) {
       f[k].re += v[i] * w.re;
       f[k].im += v[i] * w.im;
+      if (k <= 4) { /* S's own coefficients (degree 4), for the roots of S below */
+        g[k].re += s / NS * w.re;
+        g[k].im += s / NS * w.im;
+      }
       w = cx_mul(w, cx_of(ca, -sa));
     }
   }
@@ -656,19 +660,10 @@ th_status th_dk_solve(const double q_p[3], double x_p[][3], int within_limits[],
    * set, as the home pose of a symmetric robot with equal legs does (there all three legs'
    * equations coincide). S has degree 4 in alpha, so its samples give it exactly. */
   {
-    cx g[5], sc[9], sz[8];
+    cx sc[9], sz[8];
     double gmax = 0;
     int dg;
-    for (k = 0; k <= 4; ++k) {
-      double re = 0, im = 0;
-      for (i = 0; i < NS; ++i) {
-        const double ang = k * (offset + 2 * PI * i / NS);
-        re += sv[i] * cos(ang);
-        im -= sv[i] * sin(ang);
-      }
-      g[k] = cx_of(re, im);
-      gmax = fmax(gmax, cx_abs(g[k]));
-    }
+    for (k = 0; k <= 4; ++k) gmax = fmax(gmax, cx_abs(g[k]));
     for (dg = 4; dg > 0 && cx_abs(g[dg]) <= 1e-14 * gmax; --dg) {
     }
     if (dg > 0) {
