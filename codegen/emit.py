@@ -115,6 +115,23 @@ def model_constants(model: Model) -> list[tuple[str, str]]:
 
 
 @dataclass(frozen=True)
+class InertialParameters:
+    """What the header says of the model's inertial parameters (derived by the caller): the
+    standard ones' names and values, the base ones' names, values and definitions."""
+
+    names: tuple[str, ...]
+    values: tuple[float, ...]
+    base_names: tuple[str, ...]
+    base_values: tuple[float, ...]
+    base_definitions: tuple[str, ...]
+
+    def constants(self) -> list[tuple[str, str]]:
+        return [("N_PARAMS", str(len(self.values))), ("N_BASE_PARAMS", str(len(self.base_values))),
+                ("PARAMS_INIT", "{" + ", ".join(_c_float(v) for v in self.values) + "}"),
+                ("BASE_PARAMS_INIT", "{" + ", ".join(_c_float(v) for v in self.base_values) + "}")]
+
+
+@dataclass(frozen=True)
 class _FunctionView:
     name: str
     NAME: str
@@ -160,7 +177,7 @@ def header_name(model: Model) -> str:
 
 
 def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]],
-           config: CodegenConfig | None = None) -> dict[str, str]:
+           config: CodegenConfig | None = None, parameters: InertialParameters | None = None) -> dict[str, str]:
     """Render the whole tree: ``{file name: text}``, the header first.
 
     ``config.fma`` fuses each product that feeds a single add into ``TRICEPT_FMA``
@@ -190,6 +207,7 @@ def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]],
         header: _ENV.get_template("header.h.j2").render(
             filename=header, guard=f"{model.name.upper()}_GENERATED_H", NAME=model.name.upper(),
             constants=model_constants(model), functions=views, max=maxima, math=MATH,
+            parameters=parameters, parameter_constants=parameters.constants() if parameters else [],
             has_exact=int(any(spec.needs_exact for spec, _ in built)), **common,
         )
     }

@@ -13,8 +13,10 @@ from dataclasses import dataclass, field
 import casadi as ca
 
 from tricept.codegen.config import CodegenConfig
-from tricept.codegen.emit import header_name, render
+from tricept.codegen.emit import InertialParameters, header_name, render
 from tricept.codegen.table import FunctionSpec, build_function, function_specs
+from tricept.derive import parameters as params
+from tricept.derive import regressor
 from tricept.model import Model
 
 
@@ -53,5 +55,12 @@ def generate(model: Model, config: CodegenConfig | None = None,
         if spec.suffix not in known:
             known[spec.suffix] = build_function(model, spec)
         built.append((spec, known[spec.suffix]))
-    files = render(model, built, config)
+    files = render(model, built, config, inertial_parameters(model) if "dynamics" in config.groups else None)
     return GeneratedCode(model, config, files, {s.suffix: f for s, f in built})
+
+
+def inertial_parameters(model: Model) -> InertialParameters:
+    """The model's standard and base parameters, for the header."""
+    base = regressor.base_parameters(model)
+    return InertialParameters(params.standard_names(model), tuple(float(v) for v in params.standard_values(model)),
+                              base.names, tuple(float(v) for v in base.values), base.definitions)

@@ -18,6 +18,8 @@ from tricept.derive import dynamics as dyn
 from tricept.derive import fused
 from tricept.derive import kinematics as kin
 from tricept.derive import legs
+from tricept.derive import parameters as params
+from tricept.derive import regressor
 from tricept.derive import rnea
 from tricept.derive.dynamics import EXACT
 from tricept.errors import UnknownFunctionError
@@ -31,10 +33,26 @@ GROUPS: tuple[str, ...] = ("kinematics", "dynamics", "control")
 
 @dataclass(frozen=True)
 class Port:
+    """An input or output: ``rows`` x ``cols``, numbers or a model's size (:data:`SIZES`)."""
+
     name: str
-    rows: int
-    cols: int = 1
+    rows: int | str
+    cols: int | str = 1
     doc: str = ""
+
+
+# Sizes that depend on the model: resolved by :func:`function_specs` (with a model) and
+# :func:`build_function`.
+SIZES: dict[str, Callable[[Model], int]] = {
+    "n_p": lambda m: len(params.standard_names(m)),
+    "n_b": lambda m: regressor.base_parameters(m).size,
+}
+
+
+def _resolve_port(port: Port, model: Model) -> Port:
+    rows = SIZES[port.rows](model) if isinstance(port.rows, str) else port.rows
+    cols = SIZES[port.cols](model) if isinstance(port.cols, str) else port.cols
+    return replace(port, rows=rows, cols=cols)
 
 
 @dataclass(frozen=True)
@@ -185,6 +203,27 @@ DYNAMIC_FUNCTIONS: tuple[FunctionSpec, ...] = (
                  "Forward dynamics xddot = B^-1 (gamma - C xdot - g), by a fixed-size Cholesky factorisation of B."),
 )
 
+Y_ACC = Port("y", 6, doc="acceleration xddot")
+PI_B = Port("pi_b", "n_b", doc="base parameters (header: N_BASE_PARAMS_INIT; docs/identification.md)")
+
+# The linear-in-parameters form gamma = Y pi = Y_b pi_b (derive/regressor.py). With the exact leg
+# keys it is the exact model's (spec 5), else the approximate one's.
+PARAMETER_FUNCTIONS: tuple[FunctionSpec, ...] = (
+    FunctionSpec("regressor", (X, XDOT, Y_ACC), (Port("Y", 6, "n_p", doc="standard parameters' regressor"),),
+                 lambda m, *a: [regressor.regressor(m, *a)],
+                 "Regressor Y(x, xdot, y): gamma = Y pi in the standard inertial parameters (N_PARAMS_INIT)."),
+    FunctionSpec("base_regressor", (X, XDOT, Y_ACC), (Port("Y_b", 6, "n_b", doc="base parameters' regressor"),),
+                 lambda m, *a: [regressor.base_regressor(m, *a)],
+                 "Base regressor Y_b(x, xdot, y): gamma = Y_b pi_b, full column rank."),
+    FunctionSpec("inverse_dynamics_param", (X, XDOT, Y_ACC, PI_B), (Port("gamma", 6, doc="generalized forces in x"),),
+                 lambda m, *a: [regressor.inverse_dynamics_param(m, *a)],
+                 "B y + C xdot + g with the base parameters as an input (= Y_b pi_b), one Newton-Euler pass."),
+    FunctionSpec("mass_matrix_param", (X, PI_B), (Port("B", 6, 6),), lambda m, *a: [regressor.mass_matrix_param(m, *a)],
+                 "Mass matrix B(x) with the base parameters as an input."),
+    FunctionSpec("gravity_param", (X, PI_B), (Port("g", 6),), lambda m, *a: [regressor.gravity_param(m, *a)],
+                 "Gravity vector g(x) with the base parameters as an input."),
+)
+
 # The exact model, legs as rigid bodies (spec sections 3b and 5): only for a model file with the
 # exact leg keys. Not finite on the Cardan singular set u_i = +-c_i (see cardan_sines).
 EXACT_FUNCTIONS: tuple[FunctionSpec, ...] = tuple(replace(s, needs_exact=True) for s in (
@@ -209,6 +248,8 @@ EXACT_FUNCTIONS: tuple[FunctionSpec, ...] = tuple(replace(s, needs_exact=True) f
 
 
 Q_PD = Port("q_pd", 3, doc="measured leg lengths, m")
+PAYLOAD = (Port("mass", 1, doc="payload mass, kg"), Port("com", 3, doc="its centre of mass, m, wrist3 frame"),
+           Port("inertia", 6, doc="about its centre of mass, [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m^2, wrist3 frame"))
 GAIN = Port("gain", 1, doc="CLDK gain K, 1/s")
 
 # Extensions beyond the spec's table: fused passes for the control cycle (derive/fused.py).
@@ -234,6 +275,9 @@ FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
     FunctionSpec("payload_dynamics", (X, XDOT), (Port("B_3", 6, 6), Port("h_3", 6)),
                  lambda m, *a: rnea.payload_dynamics(m, *a),
                  "Simulation: mass matrix and bias C xdot + g of the tool and payload body (wrist3) alone."),
+    FunctionSpec("payload_base_params", PAYLOAD, (Port("delta_pi_b", "n_b", doc="change of pi_b"),),
+                 lambda m, *a: [regressor.payload_base_delta(m, *a)],
+                 "The change of the base parameters when the tool carries a payload: pi_b + delta_pi_b."),
     FunctionSpec("cardan_sines", (X_P,), (Port("sigma", 3, doc="|c_i x u_i|, sine of the leg axis' angle to +-c_i"),),
                  lambda m, x_p: [legs.cardan_sines(m, x_p)],
                  "Distance of each leg from its Cardan joint's singular set u_i = +-c_i (exact model).",
@@ -250,9 +294,18 @@ def function_specs(groups: tuple[str, ...] | frozenset[str] = GROUPS,
     """The functions of ``groups``, in header order: the spec's table, the exact model's, then the
     fused extensions. With ``model``, only those it can have: the exact model's need the exact
     leg keys."""
-    rows = KINEMATIC_FUNCTIONS + tuple(replace(s, group="dynamics") for s in DYNAMIC_FUNCTIONS + EXACT_FUNCTIONS) + \
+    rows = KINEMATIC_FUNCTIONS + tuple(replace(s, group="dynamics") for s in DYNAMIC_FUNCTIONS + PARAMETER_FUNCTIONS
+                                       + EXACT_FUNCTIONS) + \
         tuple(replace(s, group="control") for s in FUSED_FUNCTIONS)
-    return tuple(s for s in rows if s.group in groups and (model is None or has_function(model, s)))
+    if model is None:
+        return tuple(s for s in rows if s.group in groups)
+    return tuple(resolve(s, model) for s in rows if s.group in groups and has_function(model, s))
+
+
+def resolve(spec: FunctionSpec, model: Model) -> FunctionSpec:
+    """The row with its model-dependent sizes (:data:`SIZES`) made numbers for ``model``."""
+    return replace(spec, inputs=tuple(_resolve_port(p, model) for p in spec.inputs),
+                   outputs=tuple(_resolve_port(p, model) for p in spec.outputs))
 
 
 def has_function(model: Model, spec: FunctionSpec) -> bool:
@@ -275,6 +328,7 @@ def build_function(model: Model, spec: FunctionSpec) -> ca.Function:
         raise UnknownFunctionError(f"{model.name}_{spec.suffix} is a function of the exact model: the model file needs "
                                    "the exact leg keys ([legs] cardan_axes, cylinder_com, cylinder_inertia, piston_com, "
                                    "piston_inertia; spec sections 3b and 4)")
+    spec = resolve(spec, model)
     syms = [ca.SX.sym(p.name, p.rows, p.cols) for p in spec.inputs]
     outs = spec.build(model, *syms)
     outs = [ca.densify(o) for o in ca.cse(outs)]

@@ -17,7 +17,9 @@ P sdot / q`` (``P = I - u u^T``) gives, in leg-frame components,
 which is singular where ``sigma = 0`` (``u = +-c``, the Cardan singular set). Because
 ``omega_l = R_l^T omega``, its time derivative is the angular acceleration in leg-frame
 components. Centres of mass: cylinder ``a + l_c u``, piston ``s + l_p u``; with
-``A_c = (l_c / q) P`` and ``A_p = I + (l_p / q) P`` their velocities are ``A sdot``.
+``A_c = (l_c / q) P`` and ``A_p = I + (l_p / q) P`` their velocities are ``A sdot``. The code
+works in the standard parameters of :class:`LegInertia` (first moments about the joints and
+rotational inertia about them), in which every term below is linear.
 
 By d'Alembert's principle (virtual power over ``sdot``) the force the leg needs at ``s``:
 
@@ -38,6 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from tricept.derive import kinematics as kin
 from tricept.derive import lagrange
@@ -60,27 +63,41 @@ class LegFrame:
 
 @dataclass(frozen=True)
 class LegInertia:
-    """What each of the three identical legs weighs: piston and cylinder masses (kg), their
-    centres of mass along the leg (m: ``l_p`` from the spherical joint, ``l_c`` from the Cardan
-    centre) and the two bodies' inertias about their centres of mass, summed in the leg frame
-    (kg m^2): the piston does not spin in the cylinder, so both turn with that frame."""
+    """What each of the three identical legs weighs, in the standard inertial parameters that the
+    dynamics is linear in (the fields may be numbers or CasADi symbols):
 
-    m_p: float
-    m_c: float
-    l_p: float
-    l_c: float
-    inertia: ca.DM
+    - ``m_p`` (kg): the piston's mass;
+    - ``h_p`` (kg m): the piston's first moment along the leg about the spherical joint,
+      ``m_p l_p``;
+    - ``h_c`` (kg m): the cylinder's first moment along the leg about the Cardan centre,
+      ``m_c l_c`` (the cylinder's mass alone moves nothing: its Cardan centre is fixed);
+    - ``inertia`` (3x3, kg m^2, leg frame): the piston's rotational inertia about the spherical
+      joint plus the cylinder's about the Cardan centre, ``I_p + I_c + (m_p l_p^2 + m_c l_c^2)
+      diag(1, 1, 0)``: the piston does not spin in the cylinder, so both turn with the leg frame.
+
+    In these, ``T = m_p |sdot|^2 / 2 + h_p sdot . udot + omega_l^T I omega_l / 2`` and
+    ``U = -m_p g . s - (h_p + h_c) g . u``, because ``|udot|^2 = omega_x^2 + omega_y^2`` in the
+    leg frame: the centres of mass' offsets along the leg are rotational inertia about the joints."""
+
+    m_p: object
+    h_p: object
+    h_c: object
+    inertia: object
 
     def across(self, q: SX) -> SX:
-        """``m_p (2 l_p / q + l_p^2 / q^2) + m_c l_c^2 / q^2`` (kg): what the centres of mass off the
-        joints add to the mass across the leg, ``M_s = m_p I + across P + W^T I_l W``."""
-        return self.m_p * (2 * self.l_p / q + self.l_p ** 2 / q ** 2) + self.m_c * self.l_c ** 2 / q ** 2
+        """``2 h_p / q`` (kg): what the piston's first moment adds to the mass across the leg,
+        ``M_s = m_p I + across P + W^T I W``."""
+        return 2 * self.h_p / q
 
 
 def leg_inertia(model: Model) -> LegInertia:
+    """The model's legs in standard parameters (from centres of mass along the leg and inertias
+    about them, spec 3b)."""
     legs = exact_legs(model)
-    return LegInertia(model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com,
-                      ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix()))
+    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
+    across = np.diag([1.0, 1.0, 0.0]) * (m_p * l_p ** 2 + m_c * l_c ** 2)
+    return LegInertia(m_p, m_p * l_p, m_c * l_c,
+                      ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix() + across))
 
 
 def exact_legs(model: Model) -> ExactLegs:
@@ -136,15 +153,13 @@ def leg_force(p: LegInertia, a, c, s: SX, sdot: SX, sddot: SX, gravity) -> SX:
 def _leg_force(p: LegInertia, a, c, s: SX, sdot: SX, sddot: SX, gravity) -> SX:
     f = leg_frame(a, c, s)
     g = ca.DM(gravity)
-    m_p, m_c, l_p, l_c = p.m_p, p.m_c, p.l_p, p.l_c
     # From u = d / q: q udot = P sdot and q uddot = P sddot - 2 qdot udot - q |udot|^2 u.
     udot = _project(f.u, sdot) / f.q
     qdot = ca.dot(f.u, sdot)
     uddot = (_project(f.u, sddot) - 2 * qdot * udot) / f.q - ca.dot(udot, udot) * f.u
-    force = SX.zeros(3, 1)
-    piston = m_p * (sddot + l_p * uddot - g)  # A_p^T of this, A_p = I + (l_p / q) P
-    force += piston + (l_p / f.q) * _project(f.u, piston)
-    force += (l_c / f.q) * _project(f.u, m_c * (l_c * uddot - g))  # A_c^T m_c (a_c - g)
+    # Piston: m_p (sddot - g) + h_p uddot, with A_p^T = I + (l_p / q) P acting on m_p (sddot - g); the
+    # rest of A_p^T and A_c^T is the rotational inertia's (see LegInertia).
+    force = p.m_p * (sddot - g) + p.h_p * uddot + _project(f.u, p.h_p * (sddot - g) - p.h_c * g) / f.q
     inertia = p.inertia
     omega = ca.mtimes(f.w, sdot)
     # omega_l holds the components in a body-fixed frame, so their rates are alpha_l.
@@ -163,12 +178,12 @@ def leg_potential(p: LegInertia, a, c, s: SX, gravity) -> SX:
     """``U`` of one leg (J), cylinder measured from its Cardan centre (see the module notes)."""
     f = leg_frame(a, c, s)
     g = ca.DM(gravity)
-    return -p.m_p * ca.dot(g, s + p.l_p * f.u) - p.m_c * p.l_c * ca.dot(g, f.u)
+    return -p.m_p * ca.dot(g, s) - (p.h_p + p.h_c) * ca.dot(g, f.u)
 
 
-def _legs(model: Model, x_p: SX):
-    """(the legs' inertia, (a_i, c_i, s_i) of each leg)."""
-    return leg_inertia(model), zip(model.geometry.base_joints, exact_legs(model).cardan_axes,
+def _legs(model: Model, x_p: SX, inertia: LegInertia | None = None):
+    """(the legs' inertia, the model's by default; (a_i, c_i, s_i) of each leg)."""
+    return inertia or leg_inertia(model), zip(model.geometry.base_joints, exact_legs(model).cardan_axes,
                                    spherical_centres(model, x_p))
 
 
@@ -187,10 +202,11 @@ def generalized_forces(model: Model, x: SX, xdot: SX, y: SX, gravity=None) -> SX
     return ca.vertcat(out, SX.zeros(3, 1))
 
 
-def mass_matrix(model: Model, x: SX) -> SX:
-    """The legs' share of B (6x6; zero outside the x_p block): ``sum J_s^T M_s J_s``."""
+def mass_matrix(model: Model, x: SX, inertia: LegInertia | None = None) -> SX:
+    """The legs' share of B (6x6; zero outside the x_p block): ``sum J_s^T M_s J_s``; ``inertia``
+    defaults to the model's legs."""
     x_p = x[:3]
-    legs, joints = _legs(model, x_p)
+    legs, joints = _legs(model, x_p, inertia)
     block = SX.zeros(3, 3)
     for a, c, s in joints:
         j = ca.jacobian(s, x_p)
@@ -232,8 +248,8 @@ def leg_momentum(p: LegInertia, a, c, s: SX, w: SX) -> SX:
 
 
 def energies(model: Model, x: SX, xdot: SX) -> tuple[SX, SX]:
-    """The legs' kinetic and potential energy (J): ``T = m_p |sdot + l_p udot|^2 / 2 +
-    m_c l_c^2 |udot|^2 / 2 + omega_l^T I_l omega_l / 2`` (the same as ``sdot^T M_s sdot / 2``)."""
+    """The legs' kinetic and potential energy (J): ``T = m_p |sdot|^2 / 2 + h_p sdot . udot +
+    omega_l^T I omega_l / 2`` (:class:`LegInertia`; the same as ``sdot^T M_s sdot / 2``)."""
     x_p, xdot_p = x[:3], xdot[:3]
     legs, joints = _legs(model, x_p)
     t, u = SX(0), SX(0)
@@ -242,9 +258,8 @@ def energies(model: Model, x: SX, xdot: SX) -> tuple[SX, SX]:
         sdot = ca.jtimes(s, x_p, xdot_p)
         udot = _project(f.u, sdot) / f.q
         omega = ca.mtimes(f.w, sdot)
-        v_p = sdot + legs.l_p * udot
-        t += 0.5 * (legs.m_p * ca.dot(v_p, v_p) + legs.m_c * legs.l_c ** 2 * ca.dot(udot, udot)
-                    + ca.dot(omega, ca.mtimes(legs.inertia, omega)))
+        t += 0.5 * legs.m_p * ca.dot(sdot, sdot) + legs.h_p * ca.dot(sdot, udot) \
+            + 0.5 * ca.dot(omega, ca.mtimes(legs.inertia, omega))
         u += leg_potential(legs, a, c, s, model.gravity)
     return t, u
 
@@ -274,7 +289,6 @@ def leg_force_closed_form(p: LegInertia, a: SX, c: SX, s: SX, sdot: SX, sddot_g:
     """``F_s`` (N) of one leg, every vector in one common frame: Cardan centre ``a``, unit axis
     ``c``, spherical-joint centre ``s``, its velocity, its acceleration minus gravity
     ``sddot_g = sddot - g`` (as the RNEA propagates it), and gravity ``g``."""
-    m_p, m_c, l_p, l_c = p.m_p, p.m_c, p.l_p, p.l_c
     d = s - a
     iq, q = _reciprocal_sqrt(ca.dot(d, d))
     u = d * iq
@@ -299,26 +313,27 @@ def leg_force_closed_form(p: LegInertia, a: SX, c: SX, s: SX, sdot: SX, sddot_g:
     alpha = ca.vertcat(-adot * sigma - ab * cu, bdot, adot * cu - ab * sigma)
     uddot = ca.vertcat(alpha[1] + omega[2] * omega[0], -alpha[0] + omega[2] * omega[1],
                        -(omega[0] ** 2 + omega[1] ** 2))
-    piston = m_p * (w_g + l_p * uddot)
-    cylinder = m_c * (l_c * uddot[:2] - g_l)
-    across = 1 + l_p * iq  # A_p^T and A_c^T act on the components across the leg
-    force_l = ca.vertcat(piston[0] * across + l_c * iq * cylinder[0], piston[1] * across + l_c * iq * cylinder[1],
-                         piston[2])
+    piston = p.m_p * w_g + p.h_p * uddot
+    # The first moments' share of A_p^T and A_c^T, across the leg (the rest is in the inertia).
+    across = (p.h_p * w_g[:2] - p.h_c * g_l) * iq
+    force_l = ca.vertcat(piston[:2] + across, piston[2])
     moment = ca.mtimes(p.inertia, alpha) + ca.cross(omega, ca.mtimes(p.inertia, omega))
     # W^T in leg-frame components: (M2, -M1 + kappa M3, 0) / q.
     force_l = force_l + ca.vertcat(moment[1] * iq, (kappa * moment[2] - moment[0]) * iq, 0)
     return ca.mtimes(frame, force_l)
 
 
-def platform_wrench(model: Model, x: SX, xdot: SX, omega: SX, omega_dot: SX, acc: SX, gravity) -> tuple[SX, SX]:
+def platform_wrench(model: Model, x: SX, xdot: SX, omega: SX, omega_dot: SX, acc: SX, gravity,
+                    inertia: LegInertia | None = None) -> tuple[SX, SX]:
     """The legs' forces on the platform link of the RNEA, as the (force, moment about its origin)
     that link must supply, in its frame.
 
     The link's frame has orientation ``R_p`` and origin at the wrist centre, ``r + d_w`` up the
     radial axis, so each spherical-joint centre is the constant point ``b_i - d_w e_z`` in it.
     ``omega``, ``omega_dot`` are the platform's angular velocity and acceleration and ``acc`` the
-    origin's acceleration minus gravity, all in that frame (as the RNEA has them)."""
-    legs, inertia = exact_legs(model), leg_inertia(model)
+    origin's acceleration minus gravity, all in that frame (as the RNEA has them). ``inertia``
+    defaults to the model's legs (:func:`leg_inertia`)."""
+    legs, inertia = exact_legs(model), inertia or leg_inertia(model)
     rot_t = kin.platform_rotation(x[:3]).T
     length = x[2] + model.geometry.wrist_offset
     g = ca.mtimes(rot_t, ca.DM(gravity))

@@ -13,7 +13,7 @@ operations. Gravity enters as a base acceleration ``-g``.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Callable
+from typing import Any, Callable
 
 import casadi as ca
 import numpy as np
@@ -21,6 +21,7 @@ import numpy as np
 from tricept.derive import kinematics as kin
 from tricept.derive import dynamics as dyn
 from tricept.derive import legs as leg_bodies
+from tricept.derive import parameters as params
 from tricept.derive.dynamics import APPROXIMATE, EXACT, LegAssumptions, check_assumptions
 from tricept.model import Body, Model
 
@@ -30,55 +31,83 @@ _ROT = {0: kin.rot_x, 1: kin.rot_y, 2: kin.rot_z}
 
 @dataclass(frozen=True)
 class ChainLink:
-    """One joint and the body it carries, in the parent body's frame."""
+    """One joint and the body it carries, in the parent body's frame.
+
+    The inertial fields are numbers, or linear forms over a parameter vector (a trailing axis of
+    coefficients: mass (n,), first moment (3, n), inertia (3, 3, n)), or CasADi expressions."""
 
     body: str
     kind: str  # "R" revolute or "P" prismatic
     axis: int  # 0, 1, 2: x, y, z of the joint frame
     offset: tuple[float, float, float]  # joint frame origin in the parent frame at q = 0, m
-    mass: float  # kg
-    first_moment: np.ndarray  # m * com about the frame origin, kg m
-    inertia_origin: np.ndarray  # 3x3 rotational inertia about the frame origin, kg m^2
-    point_mass: bool = False  # no rotational inertia about the centre of mass first_moment / mass
+    mass: Any  # kg
+    first_moment: Any  # m * com about the frame origin, kg m
+    inertia_origin: Any  # 3x3 rotational inertia about the frame origin, kg m^2
 
 
-def _about_origin(bodies: list[Body], origin: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """(mass, first moment, rotational inertia) of the bodies about ``origin`` of their frame."""
-    mass, moment, inertia = 0.0, np.zeros(3), np.zeros((3, 3))
-    for b in bodies:
-        c = np.array(b.com) - origin
-        mass += b.mass
-        moment += b.mass * c
-        inertia += b.inertia_matrix() + _point_inertia(b.mass, c)
-    return mass, moment, inertia
+_LAYOUT = (("gimbal", "R", 0), ("sleeve", "R", 1), ("platform", "P", 2), ("wrist1", "R", 2), ("wrist2", "R", 1),
+           ("wrist3", "R", 2))
 
 
-def _point_inertia(mass: float, point: np.ndarray) -> np.ndarray:
-    """Rotational inertia of a point mass about the origin (the parallel-axis term)."""
-    return mass * (point @ point * np.eye(3) - np.outer(point, point))
+def _shifted(mass, moment, inertia, p) -> tuple:
+    """(m, h, I) about a new origin from which the old one is at ``p`` (same axes): the
+    parallel-axis shift, linear in (m, h, I), so it works on forms (any trailing axes)."""
+    p = np.asarray(p, float)
+    sp = _skew(p)
+    sh = _skew(moment)
+    mass = np.asarray(mass)
+    return (mass, moment + np.multiply.outer(p, mass),
+            inertia - np.einsum("ij,jk...->ik...", sp, sh) - np.einsum("ij...,jk->ik...", sh, sp)
+            - np.multiply.outer(sp @ sp, mass))
 
 
-def chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
-    """The equivalent open chain of the model: pistons lumped into the platform under the
-    simplifying assumptions, the arm bodies alone for the exact model (whose legs are added by
-    :mod:`tricept.derive.legs`).
+def _skew(v) -> np.ndarray:
+    v = np.asarray(v)
+    z = np.zeros_like(v[0])
+    return np.array([[z, -v[2], v[1]], [v[2], z, -v[0]], [-v[1], v[0], z]])
+
+
+def chain_forms(model: Model, pistons: bool = True) -> list[ChainLink]:
+    """The equivalent open chain, its inertial fields linear forms over the standard parameters
+    ``pi`` (:mod:`tricept.derive.parameters`): with ``pistons``, each piston's mass as a point
+    mass at ``b_i`` on the platform (the approximate model's lumping; in the exact model the same
+    share of the legs' dynamics, see :func:`tricept.derive.parameters.leg_forms`).
 
     The platform link's frame origin is put at the wrist centre, ``d_w`` along the radial axis
     from the platform frame's, so that the prismatic joint's offset is ``r + d_w`` and the wrist
     joints all sit at the origin of their parent: no lever arm is left to propagate in the wrist.
     """
-    check_assumptions(assumptions)
-    pistons = [] if assumptions.exact else [Body(model.legs.piston_mass, b, (0.0,) * 6) for b in model.geometry.platform_joints]  # type: ignore[arg-type]
     wrist_centre = np.array([0.0, 0.0, model.geometry.wrist_offset])
-    layout = [("gimbal", "R", 0, (0.0, 0.0, 0.0)), ("sleeve", "R", 1, (0.0, 0.0, 0.0)),
-              ("platform", "P", 2, tuple(wrist_centre)), ("wrist1", "R", 2, (0.0, 0.0, 0.0)),
-              ("wrist2", "R", 1, (0.0, 0.0, 0.0)), ("wrist3", "R", 2, (0.0, 0.0, 0.0))]
     links = []
-    for name, kind, axis, offset in layout:
-        carried = [model.body(name)] + (pistons if name == "platform" else [])
-        mass, moment, inertia = _about_origin(carried, wrist_centre if name == "platform" else np.zeros(3))
+    for name, kind, axis in _LAYOUT:
+        mass, moment, inertia = params.body_forms(model, name)
+        offset = (0.0, 0.0, 0.0)
+        if name == "platform":
+            offset = tuple(wrist_centre)
+            mass, moment, inertia = _shifted(mass, moment, inertia, -wrist_centre)
+            if pistons:
+                m_p = params.selector(model, ("piston.m",))[0]
+                for b in model.geometry.platform_joints:
+                    rho = np.asarray(b, float) - wrist_centre
+                    mass = mass + m_p
+                    moment = moment + np.multiply.outer(rho, m_p)
+                    inertia = inertia + np.multiply.outer(params.point_inertia(1.0, rho), m_p)
         links.append(ChainLink(name, kind, axis, offset, mass, moment, inertia))
     return links
+
+
+def evaluate(links: list[ChainLink], values: np.ndarray) -> list[ChainLink]:
+    """Links whose fields are forms over a parameter vector, at ``values`` (numbers)."""
+    return [replace(k, mass=float(k.mass @ values), first_moment=k.first_moment @ values,
+                    inertia_origin=k.inertia_origin @ values) for k in links]
+
+
+def chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
+    """The equivalent open chain of the model, in numbers: pistons lumped into the platform under
+    the simplifying assumptions, the arm bodies alone for the exact model (whose legs are added by
+    :mod:`tricept.derive.legs`). See :func:`chain_forms`."""
+    check_assumptions(assumptions)
+    return evaluate(chain_forms(model, pistons=not assumptions.exact), params.standard_values(model))
 
 
 def regroup(links: list[ChainLink]) -> list[ChainLink]:
@@ -87,44 +116,49 @@ def regroup(links: list[ChainLink]) -> list[ChainLink]:
     Works from the tip down, moving into the parent whatever part of a body's inertia cannot
     notice the body's own joint, so that the kinetic and potential energy, and hence ``B``, ``C``,
     ``g`` and every joint force, are exactly those of ``links`` (Khalil and Kleinfinger's
-    regrouping, done numerically at derivation time):
+    regrouping):
 
     - revolute joint about unit axis ``e`` through the frame origin: the mass, the first moment
       along ``e`` and a rotational inertia ``a (1 - e e^T)`` are invariant under the joint's
       rotation and blind to its rate, so they move rigidly to the parent; ``a`` is chosen to
       zero one diagonal entry. The body left behind is massless, with a first moment normal to
       ``e`` and five inertia entries;
-    - prismatic joint: the rotational inertia about the centre of mass sees only the parent's
-      angular velocity, so it moves to the parent; the body left behind is a point mass;
+    - prismatic joint: the body turns with its parent, so its whole rotational inertia about the
+      frame origin moves to the parent; the body left behind has a mass and a first moment only;
     - what reaches the first link's parent, the fixed base, drops out.
 
-    The regrouped bodies need not be physical (a diagonal inertia entry may be negative); only
-    the joint projections of the wrenches computed with them are. Units as :class:`ChainLink`.
+    Every rule is linear in (m, h, I), so ``links`` may hold numbers or linear forms over a
+    parameter vector (:func:`chain_forms`): the forms' regrouped entries are the base-parameter
+    candidates (:mod:`tricept.derive.regressor`). The regrouped bodies need not be physical (a
+    diagonal inertia entry may be negative); only the joint projections of the wrenches computed
+    with them are. Units as :class:`ChainLink`.
     """
+    numbers = np.ndim(links[0].mass) == 0
+    if numbers:
+        links = [replace(k, mass=np.array([k.mass]), first_moment=np.asarray(k.first_moment, float)[:, None],
+                         inertia_origin=np.asarray(k.inertia_origin, float)[..., None]) for k in links]
     links = list(links)
     for i in reversed(range(len(links))):
         link = links[i]
-        mass, moment, inertia = link.mass, np.array(link.first_moment, float), np.array(link.inertia_origin, float)
+        mass, moment, inertia = (np.array(v, float) for v in (link.mass, link.first_moment, link.inertia_origin))
         if link.kind == "R":
             e = np.eye(3)[link.axis]
-            normal = [k for k in range(3) if k != link.axis]
-            moved_inertia = inertia[normal[1], normal[1]] * (np.eye(3) - np.outer(e, e))
-            moved = (mass, moment @ e * e, moved_inertia)
-            links[i] = replace(link, mass=0.0, first_moment=moment - moved[1], inertia_origin=inertia - moved_inertia,
-                               point_mass=False)
+            kept = [k for k in range(3) if k != link.axis][1]
+            moved_inertia = np.multiply.outer(np.eye(3) - np.outer(e, e), inertia[kept, kept])
+            moved = (mass, np.multiply.outer(e, e @ moment), moved_inertia)
+            links[i] = replace(link, mass=np.zeros_like(mass), first_moment=moment - moved[1],
+                               inertia_origin=inertia - moved_inertia)
         else:
-            point = _point_inertia(mass, moment / mass if mass else np.zeros(3))
-            moved = (0.0, np.zeros(3), inertia - point)
-            links[i] = replace(link, inertia_origin=point, point_mass=True)
+            moved = (np.zeros_like(mass), np.zeros_like(moment), inertia)
+            links[i] = replace(link, inertia_origin=np.zeros_like(inertia))
         if i > 0:
             # Invariant under the joint's own motion, so the parent frame sees it at q = 0: a shift by the offset.
-            m, h, rot_inertia = moved
-            p = np.array(link.offset, float)
-            sp, sh = (np.array(kin.skew(ca.DM(v))) for v in (p, h))
+            m, h, rot_inertia = _shifted(*moved, link.offset)
             parent = links[i - 1]
-            links[i - 1] = replace(parent, mass=parent.mass + m,
-                                   first_moment=parent.first_moment + h + m * p,
-                                   inertia_origin=parent.inertia_origin + rot_inertia - sp @ sh - sh @ sp - m * sp @ sp)
+            links[i - 1] = replace(parent, mass=parent.mass + m, first_moment=parent.first_moment + h,
+                                   inertia_origin=parent.inertia_origin + rot_inertia)
+    if numbers:
+        links = evaluate(links, np.array([1.0]))
     return links
 
 
@@ -162,9 +196,8 @@ def newton_euler(links: list[ChainLink], gravity: tuple[float, float, float], x:
     origin, in the frame) that the platform link must supply on top of its own body's, from its
     motion in its frame (``acc``: origin acceleration minus gravity): the exact model's legs.
 
-    Gravity ``gravity`` (m/s^2, base frame) enters as a base acceleration ``-g``. A link with
-    ``point_mass`` set is taken about its centre of mass (``f = m a_c``, ``n = c x f``); the others
-    about their frame origins. Only the projections of the wrenches on the joint axes are
+    Gravity ``gravity`` (m/s^2, base frame) enters as a base acceleration ``-g``. Every link is
+    taken about its frame origin; its fields may be numbers or CasADi expressions. Only the projections of the wrenches on the joint axes are
     physical when ``links`` is regrouped; the full wrenches are intermediate quantities.
     """
     omega, omega_dot = SX.zeros(3, 1), SX.zeros(3, 1)
@@ -205,13 +238,14 @@ def newton_euler(links: list[ChainLink], gravity: tuple[float, float, float], x:
     return ca.vertcat(*gamma)
 
 
+def _as_casadi(v) -> Any:
+    """A link's field for the recursions: CasADi expressions as they are, numbers as DM."""
+    return v if isinstance(v, (ca.SX, ca.DM)) else ca.DM(np.asarray(v, float))
+
+
 def _body_wrench(link: ChainLink, omega: SX, omega_dot: SX, acc: SX) -> tuple[SX, SX]:
     """(force, moment about the frame origin) the link's body needs for its motion."""
-    if link.point_mass:
-        c = ca.DM(link.first_moment / link.mass) if link.mass else ca.DM.zeros(3, 1)
-        force = link.mass * (acc + ca.cross(omega_dot, c) + ca.cross(omega, ca.cross(omega, c)))
-        return force, ca.cross(c, force)
-    h, inertia = ca.DM(link.first_moment), ca.DM(link.inertia_origin)
+    h, inertia = _as_casadi(link.first_moment), _as_casadi(link.inertia_origin)
     force = link.mass * acc + ca.cross(omega_dot, h) + ca.cross(omega, ca.cross(omega, h))
     moment = ca.mtimes(inertia, omega_dot) + ca.cross(omega, ca.mtimes(inertia, omega)) + ca.cross(h, acc)
     return force, moment
@@ -237,7 +271,12 @@ def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
     chain; its projection on joint j's axis is ``B_ji``. Only the upper triangle is computed;
     symmetry gives the rest. The chain is regrouped (:func:`regroup`), which leaves B unchanged.
     """
-    links = regroup(chain(model, assumptions))
+    out = crba(regroup(chain(model, assumptions)), x)
+    return out + leg_bodies.mass_matrix(model, x) if assumptions.exact and with_legs else out
+
+
+def crba(links: list[ChainLink], x: SX) -> SX:
+    """B(x) of the chain ``links`` by the composite-rigid-body algorithm (see :func:`mass_matrix_crba`)."""
     n = len(links)
     frames = [_link_frame(link, x[i]) for i, link in enumerate(links)]
     comp = [None] * n
@@ -245,8 +284,8 @@ def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
     for i in reversed(range(n)):
         link = links[i]
         m_c = m_c + link.mass
-        h_c = h_c + ca.DM(link.first_moment)
-        i_c = i_c + ca.DM(link.inertia_origin)
+        h_c = h_c + _as_casadi(link.first_moment)
+        i_c = i_c + _as_casadi(link.inertia_origin)
         comp[i] = (m_c, h_c, i_c)
         if i > 0:
             rot, p = frames[i]
@@ -272,8 +311,7 @@ def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
     for i in range(n):
         for j in range(i):
             b[i][j] = b[j][i]
-    out = ca.vertcat(*[ca.horzcat(*row) for row in b])
-    return out + leg_bodies.mass_matrix(model, x) if assumptions.exact and with_legs else out
+    return ca.vertcat(*[ca.horzcat(*row) for row in b])
 
 
 def coriolis_exact(model: Model, x: SX, xdot: SX) -> SX:

@@ -145,6 +145,135 @@ extern "C" {
 #define TRICEPT_PLATFORM_JOINTS_DOUBLE_INIT {{0.0, 0.18, 0.0}, {-0.155884572681, -0.09, 0.0}, {0.155884572681, -0.09, 0.0}}
 #define TRICEPT_LIMITS_DOUBLE_INIT {0.65, 1.2, 0.6, 1.1}
 
+/* Inertial parameters (docs/identification.md): gamma = Y pi = Y_b pi_b. PARAMS_INIT is the model
+ * file's pi, N_PARAMS standard parameters, each body's m, mx, my, mz, Ixx, Ixy, Iyy, Ixz, Iyz,
+ * Izz about its frame origin (kg, kg m, kg m^2):
+ *    0 gimbal.m
+ *    1 gimbal.mx
+ *    2 gimbal.my
+ *    3 gimbal.mz
+ *    4 gimbal.Ixx
+ *    5 gimbal.Ixy
+ *    6 gimbal.Iyy
+ *    7 gimbal.Ixz
+ *    8 gimbal.Iyz
+ *    9 gimbal.Izz
+ *   10 sleeve.m
+ *   11 sleeve.mx
+ *   12 sleeve.my
+ *   13 sleeve.mz
+ *   14 sleeve.Ixx
+ *   15 sleeve.Ixy
+ *   16 sleeve.Iyy
+ *   17 sleeve.Ixz
+ *   18 sleeve.Iyz
+ *   19 sleeve.Izz
+ *   20 platform.m
+ *   21 platform.mx
+ *   22 platform.my
+ *   23 platform.mz
+ *   24 platform.Ixx
+ *   25 platform.Ixy
+ *   26 platform.Iyy
+ *   27 platform.Ixz
+ *   28 platform.Iyz
+ *   29 platform.Izz
+ *   30 wrist1.m
+ *   31 wrist1.mx
+ *   32 wrist1.my
+ *   33 wrist1.mz
+ *   34 wrist1.Ixx
+ *   35 wrist1.Ixy
+ *   36 wrist1.Iyy
+ *   37 wrist1.Ixz
+ *   38 wrist1.Iyz
+ *   39 wrist1.Izz
+ *   40 wrist2.m
+ *   41 wrist2.mx
+ *   42 wrist2.my
+ *   43 wrist2.mz
+ *   44 wrist2.Ixx
+ *   45 wrist2.Ixy
+ *   46 wrist2.Iyy
+ *   47 wrist2.Ixz
+ *   48 wrist2.Iyz
+ *   49 wrist2.Izz
+ *   50 wrist3.m
+ *   51 wrist3.mx
+ *   52 wrist3.my
+ *   53 wrist3.mz
+ *   54 wrist3.Ixx
+ *   55 wrist3.Ixy
+ *   56 wrist3.Iyy
+ *   57 wrist3.Ixz
+ *   58 wrist3.Iyz
+ *   59 wrist3.Izz
+ *   60 piston.m
+ *   61 piston.mz
+ *   62 piston.Ixx
+ *   63 piston.Ixy
+ *   64 piston.Iyy
+ *   65 piston.Ixz
+ *   66 piston.Iyz
+ *   67 piston.Izz
+ *   68 cylinder.m
+ *   69 cylinder.mz
+ *   70 cylinder.Ixx
+ *   71 cylinder.Ixy
+ *   72 cylinder.Iyy
+ *   73 cylinder.Ixz
+ *   74 cylinder.Iyz
+ *   75 cylinder.Izz
+ * BASE_PARAMS_INIT is its pi_b, N_BASE_PARAMS base parameters, each this combination of them:
+ *    0 gimbal.my = gimbal.my + sleeve.my
+ *    1 gimbal.mz = gimbal.mz
+ *    2 gimbal.Ixx = gimbal.Ixx + sleeve.Izz + platform.Izz + 0.0971999999999 piston.m
+ *    3 sleeve.mx = sleeve.mx
+ *    4 sleeve.mz = sleeve.mz
+ *    5 sleeve.Ixx = sleeve.Ixx - sleeve.Izz + 0.04 platform.m - 0.4 platform.mz + platform.Ixx - platform.Izz + wrist1.Iyy + 0.0714000000001 piston.m
+ *    6 sleeve.Ixy = sleeve.Ixy + platform.Ixy
+ *    7 sleeve.Iyy = sleeve.Iyy + 0.04 platform.m - 0.4 platform.mz + platform.Iyy + wrist1.Iyy + 0.1686 piston.m
+ *    8 sleeve.Ixz = sleeve.Ixz + 0.2 platform.mx + platform.Ixz
+ *    9 sleeve.Iyz = sleeve.Iyz + 0.2 platform.my + platform.Iyz
+ *   10 platform.m = platform.m + wrist1.m + wrist2.m + wrist3.m + 3 piston.m
+ *   11 platform.mx = platform.mx
+ *   12 platform.my = platform.my
+ *   13 platform.mz = - 0.2 platform.m + platform.mz + wrist1.mz - 0.6 piston.m
+ *   14 wrist1.mx = wrist1.mx
+ *   15 wrist1.my = wrist1.my + wrist2.my
+ *   16 wrist1.Ixx = wrist1.Ixx - wrist1.Iyy + wrist2.Izz
+ *   17 wrist1.Ixy = wrist1.Ixy
+ *   18 wrist1.Ixz = wrist1.Ixz
+ *   19 wrist1.Iyz = wrist1.Iyz
+ *   20 wrist1.Izz = wrist1.Izz + wrist2.Izz
+ *   21 wrist2.mx = wrist2.mx
+ *   22 wrist2.mz = wrist2.mz + wrist3.mz
+ *   23 wrist2.Ixx = wrist2.Ixx - wrist2.Izz + wrist3.Iyy
+ *   24 wrist2.Ixy = wrist2.Ixy
+ *   25 wrist2.Iyy = wrist2.Iyy + wrist3.Iyy
+ *   26 wrist2.Ixz = wrist2.Ixz
+ *   27 wrist2.Iyz = wrist2.Iyz
+ *   28 wrist3.mx = wrist3.mx
+ *   29 wrist3.my = wrist3.my
+ *   30 wrist3.Ixx = wrist3.Ixx - wrist3.Iyy
+ *   31 wrist3.Ixy = wrist3.Ixy
+ *   32 wrist3.Ixz = wrist3.Ixz
+ *   33 wrist3.Iyz = wrist3.Iyz
+ *   34 wrist3.Izz = wrist3.Izz
+ *   35 legs.mz_piston = piston.mz
+ *   36 legs.mz_cylinder = cylinder.mz
+ *   37 legs.Ixx = piston.Ixx + cylinder.Ixx
+ *   38 legs.Ixy = piston.Ixy + cylinder.Ixy
+ *   39 legs.Iyy = piston.Iyy + cylinder.Iyy
+ *   40 legs.Ixz = piston.Ixz + cylinder.Ixz
+ *   41 legs.Iyz = piston.Iyz + cylinder.Iyz
+ *   42 legs.Izz = piston.Izz + cylinder.Izz
+ */
+#define TRICEPT_N_PARAMS 76
+#define TRICEPT_N_BASE_PARAMS 43
+#define TRICEPT_PARAMS_INIT {TRICEPT_R(6.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.05), TRICEPT_R(0.0), TRICEPT_R(0.03), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.03), TRICEPT_R(18.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(1.8), TRICEPT_R(0.43000000000000005), TRICEPT_R(0.0), TRICEPT_R(0.43000000000000005), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.05), TRICEPT_R(25.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(-8.75), TRICEPT_R(4.1625), TRICEPT_R(0.0), TRICEPT_R(4.1625), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.15), TRICEPT_R(10.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.5), TRICEPT_R(0.085), TRICEPT_R(0.0), TRICEPT_R(0.085), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.04), TRICEPT_R(7.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.56), TRICEPT_R(0.0848), TRICEPT_R(0.0), TRICEPT_R(0.07980000000000001), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.025), TRICEPT_R(5.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.5), TRICEPT_R(0.08000000000000002), TRICEPT_R(0.0), TRICEPT_R(0.08000000000000002), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.01), TRICEPT_R(4.0), TRICEPT_R(-1.28), TRICEPT_R(0.5496000000000001), TRICEPT_R(0.0), TRICEPT_R(0.5496000000000001), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0008), TRICEPT_R(12.0), TRICEPT_R(3.3600000000000003), TRICEPT_R(1.3008000000000002), TRICEPT_R(0.0), TRICEPT_R(1.3008000000000002), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.015)}
+#define TRICEPT_BASE_PARAMS_INIT {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.6387999999995038), TRICEPT_R(0.0), TRICEPT_R(1.8), TRICEPT_R(9.263100000000495), TRICEPT_R(0.0), TRICEPT_R(9.851899999999503), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(59.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(-15.65), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.025), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.065), TRICEPT_R(0.0), TRICEPT_R(1.06), TRICEPT_R(0.1398), TRICEPT_R(0.0), TRICEPT_R(0.15980000000000003), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.01), TRICEPT_R(-1.28), TRICEPT_R(3.3600000000000003), TRICEPT_R(1.8504000000000003), TRICEPT_R(0.0), TRICEPT_R(1.8504000000000003), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.015799999999999998)}
+
 /* tricept_ik: Inverse kinematics of the parallel structure, q_p = k(x_p).
  *   in  0 x_p [3x1] (alpha, beta, r)
  *   out 0 q_p [3x1] leg lengths, m
@@ -651,6 +780,184 @@ void tricept_forward_dynamics_casadi_version(int* major, int* minor, int* patch)
 int tricept_forward_dynamics_casadi_int_size(void);
 int tricept_forward_dynamics_casadi_real_size(void);
 
+/* tricept_regressor: Regressor Y(x, xdot, y): gamma = Y pi in the standard inertial parameters (N_PARAMS_INIT).
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   in  2 y [6x1] acceleration xddot
+ *   out 0 Y [6x76] standard parameters' regressor
+ */
+#define TRICEPT_REGRESSOR_N_IN 3
+#define TRICEPT_REGRESSOR_N_OUT 1
+#define TRICEPT_REGRESSOR_SZ_ARG 3
+#define TRICEPT_REGRESSOR_SZ_RES 1
+#define TRICEPT_REGRESSOR_SZ_IW 0
+#define TRICEPT_REGRESSOR_SZ_W 0
+#define TRICEPT_REGRESSOR_NNZ_IN_X 6
+#define TRICEPT_REGRESSOR_NNZ_IN_XDOT 6
+#define TRICEPT_REGRESSOR_NNZ_IN_Y 6
+#define TRICEPT_REGRESSOR_NNZ_OUT_Y 456
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_regressor_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real y[6], casadi_real Y[456]);
+int tricept_regressor(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_regressor_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_regressor_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_regressor_checkout(void);
+void tricept_regressor_release(int mem);
+void tricept_regressor_incref(void);
+void tricept_regressor_decref(void);
+casadi_int tricept_regressor_n_in(void);
+casadi_int tricept_regressor_n_out(void);
+casadi_real tricept_regressor_default_in(casadi_int i);
+const char* tricept_regressor_name_in(casadi_int i);
+const char* tricept_regressor_name_out(casadi_int i);
+const casadi_int* tricept_regressor_sparsity_in(casadi_int i);
+const casadi_int* tricept_regressor_sparsity_out(casadi_int i);
+void tricept_regressor_casadi_version(int* major, int* minor, int* patch);
+int tricept_regressor_casadi_int_size(void);
+int tricept_regressor_casadi_real_size(void);
+
+/* tricept_base_regressor: Base regressor Y_b(x, xdot, y): gamma = Y_b pi_b, full column rank.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   in  2 y [6x1] acceleration xddot
+ *   out 0 Y_b [6x43] base parameters' regressor
+ */
+#define TRICEPT_BASE_REGRESSOR_N_IN 3
+#define TRICEPT_BASE_REGRESSOR_N_OUT 1
+#define TRICEPT_BASE_REGRESSOR_SZ_ARG 3
+#define TRICEPT_BASE_REGRESSOR_SZ_RES 1
+#define TRICEPT_BASE_REGRESSOR_SZ_IW 0
+#define TRICEPT_BASE_REGRESSOR_SZ_W 0
+#define TRICEPT_BASE_REGRESSOR_NNZ_IN_X 6
+#define TRICEPT_BASE_REGRESSOR_NNZ_IN_XDOT 6
+#define TRICEPT_BASE_REGRESSOR_NNZ_IN_Y 6
+#define TRICEPT_BASE_REGRESSOR_NNZ_OUT_Y_B 258
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_base_regressor_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real y[6], casadi_real Y_b[258]);
+int tricept_base_regressor(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_base_regressor_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_base_regressor_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_base_regressor_checkout(void);
+void tricept_base_regressor_release(int mem);
+void tricept_base_regressor_incref(void);
+void tricept_base_regressor_decref(void);
+casadi_int tricept_base_regressor_n_in(void);
+casadi_int tricept_base_regressor_n_out(void);
+casadi_real tricept_base_regressor_default_in(casadi_int i);
+const char* tricept_base_regressor_name_in(casadi_int i);
+const char* tricept_base_regressor_name_out(casadi_int i);
+const casadi_int* tricept_base_regressor_sparsity_in(casadi_int i);
+const casadi_int* tricept_base_regressor_sparsity_out(casadi_int i);
+void tricept_base_regressor_casadi_version(int* major, int* minor, int* patch);
+int tricept_base_regressor_casadi_int_size(void);
+int tricept_base_regressor_casadi_real_size(void);
+
+/* tricept_inverse_dynamics_param: B y + C xdot + g with the base parameters as an input (= Y_b pi_b), one Newton-Euler pass.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   in  2 y [6x1] acceleration xddot
+ *   in  3 pi_b [43x1] base parameters (header: N_BASE_PARAMS_INIT; docs/identification.md)
+ *   out 0 gamma [6x1] generalized forces in x
+ */
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_N_IN 4
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_N_OUT 1
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_SZ_ARG 4
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_SZ_RES 1
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_SZ_IW 0
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_SZ_W 0
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_NNZ_IN_X 6
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_NNZ_IN_XDOT 6
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_NNZ_IN_Y 6
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_NNZ_IN_PI_B 43
+#define TRICEPT_INVERSE_DYNAMICS_PARAM_NNZ_OUT_GAMMA 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_inverse_dynamics_param_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real y[6], const casadi_real pi_b[43], casadi_real gamma[6]);
+int tricept_inverse_dynamics_param(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_inverse_dynamics_param_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_inverse_dynamics_param_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_inverse_dynamics_param_checkout(void);
+void tricept_inverse_dynamics_param_release(int mem);
+void tricept_inverse_dynamics_param_incref(void);
+void tricept_inverse_dynamics_param_decref(void);
+casadi_int tricept_inverse_dynamics_param_n_in(void);
+casadi_int tricept_inverse_dynamics_param_n_out(void);
+casadi_real tricept_inverse_dynamics_param_default_in(casadi_int i);
+const char* tricept_inverse_dynamics_param_name_in(casadi_int i);
+const char* tricept_inverse_dynamics_param_name_out(casadi_int i);
+const casadi_int* tricept_inverse_dynamics_param_sparsity_in(casadi_int i);
+const casadi_int* tricept_inverse_dynamics_param_sparsity_out(casadi_int i);
+void tricept_inverse_dynamics_param_casadi_version(int* major, int* minor, int* patch);
+int tricept_inverse_dynamics_param_casadi_int_size(void);
+int tricept_inverse_dynamics_param_casadi_real_size(void);
+
+/* tricept_mass_matrix_param: Mass matrix B(x) with the base parameters as an input.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 pi_b [43x1] base parameters (header: N_BASE_PARAMS_INIT; docs/identification.md)
+ *   out 0 B [6x6]
+ */
+#define TRICEPT_MASS_MATRIX_PARAM_N_IN 2
+#define TRICEPT_MASS_MATRIX_PARAM_N_OUT 1
+#define TRICEPT_MASS_MATRIX_PARAM_SZ_ARG 2
+#define TRICEPT_MASS_MATRIX_PARAM_SZ_RES 1
+#define TRICEPT_MASS_MATRIX_PARAM_SZ_IW 0
+#define TRICEPT_MASS_MATRIX_PARAM_SZ_W 0
+#define TRICEPT_MASS_MATRIX_PARAM_NNZ_IN_X 6
+#define TRICEPT_MASS_MATRIX_PARAM_NNZ_IN_PI_B 43
+#define TRICEPT_MASS_MATRIX_PARAM_NNZ_OUT_B 36
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_mass_matrix_param_eval(const casadi_real x[6], const casadi_real pi_b[43], casadi_real B[36]);
+int tricept_mass_matrix_param(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_mass_matrix_param_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_mass_matrix_param_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_mass_matrix_param_checkout(void);
+void tricept_mass_matrix_param_release(int mem);
+void tricept_mass_matrix_param_incref(void);
+void tricept_mass_matrix_param_decref(void);
+casadi_int tricept_mass_matrix_param_n_in(void);
+casadi_int tricept_mass_matrix_param_n_out(void);
+casadi_real tricept_mass_matrix_param_default_in(casadi_int i);
+const char* tricept_mass_matrix_param_name_in(casadi_int i);
+const char* tricept_mass_matrix_param_name_out(casadi_int i);
+const casadi_int* tricept_mass_matrix_param_sparsity_in(casadi_int i);
+const casadi_int* tricept_mass_matrix_param_sparsity_out(casadi_int i);
+void tricept_mass_matrix_param_casadi_version(int* major, int* minor, int* patch);
+int tricept_mass_matrix_param_casadi_int_size(void);
+int tricept_mass_matrix_param_casadi_real_size(void);
+
+/* tricept_gravity_param: Gravity vector g(x) with the base parameters as an input.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 pi_b [43x1] base parameters (header: N_BASE_PARAMS_INIT; docs/identification.md)
+ *   out 0 g [6x1]
+ */
+#define TRICEPT_GRAVITY_PARAM_N_IN 2
+#define TRICEPT_GRAVITY_PARAM_N_OUT 1
+#define TRICEPT_GRAVITY_PARAM_SZ_ARG 2
+#define TRICEPT_GRAVITY_PARAM_SZ_RES 1
+#define TRICEPT_GRAVITY_PARAM_SZ_IW 0
+#define TRICEPT_GRAVITY_PARAM_SZ_W 0
+#define TRICEPT_GRAVITY_PARAM_NNZ_IN_X 6
+#define TRICEPT_GRAVITY_PARAM_NNZ_IN_PI_B 43
+#define TRICEPT_GRAVITY_PARAM_NNZ_OUT_G 6
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_gravity_param_eval(const casadi_real x[6], const casadi_real pi_b[43], casadi_real g[6]);
+int tricept_gravity_param(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_gravity_param_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_gravity_param_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_gravity_param_checkout(void);
+void tricept_gravity_param_release(int mem);
+void tricept_gravity_param_incref(void);
+void tricept_gravity_param_decref(void);
+casadi_int tricept_gravity_param_n_in(void);
+casadi_int tricept_gravity_param_n_out(void);
+casadi_real tricept_gravity_param_default_in(casadi_int i);
+const char* tricept_gravity_param_name_in(casadi_int i);
+const char* tricept_gravity_param_name_out(casadi_int i);
+const casadi_int* tricept_gravity_param_sparsity_in(casadi_int i);
+const casadi_int* tricept_gravity_param_sparsity_out(casadi_int i);
+void tricept_gravity_param_casadi_version(int* major, int* minor, int* patch);
+int tricept_gravity_param_casadi_int_size(void);
+int tricept_gravity_param_casadi_real_size(void);
+
 /* tricept_exact_mass_matrix: Exact model: mass matrix B(x), the chain's by the composite-rigid-body algorithm plus each leg's J_s^T M_s J_s.
  *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
  *   out 0 B [6x6] kg, kg m, kg m^2 by entry
@@ -1059,6 +1366,42 @@ void tricept_payload_dynamics_casadi_version(int* major, int* minor, int* patch)
 int tricept_payload_dynamics_casadi_int_size(void);
 int tricept_payload_dynamics_casadi_real_size(void);
 
+/* tricept_payload_base_params: The change of the base parameters when the tool carries a payload: pi_b + delta_pi_b.
+ *   in  0 mass [1x1] payload mass, kg
+ *   in  1 com [3x1] its centre of mass, m, wrist3 frame
+ *   in  2 inertia [6x1] about its centre of mass, [Ixx, Iyy, Izz, Ixy, Ixz, Iyz], kg m^2, wrist3 frame
+ *   out 0 delta_pi_b [43x1] change of pi_b
+ */
+#define TRICEPT_PAYLOAD_BASE_PARAMS_N_IN 3
+#define TRICEPT_PAYLOAD_BASE_PARAMS_N_OUT 1
+#define TRICEPT_PAYLOAD_BASE_PARAMS_SZ_ARG 3
+#define TRICEPT_PAYLOAD_BASE_PARAMS_SZ_RES 1
+#define TRICEPT_PAYLOAD_BASE_PARAMS_SZ_IW 0
+#define TRICEPT_PAYLOAD_BASE_PARAMS_SZ_W 0
+#define TRICEPT_PAYLOAD_BASE_PARAMS_NNZ_IN_MASS 1
+#define TRICEPT_PAYLOAD_BASE_PARAMS_NNZ_IN_COM 3
+#define TRICEPT_PAYLOAD_BASE_PARAMS_NNZ_IN_INERTIA 6
+#define TRICEPT_PAYLOAD_BASE_PARAMS_NNZ_OUT_DELTA_PI_B 43
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_payload_base_params_eval(const casadi_real mass[1], const casadi_real com[3], const casadi_real inertia[6], casadi_real delta_pi_b[43]);
+int tricept_payload_base_params(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_payload_base_params_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_payload_base_params_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_payload_base_params_checkout(void);
+void tricept_payload_base_params_release(int mem);
+void tricept_payload_base_params_incref(void);
+void tricept_payload_base_params_decref(void);
+casadi_int tricept_payload_base_params_n_in(void);
+casadi_int tricept_payload_base_params_n_out(void);
+casadi_real tricept_payload_base_params_default_in(casadi_int i);
+const char* tricept_payload_base_params_name_in(casadi_int i);
+const char* tricept_payload_base_params_name_out(casadi_int i);
+const casadi_int* tricept_payload_base_params_sparsity_in(casadi_int i);
+const casadi_int* tricept_payload_base_params_sparsity_out(casadi_int i);
+void tricept_payload_base_params_casadi_version(int* major, int* minor, int* patch);
+int tricept_payload_base_params_casadi_int_size(void);
+int tricept_payload_base_params_casadi_real_size(void);
+
 /* tricept_cardan_sines: Distance of each leg from its Cardan joint's singular set u_i = +-c_i (exact model).
  *   in  0 x_p [3x1] (alpha, beta, r)
  *   out 0 sigma [3x1] |c_i x u_i|, sine of the leg axis' angle to +-c_i
@@ -1132,14 +1475,14 @@ int tricept_exact_inverse_dynamics_tau_casadi_int_size(void);
 int tricept_exact_inverse_dynamics_tau_casadi_real_size(void);
 
 /* Every generated function's suffix, for code that iterates over them: X(ik) X(fk) ... */
-#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(inverse_dynamics_tau) X(payload_dynamics) X(cardan_sines) X(exact_inverse_dynamics_tau)
+#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(regressor) X(base_regressor) X(inverse_dynamics_param) X(mass_matrix_param) X(gravity_param) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(inverse_dynamics_tau) X(payload_dynamics) X(payload_base_params) X(cardan_sines) X(exact_inverse_dynamics_tau)
 
 #define TRICEPT_SZ_ARG_MAX 4
 #define TRICEPT_SZ_RES_MAX 7
 #define TRICEPT_SZ_IW_MAX 1
 #define TRICEPT_SZ_W_MAX 1
 /* The largest output of any function, in numbers. */
-#define TRICEPT_NNZ_OUT_MAX 36
+#define TRICEPT_NNZ_OUT_MAX 456
 
 #ifdef __cplusplus
 }

@@ -168,7 +168,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23+a28);
   a28=TRICEPT_R(1.0600000000000001e+00);
   a30=(a28*a05);
-  a31=-TRICEPT_R(1.5650000000000002e+01);
+  a31=-TRICEPT_R(1.5649999999999999e+01);
   a31=(a30+a31);
   a32=arg[1]? arg[1][2] : 0;
   a34=TRICEPT_R(2.0000000000000001e-01);
@@ -187,13 +187,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=(a24*a04);
   a39=(a29*a03);
   a40=(a38+a39);
-  a41=TRICEPT_R(4.1512288135593236e+00);
-  a40=(a40+a41);
   a40=TRICEPT_FMA(a34,a31,a40);
   a40=TRICEPT_FMA(a31,a34,a40);
   a41=casadi_sq(a34);
   a40=TRICEPT_FMA(a36,a41,a40);
-  a36=TRICEPT_R(5.1118711864411734e+00);
+  a36=TRICEPT_R(9.2631000000004970e+00);
   a40=(a40+a36);
   a01=tricept_s0[0];
   a36=arg[1]? arg[1][1] : 0;

@@ -135,7 +135,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a03*a11);
   a00=tricept_c0[1];
   a13=TRICEPT_R(1.7658000000000001e+01);
-  a14=-TRICEPT_R(1.5352650000000006e+02);
+  a14=-TRICEPT_R(1.5352650000000000e+02);
   a02=tricept_c0[4];
   a11=(a02*a11);
   a16=(a05*a10);
@@ -159,7 +159,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=0) res[0][0]=a01;
   a06=(a06*a11);
   a05=TRICEPT_FMA(a05,a04,-a06);
-  a06=-TRICEPT_R(1.5650000000000002e+01);
+  a06=-TRICEPT_R(1.5649999999999999e+01);
   a05=TRICEPT_FMA(-a06,a10,a05);
   a06=TRICEPT_R(1.8000000000000000e+00);
   a05=TRICEPT_FMA(-a06,a10,a05);

@@ -15,18 +15,21 @@ from tricept.codegen.tree import TreeError, check_tree, write_tree
 from tricept.codegen.table import function_specs
 from tests.conftest import ASYMMETRIC, ROOT, STRICT_CFLAGS
 from tests.conftest import render_model
+from tricept.derive.regressor import base_parameters
 from tricept.sampling import function_inputs, inputs_of, random_configurations
 
 
 def _inputs(compiled, spec, rng, x):
     """Valid random inputs for one function (tricept.sampling, the one sampler)."""
-    return inputs_of(spec, function_inputs(x, compiled.functions["fk"], compiled.functions["ik"], rng), shaped=True)
+    pi_b = base_parameters(compiled.model).values
+    return inputs_of(spec, function_inputs(x, compiled.functions["fk"], compiled.functions["ik"], rng, pi_b),
+                     shaped=True)
 
 
 def test_every_function_matches_in_process_casadi(compiled):
     rng = np.random.default_rng(1)
     xs = random_configurations(compiled.model, 50, rng)
-    for spec in function_specs():
+    for spec in function_specs(model=compiled.model):
         ext, ref = compiled.external(spec.suffix), compiled.functions[spec.suffix]
         assert ext.n_in() == len(spec.inputs) and ext.n_out() == len(spec.outputs)
         for i, port in enumerate(spec.inputs):

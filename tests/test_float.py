@@ -18,6 +18,7 @@ import pytest
 
 from tests.conftest import compile_shared
 from tricept.codegen.table import function_specs
+from tricept.derive.regressor import base_parameters
 from tricept.sampling import function_inputs, inputs_of, random_configurations
 
 N_STATES = 300
@@ -30,9 +31,9 @@ GAIN_LIMITED = ("cldk_inverse_rate", "cldk_transpose_rate")
 FLT_EPSILON = float(np.finfo(np.float32).eps)
 
 
-def _at(x: np.ndarray, rng, functions) -> dict:
+def _at(model, x: np.ndarray, rng, functions) -> dict:
     """Every input at configuration x (tricept.sampling, the one sampler), and ||J_p||_1 there."""
-    return {**function_inputs(x, functions["fk"], functions["ik"], rng),
+    return {**function_inputs(x, functions["fk"], functions["ik"], rng, base_parameters(model).values),
             "jac_p_norm": np.linalg.norm(np.array(functions["jac_p"](x[:3])), 1)}
 
 
@@ -59,9 +60,9 @@ def test_every_function_in_float_is_within_1e_4_of_double(compiled, libraries, c
     double, single = libraries
     rng = np.random.default_rng(2026)
     xs = random_configurations(compiled.model, N_STATES, rng, min_abs_sin_q5=0.1, margin=0.02)
-    states = [_at(x, rng, compiled.functions) for x in xs]
+    states = [_at(compiled.model, x, rng, compiled.functions) for x in xs]
     worst = {}
-    for spec in function_specs():
+    for spec in function_specs(model=compiled.model):
         name = f"{compiled.model.name}_{spec.suffix}_eval"
         errors = []
         for at in states:

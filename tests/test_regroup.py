@@ -59,10 +59,7 @@ def test_regrouping_strips_what_the_rules_say(model):
             normal = [k for k in range(3) if k != link.axis]
             assert link.inertia_origin[normal[1], normal[1]] == 0.0, link.body
         else:
-            assert link.point_mass, link.body
-            com = link.first_moment / link.mass
-            point = link.mass * (com @ com * np.eye(3) - np.outer(com, com))
-            assert np.max(np.abs(link.inertia_origin - point)) < 1e-15, link.body
+            assert not np.any(link.inertia_origin), link.body
 
 
 def test_a_wrong_regrouping_is_detected(model):

@@ -503,7 +503,9 @@ def _inputs(model: Model, functions: dict, rng: np.random.Generator) -> dict[str
     from tricept.sampling import function_inputs, random_configurations
 
     x = random_configurations(model, 1, rng, min_abs_sin_q5=0.1, margin=0.02)[0]
-    return function_inputs(x, functions["fk"], functions["ik"], rng)
+    from tricept.derive.regressor import base_parameters
+
+    return function_inputs(x, functions["fk"], functions["ik"], rng, base_parameters(model).values)
 
 
 def fnbench_table(model: Model, n_states: int = FNBENCH_STATES) -> tuple[str, dict]:

@@ -38,19 +38,25 @@ def random_configurations(model: Model, n: int, rng: np.random.Generator,
     return np.array(out)
 
 
-def function_inputs(x: np.ndarray, fk, ik, rng: np.random.Generator) -> dict[str, np.ndarray]:
+def function_inputs(x: np.ndarray, fk, ik, rng: np.random.Generator,
+                    pi_b: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """A valid value for every input port of the generated functions (codegen/table.py), by
     port name, at configuration ``x``: the tool pose and leg lengths from ``fk`` and ``ik``
     (callables of the generated ``fk`` and ``ik``), velocities, accelerations and forces of a
     realistic size, unit quaternions, a positive definite stiffness. Matrices are flattened in
     column-major order, as the generated code stores them. The one sampler of the tests and
     benchmarks: a new input port needs a line here, and a caller that meets an unknown port
-    fails naming it (:func:`inputs_of`)."""
+    fails naming it (:func:`inputs_of`). ``pi_b``, the model's base parameters, is perturbed by
+    up to 10 % for the ``*_param`` functions' input; a payload is 0.5 to 3 kg off the flange."""
     p_e, r_e = (np.array(v, dtype=float).ravel(order="F") for v in fk(x))
     q_p = np.array(ik(x[:3]), dtype=float).ravel()
     quat = rng.normal(size=4)
     a = rng.normal(size=(3, 3))
-    return {"x": np.asarray(x, dtype=float), "x_p": np.asarray(x[:3], dtype=float), "xdot": rng.uniform(-1, 1, 6),
+    extra = {} if pi_b is None else {"pi_b": np.asarray(pi_b, float) * rng.uniform(0.9, 1.1, len(pi_b))}
+    payload_mass = rng.uniform(0.5, 3.0)
+    extra.update({"mass": np.array([payload_mass]), "com": rng.uniform(-0.05, 0.05, 3) + [0.0, 0.0, 0.1],
+                  "inertia": np.concatenate([rng.uniform(0.002, 0.01, 3), rng.uniform(-5e-4, 5e-4, 3)])})
+    return {**extra, "x": np.asarray(x, dtype=float), "x_p": np.asarray(x[:3], dtype=float), "xdot": rng.uniform(-1, 1, 6),
             "y": rng.uniform(-5, 5, 6), "gamma": rng.uniform(-100, 100, 6), "gamma_ext": rng.uniform(-100, 100, 6),
             "q_pd": q_p + rng.uniform(-1e-3, 1e-3, 3), "qdot_pd": rng.uniform(-0.1, 0.1, 3),
             "gain": np.array([500.0]), "p_e": p_e, "R_e": r_e,
