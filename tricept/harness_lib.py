@@ -28,6 +28,7 @@ TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN = 0, 1
 TH_SINGULAR_REFUSE, TH_SINGULAR_DAMPED = 0, 1
 SIM_STAGES = ("reading the sensors", "the CLDK", "the desired path", "the controller", "the plant")
 TH_MAX_PLANES = TH_MAX_DISTURBANCES = 8
+TH_MAX_BASE_PARAMS = 76
 
 
 class CldkOptions(C.Structure):
@@ -57,7 +58,7 @@ class CtrlParams(C.Structure):
     _fields_ = [(n, D3) for n in ("kp_position", "kd_position", "kp_orientation", "kd_orientation", "mass",
                                   "damping", "stiffness", "rot_mass", "rot_damping", "rot_stiffness")] + [
         ("dt", C.c_double), ("min_rcond", C.c_double), ("singular_policy", C.c_int), ("damping_factor", C.c_double),
-        ("dynamics_model", C.c_int)]
+        ("dynamics_model", C.c_int), ("use_base_params", C.c_int), ("base_params", C.c_double * TH_MAX_BASE_PARAMS)]
 
 
 class CtrlState(C.Structure):
@@ -162,6 +163,10 @@ def _declare(lib: C.CDLL) -> None:
         "th_path_eval": [_P(C.c_double), _P(C.c_double), _P(C.c_double), _P(C.c_double), C.c_double, C.c_double,
                          _P(FrameMotion)],
         "th_ctrl_init": [_P(CtrlState), _P(CtrlParams), _P(FrameMotion)],
+        "th_ctrl_set_base_params": [_P(CtrlState), _P(C.c_double), C.c_int],
+        "th_n_base_params": [_P(C.c_int)],
+        "th_model_base_params": [_P(C.c_double)],
+        "th_payload_base_params": [C.c_double, _P(C.c_double), _P(C.c_double), _P(C.c_double)],
         "th_ctrl_step": [_P(CtrlState), _P(C.c_double), _P(C.c_double), _P(C.c_double), _P(FrameMotion),
                          _P(C.c_double), _P(CtrlDiag)],
         "th_sim_column_name": [C.c_int, _P(C.c_char_p)],

@@ -19,6 +19,15 @@ controller's command and the plant (at most 16); ``[sensors]`` ``leg_length_nois
 ``force_noise`` (N), ``moment_noise`` (N m) [0: ideal], standard deviations of white Gaussian
 noise on the measured leg lengths and wrench, drawn repeatably from ``seed`` [0].
 
+Inertial parameters at run time: ``controller.parameters`` ["generated"] or "runtime": the
+controller's inverse dynamics from the base parameters ``pi_b`` (``N_inverse_dynamics_param``,
+docs/identification.md) instead of the numbers generated into the C; with it,
+``[controller.payload]`` ``mass`` (kg), ``com`` [0, 0, 0] (m) and ``inertia`` [zeros] (about its
+centre of mass, ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]``, kg m^2), both in the wrist3 frame: what the
+controller knows the tool carries beyond the model file, added to ``pi_b`` as a run-time
+update. The parameter functions are the model file's family, the exact model's where it has
+the exact leg keys, so "runtime" needs ``controller.model`` to be that one.
+
 Loading a scenario derives nothing: the checks against the model (initial state and target
 within the limits, tool outside the planes, stable time step and gains) use the numeric
 kinematics of :mod:`tricept.pose` and the bounds of :mod:`tricept.stability`.
@@ -34,6 +43,8 @@ import numpy as np
 from tricept import pose, stability
 from tricept.errors import InputError
 from tricept.model import Model, check_within_limits, limit_problems
+from tricept.model import _inertia as inertia_value
+from tricept.model import _mass as mass_value
 from tricept.validate import (Problems, Section, ValidationError, choice, fail, file_problems, non_negative, number,
                               positive, positive_vector, read_toml, vector, whole)
 
@@ -89,6 +100,9 @@ class Scenario:
     noise_moment: float = 0.0  # N m, std of the measured moment's noise
     noise_seed: int = 0
     delay_cycles: int = 0  # control periods between the controller's tau and the plant
+    controller_parameters: str = "generated"  # "runtime": the inverse dynamics from pi_b (N_inverse_dynamics_param)
+    # What the controller knows the tool carries: (mass kg, com m, inertia about it kg m^2), wrist3 frame.
+    controller_payload: tuple[float, tuple[float, ...], tuple[float, ...]] | None = None
     source: str = ""  # the file it was read from, for messages
 
 
@@ -284,8 +298,25 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     osc_rotation = osc.get("rotation", _rotation_amplitude, default=(0.0, 0.0, 0.0))
     osc_frequency = osc.get("frequency", non_negative, default=0.0)
 
-    ctl = top.section("controller", set(GAIN_KEYS), {"min_rcond", "singular_policy", "damping_factor", "model"})
+    ctl = top.section("controller", set(GAIN_KEYS), {"min_rcond", "singular_policy", "damping_factor", "model",
+                                                      "parameters", "payload"})
     controller_model = ctl.get("model", _dynamics_model, model, default="approximate")
+    parameters = ctl.get("parameters", choice, ("generated", "runtime"), default="generated")
+    family = "approximate" if model.legs.exact is None else "exact"
+    if parameters == "runtime" and controller_model is not None and controller_model != family:
+        p.add("controller.parameters", f"'runtime' uses the model's parameter functions, which are the {family} "
+                                       f"model's (model '{model.name}' {'has no' if family == 'approximate' else 'has the'} "
+                                       f"exact leg keys): set controller.model = \"{family}\"")
+    payload = None
+    if ctl.has("payload"):
+        pay = ctl.section("payload", {"mass"}, {"com", "inertia"})
+        mass, com = pay.get("mass", mass_value), pay.get("com", vector, 3, default=(0.0, 0.0, 0.0))
+        inertia = pay.get("inertia", inertia_value, default=(0.0,) * 6)
+        if parameters != "runtime":
+            p.add("controller.payload", "needs controller.parameters = \"runtime\" (the generated numbers cannot "
+                                        "change at run time)")
+        elif None not in (mass, com, inertia):
+            payload = (mass, tuple(com), tuple(inertia))
     gains = {k: ctl.get(k, positive_vector, 3) for k in GAIN_KEYS}
     min_rcond = ctl.get("min_rcond", number, default=1e-4)
     if min_rcond is not None and not 0 <= min_rcond < 1:
@@ -330,7 +361,8 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
                     tuple(planes), tuple(disturbances), output_every, osc_position, osc_rotation,  # type: ignore[arg-type]
                     osc_frequency, tuple(x_target), controller_model=controller_model,  # type: ignore[arg-type]
                     payload_scale=payload_scale, noise_leg_length=noise[0], noise_force=noise[1],  # type: ignore[arg-type]
-                    noise_moment=noise[2], noise_seed=seed, delay_cycles=delay_cycles)  # type: ignore[arg-type]
+                    noise_moment=noise[2], noise_seed=seed, delay_cycles=delay_cycles,  # type: ignore[arg-type]
+                    controller_parameters=parameters, controller_payload=payload)  # type: ignore[arg-type]
 
 
 def resolve_scenario_path(name: str) -> Path:

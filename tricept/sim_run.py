@@ -32,6 +32,11 @@ def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     cfg.ctrl.singular_policy = _POLICY[sc.singular_policy]
     cfg.ctrl.damping_factor = sc.damping_factor
     cfg.ctrl.dynamics_model = _MODEL[sc.controller_model]
+    if sc.controller_parameters == "runtime":
+        mass, com, inertia = sc.controller_payload or (0.0, (0.0, 0.0, 0.0), (0.0,) * 6)
+        h.check(h.lib.th_payload_base_params(mass, as_ptr(np.array(com, float)), as_ptr(np.array(inertia, float)),
+                                             cfg.ctrl.base_params), "the controller's base parameters (controller.payload)")
+        cfg.ctrl.use_base_params = 1
     cfg.plant_model = _MODEL[sc.plant]
     cfg.payload_error = sc.payload_scale - 1
     cfg.noise_leg_length, cfg.noise_force, cfg.noise_moment = sc.noise_leg_length, sc.noise_force, sc.noise_moment

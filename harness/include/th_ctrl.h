@@ -23,6 +23,20 @@ typedef enum {
 /* *available = 1 if this build's model has the exact model's generated functions, else 0. */
 th_status th_exact_model_available(int* available);
 
+/* Room for any model's base inertial parameters pi_b (n_b <= n_p <= 76 for the class: 6 arm bodies
+ * of 10 and two leg bodies of 8, docs/identification.md); th_n_base_params gives this model's n_b. */
+#define TH_MAX_BASE_PARAMS 76
+
+/* n_b, the number of this build's model's base parameters (N_N_BASE_PARAMS). */
+th_status th_n_base_params(int* n);
+/* The model file's pi_b (N_BASE_PARAMS_INIT) into pi_b[0 .. n_b - 1]. */
+th_status th_model_base_params(th_real pi_b[TH_MAX_BASE_PARAMS]);
+/* pi_b of the model carrying a payload on its last wrist body (tool and payload): the model's
+ * plus N_payload_base_params(mass kg, com m, inertia about com [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]
+ * kg m^2, both in the wrist3 frame). TH_E_PARAM for a negative mass. */
+th_status th_payload_base_params(th_real mass, const th_real com[3], const th_real inertia[6],
+                                 th_real pi_b[TH_MAX_BASE_PARAMS]);
+
 typedef struct {
   th_real kp_position[3], kd_position[3], kp_orientation[3], kd_orientation[3]; /* inner loop (15)-(16) */
   th_real mass[3], damping[3], stiffness[3];                 /* translational impedance (17)-(18) */
@@ -32,6 +46,13 @@ typedef struct {
   int singular_policy;
   th_real damping_factor; /* lambda of the damped least-squares inverse, TH_SINGULAR_DAMPED */
   int dynamics_model;     /* th_dynamics_model of the inverse dynamics (default: approximate) */
+  /* 1: the inverse dynamics takes its inertial parameters from base_params at run time
+   * (N_inverse_dynamics_param), so a new payload is th_ctrl_set_base_params, not a new build.
+   * The parameter functions are those of the model file's family: the exact model's where it
+   * has the exact leg keys (dynamics_model must then be TH_MODEL_EXACT), else the approximate
+   * one's. 0 (default): the generated numbers of dynamics_model. */
+  int use_base_params;
+  th_real base_params[TH_MAX_BASE_PARAMS]; /* pi_b; default th_model_base_params */
 } th_ctrl_params;
 
 typedef struct {
@@ -58,6 +79,10 @@ typedef struct {
  * inverse below rcond TH_DEFAULT_MIN_RCOND with lambda 0.05; control period dt. */
 th_status th_ctrl_default_params(th_real dt, th_ctrl_params* par);
 th_status th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_motion* desired);
+/* A running controller's base parameters (n of them, n = th_n_base_params), from the next step
+ * on: the run-time update of a payload change (th_payload_base_params). Sets use_base_params.
+ * Non-finite values are refused and the state is unchanged. */
+th_status th_ctrl_set_base_params(th_ctrl_state* s, const th_real* pi_b, int n);
 /* One control cycle on the estimated state (x, xdot) and measured wrench h, tracking desired:
  * writes the actuator forces tau (and diag, if not NULL), then advances the compliant frame. */
 th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[6], const th_real h[6],

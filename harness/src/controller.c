@@ -41,6 +41,11 @@ static int check_params(const th_ctrl_params* p) {
   if (!(p->dt > 0) || !(p->min_rcond >= 0) || !(p->min_rcond < 1)) return TH_E_PARAM;
   if (p->singular_policy != TH_SINGULAR_REFUSE && p->singular_policy != TH_SINGULAR_DAMPED) return TH_E_PARAM;
   if (p->singular_policy == TH_SINGULAR_DAMPED && !(p->damping_factor > 0)) return TH_E_PARAM;
+  if (p->use_base_params != 0 && p->use_base_params != 1) return TH_E_PARAM;
+  if (p->use_base_params) {
+    if (!th_all_finite(p->base_params, TH_N_BASE)) return TH_E_NONFINITE;
+    if (p->dynamics_model != TH_PARAM_FAMILY) return TH_E_PARAM;
+  }
   return th_m_check_dynamics_model(p->dynamics_model);
 }
 
@@ -73,6 +78,7 @@ th_status th_ctrl_default_params(th_real dt, th_ctrl_params* par) {
   p.min_rcond = TH_DEFAULT_MIN_RCOND;
   p.singular_policy = TH_SINGULAR_DAMPED;
   p.damping_factor = TH_R(0.05);
+  th_model_base_params(p.base_params);
   *par = p;
   return TH_OK;
 }
@@ -203,7 +209,9 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     jth[i] = 0;
     for (k = 0; k < 6; ++k) jth[i] += j[k + 6 * i] * h[k];
   }
-  if ((st = th_m_inverse_dynamics_tau(p->dynamics_model, x, xdot, y, jth, gamma, out_tau)) != TH_OK) return st;
+  st = p->use_base_params ? th_m_inverse_dynamics_param_tau(x, xdot, y, jth, p->base_params, gamma, out_tau)
+                          : th_m_inverse_dynamics_tau(p->dynamics_model, x, xdot, y, jth, gamma, out_tau);
+  if (st != TH_OK) return st;
   if (!th_all_finite(out_tau, 6) || !th_all_finite(y, 6)) return TH_E_DIVERGED;
 
   /* Advance the impedance deviation (semi-implicit Euler; exact rotation update). */
@@ -235,5 +243,19 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
   memcpy(s->dw, dw_next, sizeof dw_next);
   memcpy(s->q_dc, qdc_next, sizeof qdc_next);
   s->steps++;
+  return TH_OK;
+}
+
+th_status th_ctrl_set_base_params(th_ctrl_state* s, const th_real* pi_b, int n) {
+  th_ctrl_params p;
+  int i, st;
+  if (!s || !pi_b) return TH_E_NULL;
+  if (n != TH_N_BASE) return TH_E_PARAM;
+  if (!th_all_finite(pi_b, n)) return TH_E_NONFINITE;
+  p = s->par;
+  for (i = 0; i < n; ++i) p.base_params[i] = pi_b[i];
+  p.use_base_params = 1;
+  if ((st = check_params(&p)) != TH_OK) return st;
+  s->par = p;
   return TH_OK;
 }

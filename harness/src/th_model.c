@@ -1,5 +1,9 @@
 #include "th_model.h"
 
+#include <math.h>
+
+#include "th_math.h"
+
 th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]) {
   lo[0] = TM_MACRO(Q4_MIN);
   hi[0] = TM_MACRO(Q4_MAX);
@@ -87,4 +91,46 @@ th_status th_m_mass_matrix(int model, const th_real x[6], th_real b[36]) {
 th_status th_m_inverse_dynamics_tau(int model, const th_real x[6], const th_real xdot[6], const th_real y[6],
                                     const th_real gamma_ext[6], th_real gamma[6], th_real tau[6]) {
   TH_M_DISPATCH(model, x, inverse_dynamics_tau, x, xdot, y, gamma_ext, gamma, tau);
+}
+
+/* The controller's array must hold any model's pi_b. */
+typedef char th_check_base_params_fit[(TM_MACRO(N_BASE_PARAMS) <= TH_MAX_BASE_PARAMS) ? 1 : -1];
+
+th_status th_n_base_params(int* n) {
+  if (!n) return TH_E_NULL;
+  *n = TH_N_BASE;
+  return TH_OK;
+}
+
+th_status th_model_base_params(th_real pi_b[TH_MAX_BASE_PARAMS]) {
+  static const th_real values[] = TM_MACRO(BASE_PARAMS_INIT);
+  int i;
+  if (!pi_b) return TH_E_NULL;
+  for (i = 0; i < TH_N_BASE; ++i) pi_b[i] = values[i];
+  return TH_OK;
+}
+
+th_status th_payload_base_params(th_real mass, const th_real com[3], const th_real inertia[6],
+                                 th_real pi_b[TH_MAX_BASE_PARAMS]) {
+  th_real delta[TH_MAX_BASE_PARAMS];
+  int i, st;
+  if (!com || !inertia || !pi_b) return TH_E_NULL;
+  if (!isfinite(mass) || !th_all_finite(com, 3) || !th_all_finite(inertia, 6)) return TH_E_NONFINITE;
+  if (!(mass >= 0)) return TH_E_PARAM;
+  if ((st = TH_GEN(payload_base_params, &mass, com, inertia, delta)) != TH_OK) return st;
+  if ((st = th_model_base_params(pi_b)) != TH_OK) return st;
+  for (i = 0; i < TH_N_BASE; ++i) pi_b[i] += delta[i];
+  return TH_OK;
+}
+
+th_status th_m_inverse_dynamics_param_tau(const th_real x[6], const th_real xdot[6], const th_real y[6],
+                                          const th_real gamma_ext[6], const th_real pi_b[], th_real gamma[6],
+                                          th_real tau[6]) {
+  int i, st;
+#if TH_HAS_EXACT
+  if ((st = th_m_check_cardan(x)) != TH_OK) return st;
+#endif
+  if ((st = TH_GEN(inverse_dynamics_param, x, xdot, y, pi_b, gamma)) != TH_OK) return st;
+  for (i = 0; i < 6; ++i) gamma[i] += gamma_ext[i];
+  return TH_GEN(actuator_forces, x, gamma, tau);
 }

@@ -45,4 +45,14 @@ th_status th_m_mass_matrix(int model, const th_real x[6], th_real b[36]);
 th_status th_m_inverse_dynamics_tau(int model, const th_real x[6], const th_real xdot[6], const th_real y[6],
                                     const th_real gamma_ext[6], th_real gamma[6], th_real tau[6]);
 
+/* The model's family of parameter functions (N_*_param): TH_MODEL_EXACT where the model has
+ * the exact leg keys, else TH_MODEL_APPROXIMATE. */
+#define TH_PARAM_FAMILY (TH_HAS_EXACT ? TH_MODEL_EXACT : TH_MODEL_APPROXIMATE)
+#define TH_N_BASE TM_MACRO(N_BASE_PARAMS)
+/* gamma = Y_b pi_b + gamma_ext (N_inverse_dynamics_param) and tau = J^T gamma
+ * (N_actuator_forces); the exact family after th_m_check_cardan. */
+th_status th_m_inverse_dynamics_param_tau(const th_real x[6], const th_real xdot[6], const th_real y[6],
+                                          const th_real gamma_ext[6], const th_real pi_b[], th_real gamma[6],
+                                          th_real tau[6]);
+
 #endif
