@@ -100,7 +100,7 @@ def test_without_fma_the_fused_tree_is_bit_identical_to_casadis(compiled, tmp_pa
     fused, plain = (_build(compiled.model, tmp_path, f, flags, t) for f, t in ((True, "fused"), (False, "plain")))
     rng = np.random.default_rng(5)
     xs = random_configurations(compiled.model, 40, rng)
-    for spec in function_specs():
+    for spec in function_specs(model=compiled.model):
         a, b = fused(spec.suffix), plain(spec.suffix)
         for x in xs:
             args = _inputs(compiled, spec, rng, x)
@@ -114,7 +114,7 @@ def test_with_fma_the_fused_tree_matches_in_process_casadi(compiled, tmp_path):
     rng = np.random.default_rng(6)
     xs = random_configurations(compiled.model, 40, rng)
     differs = 0
-    for spec in function_specs():
+    for spec in function_specs(model=compiled.model):
         ext, ref = fused(spec.suffix), compiled.functions[spec.suffix]
         for x in xs:
             args = _inputs(compiled, spec, rng, x)

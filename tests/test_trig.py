@@ -203,10 +203,13 @@ def test_with_libm_trigonometry_the_tree_is_bit_identical_to_the_tree_without_th
     rng = np.random.default_rng(11)
     xs = random_configurations(model, 30, rng)
 
+    model_ = model
+
     class _Funcs:  # what tests.test_codegen._inputs needs
+        model = model_
         functions = {s: ca.external(f"{model.name}_{s}", str(libs["plain"])) for s in ("fk", "ik")}
 
-    for spec in function_specs():
+    for spec in function_specs(model=model):
         a = ca.external(f"{model.name}_{spec.suffix}", str(libs["pass"]))
         b = ca.external(f"{model.name}_{spec.suffix}", str(libs["plain"]))
         for x in xs:

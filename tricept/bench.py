@@ -29,6 +29,8 @@ from tricept.codegen.table import build_function, function_specs
 from tricept.codegen.tree import write_tree
 from tricept.errors import RunError
 from tricept.model import Model, load_model
+from tricept.derive.regressor import base_parameters
+from tricept.harness_lib import TH_MAX_BASE_PARAMS
 from tricept.sampling import random_configurations
 # One set of flags for everything timed, ours and the peers', so that the comparisons run in one
 # binary with one code generation policy (-ffp-contract=fast: contraction across statements).
@@ -111,15 +113,18 @@ def _states(model: Model, functions: dict[str, ca.Function]) -> np.ndarray:
     rng = np.random.default_rng(42)
     # A margin inside the limits: the harness states are set 1 mm off these configurations.
     xs = random_configurations(model, POOL, rng, min_abs_sin_q5=0.1, margin=0.02)
+    base = base_parameters(model).values
     rows = []
     for x in xs:
         p, r = (np.array(v) for v in functions["fk"](x))
         quat = rng.normal(size=4)
         quat /= np.linalg.norm(quat)
         a = rng.normal(size=(3, 3))
+        pi_b = np.zeros(TH_MAX_BASE_PARAMS)
+        pi_b[:len(base)] = base * rng.uniform(0.9, 1.1, len(base))
         rows.append(np.concatenate([x, rng.uniform(-1, 1, 6), rng.uniform(-5, 5, 6), p.ravel(),
                                     r.ravel(order="F"), quat, (a @ a.T + np.eye(3)).ravel(order="F"),
-                                    rng.uniform(-100, 100, 6)]))
+                                    rng.uniform(-100, 100, 6), pi_b]))
     return np.array(rows)
 
 
@@ -256,6 +261,9 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
             "pinocchio_gravity / gravity": pairs[("gravity", "pinocchio_gravity")],
             "control_cycle / pinocchio_rnea": 1.0 / pairs[("control_cycle", "pinocchio_rnea")],
         }
+    for fixed in ("inverse_dynamics", "exact_inverse_dynamics"):
+        if (fixed, "inverse_dynamics_param") in pairs:
+            result["ratios"][f"inverse_dynamics_param / {fixed}"] = pairs[(fixed, "inverse_dynamics_param")]
     if ("inverse_dynamics", "exact_inverse_dynamics") in pairs:
         result["ratios"]["exact_inverse_dynamics / inverse_dynamics"] = pairs[("inverse_dynamics",
                                                                               "exact_inverse_dynamics")]

@@ -255,6 +255,43 @@ def _cmd_exact_study(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_excite(args: argparse.Namespace) -> int:
+    import time
+
+    from tricept.csvio import check_output_path
+    from tricept.excite import ExciteOptions, full_path, optimise, write_trajectory
+    from tricept.model import load_model
+
+    out = Path(args.out)
+    check_output_path(out)
+    check_output_path(full_path(out))
+    names = ("harmonics", "period", "periods", "dt", "samples", "max_leg_rate", "max_joint_rate", "margin_length",
+             "margin_angle", "seed")
+    options = ExciteOptions(**{n: getattr(args, n) for n in names if getattr(args, n) is not None})
+    model = load_model(args.model)
+    began = time.perf_counter()
+    exc = optimise(model, options, _progress)
+    write_trajectory(exc, out)
+    o, st = exc.options, exc.stats
+    print(f"{out}: {len(exc.times())} rows, {o.periods} period(s) of {o.period:g} s at dt {o.dt:g} s "
+          f"(t,q,qd: the format of tricept cldk --trajectory); every column in {full_path(out)}")
+    print(f"condition number (columns scaled to unit norm) {exc.condition:.4g}, random start (seed {o.seed}) "
+          f"{exc.condition_start:.4g}; unscaled {exc.condition_unscaled:.4g}, start {exc.condition_unscaled_start:.4g}; "
+          f"n_b {st['n_b']}, {o.samples} samples in the optimisation, {st['dense_samples']} for the numbers; "
+          f"{time.perf_counter() - began:.1f} s")
+    print("start at rest at x(0) = " + ",".join(f"{v:.6g}" for v in exc.x_start))
+    return EXIT_OK
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from tricept.identify import DEFAULT_CUTOFF, format_summary, run_identify
+
+    cutoff = DEFAULT_CUTOFF if args.cutoff is None else args.cutoff
+    result = run_identify(Path(args.data), args.model, Path(args.out), cutoff,
+                          Path(args.plots) if args.plots else None, _progress)
+    print(format_summary(result))
+    return EXIT_OK
+
 MODEL_HELP = "model TOML file (default: the shipped model, tricept/models/tricept.toml)"
 
 
@@ -377,6 +414,45 @@ def build_parser() -> argparse.ArgumentParser:
                        help="folder for the PNG plots, exact_study.json and tables.md (default: docs/exact_model)")
     study.add_argument("--states", metavar="N", type=int, default=2000,
                        help="random states of the open-loop comparison (default: 2000)")
+
+    excite = _sub(sub, "excite", "an excitation trajectory for identification: a Fourier series optimised for the "
+                  "condition number of the base regressor", ["tricept excite --out excite.csv",
+                  "tricept excite --model my_robot.toml --harmonics 4 --period 8 --periods 3 --out excite.csv",
+                  "tricept excite --seed 3 --max-leg-rate 0.3 --max-joint-rate 1 --out slow.csv"], _cmd_excite)
+    excite.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    excite.add_argument("--out", metavar="TRAJ.csv", required=True,
+                        help="trajectory t,q1..q6,qd1..qd6 (for tricept cldk --trajectory), TRAJ.full.csv with qdd, "
+                             "x, xdot, xddot too, and a sidecar beside each (options, condition numbers, coefficients)")
+    excite.add_argument("--harmonics", metavar="H", type=int, help="harmonics of the Fourier series (default: 5)")
+    excite.add_argument("--period", metavar="T", type=float, help="period, s: the fundamental is 1/T (default: 10)")
+    excite.add_argument("--periods", metavar="N", type=int, help="whole periods written (default: 1)")
+    excite.add_argument("--dt", metavar="S", type=float, help="time step of the written trajectory, s (default: 0.01)")
+    excite.add_argument("--samples", metavar="N", type=int,
+                        help="time samples of the regressor in the optimisation (default: 60)")
+    excite.add_argument("--seed", metavar="N", type=int, help="seed of the random start (default: 0)")
+    excite.add_argument("--max-leg-rate", metavar="M_S", type=float, help="leg rate limit, m/s (default: 0.5)")
+    excite.add_argument("--max-joint-rate", metavar="RAD_S", type=float,
+                        help="wrist joint rate limit, rad/s (default: 2)")
+    excite.add_argument("--margin-length", metavar="M", type=float,
+                        help="margin inside the leg and radial length limits, m (default: 0.02)")
+    excite.add_argument("--margin-angle", metavar="RAD", type=float,
+                        help="margin inside the wrist limits, rad (default: 0.05)")
+
+    ident = _sub(sub, "identify", "identify the inertial parameters from a log of joint positions and actuator forces",
+                 ["tricept identify log.csv --out identified.toml",
+                  "tricept identify log.csv --model my_robot.toml --out identified.toml --cutoff 4 --plots plots"],
+                 _cmd_identify)
+    ident.add_argument("data", metavar="DATA.csv",
+                       help="log with the columns t,q1..q6,tau1..tau6 (s; leg lengths m, wrist angles rad; actuator "
+                            "forces N, N m), uniform time step; other columns are ignored (docs/identification.md)")
+    ident.add_argument("--model", metavar="FILE", help=MODEL_HELP + "; the nominal model: its geometry and limits are "
+                       "the robot's, its bodies the start and the regulariser of the physically consistent step")
+    ident.add_argument("--out", metavar="IDENTIFIED.toml", required=True,
+                       help="the identified model file (and its IDENTIFIED.meta.json sidecar with every number)")
+    ident.add_argument("--cutoff", metavar="HZ", type=float,
+                       help="cutoff of the zero-phase Butterworth low-pass on x and tau, Hz (default: 5)")
+    ident.add_argument("--plots", metavar="DIR", help="also write PNG plots (measured vs predicted forces, the "
+                       "estimates with 2-sigma bars) into DIR")
     return parser
 
 

@@ -43,9 +43,15 @@ it bounds the target: ``cond_2(W D)^2 = cond_2(C) <= |C|_F |C^-1|_F <= n_b cond_
 scaling ``D`` is re-evaluated at every iterate, so the optimiser's number and the reported one
 are the same definition. IPOPT (bundled with CasADi) solves it with a limited-memory Hessian.
 
+``N = 60`` is a compromise: on this project's 2-core machine the default run takes about 14 s
+of CPU (about 100 IPOPT iterations, capped at :data:`MAX_ITER` so that the result does not depend
+on timing; most of the improvement comes in the first 40), 20-35 s of wall time when the machine
+is shared; ``N = 40`` takes about 9 s and ends a little worse conditioned. A stopped solve is
+fine: the result is what passes the dense check below.
+
 The constraints
 ---------------
-At every constraint point (``4 N`` points uniform over the period, which include the ``N``
+At every constraint point (``2 N`` points uniform over the period, which include the ``N``
 regressor samples), with the model's limits shrunk by the margins (``margin_length``, default
 0.02 m, for legs and r; ``margin_angle``, default 0.05 rad, for the wrist):
 
@@ -61,11 +67,15 @@ regressor samples), with the model's limits shrunk by the margins (``margin_leng
 - for a model with the exact leg keys (whose base parameters include the legs' inertias), each
   leg axis at least 15 degrees (:data:`MIN_CARDAN_DEG`) from the line of its Cardan axis.
 
-The optimiser meets them with a tightening of :data:`TIGHTEN`; afterwards every one is checked,
-without tolerance, on a dense grid (the written rows and at least :data:`CHECK_POINTS` points per
-period). A point that breaks one is added to the constraint points and the problem re-solved,
-at most :data:`MAX_REFINEMENTS` times; a trajectory that still breaks one is refused (RunError),
-never written.
+A trajectory can overshoot a bound between constraint points, so at the points the optimiser
+keeps a little further inside (a quarter of each margin plus 1 mm or 3 mrad, 2 % of each rate
+limit, 0.01 on sin q5, 2 % of the det bound, 1 degree for the Cardan angle: the ``INNER_*``
+constants). Afterwards every constraint is checked with the stated limits and margins, without
+tolerance, on a dense grid: every written row and at least :data:`CHECK_POINTS` points per
+period. Where one is broken, the worst points are added to the constraint points and the
+problem re-solved from the result (warm start, at most :data:`MAX_ITER_REFINE` iterations), with
+the broken rows kept twice their overshoot further inside, at most :data:`MAX_REFINEMENTS` times;
+a trajectory that still breaks one is refused (RunError), never written.
 
 The start
 ---------
@@ -93,24 +103,37 @@ from tricept.errors import InputError, RunError
 from tricept.model import Model
 
 DEFAULT_SAMPLES = 60
-CONSTRAINT_DENSITY = 4  # constraint points per regressor sample
+CONSTRAINT_DENSITY = 2  # constraint points per regressor sample
 DENSE_FACTOR = 10  # the reported condition numbers use DENSE_FACTOR * samples points per period
 CHECK_POINTS = 2000  # the dense check uses at least this many points per period (and every written row)
 MIN_SIN_Q5 = 0.2
 START_SIN_Q5 = 0.4  # the start's centre keeps |sin q5| at least this
 MIN_DET_RATIO = 0.5
 MIN_CARDAN_DEG = 15.0
-TIGHTEN = 1e-6  # the optimiser's bounds are this much inside the checked ones (m, rad, m/s, rad/s, 1)
+# Between its constraint points a trajectory can overshoot them: at its constraint points the
+# optimiser keeps this much further inside each checked bound (INNER_FRACTION of each margin plus
+# INNER_LENGTH m or INNER_ANGLE rad; INNER_RATE of each rate limit; INNER_SIN, INNER_DET of the
+# bound on sin q5 and the det ratio; INNER_CARDAN_DEG degrees), so that the dense check passes.
+INNER_FRACTION = 0.25
+INNER_LENGTH = 0.001
+INNER_ANGLE = 0.003
+INNER_RATE = 0.02
+INNER_SIN = 0.01
+INNER_DET = 0.02
+INNER_CARDAN_DEG = 1.0
+INNER_MIN = 1e-7
+MAX_ITER_REFINE = 30  # iterations of each re-solve after a dense check failed
 MAX_REFINEMENTS = 4
-MAX_ITER = 300
+MAX_ITER = 100
 START_SPAN_ANGLE = 0.3  # rad, alpha and beta
 START_SHRINK = 0.8
 MAX_ROWS = 2_000_000
 
 _IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
           "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": MAX_ITER, "ipopt.tol": 1e-6,
-          "ipopt.acceptable_tol": 1e-4, "ipopt.acceptable_iter": 10, "ipopt.constr_viol_tol": 1e-9,
-          "ipopt.mu_strategy": "adaptive"}
+          "ipopt.acceptable_tol": 1e-4, "ipopt.acceptable_iter": 10, "ipopt.constr_viol_tol": 1e-9}
+_WARM = {"ipopt.max_iter": MAX_ITER_REFINE, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5, "ipopt.warm_start_bound_push": 1e-8,
+         "ipopt.warm_start_mult_bound_push": 1e-8, "ipopt.warm_start_slack_bound_push": 1e-8}
 
 
 @dataclass(frozen=True)
@@ -247,6 +270,15 @@ class Excitation:
     condition_unscaled_start: float = math.nan
     stats: dict = field(default_factory=dict, compare=False)
 
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Excitation):
+            return NotImplemented
+        return (self.model == other.model and self.options == other.options
+                and all(np.array_equal(getattr(self, k), getattr(other, k)) for k in ("x0", "a", "b"))
+                and (self.condition, self.condition_start) == (other.condition, other.condition_start))
+
+    __hash__ = None  # holds arrays
+
     def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x, xdot, xddot at the times ``t``, each (len(t), 6)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -378,6 +410,10 @@ class _Bounds:
     units: list
     group: np.ndarray
     describe: list  # the limit each row stands for, for messages
+    inner: np.ndarray  # the optimiser's extra allowance inside each bound (module notes)
+
+    def optimiser(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.lo + self.inner, self.hi - self.inner
 
 
 def _centre(model: Model, o: ExciteOptions) -> np.ndarray:
@@ -449,7 +485,17 @@ def _bounds(model: Model, o: ExciteOptions, centre: np.ndarray) -> _Bounds:
     lo += [-inf] * extra
     hi += [cos2] * extra
     desc += [f"{MIN_CARDAN_DEG:g} deg from the Cardan axis' line (cos^2 <= {cos2:.4g})"] * extra
-    return _Bounds(np.array(lo), np.array(hi), fns["labels"], fns["units"], fns["group"], desc)
+    in_len = INNER_FRACTION * o.margin_length + INNER_LENGTH
+    in_ang = INNER_FRACTION * o.margin_angle + INNER_ANGLE
+    inner = ([in_len] * 3 + [INNER_RATE * o.max_leg_rate] * 3 + [in_len] + [in_ang] * 3
+             + [INNER_RATE * o.max_joint_rate] * 3 + [INNER_SIN, INNER_DET * abs(det_home)]
+             + [cos2 - math.cos(math.radians(MIN_CARDAN_DEG + INNER_CARDAN_DEG)) ** 2] * extra)
+    # IPOPT meets a bound to within its tolerance: never less than INNER_MIN inside.
+    inner = np.maximum(np.array(inner), INNER_MIN)
+    # A range too narrow for the allowance keeps a sliver of it.
+    width = np.array(hi) - np.array(lo)
+    inner = np.where(np.isfinite(width), np.minimum(inner, 0.25 * width), inner)
+    return _Bounds(np.array(lo), np.array(hi), fns["labels"], fns["units"], fns["group"], desc, inner)
 
 
 def _constraint_values(model: Model, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
@@ -458,15 +504,17 @@ def _constraint_values(model: Model, x: np.ndarray, xd: np.ndarray) -> np.ndarra
     return np.array(f.map(len(x))(x.T, xd.T)).T
 
 
-def _violations(bounds: _Bounds, values: np.ndarray, tighten: float = 0.0) -> np.ndarray:
-    """(n, m) amount by which each bound is broken (0 where met)."""
-    return np.maximum(np.maximum(bounds.lo + tighten - values, values - (bounds.hi - tighten)), 0.0)
+def _violations(bounds: _Bounds, values: np.ndarray, inner: bool = False) -> np.ndarray:
+    """(n, m) amount by which each bound (``inner``: the optimiser's) is broken (0 where met)."""
+    lo, hi = bounds.optimiser() if inner else (bounds.lo, bounds.hi)
+    return np.maximum(np.maximum(lo - values, values - hi), 0.0)
 
 
-def _check_dense(exc: Excitation, bounds: _Bounds, extra_times: np.ndarray | None = None) -> tuple[list[str], np.ndarray]:
-    """Problems (one line each, the worst point of each broken row) and the times of every local
-    worst violation, on the written rows and the check grid."""
-    t = _check_times(exc.options, extra_times if extra_times is not None else exc.times())
+def _check_dense(exc: Excitation, bounds: _Bounds) -> tuple[list[str], np.ndarray, np.ndarray]:
+    """Problems (one line each, the worst point of each broken row), the times (within one period)
+    of every local worst violation and each row's largest violation, on the written rows and the
+    check grid."""
+    t = _check_times(exc.options, exc.times())
     x, xd, _ = exc.evaluate(t)
     values = _constraint_values(exc.model, x, xd)
     viol = _violations(bounds, values)
@@ -480,7 +528,7 @@ def _check_dense(exc: Excitation, bounds: _Bounds, extra_times: np.ndarray | Non
         peaks = np.nonzero((v > 0) & (v >= np.roll(v, 1)) & (v >= np.roll(v, -1)))[0]
         worst.extend(t[peaks])
     period = exc.options.period
-    return problems, np.unique(np.mod(np.array(worst), period))
+    return problems, np.unique(np.mod(np.array(worst), period)), viol.max(axis=0)
 
 
 def _check_times(o: ExciteOptions, written: np.ndarray) -> np.ndarray:
@@ -541,7 +589,7 @@ def _start(model: Model, o: ExciteOptions, centre: np.ndarray, bounds: _Bounds) 
             z = np.concatenate([centre, sa.T.ravel(), sb.T.ravel()])
             exc = _excitation(model, o, z)
             x, xd, _ = exc.evaluate(t)
-            viol = _violations(bounds, _constraint_values(model, x, xd), TIGHTEN)
+            viol = _violations(bounds, _constraint_values(model, x, xd), inner=True)
             if not viol[:, rows[group]].any():
                 break
             if scale[group] < 1e-9:
@@ -564,19 +612,19 @@ def _objective(m: ca.MX) -> ca.MX:
     return 0.5 * ca.log(ca.sumsqr(c)) + 0.5 * ca.log(ca.sumsqr(ca.inv(c)))
 
 
-def _solver(model: Model, o: ExciteOptions, constraint_times: np.ndarray):
+def _solver(model: Model, o: ExciteOptions, constraint_times: np.ndarray, warm: bool = False):
     fns = _functions(model)
     n = o.samples
     nz = 6 + 12 * (o.harmonics - 1)
     z = ca.MX.sym("z", nz)
-    lx, lv, la = (ca.DM(m) for m in _linear_maps(_sample_times(o, n), o.harmonics, o.period))
+    lx, lv, la = (ca.sparsify(ca.DM(m)) for m in _linear_maps(_sample_times(o, n), o.harmonics, o.period))
     gram = fns["gram"].map("excite_gram_map", "serial", n, [], [0])
     m = gram(*(ca.reshape(ca.mtimes(l, z), 6, n) for l in (lx, lv, la)))
     nc = len(constraint_times)
-    cx, cv, _ = (ca.DM(mat) for mat in _linear_maps(constraint_times, o.harmonics, o.period))
+    cx, cv, _ = (ca.sparsify(ca.DM(mat)) for mat in _linear_maps(constraint_times, o.harmonics, o.period))
     g = fns["constraints"].map(nc)(ca.reshape(ca.mtimes(cx, z), 6, nc), ca.reshape(ca.mtimes(cv, z), 6, nc))
     nlp = {"x": z, "f": _objective(m), "g": ca.vec(g)}
-    return ca.nlpsol("excite", "ipopt", nlp, _IPOPT), nc
+    return ca.nlpsol("excite", "ipopt", nlp, {**_IPOPT, **(_WARM if warm else {})}), nc
 
 
 def optimise(model: Model, options: ExciteOptions = ExciteOptions(),
@@ -599,26 +647,35 @@ def optimise(model: Model, options: ExciteOptions = ExciteOptions(),
     say(f"excite: {n_b} base parameters, {o.samples} samples, {CONSTRAINT_DENSITY * o.samples} constraint points; "
         f"random start (seed {o.seed}) condition {cond_start[0]:.4g} (unscaled {cond_start[1]:.4g})")
     ct = _sample_times(o, CONSTRAINT_DENSITY * o.samples)
-    lo, hi = bounds.lo + TIGHTEN, bounds.hi - TIGHTEN
+    inner = bounds.inner.copy()
     z = z0
     rounds, iterations, statuses = 0, 0, []
+    lam: dict[float, np.ndarray] = {}
     while True:
-        solver, nc = _solver(model, o, ct)
+        lo, hi = bounds.lo + inner, bounds.hi - inner
+        solver, nc = _solver(model, o, ct, warm=rounds > 0)
         t0 = time.perf_counter()
-        sol = solver(x0=z, lbg=np.tile(lo, nc), ubg=np.tile(hi, nc))
+        warm = {}
+        if rounds:
+            warm = {"lam_x0": lam_x, "lam_g0": np.concatenate([lam.get(t, np.zeros(len(lo))) for t in ct])}
+        sol = solver(x0=z, lbg=np.tile(lo, nc), ubg=np.tile(hi, nc), **warm)
         st = solver.stats()
         z = np.array(sol["x"]).ravel()
+        lam_x = np.array(sol["lam_x"]).ravel()
+        lam = dict(zip(ct, np.array(sol["lam_g"]).reshape(nc, len(lo))))
         iterations += int(st.get("iter_count", 0))
         statuses.append(st.get("return_status", "?"))
         say(f"excite: ipopt {statuses[-1]} after {st.get('iter_count', '?')} iterations "
             f"({time.perf_counter() - t0:.1f} s), {nc} constraint points")
         exc = _excitation(model, o, z)
-        problems, worst = _check_dense(exc, bounds)
+        problems, worst, by_row = _check_dense(exc, bounds)
         if not problems:
             break
         if rounds >= MAX_REFINEMENTS or not np.all(np.isfinite(z)):
             raise RunError(*(f"excitation after {rounds + 1} solve(s) ({statuses[-1]}): {p}" for p in problems))
         rounds += 1
+        # The broken rows keep twice their overshoot further inside, at the old and new points.
+        inner = inner + 2.0 * by_row
         ct = np.unique(np.concatenate([ct, worst]))
         say(f"excite: dense check: {len(problems)} constraint(s) broken between points; refining with "
             f"{len(worst)} more points")
@@ -641,7 +698,7 @@ def verify(excitation: Excitation) -> None:
     check grid) break any constraint of the module notes."""
     model, o = excitation.model, excitation.options
     bounds = _bounds(model, o, _centre(model, o))
-    problems, _ = _check_dense(excitation, bounds)
+    problems, _, _ = _check_dense(excitation, bounds)
     if problems:
         raise RunError(*(f"excitation: {p}" for p in problems))
 

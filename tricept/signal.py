@@ -70,24 +70,59 @@ def sos_response(sos: np.ndarray, f, fs: float) -> np.ndarray:
     return h
 
 
-def sosfilt(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Filter ``x`` (samples along axis 0, any trailing axes) through the sections, transposed
-    direct form II, each section starting in the steady state of the first sample."""
-    y = np.array(x, dtype=float, copy=True)
-    n = y.shape[0]
+def state_space(sos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """``(A, B, C, D)`` of the cascade of sections, each in transposed direct form II
+    (``y = b0 u + z1``, ``z1' = b1 u - a1 y + z2``, ``z2' = b2 u - a2 y``)."""
+    a_m = np.zeros((0, 0))
+    b_m, c_m, d = np.zeros(0), np.zeros(0), 1.0
     for b0, b1, b2, _, a1, a2 in sos:
-        u0 = y[0].copy()
-        z2 = (b2 - a2) * u0  # steady state for a constant input: unit DC gain, output = input
-        z1 = (b1 - a1) * u0 + z2
-        out = np.empty_like(y)
-        for k in range(n):
-            u = y[k]
-            v = b0 * u + z1
-            z1 = b1 * u - a1 * v + z2
-            z2 = b2 * u - a2 * v
-            out[k] = v
-        y = out
-    return y
+        a_i = np.array([[-a1, 1.0], [-a2, 0.0]])
+        b_i = np.array([b1 - a1 * b0, b2 - a2 * b0])
+        c_i = np.array([1.0, 0.0])
+        n = len(b_m)
+        # Series: this section's input is the cascade's output so far.
+        a_m = np.block([[a_m, np.zeros((n, 2))], [np.outer(b_i, c_m), a_i]])
+        b_m = np.concatenate([b_m, b_i * d])
+        c_m = np.concatenate([b0 * c_m, c_i])
+        d = b0 * d
+    return a_m, b_m, c_m, d
+
+
+BLOCK = 64  # samples per block of the block-wise state-space filter
+
+
+def sosfilt(sos: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Filter ``x`` (samples along axis 0, any trailing axes) through the sections, starting in
+    the steady state of the first sample. Computed block by block (BLOCK samples) from the
+    cascade's state space, ``y_block = O z + T u_block``, ``z' = A^L z + R u_block``: the same
+    numbers as the sample-by-sample recursion, to rounding, in a few matrix products."""
+    x = np.asarray(x, dtype=float)
+    shape = x.shape
+    u = x.reshape(shape[0], -1)
+    a_m, b_m, c_m, d = state_space(sos)
+    n_s = len(b_m)
+    steps = min(BLOCK, shape[0])
+    # O (steps x n_s): C A^k; T (steps x steps): D on the diagonal, C A^(i-j-1) B below;
+    # R (n_s x steps): A^(steps-1-j) B; A^steps.
+    powers = [np.eye(n_s)]
+    for _ in range(steps):
+        powers.append(a_m @ powers[-1])
+    obs = np.array([c_m @ p for p in powers[:steps]])
+    markov = np.concatenate([[d], [c_m @ p @ b_m for p in powers[:steps - 1]]])
+    toeplitz = np.zeros((steps, steps))
+    for k in range(steps):
+        toeplitz[k:, k] = markov[:steps - k]
+    reach = np.column_stack([powers[steps - 1 - j] @ b_m for j in range(steps)])
+    a_block = powers[steps]
+    z = np.linalg.solve(np.eye(n_s) - a_m, b_m)[:, None] * u[0][None, :]  # steady state at u[0]
+    y = np.empty_like(u)
+    for start in range(0, shape[0], steps):
+        blk = u[start:start + steps]
+        k = len(blk)
+        y[start:start + k] = obs[:k] @ z + toeplitz[:k, :k] @ blk
+        if k == steps:
+            z = a_block @ z + reach @ blk
+    return y.reshape(shape)
 
 
 def pad_length(cutoff: float, fs: float, n: int) -> int:

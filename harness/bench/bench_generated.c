@@ -33,7 +33,8 @@ static int input_offset(const char* name) {
   } map[] = {{"x", BENCH_X},         {"x_p", BENCH_X},         {"xdot", BENCH_XDOT},   {"qdot_pd", BENCH_XDOT},
              {"y", BENCH_Y},         {"gain", BENCH_Y},        {"p_e", BENCH_P_E},     {"R_e", BENCH_R_E},
              {"quat", BENCH_QUAT},   {"K_o", BENCH_K_O},       {"gamma", BENCH_GAMMA}, {"gamma_ext", BENCH_GAMMA},
-             {"q_pd", BENCH_GAMMA}};
+             {"q_pd", BENCH_GAMMA},  {"pi_b", BENCH_PI_B},     {"mass", BENCH_PI_B},   {"com", BENCH_PI_B},
+             {"inertia", BENCH_PI_B}};
   size_t i;
   for (i = 0; i < sizeof map / sizeof map[0]; ++i)
     if (strcmp(map[i].name, name) == 0) return map[i].offset;
@@ -82,6 +83,21 @@ int main(int argc, char** argv) {
   printf("control_cycle %.3f\n", ns);
   BENCH_MEASURE(ns, { sink += bench_dk_all(it); });
   printf("dk_all %.3f\n", ns);
+  {
+    /* What run-time parameters cost: N_inverse_dynamics_param (the model file's family: the exact
+     * model's where it has the exact leg keys) interleaved with the generated-number form of the
+     * same model; ratio = param / generated. */
+    double ratio, fixed_ns, param_ns;
+#if TM_MACRO(HAS_EXACT_MODEL)
+    BENCH_PAIRED(ratio, fixed_ns, param_ns, sink += bench_exact_inverse_dynamics(it),
+                 sink += bench_inverse_dynamics_param(it));
+    printf("pair exact_inverse_dynamics inverse_dynamics_param %.6f %.3f %.3f\n", ratio, fixed_ns, param_ns);
+#else
+    BENCH_PAIRED(ratio, fixed_ns, param_ns, sink += bench_inverse_dynamics(it),
+                 sink += bench_inverse_dynamics_param(it));
+    printf("pair inverse_dynamics inverse_dynamics_param %.6f %.3f %.3f\n", ratio, fixed_ns, param_ns);
+#endif
+  }
 #if TM_MACRO(HAS_EXACT_MODEL)
   {
     /* What the legs' own inertia costs: the exact inverse dynamics interleaved with the

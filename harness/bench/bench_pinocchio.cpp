@@ -21,7 +21,7 @@ extern "C" {
 
 namespace {
 constexpr int kPool = 256;
-constexpr int kStateLen = 49;  // same layout as bench_generated.c
+constexpr int kStateLen = BENCH_STATE_LEN;  // same layout as bench_generated.c
 }  // namespace
 
 int main(int argc, char** argv) {

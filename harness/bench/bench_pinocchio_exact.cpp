@@ -16,7 +16,7 @@
 //     ax ay az bx by bz cx cy cz              a_i (base), b_i (platform), Cardan axis c_i (unit)
 //   cylinder_mass cylinder_com Ixx Iyy Izz Ixy Ixz Iyz    (com along u_i from a_i, leg frame)
 //   piston_mass piston_com Ixx Iyy Izz Ixy Ixz Iyz        (com along u_i from s_i, leg frame)
-// STATES_FILE: 256 lines of 49 numbers (bench_subjects.h layout): x at 0..5, xdot at 6..11,
+// STATES_FILE: 256 lines of 125 numbers (bench_subjects.h layout): x at 0..5, xdot at 6..11,
 // gamma at 43..48.
 //
 // The tree (same as tests/pinocchio_exact_reference.py): the arm R_x R_y P_z [d_w along z] R_z R_y
@@ -58,7 +58,7 @@ extern "C" {
 
 namespace {
 constexpr int kPool = 256;
-constexpr int kStateLen = 49;
+constexpr int kStateLen = 125;  // BENCH_STATE_LEN of bench_subjects.h
 constexpr int kX = 0, kXdot = 6, kGamma = 43;
 constexpr int kArm = 6, kNv = 15;
 // States with a leg axis within this of its Cardan singular set u = +-c are refused.

@@ -102,6 +102,19 @@ SUBJECT_OF_X_XDOT(bench_exact_inverse_dynamics, exact_inverse_dynamics, BENCH_Y)
 SUBJECT_OF_X_XDOT(bench_exact_forward_dynamics, exact_forward_dynamics, BENCH_GAMMA)
 #endif
 
+th_real bench_inverse_dynamics_param(long it) {
+  const th_real* s = bench_state(it);
+  const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
+  casadi_real out[6], *res[TM_MACRO(SZ_RES_MAX)];
+  arg[0] = s + BENCH_X;
+  arg[1] = s + BENCH_XDOT;
+  arg[2] = s + BENCH_Y;
+  arg[3] = s + BENCH_PI_B;
+  res[0] = out;
+  CALL_GENERATED(inverse_dynamics_param, arg, res);
+  return out[0];
+}
+
 /* A subject calling a generated function of x alone, returning its first output entry. */
 #define SUBJECT_OF_X(name, fn, n_out)                \
   th_real name(long it) {                             \

@@ -12,10 +12,11 @@ extern "C" {
 #endif
 
 #define BENCH_POOL 256
-/* One state: x(6) xdot(6) y(6) p_e(3) R_e(9) quat(4) K_o(9) gamma(6). */
-#define BENCH_STATE_LEN 49
+/* One state: x(6) xdot(6) y(6) p_e(3) R_e(9) quat(4) K_o(9) gamma(6) pi_b(76: the model's n_b,
+ * perturbed, then zeros; also the payload inputs' numbers). */
+#define BENCH_STATE_LEN 125
 enum { BENCH_X = 0, BENCH_XDOT = 6, BENCH_Y = 12, BENCH_P_E = 18, BENCH_R_E = 21, BENCH_QUAT = 30,
-       BENCH_K_O = 34, BENCH_GAMMA = 43 };
+       BENCH_K_O = 34, BENCH_GAMMA = 43, BENCH_PI_B = 49 };
 
 /* Reads the pool and prepares the harness states; 0 on success, else prints why and returns 2. */
 int bench_subjects_load(const char* states_file);
@@ -34,6 +35,8 @@ double bench_control_cycle(long it);
  * model with the exact leg keys (TM_MACRO(HAS_EXACT_MODEL)). */
 double bench_exact_inverse_dynamics(long it);
 double bench_exact_forward_dynamics(long it);
+/* N_inverse_dynamics_param with the pool's pi_b. */
+double bench_inverse_dynamics_param(long it);
 /* Every direct-kinematics solution for the pool entry's leg lengths (th_dk_all). */
 double bench_dk_all(long it);
 /* Harness calls that did not return TH_OK so far (must stay 0). */
