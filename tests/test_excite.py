@@ -1,8 +1,10 @@
 """``tricept excite``: the excitation trajectory for identification (tricept/excite.py).
 
-The optimisations run with reduced options (3 harmonics, 24 samples: about 5 s of CPU each) so
-that the file stays fast; the default path (5 harmonics, 60 samples) is the same code with more
-of everything. Every limit is checked here independently of the module's own constraint
+The optimisations run with reduced options (3 harmonics, 12 samples: about 3 s of CPU each; with
+so few points both models need a refinement of the constraint points, so that path runs too) so that the
+file stays fast; the default path (5 harmonics, 60 samples, about 12 s of CPU) is the same code
+with more of everything. The command's subprocesses run with a single-threaded OpenBLAS: the
+problem is small and the machine shared. Every limit is checked here independently of the module's own constraint
 function, with the numeric kinematics of tricept.pose on a grid denser than the written one.
 """
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 from dataclasses import replace
@@ -28,8 +31,8 @@ from tricept.excite import ExciteOptions, condition_number, optimise, write_traj
 from tricept.model import cardan_angles_deg, load_model
 from tricept.trajectory import HEADER
 
-FAST = ExciteOptions(harmonics=3, samples=24)
-FAST_FLAGS = ["--harmonics", "3", "--samples", "24"]
+FAST = ExciteOptions(harmonics=3, samples=12)
+FAST_FLAGS = ["--harmonics", "3", "--samples", "12"]
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +46,9 @@ def asymmetric():
 
 
 def _run(args: list[str]) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "tricept.cli", *args], capture_output=True, text=True, cwd=ROOT)
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    return subprocess.run([sys.executable, "-m", "tricept.cli", *args], capture_output=True, text=True, cwd=ROOT,
+                          env=env)
 
 
 def _lines(text: str) -> list[str]:
@@ -161,7 +166,7 @@ def test_cli_writes_a_trajectory_that_cldk_accepts(shipped, tmp_path):
     assert proc.returncode == EXIT_OK, proc.stderr
     assert "Traceback" not in proc.stderr and _lines(proc.stderr) == []
     summary = proc.stdout
-    assert str(out) in summary and "condition number" in summary and "n_b 43" in summary and "24 samples" in summary
+    assert str(out) in summary and "condition number" in summary and "n_b 43" in summary and "12 samples" in summary
     names, data = read_numeric_csv(out)
     assert names == HEADER
     assert len(data) == 2001 and data[0, 0] == 0.0 and data[-1, 0] == pytest.approx(20.0)
@@ -248,3 +253,21 @@ def test_the_start_depends_on_the_seed_only():
     np.testing.assert_array_equal(z0, excite._start(model, FAST, centre, bounds))
     assert not np.array_equal(z0, excite._start(model, replace(FAST, seed=1), centre, bounds))
     np.testing.assert_array_equal(z0[:6], model.home)
+
+
+def test_a_home_on_the_wrist_singular_set_moves_the_centre(tmp_path):
+    """Without a home key the wrist is at zero (sin q5 = 0): the start is centred where
+    |sin q5| = 0.4 instead, and meets every constraint."""
+    text = (ROOT / "tricept/models/tricept.toml").read_text()
+    lines = [line for line in text.splitlines() if not line.startswith("home =")]
+    path = tmp_path / "no_home.toml"
+    path.write_text("\n".join(lines) + "\n")
+    model = load_model(path)
+    assert model.home[4] == 0.0
+    centre = excite._centre(model, FAST)
+    assert centre[4] == pytest.approx(math.asin(excite.START_SIN_Q5))
+    np.testing.assert_array_equal(np.delete(centre, 4), np.delete(np.array(model.home), 4))
+    bounds = excite._bounds(model, FAST, centre)
+    start = excite._excitation(model, FAST, excite._start(model, FAST, centre, bounds))
+    _assert_within_limits(start)
+    assert np.ptp(start.evaluate(start.times())[0], axis=0).min() > 0  # every coordinate moves

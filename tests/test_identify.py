@@ -1,6 +1,7 @@
 """Unit tests of ``tricept identify`` (tricept/identify.py, tricept/signal.py, tricept/consistent.py).
 
-- The filter: the Butterworth sections' response equals the analytic magnitude
+- The filter: the block-wise state-space filter gives the sample-by-sample recursion's numbers
+  (to 1e-11); the Butterworth sections' response equals the analytic magnitude
   ``1 / sqrt(1 + (tan(pi f / fs) / tan(pi fc / fs))^(2 n))`` to 1e-12; filtfilt on sines has zero
   phase (quadrature component below 1e-5 of the amplitude, away from the edges) and the gain
   ``|H|^2`` (to 1e-5);
@@ -85,6 +86,30 @@ def test_filtfilt_edges_and_central_differences():
     q = 1.0 + 2.0 * t - 0.7 * t ** 2
     xd, xdd = signal.central_differences(q, 1.0 / fs)
     assert np.allclose(xd, 2.0 - 1.4 * t[1:-1], atol=1e-9) and np.allclose(xdd, -1.4, atol=1e-6)
+
+
+def _recursion(sos, x):
+    """The sections sample by sample (transposed direct form II), from the first sample's steady state."""
+    y = np.array(x, float)
+    for b0, b1, b2, _, a1, a2 in sos:
+        z2 = (b2 - a2) * y[0]
+        z1 = (b1 - a1) * y[0] + z2
+        out = np.empty_like(y)
+        for k in range(len(y)):
+            u = y[k]
+            out[k] = v = b0 * u + z1
+            z1, z2 = b1 * u - a1 * v + z2, b2 * u - a2 * v
+        y = out
+    return y
+
+
+@pytest.mark.parametrize("order", [1, 4, 5])
+def test_block_filter_is_the_recursion(order):
+    rng = np.random.default_rng(order)
+    for fs, fc in ((200.0, 5.0), (1000.0, 5.0), (100.0, 30.0)):
+        sos = signal.butterworth_sos(fc, fs, order)
+        x = 5.0 + rng.normal(size=(700, 2))
+        assert np.max(np.abs(signal.sosfilt(sos, x) - _recursion(sos, x))) < 1e-11
 
 
 def test_butterworth_refuses_a_cutoff_above_nyquist():

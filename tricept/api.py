@@ -25,6 +25,9 @@ from tricept.model import Model
 from tricept.model import load_model as _load_model_file
 
 if TYPE_CHECKING:
+    import numpy as np
+
+    from tricept.derive.regressor import BaseParameters
     from tricept.dk import DkResult
 
 
@@ -62,6 +65,21 @@ class Robot(Model):
         if name not in self._functions:
             self._functions[name] = build_function(self, function_spec(name))
         return self._functions[name]
+
+    def standard_parameters(self) -> tuple[tuple[str, ...], "np.ndarray"]:
+        """(names, values) of the standard inertial parameters ``pi``: ``gamma = Y pi`` with
+        ``function("regressor")`` (derive/parameters.py has the order and the units)."""
+        from tricept.derive import parameters
+
+        return parameters.standard_names(self), parameters.standard_values(self)
+
+    def base_parameters(self) -> "BaseParameters":
+        """The base parameters ``pi_b = K pi`` (``.names``, ``.values``, ``.matrix`` K,
+        ``.definitions``): ``gamma = Y_b pi_b`` with ``function("base_regressor")`` and the input of
+        the ``*_param`` functions (docs/identification.md)."""
+        from tricept.derive.regressor import base_parameters
+
+        return base_parameters(self)
 
     def direct_kinematics(self, q_p) -> "DkResult":
         """Every real solution ``x_p = (alpha, beta, r)`` for leg lengths ``q_p`` (m), those within

@@ -14,8 +14,8 @@ fundamental ``f = 1/T = 0.1 Hz``). ``x0`` is the series' offset, not the start p
 pose is ``x(0) = x0 - sum_l b_l / (w l)``. The coefficients of the first harmonic are not free:
 ``a_k1 = -sum_{l>=2} a_kl`` and ``b_k1 = -sum_{l>=2} l b_kl``, which make ``xdot(0) = 0`` and
 ``xddot(0) = 0``, so the motion starts (and, being periodic, ends every period) at rest. Bring
-the robot to ``x(0)`` (``Excitation.evaluate(times())[0][0]``, also in the sidecar as
-``x_start``) at rest before running it. The written trajectory covers ``periods`` whole periods
+the robot to ``x(0)`` (``Excitation.x_start``, also in the sidecar and printed by the command)
+at rest before running it. The written trajectory covers ``periods`` whole periods
 at the time step ``dt`` (default 0.01 s), from ``t = 0`` to ``t = periods T`` inclusive.
 
 The criterion
@@ -43,11 +43,12 @@ it bounds the target: ``cond_2(W D)^2 = cond_2(C) <= |C|_F |C^-1|_F <= n_b cond_
 scaling ``D`` is re-evaluated at every iterate, so the optimiser's number and the reported one
 are the same definition. IPOPT (bundled with CasADi) solves it with a limited-memory Hessian.
 
-``N = 60`` is a compromise: on this project's 2-core machine the default run takes about 14 s
-of CPU (about 100 IPOPT iterations, capped at :data:`MAX_ITER` so that the result does not depend
-on timing; most of the improvement comes in the first 40), 20-35 s of wall time when the machine
-is shared; ``N = 40`` takes about 9 s and ends a little worse conditioned. A stopped solve is
-fine: the result is what passes the dense check below.
+``N = 60`` is a compromise: on this project's 2-core machine the default run takes about 12 s
+of CPU (100 IPOPT iterations: the cap :data:`MAX_ITER`, an iteration count rather than a time
+so that the result does not depend on the machine; most of the improvement comes in the first
+40), 15-25 s of wall time while the machine is shared; ``N = 40`` takes about 8 s of CPU and
+ends a little worse conditioned (422 against 392 for the shipped model). A solve stopped at the
+cap is fine: the result is what passes the dense check below.
 
 The constraints
 ---------------
@@ -84,7 +85,7 @@ Random coefficients (``numpy.random.default_rng(seed)``), position amplitudes pe
 angle) about the centre pose: ``model.home``, with q5 moved to the nearest value where
 ``|sin q5| = 0.4`` if home is closer to the wrist's singular set than that. The parallel and the
 wrist coefficients are scaled down (by 0.8 at a time, separately: their constraints do not mix)
-until the start meets every constraint on the dense grid. The start's condition number is
+until the start meets every constraint, with the optimiser's allowances, on the dense grid. The start's condition number is
 reported beside the result's, both on a re-sampling of ``10 N`` points (:data:`DENSE_FACTOR`).
 """
 
@@ -132,8 +133,9 @@ MAX_ROWS = 2_000_000
 _IPOPT = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
           "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": MAX_ITER, "ipopt.tol": 1e-6,
           "ipopt.acceptable_tol": 1e-4, "ipopt.acceptable_iter": 10, "ipopt.constr_viol_tol": 1e-9}
-_WARM = {"ipopt.max_iter": MAX_ITER_REFINE, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5, "ipopt.warm_start_bound_push": 1e-8,
-         "ipopt.warm_start_mult_bound_push": 1e-8, "ipopt.warm_start_slack_bound_push": 1e-8}
+_WARM = {"ipopt.max_iter": MAX_ITER_REFINE, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
+         "ipopt.warm_start_bound_push": 1e-8, "ipopt.warm_start_mult_bound_push": 1e-8,
+         "ipopt.warm_start_slack_bound_push": 1e-8}
 
 
 @dataclass(frozen=True)
@@ -335,7 +337,7 @@ def _functions(model: Model) -> dict:
     w = ca.vertcat(ca.solve(jinv.T, yb[:3, :]), yb[3:, :])  # tau_p = J_p^T gamma_p = J_p^-T gamma_p
     out = {"n_b": n_b,
            "w": ca.Function("excite_w", [x, xd, y], [w]),
-           "gram": ca.Function("excite_gram", [x, xd, y], [ca.mtimes(w.T, w)])}
+           "w_t": ca.Function("excite_w_t", [x, xd, y], [w.T])}
 
     # Constraint rows at one point (x, xdot); labels and units for messages.
     q = fs["ik"](x[:3])
@@ -510,11 +512,15 @@ def _violations(bounds: _Bounds, values: np.ndarray, inner: bool = False) -> np.
     return np.maximum(np.maximum(lo - values, values - hi), 0.0)
 
 
-def _check_dense(exc: Excitation, bounds: _Bounds) -> tuple[list[str], np.ndarray, np.ndarray]:
+def _check_dense(exc: Excitation, bounds: _Bounds,
+                 every_row: bool = False) -> tuple[list[str], np.ndarray, np.ndarray]:
     """Problems (one line each, the worst point of each broken row), the times (within one period)
-    of every local worst violation and each row's largest violation, on the written rows and the
-    check grid."""
-    t = _check_times(exc.options, exc.times())
+    of every local worst violation and each row's largest violation, on the check grid: the
+    written rows of one period and CHECK_POINTS more (``every_row``: and every written row of
+    every period, which the motion repeats up to rounding)."""
+    t = _check_times(exc.options)
+    if every_row:
+        t = np.union1d(t, exc.times())
     x, xd, _ = exc.evaluate(t)
     values = _constraint_values(exc.model, x, xd)
     viol = _violations(bounds, values)
@@ -531,15 +537,15 @@ def _check_dense(exc: Excitation, bounds: _Bounds) -> tuple[list[str], np.ndarra
     return problems, np.unique(np.mod(np.array(worst), period)), viol.max(axis=0)
 
 
-def _check_times(o: ExciteOptions, written: np.ndarray) -> np.ndarray:
-    n = max(CHECK_POINTS, 20 * o.harmonics * 10)
-    grid = np.arange(n) * (o.period / n)
-    return np.unique(np.concatenate([grid, np.mod(written, o.period)]))
+def _check_times(o: ExciteOptions) -> np.ndarray:
+    """One period: CHECK_POINTS (or 200 per harmonic) uniform points and the written rows' times."""
+    n = max(CHECK_POINTS, 200 * o.harmonics)
+    return np.union1d(np.arange(n) * (o.period / n), np.arange(int(round(o.period / o.dt))) * o.dt)
 
 
 def _margins(exc: Excitation, bounds: _Bounds) -> dict:
     """The smallest slack of each constraint row on the written rows (and check grid)."""
-    t = _check_times(exc.options, exc.times())
+    t = np.union1d(_check_times(exc.options), exc.times())
     x, xd, _ = exc.evaluate(t)
     v = _constraint_values(exc.model, x, xd)
     slack = np.minimum(v - bounds.lo, bounds.hi - v).min(axis=0)
@@ -576,7 +582,7 @@ def _start(model: Model, o: ExciteOptions, centre: np.ndarray, bounds: _Bounds) 
     amp_a = rng.uniform(-1.0, 1.0, (6, h - 1)) * (span[:, None] / h) * wl
     amp_b = rng.uniform(-1.0, 1.0, (6, h - 1)) * (span[:, None] / h) * wl
     # x0, the series' mean, is the centre; the start pose x(0) is off it by the b terms.
-    t = _check_times(o, np.zeros(0))
+    t = _check_times(o)
     scale = [1.0, 1.0]
     rows = [bounds.group == g for g in (0, 1)]
     for group, coords in ((0, slice(0, 3)), (1, slice(3, 6))):
@@ -618,8 +624,9 @@ def _solver(model: Model, o: ExciteOptions, constraint_times: np.ndarray, warm: 
     nz = 6 + 12 * (o.harmonics - 1)
     z = ca.MX.sym("z", nz)
     lx, lv, la = (ca.sparsify(ca.DM(m)) for m in _linear_maps(_sample_times(o, n), o.harmonics, o.period))
-    gram = fns["gram"].map("excite_gram_map", "serial", n, [], [0])
-    m = gram(*(ca.reshape(ca.mtimes(l, z), 6, n) for l in (lx, lv, la)))
+    # W^T (n_b x 6N) is the map of the per-sample W_j^T side by side; M = W^T W.
+    w_t = fns["w_t"].map(n)(*(ca.reshape(ca.mtimes(l, z), 6, n) for l in (lx, lv, la)))
+    m = ca.mtimes(w_t, w_t.T)
     nc = len(constraint_times)
     cx, cv, _ = (ca.sparsify(ca.DM(mat)) for mat in _linear_maps(constraint_times, o.harmonics, o.period))
     g = fns["constraints"].map(nc)(ca.reshape(ca.mtimes(cx, z), 6, nc), ca.reshape(ca.mtimes(cv, z), 6, nc))
@@ -698,7 +705,7 @@ def verify(excitation: Excitation) -> None:
     check grid) break any constraint of the module notes."""
     model, o = excitation.model, excitation.options
     bounds = _bounds(model, o, _centre(model, o))
-    problems, _, _ = _check_dense(excitation, bounds)
+    problems, _, _ = _check_dense(excitation, bounds, every_row=True)
     if problems:
         raise RunError(*(f"excitation: {p}" for p in problems))
 
@@ -734,7 +741,9 @@ def write_trajectory(excitation: Excitation, path: Path, command: list[str] | No
     from tricept.provenance import write_sidecar
 
     path = Path(path)
+    full = full_path(path)
     check_output_path(path)
+    check_output_path(full)
     verify(excitation)
     data = rows(excitation)
     e = excitation
@@ -757,7 +766,6 @@ def write_trajectory(excitation: Excitation, path: Path, command: list[str] | No
                         "min_cardan_deg": MIN_CARDAN_DEG if e.model.legs.exact is not None else None},
         "stats": {k: v for k, v in e.stats.items()},
     }}
-    full = full_path(path)
     write_csv(full, FULL_HEADER, data)
     write_sidecar(full, e.model, command, **meta)
     write_csv(path, JOINT_HEADER, data[:, :len(JOINT_HEADER)])

@@ -12,8 +12,10 @@ docs/identification.md has the method, its numbers and what to do with a real ro
    outside the model's limits, a pose whose r leaves the radial limits.
 2. **States** (:func:`log_states`): x_p from the leg lengths by the direct kinematics: the first
    row's solution within the limits nearest the model's home pose (``tricept.dk``, the C
-   harness's solver), then Newton's method on ``k(x_p) = q_p`` from each row's predecessor
-   (extrapolated linearly), converged to NEWTON_TOLERANCE; the wrist is ``x_w = q_w``. x and the
+   harness's solver), then Newton's method on ``k(x_p) = q_p`` (:func:`track_direct_kinematics`:
+   rows DK_STRIDE apart one after the other, each from its predecessors extrapolated linearly,
+   then all rows at once from the line between those), converged to NEWTON_TOLERANCE on the leg
+   lengths; the wrist is ``x_w = q_w``. Velocities come from x, not from the legs. x and the
    forces go through the same zero-phase Butterworth low-pass (:func:`tricept.signal.filtfilt`,
    order 4, cutoff ``--cutoff``, default DEFAULT_CUTOFF Hz), velocities and accelerations are
    central differences of the filtered x, :func:`tricept.signal.edge_samples` rows are dropped at
@@ -210,6 +212,21 @@ def _check_limits(path: Path, model: Model, q: np.ndarray, rows: np.ndarray) -> 
 
 # --------------------------------------------------------------------------- states
 
+_FUNCTIONS: dict[tuple, ca.Function] = {}
+
+
+def _functions(model: Model, *names: str) -> dict[str, ca.Function]:
+    """The generated table's functions of ``model``, built once per process and model."""
+    from tricept.codegen.table import build_named
+
+    key = (model.name, model.sha256, repr(model))
+    missing = [n for n in names if key + (n,) not in _FUNCTIONS]
+    if missing:
+        for n, f in build_named(model, *missing).items():
+            _FUNCTIONS[key + (n,)] = f
+    return {n: _FUNCTIONS[key + (n,)] for n in names}
+
+
 
 @dataclass(frozen=True)
 class States:
@@ -233,9 +250,7 @@ class States:
 
 
 def _newton_function(model: Model) -> ca.Function:
-    from tricept.codegen.table import build_named
-
-    fs = build_named(model, "ik", "jac_p")
+    fs = _functions(model, "ik", "jac_p")
     xp, q = ca.SX.sym("x_p", 3), ca.SX.sym("q_p", 3)
     r = fs["ik"](xp) - q
     return ca.Function("dk_newton", [xp, q], [xp - ca.mtimes(fs["jac_p"](xp), r), ca.norm_inf(r)])
@@ -348,9 +363,7 @@ def log_states(log: Log, model: Model, cutoff: float = DEFAULT_CUTOFF, order: in
 def actuator_regressor(model: Model) -> ca.Function:
     """``A(x, xdot, xddot) = J^T Y_b`` (6 x n_b): ``tau = A pi_b`` (``tau_p = J_p^T gamma_p``,
     ``tau_w = gamma_w``)."""
-    from tricept.codegen.table import build_named
-
-    fs = build_named(model, "base_regressor", "jac_p")
+    fs = _functions(model, "base_regressor", "jac_p")
     x, xd, y = ca.SX.sym("x", 6), ca.SX.sym("xdot", 6), ca.SX.sym("y", 6)
     yb = fs["base_regressor"](x, xd, y)
     jp = fs["jac_p"](x[:3])
@@ -552,10 +565,8 @@ class Result:
 
 def _predict_model_tau(model: Model, x, xdot, xddot) -> np.ndarray:
     """tau = J^T gamma of a model file's dynamics (the exact model's when it has the exact keys)."""
-    from tricept.codegen.table import build_named
-
     name = "exact_inverse_dynamics" if model.legs.exact is not None else "inverse_dynamics"
-    fs = build_named(model, name, "actuator_forces")
+    fs = _functions(model, name, "actuator_forces")
     m = len(x)
     xt = np.asarray(x, float).T
     gamma = fs[name].map(m)(xt, np.asarray(xdot, float).T, np.asarray(xddot, float).T)
@@ -613,7 +624,8 @@ def run_identify(data: Path, model_path: str | Path | None, out: Path, cutoff: f
               f"Weighted least squares on {base.size} base parameters, condition number of W {est.condition:.4g};",
               f"physically consistent step with lambda = {cons.lam:g}: K pi is {cons.mahalanobis:.4g} "
               "(Mahalanobis) from the estimate.",
-              "Every number of the identification: the sidecar NAME.meta.json. docs/identification.md."]
+              f"Every number of the identification: the sidecar {out.stem}.meta.json; the method: "
+              "docs/identification.md."]
     text = model_toml(model, cons.bodies, cons.piston, cons.cylinder, header)
     write_text(out, text)
     try:
@@ -751,12 +763,10 @@ def simulated_log(plant: Model, t, motion, noise_q=(1e-5, 1e-5, 1e-5, 1e-4, 1e-4
     gamma`` of the plant's inverse dynamics (the exact model's when it has the exact keys) plus
     Gaussian noise of ``noise_tau`` times each channel's RMS. Returns ``t, x, xdot, xddot, q,
     tau`` (noisy) and ``q_clean, tau_clean``."""
-    from tricept.codegen.table import build_named
-
     t = np.asarray(t, float)
     x, xd, xdd = motion.evaluate(t)
     tau = predict_tau(plant, x, xd, xdd)
-    ik = build_named(plant, "ik")["ik"]
+    ik = _functions(plant, "ik")["ik"]
     q = np.column_stack([np.array(ik.map(len(t))(x[:, :3].T)).T, x[:, 3:]])
     rng = np.random.default_rng(seed)
     qn = q + rng.normal(size=q.shape) * np.asarray(noise_q, float)

@@ -8,7 +8,8 @@ measured positions and to give the measured forces the same filter.
   ``|H(f)|^2 = 1 / (1 + (tan(pi f / fs) / tan(pi fc / fs))^(2 n))`` (:func:`butterworth_gain`),
   ``1/sqrt(2)`` at ``fc``. It is a cascade of second-order sections (and one first-order one for
   an odd order), each scaled to unit gain at DC, so that low cutoffs (``fc / fs`` of 1e-3) keep
-  their accuracy.
+  their accuracy. :func:`sosfilt` runs the cascade block by block through its state space
+  (numpy matrix products, no Python loop over samples).
 - :func:`filtfilt`: the filter run forward, then backward over the result, so the phase cancels
   (zero phase, magnitude ``|H|^2``, an effective order ``2 n``). Before filtering, each end of
   the signal is extended by odd reflection about its end sample (``2 x[0] - x[k]``), which

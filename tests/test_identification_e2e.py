@@ -1,0 +1,145 @@
+"""End to end: ``tricept identify`` recovers a "true" robot that differs from the nominal model.
+
+The true plant is the nominal model file with changed bodies (:func:`true_text`): masses scaled
+by 0.85 to 1.3, centres of mass moved (off the axes for sleeve, platform, wrist2 and wrist3),
+inertias scaled with their masses, a new wrist3 inertia with a product of inertia (a tool and
+payload), and the legs' bodies changed too (piston mass x 1.2, both centres of mass moved,
+inertias scaled). Its forces are ``tau = J^T gamma`` with gamma from the true model's
+``exact_inverse_dynamics`` (the exact plant, legs with their own inertia). The motion is a
+random five-harmonic Fourier series of period 10 s about the home pose
+(:func:`tricept.identify.random_motion`, the series form of ``tricept excite``; not optimised:
+``tricept excite``'s optimiser takes minutes), inside the limits.
+
+a. Noise-free, with the analytic x, xdot, xddot at 100 Hz over one period and no filtering
+   (:func:`tricept.identify.identify_from_states`): every base parameter within 1e-6 of the
+   true one, relative to max(|pi_b|, 1e-6 max|pi_b|) (the floor for the parameters that are
+   zero); the physically consistent step keeps them within the same bound. Both the shipped
+   model and tests/models/asymmetric.toml.
+b. Noisy, through the command line: a log at 200 Hz over three periods (30 s), Gaussian noise
+   of 1e-5 m on the leg lengths, 1e-4 rad on the wrist angles and 1 % of each channel's RMS on
+   the forces, ``tricept identify`` with the default 5 Hz cutoff. Every base parameter within
+   4 of its own reported sigmas of the true value; the written model loads and ``tricept
+   generate`` accepts it; on a *different* validation motion (seed 7, period 8 s, 800 rows at
+   100 Hz, noise-free) the written model's ``J^T gamma`` is within 3 % of the true forces per
+   channel (RMS error over the channel's RMS force), at least ten times better than the nominal
+   model's.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tricept.cli import main
+from tricept.consistent import consistent_parameters
+from tricept.derive import parameters as params
+from tricept.derive.regressor import base_parameters
+from tricept.identify import (identify_from_states, model_toml, predict_tau, random_motion, simulated_log,
+                              write_log)
+from tricept.model import Body, load_model
+
+ROOT = Path(__file__).resolve().parent.parent
+ASYMMETRIC = ROOT / "tests" / "models" / "asymmetric.toml"
+RECOVERY = 1e-6  # noise-free: relative error of every base parameter
+FLOOR = 1e-6  # ... relative to max(|pi_b|, FLOOR max|pi_b|)
+SIGMAS = 4.0  # noisy: every base parameter within this many of its reported sigmas
+VALIDATION = 0.03  # noisy: RMS force error of the identified model over the RMS force, per channel
+
+
+def true_text(nominal) -> str:
+    """The "true" model file: the nominal one with changed bodies (module notes)."""
+    changes = {  # body: (mass factor, com shift)
+        "gimbal": (1.2, (0.0, 0.0, 0.0)), "sleeve": (0.9, (0.01, 0.0, 0.02)), "platform": (1.1, (0.0, 0.01, 0.02)),
+        "wrist1": (0.85, (0.0, 0.0, 0.0)), "wrist2": (1.15, (0.005, 0.0, 0.01)), "wrist3": (1.3, (0.01, -0.005, 0.02)),
+    }
+    bodies = {}
+    for name, body in nominal.bodies.items():
+        k, shift = changes[name]
+        inertia = tuple(k * v for v in body.inertia)
+        if name == "wrist3":
+            inertia = (1.5 * inertia[0], 1.3 * inertia[1], 1.4 * inertia[2], 0.002, 0.0, 0.0)
+        bodies[name] = Body(k * body.mass, tuple(c + s for c, s in zip(body.com, shift)), inertia)
+    ex = nominal.legs.exact
+    piston = (1.2 * nominal.legs.piston_mass, ex.piston_com + 0.02, tuple(1.2 * v for v in ex.piston_inertia))
+    cylinder = (0.9 * nominal.legs.cylinder_mass, ex.cylinder_com + 0.02, tuple(0.9 * v for v in ex.cylinder_inertia))
+    return model_toml(nominal, bodies, piston, cylinder, ["the true plant of tests/test_identification_e2e.py"])
+
+
+def _true_model(nominal, tmp_path: Path):
+    path = tmp_path / "true.toml"
+    path.write_text(true_text(nominal))
+    return load_model(path)
+
+
+def _relative_error(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    return np.abs(estimate - truth) / np.maximum(np.abs(truth), FLOOR * np.abs(truth).max())
+
+
+@pytest.mark.parametrize("path", [None, ASYMMETRIC], ids=["shipped", "asymmetric"])
+def test_noise_free_recovery(tmp_path, path):
+    nominal = load_model(path)
+    plant = _true_model(nominal, tmp_path)
+    base = base_parameters(nominal)
+    truth = base.matrix @ params.standard_values(plant)  # same geometry: the same K
+    assert np.max(np.abs(truth - base.values)) > 0.1  # the plant is not the nominal model
+    motion = random_motion(nominal, seed=0)
+    t = np.arange(0.0, 10.0, 0.01)
+    x, xd, xdd = motion.evaluate(t)
+    tau = predict_tau(plant, x, xd, xdd)
+    est = identify_from_states(nominal, x, xd, xdd, tau)
+    err = _relative_error(est.values, truth)
+    worst = int(np.argmax(err))
+    print(f"{nominal.name}: noise-free base parameters, largest relative error {err[worst]:.3g} "
+          f"({base.names[worst]}), condition number of W {est.condition:.4g} (unit columns {est.condition_scaled:.4g})")
+    assert err[worst] <= RECOVERY, base.names[worst]
+    cons = consistent_parameters(nominal, base, est.values, est.info_factor, est.sigma)
+    err_c = _relative_error(cons.k_pi, truth)
+    print(f"{nominal.name}: physically consistent model, largest relative error {err_c.max():.3g} ({cons.status})")
+    assert err_c.max() <= RECOVERY, base.names[int(np.argmax(err_c))]
+
+
+def test_noisy_log_through_the_command_line(tmp_path, capsys):
+    nominal = load_model(None)
+    plant = _true_model(nominal, tmp_path)
+    base = base_parameters(nominal)
+    truth = base.matrix @ params.standard_values(plant)
+    log = simulated_log(plant, np.arange(0.0, 30.0, 1.0 / 200.0), random_motion(nominal, seed=0), seed=1)
+    data = write_log(tmp_path / "log.csv", log)
+    out, plots = tmp_path / "identified.toml", tmp_path / "plots"
+    code = main(["identify", str(data), "--out", str(out), "--plots", str(plots)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "base parameter" in captured.out and "condition number of W" in captured.out
+
+    meta = json.loads((tmp_path / "identified.meta.json").read_text())["identification"]
+    rows = meta["base_parameters"]
+    assert [r["name"] for r in rows] == list(base.names)
+    estimate = np.array([r["identified"] for r in rows])
+    sigma = np.array([r["sigma"] for r in rows])
+    z = (estimate - truth) / sigma
+    worst = int(np.argmax(np.abs(z)))
+    print(f"noisy: largest |error| {abs(z[worst]):.2f} sigma ({base.names[worst]}); condition number of W "
+          f"{meta['least_squares']['condition_number_W']:.4g}; consistent step: Mahalanobis distance "
+          f"{meta['consistent']['mahalanobis_distance']:.3g}, max {meta['consistent']['max_abs_z']:.3g} sigma")
+    assert np.all(np.abs(z) <= SIGMAS), base.names[worst]
+    assert {p.name for p in plots.iterdir()} == {"identify_fit.png", "identify_parameters.png"}
+
+    identified = load_model(out)
+    assert (identified.name, identified.geometry, identified.limits, identified.gravity, identified.home) == \
+        (nominal.name, nominal.geometry, nominal.limits, nominal.gravity, nominal.home)
+    assert identified.legs.exact.cardan_axes == nominal.legs.exact.cardan_axes
+    assert main(["generate", "--model", str(out), "--out", str(tmp_path / "c")]) == 0
+
+    tv = np.arange(0.0, 8.0, 0.01)
+    xv, xdv, xddv = random_motion(nominal, seed=7, period=8.0).evaluate(tv)
+    tau_true = predict_tau(plant, xv, xdv, xddv)
+    rms = np.sqrt(np.mean(tau_true ** 2, axis=0))
+    err_id = np.sqrt(np.mean((predict_tau(identified, xv, xdv, xddv) - tau_true) ** 2, axis=0)) / rms
+    err_nom = np.sqrt(np.mean((predict_tau(nominal, xv, xdv, xddv) - tau_true) ** 2, axis=0)) / rms
+    print("validation RMS force error, identified: " + ", ".join(f"{100 * e:.3g} %" for e in err_id)
+          + "; nominal: " + ", ".join(f"{100 * e:.3g} %" for e in err_nom))
+    assert np.all(err_id <= VALIDATION)
+    assert np.all(err_id <= 0.1 * err_nom)
