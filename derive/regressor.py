@@ -56,7 +56,7 @@ class Candidates:
 class BaseParameters:
     """A minimal set of base parameters: ``pi_b = K pi``, ``values = K pi_model``."""
 
-    names: tuple[str, ...]
+    names: tuple[str, ...]  # the candidate's label, with an R where it combines several standard parameters
     kept: tuple[int, ...]  # indices into Candidates
     matrix: np.ndarray  # K, n_b x n_p
     values: np.ndarray
@@ -156,7 +156,7 @@ def _format_form(row: np.ndarray, names: tuple[str, ...]) -> str:
         elif abs(coef + 1.0) < 1e-15:
             terms.append(f"- {name}")
         else:
-            terms.append(f"{'-' if coef < 0 else '+'} {abs(coef):.12g} {name}")
+            terms.append(f"{'-' if coef < 0 else '+'} {abs(coef):.10g} {name}")
     text = " ".join(terms) or "0"
     return text[2:] if text.startswith("+ ") else text
 
@@ -198,9 +198,11 @@ def _base_parameters(model: Model) -> BaseParameters:
     matrix = cand.forms[kept].copy()
     for j, beta in dependent.items():
         matrix += np.outer(beta, cand.forms[j])
-    names = tuple(cand.labels[j] for j in kept)
     std = params.standard_names(model)
     definitions = tuple(_format_form(row, std) for row in matrix)
+    # A base parameter that is one standard parameter has its name; a combination carries an R, as in
+    # Khalil and Dombre (gimbal.myR = gimbal.my + sleeve.my).
+    names = tuple(d if d in std else cand.labels[j] + "R" for j, d in zip(kept, definitions))
     values = matrix @ params.standard_values(model)
     return BaseParameters(names, tuple(kept), matrix, values, definitions,
                           tuple(cand.labels[j] for j in dropped), tuple(cand.labels[j] for j in dependent))

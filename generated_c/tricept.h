@@ -225,49 +225,49 @@ extern "C" {
  *   74 cylinder.Iyz
  *   75 cylinder.Izz
  * BASE_PARAMS_INIT is its pi_b, N_BASE_PARAMS base parameters, each this combination of them:
- *    0 gimbal.my = gimbal.my + sleeve.my
+ *    0 gimbal.myR = gimbal.my + sleeve.my
  *    1 gimbal.mz = gimbal.mz
- *    2 gimbal.Ixx = gimbal.Ixx + sleeve.Izz + platform.Izz + 0.0971999999999 piston.m
+ *    2 gimbal.IxxR = gimbal.Ixx + sleeve.Izz + platform.Izz + 0.0972 piston.m
  *    3 sleeve.mx = sleeve.mx
  *    4 sleeve.mz = sleeve.mz
- *    5 sleeve.Ixx = sleeve.Ixx - sleeve.Izz + 0.04 platform.m - 0.4 platform.mz + platform.Ixx - platform.Izz + wrist1.Iyy + 0.0714000000001 piston.m
- *    6 sleeve.Ixy = sleeve.Ixy + platform.Ixy
- *    7 sleeve.Iyy = sleeve.Iyy + 0.04 platform.m - 0.4 platform.mz + platform.Iyy + wrist1.Iyy + 0.1686 piston.m
- *    8 sleeve.Ixz = sleeve.Ixz + 0.2 platform.mx + platform.Ixz
- *    9 sleeve.Iyz = sleeve.Iyz + 0.2 platform.my + platform.Iyz
- *   10 platform.m = platform.m + wrist1.m + wrist2.m + wrist3.m + 3 piston.m
+ *    5 sleeve.IxxR = sleeve.Ixx - sleeve.Izz + 0.04 platform.m - 0.4 platform.mz + platform.Ixx - platform.Izz + wrist1.Iyy + 0.0714 piston.m
+ *    6 sleeve.IxyR = sleeve.Ixy + platform.Ixy
+ *    7 sleeve.IyyR = sleeve.Iyy + 0.04 platform.m - 0.4 platform.mz + platform.Iyy + wrist1.Iyy + 0.1686 piston.m
+ *    8 sleeve.IxzR = sleeve.Ixz + 0.2 platform.mx + platform.Ixz
+ *    9 sleeve.IyzR = sleeve.Iyz + 0.2 platform.my + platform.Iyz
+ *   10 platform.mR = platform.m + wrist1.m + wrist2.m + wrist3.m + 3 piston.m
  *   11 platform.mx = platform.mx
  *   12 platform.my = platform.my
- *   13 platform.mz = - 0.2 platform.m + platform.mz + wrist1.mz - 0.6 piston.m
+ *   13 platform.mzR = - 0.2 platform.m + platform.mz + wrist1.mz - 0.6 piston.m
  *   14 wrist1.mx = wrist1.mx
- *   15 wrist1.my = wrist1.my + wrist2.my
- *   16 wrist1.Ixx = wrist1.Ixx - wrist1.Iyy + wrist2.Izz
+ *   15 wrist1.myR = wrist1.my + wrist2.my
+ *   16 wrist1.IxxR = wrist1.Ixx - wrist1.Iyy + wrist2.Izz
  *   17 wrist1.Ixy = wrist1.Ixy
  *   18 wrist1.Ixz = wrist1.Ixz
  *   19 wrist1.Iyz = wrist1.Iyz
- *   20 wrist1.Izz = wrist1.Izz + wrist2.Izz
+ *   20 wrist1.IzzR = wrist1.Izz + wrist2.Izz
  *   21 wrist2.mx = wrist2.mx
- *   22 wrist2.mz = wrist2.mz + wrist3.mz
- *   23 wrist2.Ixx = wrist2.Ixx - wrist2.Izz + wrist3.Iyy
+ *   22 wrist2.mzR = wrist2.mz + wrist3.mz
+ *   23 wrist2.IxxR = wrist2.Ixx - wrist2.Izz + wrist3.Iyy
  *   24 wrist2.Ixy = wrist2.Ixy
- *   25 wrist2.Iyy = wrist2.Iyy + wrist3.Iyy
+ *   25 wrist2.IyyR = wrist2.Iyy + wrist3.Iyy
  *   26 wrist2.Ixz = wrist2.Ixz
  *   27 wrist2.Iyz = wrist2.Iyz
  *   28 wrist3.mx = wrist3.mx
  *   29 wrist3.my = wrist3.my
- *   30 wrist3.Ixx = wrist3.Ixx - wrist3.Iyy
+ *   30 wrist3.IxxR = wrist3.Ixx - wrist3.Iyy
  *   31 wrist3.Ixy = wrist3.Ixy
  *   32 wrist3.Ixz = wrist3.Ixz
  *   33 wrist3.Iyz = wrist3.Iyz
  *   34 wrist3.Izz = wrist3.Izz
- *   35 legs.mz_piston = piston.mz
- *   36 legs.mz_cylinder = cylinder.mz
- *   37 legs.Ixx = piston.Ixx + cylinder.Ixx
- *   38 legs.Ixy = piston.Ixy + cylinder.Ixy
- *   39 legs.Iyy = piston.Iyy + cylinder.Iyy
- *   40 legs.Ixz = piston.Ixz + cylinder.Ixz
- *   41 legs.Iyz = piston.Iyz + cylinder.Iyz
- *   42 legs.Izz = piston.Izz + cylinder.Izz
+ *   35 piston.mz = piston.mz
+ *   36 cylinder.mz = cylinder.mz
+ *   37 legs.IxxR = piston.Ixx + cylinder.Ixx
+ *   38 legs.IxyR = piston.Ixy + cylinder.Ixy
+ *   39 legs.IyyR = piston.Iyy + cylinder.Iyy
+ *   40 legs.IxzR = piston.Ixz + cylinder.Ixz
+ *   41 legs.IyzR = piston.Iyz + cylinder.Iyz
+ *   42 legs.IzzR = piston.Izz + cylinder.Izz
  */
 #define TRICEPT_N_PARAMS 76
 #define TRICEPT_N_BASE_PARAMS 43

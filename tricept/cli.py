@@ -1,5 +1,5 @@
 """Command line (spec section 6): ``tricept generate | docs | cldk | simulate | dk | dk-map | plot |
-demo | bench | exact-study``.
+demo | bench | exact-study | params | excite | identify``.
 
 Exit status: 0 success; 1 ``--check`` found differences; 2 bad input (each line names the file
 and the key, nothing is written); 3 a run that failed (each line says what failed, where and
@@ -255,6 +255,26 @@ def _cmd_exact_study(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_params(args: argparse.Namespace) -> int:
+    from tricept.derive import parameters
+    from tricept.derive.regressor import base_parameters
+    from tricept.model import load_model
+
+    model = load_model(args.model)
+    if args.standard:
+        print(f"| # | standard parameter of {model.name} | value |\n| --- | --- | --- |")
+        for i, (n, v) in enumerate(zip(parameters.standard_names(model), parameters.standard_values(model))):
+            print(f"| {i} | `{n}` | {v:.10g} |")
+        return EXIT_OK
+    base = base_parameters(model)
+    print(f"| # | base parameter of {model.name} | value | = combination of standard parameters |\n| --- | --- | --- | --- |")
+    for i, (n, v, d) in enumerate(zip(base.names, base.values, base.definitions)):
+        print(f"| {i} | `{n}` | {v:.10g} | `{d}` |")
+    if base.dropped:
+        print(f"\nnot seen by any motion (dropped): {', '.join(base.dropped)}")
+    return EXIT_OK
+
+
 def _cmd_excite(args: argparse.Namespace) -> int:
     import time
 
@@ -279,7 +299,8 @@ def _cmd_excite(args: argparse.Namespace) -> int:
           f"{exc.condition_start:.4g}; unscaled {exc.condition_unscaled:.4g}, start {exc.condition_unscaled_start:.4g}; "
           f"n_b {st['n_b']}, {o.samples} samples in the optimisation, {st['dense_samples']} for the numbers; "
           f"{time.perf_counter() - began:.1f} s")
-    print("start at rest at x(0) = " + ",".join(f"{v:.6g}" for v in exc.x_start))
+    start = ",".join(f"{v:.9g}" for v in exc.x_start)
+    print(f"bring the robot to x(0) = {start} at rest first (for tricept cldk: --x0={start})")
     return EXIT_OK
 
 
@@ -414,6 +435,12 @@ def build_parser() -> argparse.ArgumentParser:
                        help="folder for the PNG plots, exact_study.json and tables.md (default: docs/exact_model)")
     study.add_argument("--states", metavar="N", type=int, default=2000,
                        help="random states of the open-loop comparison (default: 2000)")
+
+    params = _sub(sub, "params", "the model's inertial parameters: the base parameters pi_b (each a combination of "
+                  "standard ones, the *_param functions' input) or the standard ones",
+                  ["tricept params", "tricept params --model my_robot.toml --standard"], _cmd_params)
+    params.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    params.add_argument("--standard", action="store_true", help="list the standard parameters pi instead")
 
     excite = _sub(sub, "excite", "an excitation trajectory for identification: a Fourier series optimised for the "
                   "condition number of the base regressor", ["tricept excite --out excite.csv",

@@ -85,8 +85,9 @@ Random coefficients (``numpy.random.default_rng(seed)``), position amplitudes pe
 angle) about the centre pose: ``model.home``, with q5 moved to the nearest value where
 ``|sin q5| = 0.4`` if home is closer to the wrist's singular set than that. The parallel and the
 wrist coefficients are scaled down (by 0.8 at a time, separately: their constraints do not mix)
-until the start meets every constraint, with the optimiser's allowances, on the dense grid. The start's condition number is
-reported beside the result's, both on a re-sampling of ``10 N`` points (:data:`DENSE_FACTOR`).
+until the start meets every constraint, with the optimiser's allowances, on the dense grid. The
+start's condition number is reported beside the result's, both on a re-sampling of ``10 N``
+points (:data:`DENSE_FACTOR`).
 """
 
 from __future__ import annotations
