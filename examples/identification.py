@@ -5,14 +5,16 @@
 1. The "true" robot: the shipped model with changed bodies (the plant of
    tests/test_identification_e2e.py: masses x 0.85 to 1.3, centres of mass moved, a heavier
    wrist3 with a product of inertia, the legs' bodies changed too), written as a model file.
-2. The motion: a random five-harmonic Fourier series of period 10 s about the home pose
-   (``tricept.identify.random_motion``, the series form of ``tricept excite``, not optimised).
+2. The motion: ``tricept excite``'s trajectory for the shipped model (``tricept.excite.optimise``
+   with its default options: five harmonics, period 10 s, seed 0).
 3. Noise-free recovery: the exact x, xdot, xddot and forces straight into the least squares.
 4. The log: 200 Hz over three periods, ``tau = J^T gamma`` of the true robot's exact model,
    noise of 1e-5 m on the legs, 1e-4 rad on the wrist and 1 % of each channel's RMS force.
 5. ``tricept identify LOG --out IDENTIFIED.toml --plots OUT``, as a user runs it.
 6. Validation on another motion (seed 7, period 8 s): the identified model's forces against
    the true ones, and the nominal model's.
+7. For comparison, the same with a random, not optimised, Fourier motion
+   (``tricept.identify.random_motion``, seed 0) instead of the excitation.
 
 Writes into OUT: excitation.png, condition.png, identify_fit.png, identify_parameters.png
 (redrawn with the true values), validation.png, identification.json (every number) and
@@ -34,6 +36,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from tricept.cli import main as tricept_main  # noqa: E402
+from tricept.excite import ExciteOptions, optimise  # noqa: E402
 from tricept.derive import parameters as params  # noqa: E402
 from tricept.derive.regressor import base_parameters  # noqa: E402
 from tricept.identify import (FORCE_UNITS, identify_from_states, model_toml, plot_parameters, predict_tau,  # noqa: E402
@@ -83,7 +86,8 @@ def plot_excitation(t, x, q, path: Path) -> Path:
 def plot_condition(singular_scaled, names, v_last, path: Path) -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     axes[0].semilogy(np.arange(1, len(singular_scaled) + 1), singular_scaled / singular_scaled[0], "o-", ms=3)
-    axes[0].set_title(f"Singular values of W (unit columns), cond {singular_scaled[0] / singular_scaled[-1]:.4g}")
+    axes[0].set_title(f"Singular values of W (unit columns, one period), cond {singular_scaled[0] / singular_scaled[-1]:.4g}",
+                      fontsize=10)
     axes[0].set_xlabel("index")
     axes[0].set_ylabel("s_k / s_1")
     axes[0].grid(True)
@@ -126,8 +130,12 @@ def run(out: Path, work: Path) -> dict:
     plant = load_model(true_path)
     base = base_parameters(nominal)
     truth = base.matrix @ params.standard_values(plant)
-    motion = random_motion(nominal, seed=0)
-    numbers: dict = {"sample_rate_hz": SAMPLE_RATE, "duration_s": DURATION}
+    t0 = time.perf_counter()
+    motion = optimise(nominal, ExciteOptions(seed=0), progress=lambda m: print(m, file=sys.stderr))
+    numbers: dict = {"sample_rate_hz": SAMPLE_RATE, "duration_s": DURATION,
+                     "excite": {"condition": motion.condition, "condition_start": motion.condition_start,
+                                "condition_unscaled": motion.condition_unscaled,
+                                "seconds": time.perf_counter() - t0, "options": "ExciteOptions(seed=0)"}}
 
     # Noise-free recovery (no filter).
     t0 = time.perf_counter()
@@ -143,6 +151,8 @@ def run(out: Path, work: Path) -> dict:
     w = (a / est0.channel_sigma[None, :, None]).reshape(-1, base.size)
     ws = w / np.linalg.norm(w, axis=0)
     _, s, vt = np.linalg.svd(ws, full_matrices=False)
+    numbers["noise_free"]["singular_values_unit_columns"] = (s / s[0]).tolist()
+    numbers["noise_free"]["least_excited_direction"] = dict(zip(base.names, vt[-1].tolist()))
     plot_condition(s, base.names, vt[-1], out / "condition.png")
 
     # The noisy log and the command line.
@@ -181,6 +191,20 @@ def run(out: Path, work: Path) -> dict:
         "rms_force": rms.tolist(),
         "identified_percent": (100 * np.sqrt(np.mean((tau_id - tau_true) ** 2, axis=0)) / rms).tolist(),
         "nominal_percent": (100 * np.sqrt(np.mean((tau_nom - tau_true) ** 2, axis=0)) / rms).tolist()}
+
+    # The same with a random, not optimised, motion of the same form (for comparison).
+    from tricept.identify import run_identify
+
+    random_log = simulated_log(plant, np.arange(0.0, DURATION, 1.0 / SAMPLE_RATE), random_motion(nominal, seed=0),
+                               seed=1)
+    result = run_identify(write_log(work / "log_random.csv", random_log), None, work / "identified_random.toml")
+    z_random = (result.estimate.values - truth) / result.estimate.sigma
+    tau_random = predict_tau(result.identified, xv, xdv, xddv)
+    numbers["random_motion"] = {
+        "condition_W_unit_columns": result.estimate.condition_scaled,
+        "max_abs_error_in_sigma": float(np.abs(z_random).max()),
+        "sigma_random_over_sigma_excite": dict(zip(base.names, (result.estimate.sigma / sigma).tolist())),
+        "validation_identified_percent": (100 * np.sqrt(np.mean((tau_random - tau_true) ** 2, axis=0)) / rms).tolist()}
     numbers["seconds"] = time.perf_counter() - began
 
     (out / "identification.json").write_text(json.dumps(numbers, indent=2, sort_keys=True) + "\n")

@@ -5,16 +5,17 @@ by 0.85 to 1.3, centres of mass moved (off the axes for sleeve, platform, wrist2
 inertias scaled with their masses, a new wrist3 inertia with a product of inertia (a tool and
 payload), and the legs' bodies changed too (piston mass x 1.2, both centres of mass moved,
 inertias scaled). Its forces are ``tau = J^T gamma`` with gamma from the true model's
-``exact_inverse_dynamics`` (the exact plant, legs with their own inertia). The motion is a
-random five-harmonic Fourier series of period 10 s about the home pose
-(:func:`tricept.identify.random_motion`, the series form of ``tricept excite``; not optimised:
-``tricept excite``'s optimiser takes minutes), inside the limits.
+``exact_inverse_dynamics`` (the exact plant, legs with their own inertia). The motion is the
+excitation of ``tricept excite`` for the nominal model (``tricept.excite.optimise``, default
+options: five harmonics, period 10 s, seed 0), computed once for the module; where a test needs
+another model or motion, a random Fourier series of the same form
+(:func:`tricept.identify.random_motion`).
 
 a. Noise-free, with the analytic x, xdot, xddot at 100 Hz over one period and no filtering
    (:func:`tricept.identify.identify_from_states`): every base parameter within 1e-6 of the
    true one, relative to max(|pi_b|, 1e-6 max|pi_b|) (the floor for the parameters that are
-   zero); the physically consistent step keeps them within the same bound. Both the shipped
-   model and tests/models/asymmetric.toml.
+   zero); the physically consistent step keeps them within the same bound. The shipped model
+   along the excitation, and tests/models/asymmetric.toml along a random motion (seed 0).
 b. Noisy, through the command line: a log at 200 Hz over three periods (30 s), Gaussian noise
    of 1e-5 m on the leg lengths, 1e-4 rad on the wrist angles and 1 % of each channel's RMS on
    the forces, ``tricept identify`` with the default 5 Hz cutoff. Every base parameter within
@@ -78,14 +79,22 @@ def _relative_error(estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.abs(estimate - truth) / np.maximum(np.abs(truth), FLOOR * np.abs(truth).max())
 
 
+@pytest.fixture(scope="module")
+def excitation():
+    """``tricept excite``'s trajectory for the shipped model (default options)."""
+    from tricept.excite import ExciteOptions, optimise
+
+    return optimise(load_model(None), ExciteOptions(seed=0))
+
+
 @pytest.mark.parametrize("path", [None, ASYMMETRIC], ids=["shipped", "asymmetric"])
-def test_noise_free_recovery(tmp_path, path):
+def test_noise_free_recovery(tmp_path, path, request):
     nominal = load_model(path)
     plant = _true_model(nominal, tmp_path)
     base = base_parameters(nominal)
     truth = base.matrix @ params.standard_values(plant)  # same geometry: the same K
     assert np.max(np.abs(truth - base.values)) > 0.1  # the plant is not the nominal model
-    motion = random_motion(nominal, seed=0)
+    motion = request.getfixturevalue("excitation") if path is None else random_motion(nominal, seed=0)
     t = np.arange(0.0, 10.0, 0.01)
     x, xd, xdd = motion.evaluate(t)
     tau = predict_tau(plant, x, xd, xdd)
@@ -101,12 +110,12 @@ def test_noise_free_recovery(tmp_path, path):
     assert err_c.max() <= RECOVERY, base.names[int(np.argmax(err_c))]
 
 
-def test_noisy_log_through_the_command_line(tmp_path, capsys):
+def test_noisy_log_through_the_command_line(tmp_path, capsys, excitation):
     nominal = load_model(None)
     plant = _true_model(nominal, tmp_path)
     base = base_parameters(nominal)
     truth = base.matrix @ params.standard_values(plant)
-    log = simulated_log(plant, np.arange(0.0, 30.0, 1.0 / 200.0), random_motion(nominal, seed=0), seed=1)
+    log = simulated_log(plant, np.arange(0.0, 30.0, 1.0 / 200.0), excitation, seed=1)
     data = write_log(tmp_path / "log.csv", log)
     out, plots = tmp_path / "identified.toml", tmp_path / "plots"
     code = main(["identify", str(data), "--out", str(out), "--plots", str(plots)])

@@ -288,6 +288,10 @@ def test_model_writer_round_trip(tmp_path, path):
 # --------------------------------------------------------------------------- the consistent step
 
 
+def _index(names, stem: str) -> int:
+    return next(i for i, n in enumerate(names) if n in (stem, stem + "R"))
+
+
 def _physical(model_text: str, tmp_path: Path):
     out = tmp_path / "consistent.toml"
     out.write_text(model_text)
@@ -297,18 +301,16 @@ def _physical(model_text: str, tmp_path: Path):
 def test_consistent_step_makes_a_non_physical_estimate_physical(tmp_path):
     model = load_model(None)
     base = base_parameters(model)
-    names = list(base.names)
+    # Two sums of inertias that no physical body can give, and a negative mass (base parameters
+    # named by their leading standard parameter, with an R where they regroup several).
+    picks = [_index(base.names, name) for name in ("wrist3.Izz", "legs.Izz", "platform.m")]
     estimate = base.values.copy()
-    # Two sums of inertias that no physical body can give, and a negative mass.
-    estimate[names.index("wrist3.Izz")] = -0.02
-    estimate[names.index("legs.Izz")] = -0.5
-    estimate[names.index("platform.m")] = -3.0
+    estimate[picks] = (-0.02, -0.5, -3.0)
     sigma = 0.01 * np.maximum(np.abs(base.values), 1e-3 * np.abs(base.values).max())
     cons = consistent_parameters(model, base, estimate, np.diag(1.0 / sigma), sigma)
     physical = _physical(model_toml(model, cons.bodies, cons.piston, cons.cylinder, ["test"]), tmp_path)
     assert np.allclose(base.matrix @ params.standard_values(physical), cons.k_pi, rtol=1e-9, atol=1e-12)
-    for name in ("wrist3.Izz", "legs.Izz", "platform.m"):
-        assert cons.k_pi[names.index(name)] > 0.0
+    assert np.all(cons.k_pi[picks] > 0.0)
     assert cons.min_margin > -1e-3  # every body keeps its margin eps on S_c
     assert all(b.mass > 0 for b in physical.bodies.values())
 

@@ -109,10 +109,24 @@ def _cmeel_prefix() -> Path | None:
     return prefix if (prefix / "include" / "pinocchio").is_dir() else None
 
 
+MIN_POOL_RCOND = 1e-2  # 100 times the CLDK's default min_rcond
+
+
+def _rcond(m: np.ndarray) -> float:
+    """Reciprocal 1-norm condition number (the harness's measure)."""
+    return 1.0 / (np.linalg.norm(m, 1) * np.linalg.norm(np.linalg.inv(m), 1))
+
+
 def _states(model: Model, functions: dict[str, ca.Function]) -> np.ndarray:
     rng = np.random.default_rng(42)
     # A margin inside the limits: the harness states are set 1 mm off these configurations.
-    xs = random_configurations(model, POOL, rng, min_abs_sin_q5=0.1, margin=0.02)
+    # And off the parallel singular set: the CLDK refuses a state whose J_p^-1 has a reciprocal
+    # condition below its min_rcond (1e-4); a wide-stroke model's limits reach close to it.
+    xs = random_configurations(model, 4 * POOL, rng, min_abs_sin_q5=0.1, margin=0.02)
+    xs = np.array([x for x in xs if _rcond(np.array(functions["jac_p_inv"](x[:3]))) >= MIN_POOL_RCOND][:POOL])
+    if len(xs) < POOL:
+        raise BenchError(f"{model.name}: fewer than {POOL} of {4 * POOL} random states have a J_p^-1 reciprocal "
+                         f"condition of at least {MIN_POOL_RCOND}")
     base = base_parameters(model).values
     rows = []
     for x in xs:

@@ -29,15 +29,18 @@ cylinder)::
   ``J_b,0`` of the model file, independent of units and convex in ``J``; with the factor,
   ``log det(J - E) = 2 sum(diagonal variables)``. It picks what the data cannot see (the
   cylinders' masses, the split of the legs' summed inertia between piston and cylinder, a
-  body's inertia across the axis it turns about, ...) from the nominal model. LAMBDA is small,
-  so that wherever the data speak they decide: :class:`Consistent` reports how far ``K pi``
+  body's inertia across the axis it turns about, ...) from the nominal model. LAMBDA = 1: one
+  unit of divergence weighs as much as one unit of the data term, a chi-square with ``n_b``
+  degrees of freedom (the estimate's own error from the truth is about ``sqrt(n_b)`` in this
+  distance), so the data decide wherever they know a combination to better than about a sigma
+  and the nominal model only where they do not. :class:`Consistent` reports how far ``K pi``
   lands from ``pi_b_hat`` in sigmas.
 - Conditioning. ``C^-1`` comes as a factor ``F`` (``F^T F = C^-1``, from the weighted
   regressor). The variables are ``y`` with ``pi = anchor + T y``, ``T = [V S^-1, N]`` from the
   SVD ``F K = U S V^T`` (``N`` an orthonormal basis of its null space), so that the data term is
   ``||y_1..n_b - c||^2`` whatever the sigmas, plus the factors' variables. Sigmas below
   SIGMA_FLOOR of their parameter's size (noise-free simulated data) are raised to it, and where
-  some sigma is below 1e-4, 1e-6, ... of its size the problem is first solved with the sigmas
+  some sigma is below 1e-2, 1e-4, ... of its size the problem is first solved with the sigmas
   floored there, each solution the next one's start (a continuation).
 - CasADi's ``nlpsol`` with IPOPT solves it from the nominal model (where every constraint
   holds); the answer is checked once more (eigenvalues of ``S_c``) before it is written.
@@ -55,14 +58,14 @@ from tricept.derive import parameters as params
 from tricept.errors import RunError
 from tricept.model import Body, Model
 
-LAMBDA = 1e-2
+LAMBDA = 1.0  # one unit of divergence weighs as much as one unit of the chi-square data term
 MARGIN = 1e-6  # eps / tr(S_c of the nominal body)
 MARGIN_FLOOR = 1e-9  # kg m^2
 SIGMA_FLOOR = 1e-8  # relative: sigma_i >= SIGMA_FLOOR * max(|pi_b_hat_i|, 1e-6 max |pi_b_hat|) in the data term
 IPOPT_OPTIONS = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.max_iter": 1000,
                  "ipopt.tol": 1e-10, "ipopt.acceptable_tol": 1e-2, "ipopt.acceptable_iter": 5,
                  "ipopt.acceptable_obj_change_tol": 1e-12, "show_eval_warnings": False}
-GOOD_STATUS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+GOOD_STATUS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")  # IPOPT statuses of a converged solve
 
 
 @dataclass(frozen=True)
@@ -185,9 +188,9 @@ def _log_cholesky(j: np.ndarray) -> np.ndarray:
 
 
 def floor_levels(sigma: np.ndarray, scale: np.ndarray) -> list[float]:
-    """The relative floors on the sigmas of the continuation (module notes): 1e-4, 1e-6, ...
+    """The relative floors on the sigmas of the continuation (module notes): 1e-2, 1e-4, ...
     where some sigma is below the floor, then SIGMA_FLOOR."""
-    levels = [10.0 ** -k for k in range(4, 20, 2) if 10.0 ** -k > SIGMA_FLOOR * (1 + 1e-9)]
+    levels = [10.0 ** -k for k in range(2, 20, 2) if 10.0 ** -k > SIGMA_FLOOR * (1 + 1e-9)]
     return [fl for fl in levels if np.any(sigma < fl * scale)] + [SIGMA_FLOOR]
 
 

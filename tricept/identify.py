@@ -38,6 +38,7 @@ import math
 import os
 import tempfile
 import time
+import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -47,8 +48,8 @@ import numpy as np
 
 from tricept import signal
 from tricept.errors import InputError, OutputError, RunError
-from tricept.model import Body, Model, load_model
-from tricept.validate import decode_utf8, read_input_bytes
+from tricept.model import Body, Model, load_model, parse_model
+from tricept.validate import ValidationError, decode_utf8, read_input_bytes
 from tricept.version import __version__
 
 POSITIONS = [f"q{i}" for i in range(1, 7)]
@@ -436,22 +437,44 @@ def _scaled_solve(w: np.ndarray, y: np.ndarray, names, source: str):
     return theta, norms, s, vt
 
 
+def _channel_sigma(a_j: np.ndarray, tau_j: np.ndarray) -> float:
+    """Residual standard deviation of one channel's own ordinary least squares, ``||rho_j|| /
+    sqrt(m - rank_j)`` (0 if the channel has no more rows than its rank)."""
+    norms = np.linalg.norm(a_j, axis=0)
+    seen = norms > 1e-12 * max(norms.max(), 1e-300)
+    if not np.any(seen):
+        return float(np.sqrt(np.mean(tau_j ** 2)))
+    cols = a_j[:, seen] / norms[seen]
+    r = _r_factor(np.column_stack([cols, tau_j]))
+    k = cols.shape[1]
+    sv = np.linalg.svd(r[:k, :k], compute_uv=False)
+    rank = int(np.sum(sv > RANK_TOLERANCE * sv[0]))
+    dof = len(tau_j) - rank
+    if dof <= 0:
+        return 0.0
+    u, sv, vt = np.linalg.svd(r[:k, :k])
+    keep = sv > RANK_TOLERANCE * sv[0]
+    qty = r[:k, k]
+    # Residual^2 = |R_aug[k, k]|^2 (outside the columns' span) + the part of Q^T y outside the kept rank.
+    outside = float(np.sum((u[:, ~keep].T @ qty) ** 2)) + float(r[k, k] ** 2 if r.shape[0] > k else 0.0)
+    return float(np.sqrt(outside / dof))
+
+
 def weighted_least_squares(a: np.ndarray, tau: np.ndarray, names: tuple[str, ...], source: str = "the data") -> Estimate:
     """Gautier's two-step weighted least squares of ``tau = A pi_b`` (module notes, step 3):
-    ``a`` (m, 6, n_b), ``tau`` (m, 6). Channel ``j``'s residual standard deviation after ordinary
-    least squares is ``sigma_j = ||rho_j|| / sqrt(m - n_b / 6)`` (at least CHANNEL_SIGMA_FLOOR of
-    its RMS force); its rows are divided by it, and the weighted problem ``W pi_b = y`` gives
-    ``pi_b_hat`` and the covariance ``sigma_w^2 (W^T W)^-1``, ``sigma_w^2 = ||y - W pi_b_hat||^2 /
-    (6 m - n_b)``."""
+    ``a`` (m, 6, n_b), ``tau`` (m, 6). First each channel ``j`` alone, ``A_j pi_b = tau_j``, by
+    ordinary least squares (the parameters it does not see dropped by a rank-revealing solve):
+    its residual standard deviation ``sigma_j = ||rho_j|| / sqrt(m - rank_j)`` (at least
+    CHANNEL_SIGMA_FLOOR of its RMS force). Then the six channels together, each row divided by
+    its channel's ``sigma_j``: the weighted problem ``W pi_b = y`` gives ``pi_b_hat`` and the
+    covariance ``sigma_w^2 (W^T W)^-1``, ``sigma_w^2 = ||y - W pi_b_hat||^2 / (6 m - n_b)`` (about
+    1 when the weights are right)."""
     a, tau = np.asarray(a, float), np.asarray(tau, float)
     m, _, n_b = a.shape
     if 6 * m <= n_b:
         raise InputError(f"{source}: {m} rows give {6 * m} equations for {n_b} base parameters: too few")
-    theta0, *_ = _scaled_solve(a.reshape(6 * m, n_b), tau.reshape(6 * m), names, source)
-    rho = tau - a @ theta0
-    dof = max(m - n_b / 6.0, 1.0)
     tau_rms = np.sqrt(np.mean(tau ** 2, axis=0))
-    sig = np.sqrt(np.sum(rho ** 2, axis=0) / dof)
+    sig = np.array([_channel_sigma(a[:, j, :], tau[:, j]) for j in range(6)])
     sig = np.maximum(sig, np.maximum(CHANNEL_SIGMA_FLOOR * tau_rms, 1e-300))
     w = (a / sig[None, :, None]).reshape(6 * m, n_b)
     y = (tau / sig[None, :]).reshape(6 * m)
@@ -563,19 +586,16 @@ class Result:
     log: Log
 
 
-def _predict_model_tau(model: Model, x, xdot, xddot) -> np.ndarray:
-    """tau = J^T gamma of a model file's dynamics (the exact model's when it has the exact keys)."""
+def predict_tau(model: Model, x, xdot, xddot) -> np.ndarray:
+    """Actuator forces (m, 6) of ``model`` along (m, 6) states: ``J^T gamma``, gamma from the
+    exact model's inverse dynamics when the model file has the exact leg keys (else the
+    approximate one's)."""
     name = "exact_inverse_dynamics" if model.legs.exact is not None else "inverse_dynamics"
     fs = _functions(model, name, "actuator_forces")
     m = len(x)
     xt = np.asarray(x, float).T
     gamma = fs[name].map(m)(xt, np.asarray(xdot, float).T, np.asarray(xddot, float).T)
     return np.array(fs["actuator_forces"].map(m)(xt, gamma)).T
-
-
-def predict_tau(model: Model, x, xdot, xddot) -> np.ndarray:
-    """Actuator forces (m, 6) of ``model`` along (m, 6) states: ``J^T gamma``."""
-    return _predict_model_tau(model, x, xdot, xddot)
 
 
 def run_identify(data: Path, model_path: str | Path | None, out: Path, cutoff: float = DEFAULT_CUTOFF,
@@ -627,15 +647,18 @@ def run_identify(data: Path, model_path: str | Path | None, out: Path, cutoff: f
               f"Every number of the identification: the sidecar {out.stem}.meta.json; the method: "
               "docs/identification.md."]
     text = model_toml(model, cons.bodies, cons.piston, cons.cylinder, header)
+    try:  # the validator, before anything is written
+        parse_model(tomllib.loads(text))
+    except (ValidationError, tomllib.TOMLDecodeError) as exc:
+        raise RunError(f"{out}: the identified model would be refused by the model validator (a bug in tricept): "
+                       f"{exc}") from None
     write_text(out, text)
-    try:
-        identified = load_model(out)
-    except InputError as exc:
-        raise RunError(f"{out}: the identified model is refused by the model validator (a bug): {exc}") from None
+    identified = load_model(out)
     pred = predict_tau(identified, states.x, states.xdot, states.xddot)
     files = [out]
-    sidecar = write_sidecar(out, model, command, **{"identification": _summary_json(log, states, base, est, cons,
-                                                                                   pred, model)})
+    summary = _summary_json(log, states, base, est, cons, pred, model)
+    summary["identified_model_sha256"] = identified.sha256
+    sidecar = write_sidecar(out, model, command, identification=summary)
     files.append(sidecar)
     if plots is not None:
         progress(f"plots into {plots}")
@@ -695,6 +718,11 @@ def format_summary(result: Result) -> str:
     lines.append(f"physically consistent model (lambda {cons.lam:g}, IPOPT {cons.status}): K pi within "
                  f"{np.max(np.abs(cons.z)):.3g} sigma of the estimate (Mahalanobis distance {cons.mahalanobis:.3g} "
                  f"for {base.size} parameters); its residual RMS: " + ", ".join(f"{v:.3g}" for v in resid_c))
+    from tricept.consistent import GOOD_STATUS
+
+    if cons.status not in GOOD_STATUS:
+        lines.append(f"warning: IPOPT did not converge ({cons.status}): the model written is physical but may not be "
+                     "the one closest to the estimate")
     lines.append(f"{result.out}: identified model; {result.files[1]}: every number")
     return "\n".join(lines)
 

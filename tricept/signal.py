@@ -5,7 +5,7 @@ measured positions and to give the measured forces the same filter.
 
 - :func:`butterworth_sos`: a digital Butterworth low-pass of order ``n`` designed by the bilinear
   transform with the cutoff pre-warped, so that its magnitude is exactly
-  ``|H(f)|^2 = 1 / (1 + (tan(pi f / fs) / tan(pi fc / fs))^(2 n))`` (:func:`butterworth_gain`),
+  ``|H(f)| = 1 / sqrt(1 + (tan(pi f / fs) / tan(pi fc / fs))^(2 n))`` (:func:`butterworth_gain`),
   ``1/sqrt(2)`` at ``fc``. It is a cascade of second-order sections (and one first-order one for
   an odd order), each scaled to unit gain at DC, so that low cutoffs (``fc / fs`` of 1e-3) keep
   their accuracy. :func:`sosfilt` runs the cascade block by block through its state space
