@@ -39,9 +39,9 @@ from tricept.cli import main as tricept_main  # noqa: E402
 from tricept.excite import ExciteOptions, optimise  # noqa: E402
 from tricept.derive import parameters as params  # noqa: E402
 from tricept.derive.regressor import base_parameters  # noqa: E402
-from tricept.identify import (FORCE_UNITS, identify_from_states, model_toml, plot_parameters, predict_tau,  # noqa: E402
-                              random_motion, simulated_log, stacked_regressor, write_log)
-from tricept.model import Body, load_model  # noqa: E402
+from tricept.identify import (FORCE_UNITS, changed_robot_text, identify_from_states, plot_parameters,  # noqa: E402
+                              predict_tau, random_motion, simulated_log, stacked_regressor, write_log)
+from tricept.model import load_model  # noqa: E402
 from tricept.plot import save_figure  # noqa: E402
 
 SAMPLE_RATE, DURATION = 200.0, 30.0
@@ -49,21 +49,8 @@ VALIDATION_SEED, VALIDATION_PERIOD = 7, 8.0
 
 
 def true_text(nominal) -> str:
-    """The true robot (the same changes as tests/test_identification_e2e.py)."""
-    changes = {"gimbal": (1.2, (0.0, 0.0, 0.0)), "sleeve": (0.9, (0.01, 0.0, 0.02)),
-               "platform": (1.1, (0.0, 0.01, 0.02)), "wrist1": (0.85, (0.0, 0.0, 0.0)),
-               "wrist2": (1.15, (0.005, 0.0, 0.01)), "wrist3": (1.3, (0.01, -0.005, 0.02))}
-    bodies = {}
-    for name, body in nominal.bodies.items():
-        k, shift = changes[name]
-        inertia = tuple(k * v for v in body.inertia)
-        if name == "wrist3":
-            inertia = (1.5 * inertia[0], 1.3 * inertia[1], 1.4 * inertia[2], 0.002, 0.0, 0.0)
-        bodies[name] = Body(k * body.mass, tuple(c + s for c, s in zip(body.com, shift)), inertia)
-    ex = nominal.legs.exact
-    piston = (1.2 * nominal.legs.piston_mass, ex.piston_com + 0.02, tuple(1.2 * v for v in ex.piston_inertia))
-    cylinder = (0.9 * nominal.legs.cylinder_mass, ex.cylinder_com + 0.02, tuple(0.9 * v for v in ex.cylinder_inertia))
-    return model_toml(nominal, bodies, piston, cylinder, ["the true robot of examples/identification.py"])
+    """The true robot: :func:`tricept.identify.changed_robot_text`."""
+    return changed_robot_text(nominal, "the true robot of examples/identification.py")
 
 
 def plot_excitation(t, x, q, path: Path) -> Path:

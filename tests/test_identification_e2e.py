@@ -38,9 +38,9 @@ from tricept.cli import main
 from tricept.consistent import consistent_parameters
 from tricept.derive import parameters as params
 from tricept.derive.regressor import base_parameters
-from tricept.identify import (identify_from_states, model_toml, predict_tau, random_motion, simulated_log,
+from tricept.identify import (changed_robot_text, identify_from_states, predict_tau, random_motion, simulated_log,
                               write_log)
-from tricept.model import Body, load_model
+from tricept.model import load_model
 
 ROOT = Path(__file__).resolve().parent.parent
 ASYMMETRIC = ROOT / "tests" / "models" / "asymmetric.toml"
@@ -51,22 +51,8 @@ VALIDATION = 0.03  # noisy: RMS force error of the identified model over the RMS
 
 
 def true_text(nominal) -> str:
-    """The "true" model file: the nominal one with changed bodies (module notes)."""
-    changes = {  # body: (mass factor, com shift)
-        "gimbal": (1.2, (0.0, 0.0, 0.0)), "sleeve": (0.9, (0.01, 0.0, 0.02)), "platform": (1.1, (0.0, 0.01, 0.02)),
-        "wrist1": (0.85, (0.0, 0.0, 0.0)), "wrist2": (1.15, (0.005, 0.0, 0.01)), "wrist3": (1.3, (0.01, -0.005, 0.02)),
-    }
-    bodies = {}
-    for name, body in nominal.bodies.items():
-        k, shift = changes[name]
-        inertia = tuple(k * v for v in body.inertia)
-        if name == "wrist3":
-            inertia = (1.5 * inertia[0], 1.3 * inertia[1], 1.4 * inertia[2], 0.002, 0.0, 0.0)
-        bodies[name] = Body(k * body.mass, tuple(c + s for c, s in zip(body.com, shift)), inertia)
-    ex = nominal.legs.exact
-    piston = (1.2 * nominal.legs.piston_mass, ex.piston_com + 0.02, tuple(1.2 * v for v in ex.piston_inertia))
-    cylinder = (0.9 * nominal.legs.cylinder_mass, ex.cylinder_com + 0.02, tuple(0.9 * v for v in ex.cylinder_inertia))
-    return model_toml(nominal, bodies, piston, cylinder, ["the true plant of tests/test_identification_e2e.py"])
+    """The true robot: :func:`tricept.identify.changed_robot_text`."""
+    return changed_robot_text(nominal, "the true plant of tests/test_identification_e2e.py")
 
 
 def _true_model(nominal, tmp_path: Path):

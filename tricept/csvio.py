@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -50,15 +52,45 @@ def write_csv(path: Path, header: list[str], rows: np.ndarray) -> None:
 
 def read_numeric_csv(path: Path, header: list[str] | None = None) -> tuple[list[str], np.ndarray]:
     """Parse a numeric CSV with a header line; errors name the row (1-based, header = 1) and column."""
+    table = read_csv_columns(path, header=header)
+    return table.names, table.data
+
+
+@dataclass(frozen=True)
+class CsvTable:
+    """What :func:`read_csv_columns` read: the header's names, the chosen columns' numbers (rows x
+    columns), each data row's line number (header = 1) and the SHA-256 of the file's bytes."""
+
+    names: list[str]
+    data: np.ndarray
+    rows: np.ndarray
+    sha256: str
+
+
+def read_csv_columns(path: Path, columns: tuple[str, ...] | None = None, header: list[str] | None = None,
+                     what: str = "CSV file") -> CsvTable:
+    """Parse a CSV with a header line: every column as numbers, or only ``columns`` (in that
+    order; the others may hold anything and are ignored). Errors name the row (1-based,
+    header = 1) and column."""
     path = Path(path)
-    raw = read_input_bytes(path, "CSV file")
+    raw = read_input_bytes(path, what)
     if b"\x00" in raw:
         raise InputError(f"{path}: not a text file (binary data)")
     lines = decode_utf8(raw, path).splitlines()
     names = [n.strip() for n in lines[0].split(",")]
     if header is not None and names != header:
         raise InputError(f"{path}: header must be '{','.join(header)}', got '{lines[0].strip()[:120]}'")
-    rows = []
+    if columns is not None:
+        for name in columns:
+            if names.count(name) > 1:
+                raise InputError(f"{path}: row 1: column {name} appears more than once")
+        missing = [n for n in columns if n not in names]
+        if missing:
+            raise InputError(f"{path}: row 1: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+                             f"(needed: {','.join(columns)}; other columns are ignored)")
+    chosen = list(columns) if columns is not None else names
+    where = [names.index(n) for n in chosen] if columns is not None else list(range(len(names)))
+    rows, numbers = [], []
     for number, line in enumerate(lines[1:], start=2):
         if not line.strip():
             continue
@@ -66,15 +98,17 @@ def read_numeric_csv(path: Path, header: list[str] | None = None) -> tuple[list[
         if len(fields) != len(names):
             raise InputError(f"{path}: row {number}: {len(fields)} fields, the header has {len(names)}")
         row = []
-        for name, value in zip(names, fields):
+        for name, k in zip(chosen, where):
+            text = fields[k].strip()
             try:
-                v = float(value)
+                v = float(text)
             except ValueError:
-                raise InputError(f"{path}: row {number}, column {name}: not a number: {value.strip()[:40]!r}") from None
+                raise InputError(f"{path}: row {number}, column {name}: not a number: {text[:40]!r}") from None
             if not np.isfinite(v):
-                raise InputError(f"{path}: row {number}, column {name}: not a finite number ({value.strip()})")
+                raise InputError(f"{path}: row {number}, column {name}: not a finite number ({text[:40]})")
             row.append(v)
-        rows.append(row)
-    if not rows:
+        rows.append(number)
+        numbers.append(row)
+    if not numbers:
         raise InputError(f"{path}: no data rows after the header")
-    return names, np.array(rows, dtype=float)
+    return CsvTable(names, np.array(numbers, dtype=float), np.array(rows), hashlib.sha256(raw).hexdigest())

@@ -33,7 +33,6 @@ docs/identification.md has the method, its numbers and what to do with a real ro
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import tempfile
@@ -47,9 +46,10 @@ import casadi as ca
 import numpy as np
 
 from tricept import signal
+from tricept.csvio import read_csv_columns
 from tricept.errors import InputError, OutputError, RunError
 from tricept.model import Body, Model, load_model, parse_model
-from tricept.validate import ValidationError, decode_utf8, read_input_bytes
+from tricept.validate import ValidationError
 from tricept.version import __version__
 
 POSITIONS = [f"q{i}" for i in range(1, 7)]
@@ -105,45 +105,9 @@ def minimum_rows(cutoff: float, fs: float, n_b: int) -> int:
 
 
 def _parse_csv(path: Path) -> tuple[dict[str, np.ndarray], np.ndarray, str, tuple[str, ...]]:
-    raw = read_input_bytes(path, "log CSV")
-    if b"\x00" in raw:
-        raise InputError(f"{path}: not a text file (binary data)")
-    lines = decode_utf8(raw, path).splitlines()
-    names = [n.strip() for n in lines[0].split(",")]
-    seen = set()
-    for name in names:
-        if name in seen and name in REQUIRED:
-            raise InputError(f"{path}: row 1: column {name} appears more than once")
-        seen.add(name)
-    missing = [n for n in REQUIRED if n not in names]
-    if missing:
-        raise InputError(f"{path}: row 1: missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
-                         f"(the log needs {','.join(REQUIRED)}; other columns are ignored)")
-    where = [names.index(n) for n in REQUIRED]
-    rows, numbers = [], []
-    for number, line in enumerate(lines[1:], start=2):
-        if not line.strip():
-            continue
-        fields = line.split(",")
-        if len(fields) != len(names):
-            raise InputError(f"{path}: row {number}: {len(fields)} fields, the header has {len(names)}")
-        row = []
-        for name, k in zip(REQUIRED, where):
-            text = fields[k].strip()
-            try:
-                v = float(text)
-            except ValueError:
-                raise InputError(f"{path}: row {number}, column {name}: not a number: {text[:40]!r}") from None
-            if not math.isfinite(v):
-                raise InputError(f"{path}: row {number}, column {name}: not a finite number ({text[:40]})")
-            row.append(v)
-        rows.append(number)
-        numbers.append(row)
-    if not numbers:
-        raise InputError(f"{path}: no data rows after the header")
-    data = np.array(numbers)
-    return ({n: data[:, i] for i, n in enumerate(REQUIRED)}, np.array(rows),
-            hashlib.sha256(raw).hexdigest(), tuple(n for n in names if n not in REQUIRED))
+    table = read_csv_columns(path, REQUIRED, what="log CSV")
+    return ({n: table.data[:, i] for i, n in enumerate(REQUIRED)}, table.rows, table.sha256,
+            tuple(n for n in table.names if n not in REQUIRED))
 
 
 def read_log(path: Path, model: Model, cutoff: float = DEFAULT_CUTOFF, n_b: int | None = None) -> Log:
@@ -749,6 +713,28 @@ class FourierMotion:
         s, c = np.sin(wl * t), np.cos(wl * t)
         x = self.x0 + (s / wl) @ self.a.T - (c / wl) @ self.b.T
         return x, c @ self.a.T + s @ self.b.T, (-s * wl) @ self.a.T + (c * wl) @ self.b.T
+
+
+def changed_robot_text(nominal: Model, note: str) -> str:
+    """A model file of a robot that differs from ``nominal`` (with the exact leg keys) as a real
+    one would: masses 0.85 to 1.3 times, centres of mass moved by up to 2 cm, the tool's inertia
+    reshaped with a product of inertia, the legs' bodies changed. The simulated plant of the
+    end-to-end test and of examples/identification.py."""
+    changes = {  # body: (mass factor, com shift)
+        "gimbal": (1.2, (0.0, 0.0, 0.0)), "sleeve": (0.9, (0.01, 0.0, 0.02)), "platform": (1.1, (0.0, 0.01, 0.02)),
+        "wrist1": (0.85, (0.0, 0.0, 0.0)), "wrist2": (1.15, (0.005, 0.0, 0.01)), "wrist3": (1.3, (0.01, -0.005, 0.02)),
+    }
+    bodies = {}
+    for name, body in nominal.bodies.items():
+        k, shift = changes[name]
+        inertia = tuple(k * v for v in body.inertia)
+        if name == "wrist3":
+            inertia = (1.5 * inertia[0], 1.3 * inertia[1], 1.4 * inertia[2], 0.002, 0.0, 0.0)
+        bodies[name] = Body(k * body.mass, tuple(c + s for c, s in zip(body.com, shift)), inertia)
+    ex = nominal.legs.exact
+    piston = (1.2 * nominal.legs.piston_mass, ex.piston_com + 0.02, tuple(1.2 * v for v in ex.piston_inertia))
+    cylinder = (0.9 * nominal.legs.cylinder_mass, ex.cylinder_com + 0.02, tuple(0.9 * v for v in ex.cylinder_inertia))
+    return model_toml(nominal, bodies, piston, cylinder, [note])
 
 
 def random_motion(model: Model, seed: int = 0, period: float = 10.0, harmonics: int = 5,
