@@ -178,7 +178,8 @@ def actuator_forces(model: Model, x: SX, gamma: SX) -> SX:
     ``(J_p^{-1})^T gamma_p``; that fails the power balance, see docs/conventions.md.)
     """
     adj, det = kin.adjugate_3x3(kin.jac_p_inv(model, x[:3]))
-    return ca.vertcat(ca.mtimes(adj.T, gamma[:3]) / det, gamma[3:])
+    # Row slices, so that gamma may be a 6 x k matrix (a regressor's columns: derive.regressor).
+    return ca.vertcat(ca.mtimes(adj.T, gamma[:3, :]) / det, gamma[3:, :])
 
 
 def cholesky_solve(b: SX, rhs: SX) -> SX:

@@ -28,10 +28,11 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
+from tricept.derive import dynamics as dyn
 from tricept.derive import legs as leg_bodies
 from tricept.derive import parameters as params
 from tricept.derive import rnea
-from tricept.model import Model
+from tricept.model import Model, cache_key
 from tricept.sampling import random_configurations
 
 SX = ca.SX
@@ -99,21 +100,18 @@ def _links(model: Model, cand: Candidates, values: SX, keep: tuple[int, ...]) ->
             legs[k] = values[j]
         else:
             entries[link][k] = values[j]
-    links = []
-    for t, e in zip(template, entries):
-        inertia = SX.zeros(3, 3)
-        for k, (r, c) in enumerate(params.INERTIA_ENTRIES):
-            inertia[r, c] = e[4 + k]
-            inertia[c, r] = e[4 + k]
-        links.append(replace(t, mass=e[0], first_moment=ca.vertcat(*e[1:4]), inertia_origin=inertia))
-    leg = None
-    if model.legs.exact is not None:
-        inertia = SX.zeros(3, 3)
-        for k, (r, c) in enumerate(params.INERTIA_ENTRIES):
-            inertia[r, c] = legs[2 + k]
-            inertia[c, r] = legs[2 + k]
-        leg = leg_bodies.LegInertia(0.0, legs[0], legs[1], inertia)
+    links = [replace(t, mass=e[0], first_moment=ca.vertcat(*e[1:4]), inertia_origin=_symmetric(e[4:]))
+             for t, e in zip(template, entries)]
+    leg = None if model.legs.exact is None else leg_bodies.LegInertia(0.0, legs[0], legs[1], _symmetric(legs[2:]))
     return links, leg
+
+
+def _symmetric(entries: list) -> SX:
+    """The 3x3 inertia of its six entries in INERTIA_ENTRIES order."""
+    inertia = SX.zeros(3, 3)
+    for value, (r, c) in zip(entries, params.INERTIA_ENTRIES):
+        inertia[r, c] = inertia[c, r] = value
+    return inertia
 
 
 def _inverse_dynamics(model: Model, links, leg, x: SX, xdot: SX, y: SX, gravity: bool = True) -> SX:
@@ -166,7 +164,7 @@ _CACHE: dict[tuple, BaseParameters] = {}
 
 def base_parameters(model: Model) -> BaseParameters:
     """The model's base parameters (module notes). Deterministic: fixed random states."""
-    key = (model.name, model.sha256, repr(model))
+    key = cache_key(model)
     if key not in _CACHE:
         _CACHE[key] = _base_parameters(model)
     return _CACHE[key]
@@ -229,6 +227,13 @@ def base_regressor(model: Model, x: SX, xdot: SX, y: SX) -> SX:
     """``Y_b`` (6 x n_b): ``gamma = Y_b pi_b``."""
     pi_b = SX.sym("pi_b", base_parameters(model).size)
     return ca.jacobian(inverse_dynamics_param(model, x, xdot, y, pi_b), pi_b)
+
+
+def actuator_base_regressor(model: Model, x: SX, xdot: SX, y: SX) -> SX:
+    """``J^T Y_b`` (6 x n_b): ``tau = J^T Y_b pi_b``, the actuator forces' regressor (what a robot
+    measures), by the actuator mapping of :func:`tricept.derive.dynamics.actuator_forces` applied
+    to every column."""
+    return dyn.actuator_forces(model, x, base_regressor(model, x, xdot, y))
 
 
 def inverse_dynamics_param(model: Model, x: SX, xdot: SX, y: SX, pi_b: SX) -> SX:

@@ -23,6 +23,7 @@ from tricept.codegen.table import build_named
 from tricept.derive import parameters as params
 from tricept.derive import regressor as rg
 from tricept.model import Body, load_model
+from tricept.model import _inertia as model_inertia
 from tricept.sampling import random_configurations
 
 RANK_THRESHOLD = 1e-10
@@ -34,12 +35,15 @@ def _hold_out():
     rng = np.random.default_rng(314)
     bodies = {}
     for name, body in model.bodies.items():
-        a = rng.normal(size=(3, 3))
-        inertia = 0.02 * (a @ a.T) + 0.01 * np.eye(3)  # positive definite and, diagonally dominant
-        # enough here, within the triangle inequality: checked by load_model's validation below.
+        # Principal moments s2 + s3, s1 + s3, s1 + s2 of positive second moments s (a physical
+        # body: the triangle inequality holds), about randomly turned principal axes.
+        second = rng.uniform(0.005, 0.03, 3)
+        axes = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        inertia = axes @ np.diag(second.sum() - second) @ axes.T
+        six = (inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2])
+        model_inertia([float(v) for v in six], f"holdout.{name}.inertia")  # the model file's checks, triangle inequality included
         com = rng.uniform(-0.08, 0.08, 3)
-        bodies[name] = Body(body.mass * rng.uniform(0.7, 1.3), tuple(com),
-                            (inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2]))
+        bodies[name] = Body(body.mass * rng.uniform(0.7, 1.3), tuple(com), six)
     return replace(model, name="holdout", bodies=bodies)
 
 

@@ -22,6 +22,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from tricept import pose
 from tricept.build import harness_dir
 from tricept.codegen.config import CodegenConfig
 from tricept.codegen.generate import generate
@@ -112,18 +113,13 @@ def _cmeel_prefix() -> Path | None:
 MIN_POOL_RCOND = 1e-2  # 100 times the CLDK's default min_rcond
 
 
-def _rcond(m: np.ndarray) -> float:
-    """Reciprocal 1-norm condition number (the harness's measure)."""
-    return 1.0 / (np.linalg.norm(m, 1) * np.linalg.norm(np.linalg.inv(m), 1))
-
-
 def _states(model: Model, functions: dict[str, ca.Function]) -> np.ndarray:
     rng = np.random.default_rng(42)
     # A margin inside the limits: the harness states are set 1 mm off these configurations.
     # And off the parallel singular set: the CLDK refuses a state whose J_p^-1 has a reciprocal
     # condition below its min_rcond (1e-4); a wide-stroke model's limits reach close to it.
     xs = random_configurations(model, 4 * POOL, rng, min_abs_sin_q5=0.1, margin=0.02)
-    xs = np.array([x for x in xs if _rcond(np.array(functions["jac_p_inv"](x[:3]))) >= MIN_POOL_RCOND][:POOL])
+    xs = np.array([x for x in xs if pose.rcond(pose.jac_p_inv(model.geometry, x[:3])) >= MIN_POOL_RCOND][:POOL])
     if len(xs) < POOL:
         raise BenchError(f"{model.name}: fewer than {POOL} of {4 * POOL} random states have a J_p^-1 reciprocal "
                          f"condition of at least {MIN_POOL_RCOND}")

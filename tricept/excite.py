@@ -102,7 +102,7 @@ import casadi as ca
 import numpy as np
 
 from tricept.errors import InputError, RunError
-from tricept.model import Model
+from tricept.model import Model, cache_key
 
 DEFAULT_SAMPLES = 60
 CONSTRAINT_DENSITY = 2  # constraint points per regressor sample
@@ -324,7 +324,7 @@ def _rot(axis: int, angle):
 
 def _functions(model: Model) -> dict:
     """The SX Functions this module uses, built once per model."""
-    key = (model.name, model.sha256, repr(model))
+    key = cache_key(model)
     if key in _FUNCTIONS:
         return _FUNCTIONS[key]
     from tricept.codegen.table import build_named

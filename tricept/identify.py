@@ -48,7 +48,7 @@ import numpy as np
 from tricept import signal
 from tricept.csvio import read_csv_columns
 from tricept.errors import InputError, OutputError, RunError
-from tricept.model import Body, Model, load_model, parse_model
+from tricept.model import Body, Model, cache_key, load_model, parse_model
 from tricept.validate import ValidationError
 from tricept.version import __version__
 
@@ -184,7 +184,7 @@ def _functions(model: Model, *names: str) -> dict[str, ca.Function]:
     """The generated table's functions of ``model``, built once per process and model."""
     from tricept.codegen.table import build_named
 
-    key = (model.name, model.sha256, repr(model))
+    key = cache_key(model)
     missing = [n for n in names if key + (n,) not in _FUNCTIONS]
     if missing:
         for n, f in build_named(model, *missing).items():
@@ -328,11 +328,14 @@ def log_states(log: Log, model: Model, cutoff: float = DEFAULT_CUTOFF, order: in
 def actuator_regressor(model: Model) -> ca.Function:
     """``A(x, xdot, xddot) = J^T Y_b`` (6 x n_b): ``tau = A pi_b`` (``tau_p = J_p^T gamma_p``,
     ``tau_w = gamma_w``)."""
-    fs = _functions(model, "base_regressor", "jac_p")
-    x, xd, y = ca.SX.sym("x", 6), ca.SX.sym("xdot", 6), ca.SX.sym("y", 6)
-    yb = fs["base_regressor"](x, xd, y)
-    jp = fs["jac_p"](x[:3])
-    return ca.Function("actuator_regressor", [x, xd, y], [ca.vertcat(ca.mtimes(jp.T, yb[:3, :]), yb[3:, :])])
+    from tricept.derive.regressor import actuator_base_regressor
+
+    key = cache_key(model) + ("actuator_regressor",)
+    if key not in _FUNCTIONS:
+        x, xd, y = ca.SX.sym("x", 6), ca.SX.sym("xdot", 6), ca.SX.sym("y", 6)
+        _FUNCTIONS[key] = ca.Function("actuator_regressor", [x, xd, y],
+                                      [ca.cse(actuator_base_regressor(model, x, xd, y))])
+    return _FUNCTIONS[key]
 
 
 def stacked_regressor(model: Model, x: np.ndarray, xdot: np.ndarray, xddot: np.ndarray,

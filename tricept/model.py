@@ -338,6 +338,12 @@ def check_within_limits(model: Model, x, key: str) -> np.ndarray:
     return np.asarray(x, dtype=float)
 
 
+def cache_key(model: Model) -> tuple:
+    """A hashable key for what is derived from ``model`` (the dataclass holds a dict, so it is not
+    hashable itself): its name, its file's hash and every field's value."""
+    return (model.name, model.sha256, repr(model))
+
+
 def load_model(path: str | Path | None = None) -> Model:
     """Read and validate a model file; ``None`` loads the shipped model.
 
