@@ -15,6 +15,7 @@ from typing import Callable
 import casadi as ca
 
 from tricept.derive import dynamics as dyn
+from tricept.derive import euler
 from tricept.derive import fused
 from tricept.derive import kinematics as kin
 from tricept.derive import legs
@@ -278,6 +279,15 @@ FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
     FunctionSpec("payload_base_params", PAYLOAD, (Port("delta_pi_b", "n_b", doc="change of pi_b"),),
                  lambda m, *a: [regressor.payload_base_delta(m, *a)],
                  "The change of the base parameters when the tool carries a payload: pi_b + delta_pi_b."),
+    *(FunctionSpec(f"euler_{c}_impedance", (Port("phi", 3, doc=f"Euler angles ({c.upper()}) of R_c^T R_d, rad"),
+                                             Port("phidot", 3, doc="their rates, rad/s")),
+                   (Port("R", 3, 3, doc="R(phi) = R_c^T R_d"),
+                    Port("T", 3, 3, doc="rate map: R_c^T (w_d - w_c) = T phidot"),
+                    Port("T_dot_phidot", 3, doc="Tdot phidot, rad/s^2")),
+                   lambda m, phi, phidot, c=c: euler.euler_impedance(c, phi, phidot),
+                   f"Classical rotational impedance, {c.upper()} Euler angles: R(phi), the rate map T(phi) and "
+                   "Tdot phidot (derive/euler.py).")
+      for c in euler.CONVENTIONS),
     FunctionSpec("cardan_sines", (X_P,), (Port("sigma", 3, doc="|c_i x u_i|, sine of the leg axis' angle to +-c_i"),),
                  lambda m, x_p: [legs.cardan_sines(m, x_p)],
                  "Distance of each leg from its Cardan joint's singular set u_i = +-c_i (exact model).",

@@ -1402,6 +1402,82 @@ void tricept_payload_base_params_casadi_version(int* major, int* minor, int* pat
 int tricept_payload_base_params_casadi_int_size(void);
 int tricept_payload_base_params_casadi_real_size(void);
 
+/* tricept_euler_zyz_impedance: Classical rotational impedance, ZYZ Euler angles: R(phi), the rate map T(phi) and Tdot phidot (derive/euler.py).
+ *   in  0 phi [3x1] Euler angles (ZYZ) of R_c^T R_d, rad
+ *   in  1 phidot [3x1] their rates, rad/s
+ *   out 0 R [3x3] R(phi) = R_c^T R_d
+ *   out 1 T [3x3] rate map: R_c^T (w_d - w_c) = T phidot
+ *   out 2 T_dot_phidot [3x1] Tdot phidot, rad/s^2
+ */
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_N_IN 2
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_N_OUT 3
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_SZ_ARG 2
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_SZ_RES 3
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_SZ_IW 0
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_SZ_W 0
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_NNZ_IN_PHI 3
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_NNZ_IN_PHIDOT 3
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_NNZ_OUT_R 9
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_NNZ_OUT_T 9
+#define TRICEPT_EULER_ZYZ_IMPEDANCE_NNZ_OUT_T_DOT_PHIDOT 3
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_euler_zyz_impedance_eval(const casadi_real phi[3], const casadi_real phidot[3], casadi_real R[9], casadi_real T[9], casadi_real T_dot_phidot[3]);
+int tricept_euler_zyz_impedance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_euler_zyz_impedance_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_euler_zyz_impedance_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_euler_zyz_impedance_checkout(void);
+void tricept_euler_zyz_impedance_release(int mem);
+void tricept_euler_zyz_impedance_incref(void);
+void tricept_euler_zyz_impedance_decref(void);
+casadi_int tricept_euler_zyz_impedance_n_in(void);
+casadi_int tricept_euler_zyz_impedance_n_out(void);
+casadi_real tricept_euler_zyz_impedance_default_in(casadi_int i);
+const char* tricept_euler_zyz_impedance_name_in(casadi_int i);
+const char* tricept_euler_zyz_impedance_name_out(casadi_int i);
+const casadi_int* tricept_euler_zyz_impedance_sparsity_in(casadi_int i);
+const casadi_int* tricept_euler_zyz_impedance_sparsity_out(casadi_int i);
+void tricept_euler_zyz_impedance_casadi_version(int* major, int* minor, int* patch);
+int tricept_euler_zyz_impedance_casadi_int_size(void);
+int tricept_euler_zyz_impedance_casadi_real_size(void);
+
+/* tricept_euler_zyx_impedance: Classical rotational impedance, ZYX Euler angles: R(phi), the rate map T(phi) and Tdot phidot (derive/euler.py).
+ *   in  0 phi [3x1] Euler angles (ZYX) of R_c^T R_d, rad
+ *   in  1 phidot [3x1] their rates, rad/s
+ *   out 0 R [3x3] R(phi) = R_c^T R_d
+ *   out 1 T [3x3] rate map: R_c^T (w_d - w_c) = T phidot
+ *   out 2 T_dot_phidot [3x1] Tdot phidot, rad/s^2
+ */
+#define TRICEPT_EULER_ZYX_IMPEDANCE_N_IN 2
+#define TRICEPT_EULER_ZYX_IMPEDANCE_N_OUT 3
+#define TRICEPT_EULER_ZYX_IMPEDANCE_SZ_ARG 2
+#define TRICEPT_EULER_ZYX_IMPEDANCE_SZ_RES 3
+#define TRICEPT_EULER_ZYX_IMPEDANCE_SZ_IW 0
+#define TRICEPT_EULER_ZYX_IMPEDANCE_SZ_W 0
+#define TRICEPT_EULER_ZYX_IMPEDANCE_NNZ_IN_PHI 3
+#define TRICEPT_EULER_ZYX_IMPEDANCE_NNZ_IN_PHIDOT 3
+#define TRICEPT_EULER_ZYX_IMPEDANCE_NNZ_OUT_R 9
+#define TRICEPT_EULER_ZYX_IMPEDANCE_NNZ_OUT_T 9
+#define TRICEPT_EULER_ZYX_IMPEDANCE_NNZ_OUT_T_DOT_PHIDOT 3
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_euler_zyx_impedance_eval(const casadi_real phi[3], const casadi_real phidot[3], casadi_real R[9], casadi_real T[9], casadi_real T_dot_phidot[3]);
+int tricept_euler_zyx_impedance(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_euler_zyx_impedance_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_euler_zyx_impedance_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_euler_zyx_impedance_checkout(void);
+void tricept_euler_zyx_impedance_release(int mem);
+void tricept_euler_zyx_impedance_incref(void);
+void tricept_euler_zyx_impedance_decref(void);
+casadi_int tricept_euler_zyx_impedance_n_in(void);
+casadi_int tricept_euler_zyx_impedance_n_out(void);
+casadi_real tricept_euler_zyx_impedance_default_in(casadi_int i);
+const char* tricept_euler_zyx_impedance_name_in(casadi_int i);
+const char* tricept_euler_zyx_impedance_name_out(casadi_int i);
+const casadi_int* tricept_euler_zyx_impedance_sparsity_in(casadi_int i);
+const casadi_int* tricept_euler_zyx_impedance_sparsity_out(casadi_int i);
+void tricept_euler_zyx_impedance_casadi_version(int* major, int* minor, int* patch);
+int tricept_euler_zyx_impedance_casadi_int_size(void);
+int tricept_euler_zyx_impedance_casadi_real_size(void);
+
 /* tricept_cardan_sines: Distance of each leg from its Cardan joint's singular set u_i = +-c_i (exact model).
  *   in  0 x_p [3x1] (alpha, beta, r)
  *   out 0 sigma [3x1] |c_i x u_i|, sine of the leg axis' angle to +-c_i
@@ -1475,7 +1551,7 @@ int tricept_exact_inverse_dynamics_tau_casadi_int_size(void);
 int tricept_exact_inverse_dynamics_tau_casadi_real_size(void);
 
 /* Every generated function's suffix, for code that iterates over them: X(ik) X(fk) ... */
-#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(regressor) X(base_regressor) X(inverse_dynamics_param) X(mass_matrix_param) X(gravity_param) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(inverse_dynamics_tau) X(payload_dynamics) X(payload_base_params) X(cardan_sines) X(exact_inverse_dynamics_tau)
+#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(regressor) X(base_regressor) X(inverse_dynamics_param) X(mass_matrix_param) X(gravity_param) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(inverse_dynamics_tau) X(payload_dynamics) X(payload_base_params) X(euler_zyz_impedance) X(euler_zyx_impedance) X(cardan_sines) X(exact_inverse_dynamics_tau)
 
 #define TRICEPT_SZ_ARG_MAX 4
 #define TRICEPT_SZ_RES_MAX 7

@@ -26,6 +26,8 @@ STATUS_NAMES = ("TH_OK", "TH_E_NULL", "TH_E_NONFINITE", "TH_E_RANGE", "TH_E_SING
 TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE = 0, 1
 TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN = 0, 1
 TH_SINGULAR_REFUSE, TH_SINGULAR_DAMPED = 0, 1
+# th_orientation_form, by the scenario's [impedance] orientation
+ORIENTATION_FORMS = {"quaternion": 0, "euler_zyz": 1, "euler_zyx": 2}
 SIM_STAGES = ("reading the sensors", "the CLDK", "the desired path", "the controller", "the plant")
 TH_MAX_PLANES = TH_MAX_DISTURBANCES = 8
 TH_MAX_BASE_PARAMS = 76
@@ -58,17 +60,18 @@ class CtrlParams(C.Structure):
     _fields_ = [(n, D3) for n in ("kp_position", "kd_position", "kp_orientation", "kd_orientation", "mass",
                                   "damping", "stiffness", "rot_mass", "rot_damping", "rot_stiffness")] + [
         ("dt", C.c_double), ("min_rcond", C.c_double), ("singular_policy", C.c_int), ("damping_factor", C.c_double),
-        ("dynamics_model", C.c_int), ("use_base_params", C.c_int), ("base_params", C.c_double * TH_MAX_BASE_PARAMS)]
+        ("dynamics_model", C.c_int), ("use_base_params", C.c_int), ("base_params", C.c_double * TH_MAX_BASE_PARAMS),
+        ("orientation", C.c_int)]
 
 
 class CtrlState(C.Structure):
-    _fields_ = [("par", CtrlParams), ("dp", D3), ("dv", D3), ("q_dc", D4), ("dw", D3), ("c", FrameMotion),
+    _fields_ = [("par", CtrlParams), ("dp", D3), ("dv", D3), ("q_dc", D4), ("dw", D3), ("phi", D3), ("phidot", D3), ("c", FrameMotion),
                 ("steps", C.c_long)]
 
 
 class CtrlDiag(C.Structure):
     _fields_ = [("gamma", D6), ("y", D6), ("p_e", D3), ("quat_e", D4), ("pos_error", D3), ("ori_error", D3),
-                ("rcond_je", C.c_double), ("damped", C.c_int)]
+                ("rcond_je", C.c_double), ("damped", C.c_int), ("elastic_moment", D3), ("rate_map_rcond", C.c_double)]
 
 
 class Plane(C.Structure):

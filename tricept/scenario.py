@@ -28,6 +28,11 @@ controller knows the tool carries beyond the model file, added to ``pi_b`` as a 
 update. The parameter functions are the model file's family, the exact model's where it has
 the exact leg keys, so "runtime" needs ``controller.model`` to be that one.
 
+Rotational impedance: ``impedance.orientation`` ["quaternion"], "euler_zyz" or "euler_zyx": the
+geometrically consistent form (19) with ``K'_o = 2 E^T(eta, eps) K_o``, or the classical baseline
+on the Euler angles ``phi`` of ``R_c^T R_d``, ``M_o phiddot + D_o phidot + K_o phi = T^T(phi) mu_c``,
+with ``rot_mass``, ``rot_damping`` and ``rot_stiffness`` the diagonals on ``phi`` (docs/impedance.md).
+
 Loading a scenario derives nothing: the checks against the model (initial state and target
 within the limits, tool outside the planes, stable time step and gains) use the numeric
 kinematics of :mod:`tricept.pose` and the bounds of :mod:`tricept.stability`.
@@ -103,13 +108,16 @@ class Scenario:
     controller_parameters: str = "generated"  # "runtime": the inverse dynamics from pi_b (N_inverse_dynamics_param)
     # What the controller knows the tool carries: (mass kg, com m, inertia about it kg m^2), wrist3 frame.
     controller_payload: tuple[float, tuple[float, ...], tuple[float, ...]] | None = None
+    orientation: str = "quaternion"  # the rotational impedance's form: ORIENTATION_FORMS
     source: str = ""  # the file it was read from, for messages
 
 
 GAIN_KEYS = ("kp_position", "kd_position", "kp_orientation", "kd_orientation")
 IMPEDANCE_KEYS = ("mass", "damping", "stiffness", "rot_mass", "rot_damping", "rot_stiffness")
+# The rotational impedance's forms (th_orientation_form): the quaternion's (19) and the Euler-angle baselines.
+ORIENTATION_FORMS = ("quaternion", "euler_zyz", "euler_zyx")
 MAX_PLANES = MAX_DISTURBANCES = 8
-# Rows a simulation may write (48 doubles each: 1e6 rows are 384 MB in memory and on disk).
+# Rows a simulation may write (52 doubles each: 1e6 rows are 416 MB in memory and on disk).
 MAX_ROWS = 1_000_000
 
 
@@ -324,8 +332,9 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     policy = ctl.get("singular_policy", choice, ("damped", "refuse"), default="damped")
     damping_factor = ctl.get("damping_factor", positive, default=0.05)
 
-    imp = top.section("impedance", set(IMPEDANCE_KEYS))
+    imp = top.section("impedance", set(IMPEDANCE_KEYS), {"orientation"})
     impedance = {k: imp.get(k, positive_vector, 3) for k in IMPEDANCE_KEYS}
+    rot_form = imp.get("orientation", choice, ORIENTATION_FORMS, default="quaternion")
 
     cl = top.section("cldk", set(), {"variant", "gain", "integrator"})
     variant = cl.get("variant", choice, ("inverse", "transpose"), default="inverse")
@@ -362,7 +371,8 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
                     osc_frequency, tuple(x_target), controller_model=controller_model,  # type: ignore[arg-type]
                     payload_scale=payload_scale, noise_leg_length=noise[0], noise_force=noise[1],  # type: ignore[arg-type]
                     noise_moment=noise[2], noise_seed=seed, delay_cycles=delay_cycles,  # type: ignore[arg-type]
-                    controller_parameters=parameters, controller_payload=payload)  # type: ignore[arg-type]
+                    controller_parameters=parameters, controller_payload=payload,  # type: ignore[arg-type]
+                    orientation=rot_form)  # type: ignore[arg-type]
 
 
 def resolve_scenario_path(name: str) -> Path:

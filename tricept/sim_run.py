@@ -7,8 +7,8 @@ import ctypes as C
 import numpy as np
 
 from tricept.cldk_run import cldk_options, failure_detail
-from tricept.harness_lib import (TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness, HarnessError, SimConfig,
-                                 SimStats, as_ptr)
+from tricept.harness_lib import (ORIENTATION_FORMS, TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness, HarnessError,
+                                 SimConfig, SimStats, as_ptr)
 from tricept.scenario import Scenario, check_contact_period
 
 _POLICY = {"damped": TH_SINGULAR_DAMPED, "refuse": TH_SINGULAR_REFUSE}
@@ -32,6 +32,7 @@ def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     cfg.ctrl.singular_policy = _POLICY[sc.singular_policy]
     cfg.ctrl.damping_factor = sc.damping_factor
     cfg.ctrl.dynamics_model = _MODEL[sc.controller_model]
+    cfg.ctrl.orientation = ORIENTATION_FORMS[sc.orientation]
     if sc.controller_parameters == "runtime":
         mass, com, inertia = sc.controller_payload or (0.0, (0.0, 0.0, 0.0), (0.0,) * 6)
         h.check(h.lib.th_payload_base_params(mass, as_ptr(np.array(com, float)), as_ptr(np.array(inertia, float)),

@@ -10,6 +10,16 @@ extern "C" {
 
 typedef enum { TH_SINGULAR_REFUSE = 0, TH_SINGULAR_DAMPED = 1 } th_singular_policy;
 
+/* The rotational part of the impedance (19), docs/impedance.md. The Euler forms are the classical
+ * baseline: M_o phiddot + D_o phidot + K_o phi = T^T(phi) mu_c, phi the Euler angles of R_c^T R_d
+ * (R_a1(phi_1) R_a2(phi_2) R_a3(phi_3)) and T(phi) their rate map, R_c^T (w_d - w_c) = T phidot;
+ * rot_mass, rot_damping and rot_stiffness are then the diagonals on phi_1, phi_2, phi_3. */
+typedef enum {
+  TH_ORIENTATION_QUATERNION = 0, /* K'_o = 2 E^T(eta, eps) K_o on the unit quaternion (default) */
+  TH_ORIENTATION_EULER_ZYZ = 1,  /* R_z R_y R_z: T singular at phi_2 = 0, the identity itself */
+  TH_ORIENTATION_EULER_ZYX = 2   /* R_z R_y R_x: T singular at phi_2 = +-pi/2 */
+} th_orientation_form;
+
 /* Which dynamic model a controller or a simulated plant uses (spec sections 3 and 3b). */
 typedef enum {
   TH_MODEL_APPROXIMATE = 0, /* the legs under the simplifying assumptions */
@@ -53,6 +63,7 @@ typedef struct {
    * one's. 0 (default): the generated numbers of dynamics_model. */
   int use_base_params;
   th_real base_params[TH_MAX_BASE_PARAMS]; /* pi_b; default th_model_base_params */
+  int orientation; /* th_orientation_form of the rotational impedance (default: the quaternion's) */
 } th_ctrl_params;
 
 typedef struct {
@@ -60,6 +71,7 @@ typedef struct {
   th_real dp[3], dv[3]; /* p_d - p_c and its rate, base frame */
   th_real q_dc[4];      /* quaternion of R_c^T R_d (eta >= 0 is not enforced: it is integrated) */
   th_real dw[3];        /* R_c^T (w_d - w_c), compliant frame */
+  th_real phi[3], phidot[3]; /* the Euler forms' state instead of q_dc and dw: R(phi) = R_c^T R_d */
   th_frame_motion c;   /* the compliant frame of the last step */
   long steps;
 } th_ctrl_state;
@@ -72,6 +84,10 @@ typedef struct {
   th_real ori_error[3];  /* eps of R_e^T R_c, base frame */
   th_real rcond_je;      /* reciprocal condition estimate of J_e */
   int damped;           /* nonzero if the damped inverse was used */
+  /* The rotational stiffness' moment on the compliant frame, base frame, N m: R_c K'_o eps, or
+   * R_c T^-T(phi) K_o phi for the Euler forms (zero where T is singular, rate_map_rcond = 0). */
+  th_real elastic_moment[3];
+  th_real rate_map_rcond; /* reciprocal 1-norm condition of T(phi); 1 for the quaternion form */
 } th_ctrl_diag;
 
 /* The spec's example gains (docs/spec.md section 7): inner loop kp 2500, kd 100; impedance

@@ -98,7 +98,7 @@ typedef struct {
   int stage_last;               /* th_sim_stage it was in (on an error: the one that failed) */
 } th_sim_stats;
 
-#define TH_SIM_COLUMNS 48
+#define TH_SIM_COLUMNS 52
 /* Name of output column i (0 <= i < TH_SIM_COLUMNS). */
 th_status th_sim_column_name(int i, const char** name);
 /* Rows of the output for a configuration: floor(cycles / output_every) + 1 with

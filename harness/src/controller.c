@@ -5,7 +5,10 @@
  *   inner loop: a_p = pdd_c + K_Dp (pd_c - pd_e) + K_Pp (p_c - p_e),
  *               a_o = wd_c + K_Do (w_c - w_e) + K_Po eps_ec (quaternion of R_e^T R_c, base frame);
  *   y = J_e^-1 (a - Jdot_e xdot) (J_e^-1 generated in closed form by the wrist's 3x3 blocks),  gamma = B y + C xdot + g + J_e^T h,  tau = J^T gamma.
- * The impedance state is the deviation of c from d, so with no wrench it stays exactly zero. */
+ * The impedance state is the deviation of c from d, so with no wrench it stays exactly zero.
+ * The classical baseline (orientation = TH_ORIENTATION_EULER_*) replaces (19) by
+ *   M_o phi'' + D_o phi' + K_o phi = T^T(phi) mu_c,  R(phi) = R_c^T R_d,  dw = T(phi) phi',
+ * R(phi), T(phi) and Tdot phi' generated (N_euler_zyz_impedance, N_euler_zyx_impedance). */
 #include <math.h>
 #include <string.h>
 
@@ -42,6 +45,9 @@ static int check_params(const th_ctrl_params* p) {
   if (p->singular_policy != TH_SINGULAR_REFUSE && p->singular_policy != TH_SINGULAR_DAMPED) return TH_E_PARAM;
   if (p->singular_policy == TH_SINGULAR_DAMPED && !(p->damping_factor > 0)) return TH_E_PARAM;
   if (p->use_base_params != 0 && p->use_base_params != 1) return TH_E_PARAM;
+  if (p->orientation != TH_ORIENTATION_QUATERNION && p->orientation != TH_ORIENTATION_EULER_ZYZ &&
+      p->orientation != TH_ORIENTATION_EULER_ZYX)
+    return TH_E_PARAM;
   if (p->use_base_params) {
     if (!th_all_finite(p->base_params, TH_N_BASE)) return TH_E_NONFINITE;
     if (p->dynamics_model != TH_PARAM_FAMILY) return TH_E_PARAM;
@@ -134,15 +140,40 @@ static int resolve(const th_ctrl_params* p, const th_real j[36], const th_real j
   return TH_OK;
 }
 
+/* R(phi) = R_c^T R_d, T(phi) and Tdot phidot of the Euler form in use. */
+static int euler_map(int form, const th_real phi[3], const th_real phidot[3], th_real r[9], th_real t[9],
+                     th_real tdp[3]) {
+  return form == TH_ORIENTATION_EULER_ZYZ ? TH_GEN(euler_zyz_impedance, phi, phidot, r, t, tdp)
+                                          : TH_GEN(euler_zyx_impedance, phi, phidot, r, t, tdp);
+}
+
+/* The Euler form's moment m on the compliant frame that balances its stiffness, T^T m = K_o phi;
+ * zero, with *rcond = 0, where T is singular and no moment does. */
+static void euler_elastic_moment(const th_real t[9], const th_real k_phi[3], th_real m[3], th_real* rcond) {
+  th_real tt[9];
+  int piv[3], i, k;
+  for (i = 0; i < 3; ++i)
+    for (k = 0; k < 3; ++k) tt[i + 3 * k] = t[k + 3 * i];
+  *rcond = th_rcond1(3, tt);
+  memcpy(m, k_phi, 3 * sizeof *m);
+  if (!(*rcond > 0) || th_lu(3, tt, piv) != TH_OK) {
+    *rcond = 0;
+    memset(m, 0, 3 * sizeof *m);
+    return;
+  }
+  th_lu_solve(3, tt, piv, m);
+}
+
 th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[6], const th_real h[6],
                  const th_frame_motion* d, th_real tau[6], th_ctrl_diag* diag) {
   const th_ctrl_params* p;
   th_real p_e[3], r_e[9], q_e[4], j[36], jinv[36], v_e[6], jdx[6], q_p[3];
   th_real ddp[3], r_c[9], mu_c[3], kprime[9], k_o[9], dwdot[3], kpe[3], w_cc[3], tmp[3], tmp2[3];
   th_real q_ec[4], eps_base[3], a[6], b[6], y[6], gamma[6], jth[6], out_tau[6], rcond;
+  th_real q_dc[4], dw[3], r_dc[9], t_map[9], tdp[3], phiddot[3], elastic[3], rcond_t = 1;
   th_frame_motion c;
-  th_real dv_next[3], dp_next[3], dw_next[3], qdc_next[4];
-  int i, k, st, damped;
+  th_real dv_next[3], dp_next[3], dw_next[3], qdc_next[4], phi_next[3], phidot_next[3];
+  int i, k, st, damped, euler;
 
   if (!s || !x || !xdot || !h || !d || !tau) return TH_E_NULL;
   if (!th_all_finite(x, 6) || !th_all_finite(xdot, 6) || !th_all_finite(h, 6)) return TH_E_NONFINITE;
@@ -166,30 +197,54 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     c.a[i] = d->a[i] - ddp[i];
   }
 
-  /* Rotational impedance (19)-(21) in the compliant frame. R_c = R_d (R_c^T R_d)^T. */
+  /* Rotational impedance (19)-(21) in the compliant frame, or the Euler-angle baseline.
+   * R_c = R_d (R_c^T R_d)^T. */
+  euler = p->orientation != TH_ORIENTATION_QUATERNION;
+  if (euler) {
+    if ((st = euler_map(p->orientation, s->phi, s->phidot, r_dc, t_map, tdp)) != TH_OK) return st;
+    th_rot_to_quat(r_dc, q_dc);
+  } else {
+    memcpy(q_dc, s->q_dc, sizeof q_dc);
+  }
   {
     th_real q_cd_inv[4];
-    th_quat_conj(s->q_dc, q_cd_inv);
+    th_quat_conj(q_dc, q_cd_inv);
     th_quat_mul(d->quat, q_cd_inv, c.quat);
     th_quat_normalize(c.quat);
   }
   th_quat_to_rot(c.quat, r_c);
   th_mat3_tmul_vec(r_c, h + 3, mu_c);
-  memset(k_o, 0, sizeof k_o);
-  for (i = 0; i < 3; ++i) k_o[i * 4] = p->rot_stiffness[i];
-  {
-    /* The shorter of the two signs: the stiffness never pulls the long way round. */
-    th_real q_short[4];
-    const th_real sign = s->q_dc[0] < 0 ? -TH_R(1.0) : TH_R(1.0);
-    for (i = 0; i < 4; ++i) q_short[i] = sign * s->q_dc[i];
-    if ((st = TH_GEN(rot_stiffness, q_short, k_o, kprime)) != TH_OK) return st;
-    th_mat3_mul_vec(kprime, q_short + 1, kpe);
+  if (euler) {
+    /* The generalized moment on phi is T^T mu_c: its power on phidot is mu_c . dw. */
+    th_mat3_tmul_vec(t_map, mu_c, tmp);
+    for (i = 0; i < 3; ++i) {
+      kpe[i] = p->rot_stiffness[i] * s->phi[i];
+      phiddot[i] = (tmp[i] - p->rot_damping[i] * s->phidot[i] - kpe[i]) / p->rot_mass[i];
+    }
+    euler_elastic_moment(t_map, kpe, elastic, &rcond_t);
+    th_mat3_mul_vec(t_map, s->phidot, dw);
+    th_mat3_mul_vec(t_map, phiddot, dwdot);
+    for (i = 0; i < 3; ++i) dwdot[i] += tdp[i];
+  } else {
+    memset(k_o, 0, sizeof k_o);
+    for (i = 0; i < 3; ++i) k_o[i * 4] = p->rot_stiffness[i];
+    {
+      /* The shorter of the two signs: the stiffness never pulls the long way round. */
+      th_real q_short[4];
+      const th_real sign = q_dc[0] < 0 ? -TH_R(1.0) : TH_R(1.0);
+      for (i = 0; i < 4; ++i) q_short[i] = sign * q_dc[i];
+      if ((st = TH_GEN(rot_stiffness, q_short, k_o, kprime)) != TH_OK) return st;
+      th_mat3_mul_vec(kprime, q_short + 1, kpe);
+    }
+    memcpy(dw, s->dw, sizeof dw);
+    memcpy(elastic, kpe, sizeof elastic);
+    memset(phiddot, 0, sizeof phiddot);
+    for (i = 0; i < 3; ++i) dwdot[i] = (mu_c[i] - p->rot_damping[i] * dw[i] - kpe[i]) / p->rot_mass[i];
   }
-  for (i = 0; i < 3; ++i) dwdot[i] = (mu_c[i] - p->rot_damping[i] * s->dw[i] - kpe[i]) / p->rot_mass[i];
-  th_mat3_mul_vec(r_c, s->dw, tmp);
+  th_mat3_mul_vec(r_c, dw, tmp);
   for (i = 0; i < 3; ++i) c.w[i] = d->w[i] - tmp[i];
   th_mat3_tmul_vec(r_c, c.w, w_cc);
-  th_cross3(w_cc, s->dw, tmp);
+  th_cross3(w_cc, dw, tmp);
   for (i = 0; i < 3; ++i) tmp[i] += dwdot[i];
   th_mat3_mul_vec(r_c, tmp, tmp2);
   for (i = 0; i < 3; ++i) c.wdot[i] = d->wdot[i] - tmp2[i];
@@ -219,11 +274,19 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     dv_next[i] = s->dv[i] + p->dt * ddp[i];
     dp_next[i] = s->dp[i] + p->dt * dv_next[i];
     dw_next[i] = s->dw[i] + p->dt * dwdot[i];
+    phidot_next[i] = s->phidot[i] + p->dt * phiddot[i];
+    phi_next[i] = s->phi[i] + p->dt * phidot_next[i];
   }
   memcpy(qdc_next, s->q_dc, sizeof qdc_next);
-  th_quat_integrate(qdc_next, dw_next, p->dt);
+  if (euler) {
+    memcpy(dw_next, s->dw, sizeof dw_next);
+  } else {
+    memcpy(phi_next, s->phi, sizeof phi_next);
+    memcpy(phidot_next, s->phidot, sizeof phidot_next);
+    th_quat_integrate(qdc_next, dw_next, p->dt);
+  }
   if (!th_all_finite(dp_next, 3) || !th_all_finite(dv_next, 3) || !th_all_finite(dw_next, 3) ||
-      !th_all_finite(qdc_next, 4))
+      !th_all_finite(qdc_next, 4) || !th_all_finite(phi_next, 3) || !th_all_finite(phidot_next, 3))
     return TH_E_DIVERGED;
 
   memcpy(tau, out_tau, sizeof out_tau);
@@ -236,12 +299,16 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     memcpy(diag->ori_error, eps_base, sizeof eps_base);
     diag->rcond_je = rcond;
     diag->damped = damped;
+    th_mat3_mul_vec(r_c, elastic, diag->elastic_moment);
+    diag->rate_map_rcond = rcond_t;
   }
   s->c = c;
   memcpy(s->dp, dp_next, sizeof dp_next);
   memcpy(s->dv, dv_next, sizeof dv_next);
   memcpy(s->dw, dw_next, sizeof dw_next);
   memcpy(s->q_dc, qdc_next, sizeof qdc_next);
+  memcpy(s->phi, phi_next, sizeof phi_next);
+  memcpy(s->phidot, phidot_next, sizeof phidot_next);
   s->steps++;
   return TH_OK;
 }

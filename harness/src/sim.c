@@ -16,7 +16,8 @@ static const char* const column_names[TH_SIM_COLUMNS] = {
     "tau3",      "tau4",      "tau5",  "tau6",   "pdx",     "pdy",     "pdz",     "qdw",
     "qdx",       "qdy",       "qdz",   "pcx",    "pcy",     "pcz",     "qcw",     "qcx",
     "qcy",       "qcz",       "alpha", "beta",   "r",       "q4",      "q5",      "q6",
-    "alpha_hat", "beta_hat",  "r_hat", "cldk_e1", "cldk_e2", "cldk_e3", "rcond_je", "damped"};
+    "alpha_hat", "beta_hat",  "r_hat", "cldk_e1", "cldk_e2", "cldk_e3", "rcond_je", "damped",
+    "mux_el",    "muy_el",    "muz_el", "rcond_rate_map"};
 
 th_status th_sim_column_name(int i, const char** name) {
   if (!name) return TH_E_NULL;
@@ -323,6 +324,8 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
       memcpy(row + 43, cldk.error, 3 * sizeof *row);
       row[46] = diag.rcond_je;
       row[47] = diag.damped;
+      memcpy(row + 48, diag.elastic_moment, 3 * sizeof *row);
+      row[51] = diag.rate_map_rcond;
       *rows_done = k / cfg->output_every + 1;
     }
 

@@ -89,6 +89,50 @@ int main(void) {
     CHECK(th_ctrl_init(&sp, &par, &d) == TH_E_PARAM, "approximate controller with the exact family's pi_b");
 #endif
   }
+  /* The rotational impedance's statics, every form: under a constant moment mu (base frame) the
+   * compliant frame settles where the stiffness balances it, 2 E^T K_o eps = mu_c for the
+   * quaternion form (19), K_o phi = T^T(phi) mu_c for the Euler forms, and the reported elastic
+   * moment is mu. The impedance evolves whatever the robot does, so x stays at home. */
+  {
+    static const int forms[3] = {TH_ORIENTATION_QUATERNION, TH_ORIENTATION_EULER_ZYZ, TH_ORIENTATION_EULER_ZYX};
+    const th_real h[6] = {0, 0, 0, TH_R(3.0), -TH_R(2.0), TH_R(4.0)};
+    int f, k;
+    for (f = 0; f < 3; ++f) {
+      th_real mu_c[3], r_c[9], balance[3], elastic[3], r_dc[9], t_map[9], tdp[3];
+      th_ctrl_state se;
+      th_ctrl_default_params(TH_R(1e-3), &par);
+      par.orientation = forms[f];
+      CHECK(th_ctrl_init(&se, &par, &d) == TH_OK, "init, form %d", forms[f]);
+      /* Slowest rotational mode 2.7 /s (rot_mass 0.5, rot_damping 20, rot_stiffness 50): 12 s. */
+      for (k = 0; k < 12000 && (st = th_ctrl_step(&se, x, zero6, h, &d, tau, &diag)) == TH_OK; ++k) {
+      }
+      CHECK(st == TH_OK, "form %d: step %d failed with %d", forms[f], k, st);
+      th_quat_to_rot(se.c.quat, r_c);
+      th_mat3_tmul_vec(r_c, h + 3, mu_c);
+      if (forms[f] == TH_ORIENTATION_QUATERNION) {
+        th_real k_o[9] = {0}, kprime[9];
+        for (i = 0; i < 3; ++i) k_o[4 * i] = par.rot_stiffness[i];
+        TH_GEN(rot_stiffness, se.q_dc, k_o, kprime);
+        th_mat3_mul_vec(kprime, se.q_dc + 1, balance);
+        memcpy(elastic, mu_c, sizeof elastic);
+      } else {
+        if (forms[f] == TH_ORIENTATION_EULER_ZYZ)
+          TH_GEN(euler_zyz_impedance, se.phi, se.phidot, r_dc, t_map, tdp);
+        else
+          TH_GEN(euler_zyx_impedance, se.phi, se.phidot, r_dc, t_map, tdp);
+        for (i = 0; i < 3; ++i) balance[i] = par.rot_stiffness[i] * se.phi[i];
+        th_mat3_tmul_vec(t_map, mu_c, elastic);
+      }
+      for (i = 0; i < 3; ++i) {
+        CHECK_CLOSE(balance[i], elastic[i], TOL(1e-9, 1e-4) * 5);
+        CHECK_CLOSE(diag.elastic_moment[i], h[3 + i], TOL(1e-8, 1e-3) * 5);
+      }
+      CHECK(diag.rate_map_rcond > 0 && diag.rate_map_rcond <= 1, "rate map rcond %g", (double)diag.rate_map_rcond);
+    }
+    th_ctrl_default_params(TH_R(1e-3), &par);
+    par.orientation = 3;
+    CHECK(th_ctrl_init(&s, &par, &d) == TH_E_PARAM, "unknown orientation form accepted");
+  }
   th_ctrl_default_params(TH_R(1e-3), &par);
   par.kp_position[1] = 0;
   CHECK(th_ctrl_init(&s, &par, &d) == TH_E_PARAM, "zero gain accepted");
