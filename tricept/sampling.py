@@ -60,7 +60,8 @@ def function_inputs(x: np.ndarray, fk, ik, rng: np.random.Generator,
             "y": rng.uniform(-5, 5, 6), "gamma": rng.uniform(-100, 100, 6), "gamma_ext": rng.uniform(-100, 100, 6),
             "q_pd": q_p + rng.uniform(-1e-3, 1e-3, 3), "qdot_pd": rng.uniform(-0.1, 0.1, 3),
             "gain": np.array([500.0]), "p_e": p_e, "R_e": r_e,
-            "quat": quat / np.linalg.norm(quat), "K_o": (50 * (a @ a.T) + np.eye(3)).ravel(order="F")}
+            "quat": quat / np.linalg.norm(quat), "K_o": (50 * (a @ a.T) + np.eye(3)).ravel(order="F"),
+            "phi": rng.uniform(-np.pi, np.pi, 3), "phidot": rng.uniform(-2, 2, 3)}
 
 
 def inputs_of(spec, values: dict[str, np.ndarray], shaped: bool = False) -> list[np.ndarray]:
