@@ -75,13 +75,13 @@ set(TRICEPT_CORE_HEADERS include/th_status.h include/th_dk.h include/th_cldk.h i
 
 if(NOT TRICEPT_CORE_ONLY)
   # Simulation only: plant, environment, closed loop.
-  add_library(tricept_sim STATIC src/plant.c src/sim.c)
+  add_library(tricept_sim STATIC src/plant.c src/sim.c src/workspace.c)
   add_library(tricept::sim ALIAS tricept_sim)
   set_target_properties(tricept_sim PROPERTIES EXPORT_NAME sim)
   target_include_directories(tricept_sim PRIVATE src)
   target_link_libraries(tricept_sim PUBLIC tricept_core)
   list(APPEND TRICEPT_INSTALL_TARGETS tricept_sim)
-  list(APPEND TRICEPT_CORE_HEADERS include/th_sim.h include/th.h)
+  list(APPEND TRICEPT_CORE_HEADERS include/th_sim.h include/th_workspace.h include/th.h)
 endif()
 
 # The C package: cmake --install gives headers, static libraries, find_package(tricept CONFIG)
@@ -111,7 +111,7 @@ endif()
 if(TRICEPT_REAL STREQUAL "double")
   # One shared library for the command line (ctypes mirrors the structs in double).
   add_library(tricept_harness SHARED src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c
-              src/plant.c src/sim.c ${TRICEPT_GENERATED_SOURCES})
+              src/plant.c src/sim.c src/workspace.c ${TRICEPT_GENERATED_SOURCES})
   target_include_directories(tricept_harness PRIVATE include src "${TRICEPT_GENERATED_DIR}")
   target_compile_definitions(tricept_harness PRIVATE casadi_real=double)
   target_link_libraries(tricept_harness PRIVATE m)
@@ -126,7 +126,7 @@ target_include_directories(sim_check PRIVATE src)
 target_link_libraries(sim_check tricept_sim)
 add_test(NAME sim_check COMMAND sim_check)
 
-foreach(t math cldk dk controller contract)
+foreach(t math cldk dk controller contract workspace)
   add_executable(test_${t} tests/test_${t}.c)
   target_include_directories(test_${t} PRIVATE src)
   target_link_libraries(test_${t} tricept_sim)

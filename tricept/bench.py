@@ -283,7 +283,17 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
     if result["pincg"]:
         result["ratios"]["pincg_rnea / inverse_dynamics"] = pairs[("inverse_dynamics", "pincg_rnea")]
         result["ratios"]["pincg_crba / mass_matrix"] = pairs[("mass_matrix", "pincg_crba")]
+    result["workspace"] = _bench_workspace(model, quick, progress)
     return result
+
+
+def _bench_workspace(model: Model, quick: bool, progress) -> dict:
+    """tricept workspace's per-pose evaluation (th_workspace_eval in the harness library), poses
+    per second of thread CPU time: tricept.workspace.bench_throughput."""
+    from tricept.workspace import bench_throughput
+
+    progress("[bench] timing the workspace sweep's batched evaluation")
+    return bench_throughput(model, repeats=3 if quick else 7, poses_per_repeat=20_000 if quick else 400_000)
 
 
 def _macro(header: str, name: str) -> str:
@@ -453,6 +463,11 @@ def format_table(result: dict) -> str:
     if result["ratios"]:
         lines += ["", "  ratios (pinocchio / ours: higher is faster; control_cycle / rnea: lower is faster):"]
         lines += [f"  {k:<40} {v:>6.2f}x" for k, v in result["ratios"].items()]
+    if result.get("workspace"):
+        wsb = result["workspace"]
+        lines += ["", f"  workspace sweep (th_workspace_eval, thread CPU time): {wsb['poses_per_s_median']:.3g} poses/s "
+                      f"median of {wsb['repeats']} x {wsb['poses_per_repeat']} poses (min {wsb['poses_per_s_min']:.3g}, "
+                      f"max {wsb['poses_per_s_max']:.3g})"]
     w = result["wall_s"]
     lines += ["", f"  wall time: derive {w['derive']:.2f} s, generate {w['generate']:.2f} s, "
                   f"compile {w['compile']:.2f} s, total {w['total']:.2f} s"]
@@ -505,6 +520,11 @@ def format_markdown(result: dict) -> str:
         for name, op, bar in TARGETS:
             if name in result["ratios"]:
                 lines.append(f"| {name} | {result['ratios'][name]:.2f} | {op} {bar} |")
+    if result.get("workspace"):
+        wsb = result["workspace"]
+        lines += ["", f"Workspace sweep (`th_workspace_eval`, thread CPU time, median of {wsb['repeats']} x "
+                      f"{wsb['poses_per_repeat']} poses): {wsb['poses_per_s_median']:.3g} poses/s (min "
+                      f"{wsb['poses_per_s_min']:.3g}, max {wsb['poses_per_s_max']:.3g}; target >= 1e6)."]
     cldk = result["harness"]["cldk_step_transpose"]
     dk = result["harness"]["dk_all"]
     w = result["wall_s"]

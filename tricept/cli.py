@@ -1,4 +1,4 @@
-"""Command line (spec section 6): ``tricept generate | docs | cldk | simulate | dk | dk-map | plot |
+"""Command line (spec section 6): ``tricept generate | docs | cldk | simulate | dk | dk-map | workspace | plot |
 demo | bench | exact-study | params | excite | identify``.
 
 Exit status: 0 success; 1 ``--check`` found differences; 2 bad input (each line names the file
@@ -180,6 +180,25 @@ def _cmd_dk_map(args: argparse.Namespace) -> int:
         raise UsageError(f"--n {args.n}: must be at least 3")
     result = run_dk_map(args.model, out, args.n, _progress)
     print(f"{out}: {', '.join(result.get('files', []))}")
+    return EXIT_OK
+
+
+def _cmd_workspace(args: argparse.Namespace) -> int:
+    from tricept.workspace import options_from, run_workspace
+
+    out = _output_folder(args.out)
+    options = options_from(args.quick, resolution=args.resolution, wrist_resolution=args.wrist_resolution,
+                           map_resolution=args.map_resolution, dk_resolution=args.dk_resolution,
+                           progress_bar=not args.no_progress)
+    result = run_workspace(args.model, out, options, _progress)
+    sw, dk = result["sweep"], result["direct_kinematics"]
+    print(f"{out}: {', '.join(result['files'])}")
+    print(f"{sw['poses']:,} poses, {sw['within_limits']:,} within every limit; tool point volume "
+          f"{result['tool_point']['voxels']['volume_m3']:.3g} m^3 (voxels), wrist centre "
+          f"{result['wrist_centre']['voxels']['volume_m3']:.3g} m^3; rcond J_p^-1 min "
+          f"{result['rcond_jp']['min']:.3g}, rcond J_e median {result['rcond_je']['median']:.3g}; "
+          f"{sw['poses_per_s']:.3g} poses/s (thread CPU time); direct kinematics {dk['solves']} solves, "
+          f"{len(dk['failures'])} failed")
     return EXIT_OK
 
 
@@ -411,6 +430,26 @@ def build_parser() -> argparse.ArgumentParser:
     dk_map.add_argument("--out", metavar="DIR", default="docs/direct_kinematics",
                         help="folder for the PNG plots and dk_map.json (default: docs/direct_kinematics)")
     dk_map.add_argument("--n", metavar="N", type=int, default=61, help="grid points per axis (default: 61)")
+
+    ws = _sub(sub, "workspace", "map the reachable workspace, the singular sets, the conditioning, the manipulability "
+              "and the number of direct-kinematics solutions",
+              ["tricept workspace --out docs/workspace", "tricept workspace --model my_robot.toml --out ws --quick",
+               "tricept workspace --out ws --resolution 41 --wrist-resolution 32 --dk-resolution 9"], _cmd_workspace)
+    ws.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    ws.add_argument("--out", metavar="DIR", required=True,
+                    help="folder for the PNG plots, the CSV files (each with a NAME.meta.json sidecar) and "
+                         "workspace.json")
+    ws.add_argument("--resolution", metavar="N", type=int,
+                    help="points per axis of the (alpha, beta, r) grid, 3..201 (default: 31; --quick: 9)")
+    ws.add_argument("--wrist-resolution", metavar="N", type=int,
+                    help="points per axis of the (q4, q5) grid within the wrist limits, 2..181 (default: 24; "
+                         "--quick: 5)")
+    ws.add_argument("--map-resolution", metavar="N", type=int,
+                    help="points per axis of each map, 5..801 (default: 121; --quick: 25)")
+    ws.add_argument("--dk-resolution", metavar="N", type=int,
+                    help="points per axis of the direct-kinematics grid, 2..41 (default: 7; --quick: 3)")
+    ws.add_argument("--quick", action="store_true", help="small grids, for a smoke test (any option given wins)")
+    ws.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
 
     plot = _sub(sub, "plot", "PNG plots of a simulate or cldk result CSV",
                 ["tricept plot push.csv --out plots", "tricept plot x.csv --out plots --model my_robot.toml"],

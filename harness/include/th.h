@@ -1,4 +1,5 @@
-/* Tricept harness, all of it: the core (status, CLDK, path, controller) and the simulation.
+/* Tricept harness, all of it: the core (status, CLDK, path, controller), the simulation
+ * and the batched workspace evaluation.
  * A controller needs only the core headers; see docs/embedding.md. */
 #ifndef TH_H
 #define TH_H
@@ -9,5 +10,6 @@
 #include "th_path.h"
 #include "th_ctrl.h"
 #include "th_sim.h"
+#include "th_workspace.h"
 
 #endif /* TH_H */
