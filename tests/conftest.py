@@ -1,12 +1,27 @@
-"""Shared fixtures: the two models, their generated trees compiled into shared libraries."""
+"""Shared fixtures: the two models, their generated trees compiled into shared libraries.
+
+Work that several tests need is done once per test session, also when pytest-xdist runs the
+session in several worker processes (``./run test`` does): the compiled trees, the harness
+builds and the harness cache live in a folder that every worker of the session shares
+(:func:`session_folder`), each made under a file lock by the first worker that needs it
+(:func:`made_once`); the other workers wait for it and use it. A build that fails is not
+recorded, so every test that needs it fails with the build's own message. Within a worker the
+derivations and renderings of a model are kept (:func:`functions_of`, :func:`rendered`), and so
+is its loaded harness (:func:`harness_of`).
+"""
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import os
+import shutil
 import subprocess
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import casadi as ca
 import pytest
@@ -27,6 +42,83 @@ STRICT_CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 def render_model(model: Model, fma: bool = True) -> dict[str, str]:
     """The generated tree of ``model`` (the default configuration, FMA optional)."""
     return generate(model, CodegenConfig(fma=fma)).files
+
+
+def _model_key(model: Model) -> str:
+    """Equal models have equal keys (a Model holds dicts, so it is not hashable itself)."""
+    return repr(model)
+
+
+_FUNCTIONS: dict[str, dict] = {}
+_RENDERED: dict[tuple[str, bool], dict[str, str]] = {}
+_HARNESSES: dict[str, object] = {}
+
+
+def functions_of(model: Model) -> dict:
+    """``build_named(model)``, derived once per worker process: every function of the table, by
+    suffix. Only for tests that do not patch a derivation."""
+    key = _model_key(model)
+    if key not in _FUNCTIONS:
+        _FUNCTIONS[key] = build_named(model)
+    return _FUNCTIONS[key]
+
+
+def rendered(model: Model, fma: bool = True) -> dict[str, str]:
+    """What :func:`render_model` returns (a fresh dict each call), rendered once per worker
+    process from :func:`functions_of`. Only for tests that do not patch a derivation or a pass:
+    a test of generation itself (determinism, --check) calls render_model."""
+    key = (_model_key(model), fma)
+    if key not in _RENDERED:
+        _RENDERED[key] = generate(model, CodegenConfig(fma=fma), functions=functions_of(model)).files
+    return dict(_RENDERED[key])
+
+
+def harness_of(model: Model):
+    """``tricept.harness_lib.load_harness(model)``, loaded once per worker process (the library
+    has no mutable globals: tests/test_harness_build.py checks that). A test of loading itself
+    calls load_harness."""
+    from tricept.harness_lib import load_harness
+
+    key = _model_key(model)
+    if key not in _HARNESSES:
+        _HARNESSES[key] = load_harness(model)
+    return _HARNESSES[key]
+
+
+def session_folder(tmp_path_factory) -> Path:
+    """A folder of this test session that all its pytest-xdist workers share (their own base
+    temporary folders are subfolders of the session's), removed with the session's."""
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+    folder = root / "shared"
+    folder.mkdir(exist_ok=True)
+    return folder
+
+
+@contextmanager
+def _locked(path: Path):
+    with open(path, "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def made_once(tmp_path_factory, name: str, make: Callable[[Path], Path]) -> Path:
+    """``make(folder)``'s result, made once per session in a fresh folder of
+    :func:`session_folder` by whichever worker asks first (the others wait on a lock). If make
+    fails, nothing is recorded and the next caller makes it again (and fails the same way)."""
+    folder = session_folder(tmp_path_factory) / name
+    done = folder.with_name(name + ".done")
+    with _locked(folder.with_name(name + ".lock")):
+        if not done.exists():
+            if folder.exists():
+                shutil.rmtree(folder)
+            folder.mkdir()
+            result = make(folder)
+            done.write_text(str(result))
+    return Path(done.read_text())
 
 
 def compile_shared(sources: list[Path], out: Path, extra: list[str] | None = None) -> Path:
@@ -65,11 +157,21 @@ def _compiled(model: Model, tree: Path, lib_dir: Path) -> Compiled:
     return Compiled(model, tree, lib, funcs)
 
 
+def _compiled_once(tmp_path_factory, model: Model, tree: Path, name: str) -> Compiled:
+    """:func:`_compiled`, with the library compiled once per session (shared by the workers)."""
+    lib = made_once(tmp_path_factory, name,
+                    lambda folder: compile_shared(sorted(tree.glob("*.c")), folder / f"lib{model.name}.so"))
+    return Compiled(model, tree, lib, functions_of(model))
+
+
 @pytest.fixture(scope="session", autouse=True)
 def isolated_harness_cache(tmp_path_factory):
-    """Harness builds of this test session go to a fresh cache (inherited by CLI subprocesses)."""
+    """Harness builds of this test session go to a fresh cache (inherited by CLI subprocesses),
+    one for all the session's workers (tricept.build.ensure_built locks each build)."""
     old = os.environ.get("TRICEPT_CACHE")
-    os.environ["TRICEPT_CACHE"] = str(tmp_path_factory.mktemp("tricept_cache"))
+    cache = session_folder(tmp_path_factory) / "tricept_cache"
+    cache.mkdir(exist_ok=True)
+    os.environ["TRICEPT_CACHE"] = str(cache)
     yield
     if old is None:
         del os.environ["TRICEPT_CACHE"]
@@ -95,14 +197,14 @@ def model(request, shipped_model, asymmetric_model) -> Model:
 @pytest.fixture(scope="session")
 def compiled_shipped(shipped_model, tmp_path_factory) -> Compiled:
     """The committed generated_c/, compiled as a user would."""
-    return _compiled(shipped_model, ROOT / "generated_c", tmp_path_factory.mktemp("lib_shipped"))
+    return _compiled_once(tmp_path_factory, shipped_model, ROOT / "generated_c", "lib_shipped")
 
 
 @pytest.fixture(scope="session")
 def compiled_asymmetric(asymmetric_model, tmp_path_factory) -> Compiled:
-    tree = tmp_path_factory.mktemp("gen_asym") / "out"
-    write_tree(render_model(asymmetric_model), tree)
-    return _compiled(asymmetric_model, tree, tmp_path_factory.mktemp("lib_asym"))
+    tree = made_once(tmp_path_factory, "gen_asym",
+                     lambda folder: write_tree(rendered(asymmetric_model), folder / "out") or folder / "out")
+    return _compiled_once(tmp_path_factory, asymmetric_model, tree, "lib_asym")
 
 
 @pytest.fixture(scope="session", params=["shipped", "asymmetric"])
@@ -114,8 +216,13 @@ def compiled(request, compiled_shipped, compiled_asymmetric) -> Compiled:
 def harness_build(tmp_path_factory):
     """``harness_build(compiled, **options)``: the CMake build of the harness for a compiled
     tree with ``tricept.build.build_harness``'s options, built once per session and shared by
-    the tests that only read it (ctest, valgrind, nm, cmake --install)."""
-    from tricept.build import build_harness
+    the tests that only read it (ctest, valgrind, nm, cmake --install).
+
+    The default build (Release, double, everything) is the one that ``ensure_built`` makes of
+    the same files with the same options: it is made in the session's harness cache, where the
+    CLI runs of the tests find it (and it finds theirs)."""
+    from tricept.build import build_harness, ensure_built
+    from tricept.codegen.generate import GeneratedCode
 
     builds: dict = {}
 
@@ -125,6 +232,27 @@ def harness_build(tmp_path_factory):
         options = {**defaults, **options}
         key = (str(compiled.tree), tuple(sorted(options.items())))
         if key not in builds:
-            builds[key] = build_harness(compiled.model, compiled.tree, tmp_path_factory.mktemp("harness"), **options)
+            if options == defaults:
+                files = {p.name: p.read_bytes().decode("utf-8") for p in sorted(compiled.tree.iterdir())
+                         if p.is_file()}
+                builds[key] = ensure_built(GeneratedCode(compiled.model, CodegenConfig(), files, {}), full=True)
+            else:
+                name = "harness-" + hashlib.sha256(repr(key).encode()).hexdigest()[:16]
+                builds[key] = made_once(tmp_path_factory, name, lambda folder: build_harness(
+                    compiled.model, compiled.tree, folder, **options))
         return builds[key]
     return get
+
+
+# Test modules in order of how long they take (the longest first), so that pytest-xdist's
+# --dist loadfile (./run test), which hands whole modules to its workers in collection order,
+# starts the long ones early and ends with short ones on both workers. Modules not named here
+# follow in their usual order; without xdist the order only moves these modules to the front.
+LONGEST_FIRST = ["test_wheel.py", "test_c_package.py", "test_trig.py", "test_bad_inputs.py", "test_cli.py",
+                 "test_fma.py", "test_demo.py", "test_harness_build.py", "test_memory_safety.py", "test_cache.py",
+                 "test_mcu.py", "test_reliability.py", "test_dk.py", "test_closed_loop.py"]
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order

@@ -4,6 +4,7 @@ sources, the compiler and the flags. A changed derivation rebuilds; nothing else
 from __future__ import annotations
 
 import ctypes
+import shutil
 
 import numpy as np
 import pytest
@@ -71,8 +72,23 @@ def test_compiler_flags_are_part_of_the_key(cache, monkeypatch):
     assert build.build_key(code, build_type="Debug") != key
 
 
-def test_an_interrupted_build_is_redone(cache):
+@pytest.fixture
+def seeded(tmp_path, monkeypatch):
+    """A fresh cache (as ``cache``) that already holds a complete build of the shipped model's
+    code: a copy of the session cache's entry (built once for the session's other tests), so
+    that a test that throws the build away does not first have to make it."""
+    from tests.conftest import _locked
+
     code = generate(load_model())
+    root = build.ensure_built(code).parent.parent  # in the session's cache
+    with _locked(root.with_name(root.name + ".lock")):
+        shutil.copytree(root, tmp_path / "cache" / root.name, symlinks=True)
+    monkeypatch.setenv("TRICEPT_CACHE", str(tmp_path / "cache"))
+    return code
+
+
+def test_an_interrupted_build_is_redone(seeded):
+    code = seeded
     path, _ = _ensure(code)
     (path.parent.parent / "complete").unlink()  # as if the process had died mid-build
     (path / "libtricept_harness.so").unlink()

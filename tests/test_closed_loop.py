@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from tricept.codegen.table import build_named
-from tests.conftest import WIDE_STROKE
+from tests.conftest import WIDE_STROKE, harness_of
 from tricept.cldk_run import run_cldk
-from tricept.harness_lib import TH_E_SINGULAR, HarnessError, load_harness
+from tricept.harness_lib import TH_E_SINGULAR, HarnessError
 from tricept.model import load_model
 from tricept.scenario import SHIPPED_SCENARIOS, parse_scenario
 from tricept.sim_run import run_simulation
@@ -20,7 +20,7 @@ from tricept.trajectory import demo_motion, joint_trajectory
 
 @pytest.fixture(scope="module")
 def harness(model):
-    return load_harness(model)
+    return harness_of(model)
 
 
 def _functions(model):
@@ -60,7 +60,7 @@ def test_cldk_near_a_singularity_of_jp(tmp_path):
     """Out and back across a near-singular pose of J_p (inside the wide test strokes), then hold:
     the transpose variant stays finite and recovers; the inverse variant reports the singularity."""
     model = load_model(WIDE_STROKE)
-    h = load_harness(model)
+    h = harness_of(model)
     f = _functions(model)
     a, b = np.array([0.0, 0.0, 1.2]), np.array([0.8, -1.3, 1.2])
     period, dt = 4.0, 1e-3
@@ -120,7 +120,7 @@ def _rot(q):
 
 
 def test_free_space_motion_reaches_the_target(shipped_model):
-    h = load_harness(shipped_model)
+    h = harness_of(shipped_model)
     sc = _scenario(shipped_model, "free")
     c = _columns(*run_simulation(h, sc))
     p = np.array([c["px"][-1], c["py"][-1], c["pz"][-1]])
@@ -140,7 +140,7 @@ def _springs_in_series(sc) -> float:
 
 
 def test_contact_force_is_springs_in_series(shipped_model):
-    h = load_harness(shipped_model)
+    h = harness_of(shipped_model)
     sc = _scenario(shipped_model, "push")
     c = _columns(*run_simulation(h, sc))
     plane = sc.planes[0]
@@ -155,7 +155,7 @@ def test_contact_force_is_springs_in_series(shipped_model):
 
 
 def _moment_run(model, moment, gammas, damping):
-    h = load_harness(model)
+    h = harness_of(model)
     sc = _scenario(model, "free", **{"impedance.rot_stiffness": list(gammas), "impedance.rot_damping": list(damping),
                                      "simulation.duration": 5.0,
                                      "disturbances": [{"start": 0.5, "end": 100.0, "moment": list(moment)}]})
@@ -246,7 +246,7 @@ def test_exact_plant_with_either_controller(shipped_model):
     """On the exact plant (legs as rigid bodies) the exact controller settles on the
     springs-in-series force to 1e-9 relative; the approximate one misses it by a small, nonzero
     amount (it compensates the wrong gravity), and the two runs differ."""
-    h = load_harness(shipped_model)
+    h = harness_of(shipped_model)
     forces = {}
     for controller in ("approximate", "exact"):
         sc = _scenario(shipped_model, "push", **{"simulation.plant": "exact", "controller.model": controller})
@@ -260,7 +260,7 @@ def test_exact_plant_with_either_controller(shipped_model):
 def test_robustness_options_change_the_run_and_noise_is_repeatable(shipped_model):
     """Payload error, sensor noise and delay each change the run; the same seed gives the same
     run bit for bit, another seed another one; without any of them the run is the nominal one."""
-    h = load_harness(shipped_model)
+    h = harness_of(shipped_model)
 
     def run(**overrides):
         sc = _scenario(shipped_model, "push", **{"simulation.duration": 1.0, **overrides})

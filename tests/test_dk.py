@@ -35,14 +35,14 @@ def _model_key(path: str) -> str:
 
 @pytest.fixture(scope="module")
 def solvers(request):
-    from tricept.harness_lib import load_harness
+    from tests.conftest import harness_of
 
     cache = {}
 
     def get(key):
         if key not in cache:
             model = load_model(None if MODELS[key] is None else ROOT / MODELS[key])
-            cache[key] = (model, load_harness(model))
+            cache[key] = (model, harness_of(model))
         return cache[key]
     return get
 

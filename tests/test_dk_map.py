@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tricept.dk_map import dumps, kinematics_grid, pose_distance, run_dk_map
-from tricept.harness_lib import load_harness
+from tests.conftest import harness_of
 from tricept.model import load_model
 from tricept.pose import jac_p_inv, leg_lengths
 
@@ -22,7 +22,7 @@ N = 9
 def dk_map(tmp_path_factory):
     out = tmp_path_factory.mktemp("dk_map")
     messages = []
-    load_harness(load_model(None))  # the session's harness build, shared with other tests
+    harness_of(load_model(None))  # the session's harness build, shared with other tests
     result = run_dk_map(None, out, N, messages.append)
     return out, result, messages
 

@@ -275,9 +275,10 @@ def test_harness_refuses_a_state_near_the_cardan_singularity(compiled_shipped):
     6 degrees (the harness threshold, spec 3b)."""
     import ctypes as C
 
-    from tricept.harness_lib import as_ptr, load_harness
+    from tests.conftest import harness_of
+    from tricept.harness_lib import as_ptr
 
-    h = load_harness(compiled_shipped.model)
+    h = harness_of(compiled_shipped.model)
     model = compiled_shipped.model
     singular = _singular_pose(model)
     home = np.array(model.home)

@@ -17,7 +17,7 @@ from tricept.codegen.tree import write_tree
 from tricept.codegen.table import function_specs
 from tests.conftest import compile_shared
 from tests.test_codegen import _inputs
-from tests.conftest import render_model
+from tests.conftest import rendered
 from tricept.sampling import random_configurations
 
 
@@ -81,7 +81,7 @@ def _fast_fma_available() -> bool:
 
 def _build(model, tmp_path, fma: bool, flags: list[str], tag: str):
     tree = tmp_path / f"tree_{tag}"
-    write_tree(render_model(model, fma=fma), tree)
+    write_tree(rendered(model, fma=fma), tree)  # each rendering made once, shared with other tests
     lib = compile_shared(sorted(tree.glob("*.c")), tmp_path / f"lib{model.name}_{tag}.so", flags)
     return lambda suffix: ca.external(f"{model.name}_{suffix}", str(lib))
 

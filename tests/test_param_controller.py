@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from tests.test_closed_loop import _columns, _scenario, _springs_in_series
-from tricept.harness_lib import (TH_E_NONFINITE, TH_E_PARAM, TH_MAX_BASE_PARAMS, TH_OK, CtrlState, load_harness)
+from tests.conftest import harness_of
+from tricept.harness_lib import TH_E_NONFINITE, TH_E_PARAM, TH_MAX_BASE_PARAMS, TH_OK, CtrlState
 from tricept.derive.regressor import base_parameters
 from tricept.validate import ValidationError
 from tricept.sim_run import run_simulation
@@ -33,7 +34,7 @@ def _payload(model, extra: float) -> dict:
 
 
 def test_a_payload_told_at_run_time_restores_the_contact_force(shipped_model):
-    h = load_harness(shipped_model)
+    h = harness_of(shipped_model)
     base = {"simulation.plant": "exact", "controller.model": "exact", "simulation.payload_scale": 1.5}
     told = _scenario(shipped_model, "push", **base, **{"controller.parameters": "runtime"}, **_payload(shipped_model, 0.5))
     expected = _springs_in_series(told)
@@ -46,7 +47,7 @@ def test_a_payload_told_at_run_time_restores_the_contact_force(shipped_model):
 def test_runtime_parameters_without_payload_are_the_generated_model(shipped_model):
     """pi_b of the model file through N_inverse_dynamics_param is the generated exact model to
     rounding: the two closed loops agree to 1e-9 m over the whole run."""
-    h = load_harness(shipped_model)
+    h = harness_of(shipped_model)
     base = {"simulation.plant": "exact", "controller.model": "exact", "simulation.duration": 1.0}
     a = run_simulation(h, _scenario(shipped_model, "push", **base))[1]
     b = run_simulation(h, _scenario(shipped_model, "push", **base, **{"controller.parameters": "runtime"}))[1]
@@ -64,7 +65,7 @@ def test_scenario_refuses_runtime_parameters_of_the_wrong_family(shipped_model):
 
 
 def test_c_api_of_base_parameters(shipped_model):
-    h = load_harness(shipped_model)
+    h = harness_of(shipped_model)
     lib = h.lib
     n = C.c_int()
     assert lib.th_n_base_params(C.byref(n)) == TH_OK and n.value == base_parameters(shipped_model).size

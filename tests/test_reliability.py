@@ -15,17 +15,17 @@ import tricept.codegen.tree as tree
 from tricept.codegen.table import build_named
 from tests.conftest import ROOT
 from tricept.harness_lib import (TH_E_SINGULAR, TH_OK, CldkState, CtrlParams, CtrlState, FrameMotion, HarnessError,
-                                 SimStats, load_harness)
+                                 SimStats)
 from tricept.cldk_run import cldk_options
 from tricept.model import load_model
-from tests.conftest import render_model
+from tests.conftest import harness_of, rendered
 from tricept.scenario import SHIPPED_SCENARIOS, parse_scenario
 from tricept.sim_run import run_simulation
 
 
 @pytest.fixture(scope="module")
 def harness():
-    return load_harness(load_model())
+    return harness_of(load_model())
 
 
 def _quat(r: np.ndarray) -> list[float]:
@@ -151,7 +151,7 @@ def test_controller_step_never_returns_nan(harness, dx, xd, h):
 
 def test_interrupted_generation_leaves_the_old_tree(tmp_path, monkeypatch):
     model = load_model()
-    files = render_model(model)
+    files = rendered(model)
     out = tmp_path / "generated_c"
     tree.write_tree(files, out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
@@ -173,6 +173,6 @@ def test_interrupted_generation_leaves_the_old_tree(tmp_path, monkeypatch):
 
 def test_generated_paths_come_only_from_validated_names():
     """Every generated file name is the model name plus a fixed suffix: no path separators."""
-    files = render_model(load_model())
+    files = rendered(load_model())
     assert all("/" not in name and name.startswith("tricept") for name in files)
     assert (ROOT / "generated_c").is_dir()

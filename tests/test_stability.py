@@ -10,7 +10,8 @@ import pytest
 
 from tricept import sim_run, stability
 from tricept.errors import InputError
-from tricept.harness_lib import HarnessError, load_harness
+from tests.conftest import harness_of
+from tricept.harness_lib import HarnessError
 from tricept.scenario import load_scenario, rotation_loop, translation_loop
 from tricept.sim_run import run_simulation
 
@@ -90,7 +91,7 @@ def test_free_motion_bound_is_the_harness_threshold(shipped_model, monkeypatch):
     bound = min(stability.max_stable_dt(translation_loop(sc.gains, sc.impedance, substeps=sc.substeps)),
                 stability.max_stable_dt(rotation_loop(sc.gains, sc.impedance, sc.substeps)))
     assert bound == pytest.approx(0.02, rel=1e-3)
-    harness = load_harness(shipped_model)
+    harness = harness_of(shipped_model)
     monkeypatch.setattr(sim_run, "check_contact_period", lambda *args: None)
     columns, rows = run_simulation(harness, dataclasses.replace(sc, dt=0.98 * bound))
     p = rows[-1, [columns.index(k) for k in ("px", "py", "pz")]]
@@ -105,7 +106,7 @@ def test_contact_bound_against_the_harness(shipped_model, monkeypatch):
     and oscillates without settling at 1.3 of it (more than 1 N). Measured: it still settles at
     1.1 of the bound and swings by 125 N at 1.2, so the model is conservative by 10-20 %."""
     sc = load_scenario("push", shipped_model)
-    harness = load_harness(shipped_model)
+    harness = harness_of(shipped_model)
     ws = [sim_run.translational_inverse_inertia(harness, x) for x in (sc.x0, sc.target_x)]
     bound = min(stability.max_stable_dt(translation_loop(sc.gains, sc.impedance, sc.planes[0], w, sc.substeps))
                 for w in ws)

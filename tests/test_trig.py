@@ -5,8 +5,10 @@ trigonometry selected (TRICEPT_LIBM_TRIG) it changes nothing, bit for bit.
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 
 import casadi as ca
 import numpy as np
@@ -17,7 +19,7 @@ from tricept.codegen import trig
 from tricept.codegen.table import function_specs
 from tricept.codegen.tree import write_tree
 from tricept.sampling import random_configurations
-from tests.conftest import STRICT_CFLAGS, compile_shared, render_model
+from tests.conftest import STRICT_CFLAGS, compile_shared, render_model, rendered
 from tests.test_codegen import _inputs
 
 OPENING = ("static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, "
@@ -168,13 +170,14 @@ def test_the_helper_is_within_one_ulp_of_libm_and_libm_beyond(tmp_path, flags):
 
 
 def _tree(model, tmp_path, tag, with_pass=True):
-    if not with_pass:
+    if with_pass:
+        files = rendered(model)  # the default rendering, made once and shared with other tests
+    else:
         original = emit.share_trig
         emit.share_trig = lambda body: body
-    try:
-        files = render_model(model)
-    finally:
-        if not with_pass:
+        try:
+            files = render_model(model)
+        finally:
             emit.share_trig = original
     tree = tmp_path / f"tree_{tag}"
     write_tree(files, tree)
@@ -185,11 +188,17 @@ def test_the_tree_uses_the_helper_and_compiles_clean_for_double_and_float(model,
     tree, files = _tree(model, tmp_path, "both")
     assert any(f"{trig.HELPER}(" in text for text in files.values())
     assert not any(re.search(r"\b(sin|cos)\(arg\[", text) for text in files.values())
-    for scalar in ("double", "float"):
-        for src in sorted(tree.glob("*.c")):
-            proc = subprocess.run(["cc", *STRICT_CFLAGS, "-O2", f"-Dcasadi_real={scalar}", "-c", str(src), "-o",
-                                   str(tmp_path / f"{src.stem}_{scalar}.o")], capture_output=True, text=True)
-            assert proc.returncode == 0 and not proc.stderr, f"{src.name} ({scalar}): {proc.stderr}"
+    jobs = [(scalar, src) for scalar in ("double", "float") for src in sorted(tree.glob("*.c"))]
+
+    def cc(job):
+        scalar, src = job
+        return subprocess.run(["cc", *STRICT_CFLAGS, "-O2", f"-Dcasadi_real={scalar}", "-c", str(src), "-o",
+                               str(tmp_path / f"{src.stem}_{scalar}.o")], capture_output=True, text=True)
+
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:  # one compiler per core
+        procs = list(pool.map(cc, jobs))
+    for (scalar, src), proc in zip(jobs, procs):
+        assert proc.returncode == 0 and not proc.stderr, f"{src.name} ({scalar}): {proc.stderr}"
 
 
 def test_with_libm_trigonometry_the_tree_is_bit_identical_to_the_tree_without_the_pass(model, tmp_path):
