@@ -91,6 +91,30 @@ def tool_kinematics(model: Model, x: SX, xdot: SX) -> list[SX]:
     return [p_e, r_e, j_e, ca.jtimes(ca.mtimes(j_e, xdot), x, xdot), inv, rcond, kin.leg_lengths(model, x[:3])]
 
 
+def workspace_pose(model: Model, x: SX) -> list[SX]:
+    """``[p_e, o_w, q_p, det J_p^-1, rcond J_p^-1, det J_e, rcond J_e, w_v]``: what a workspace
+    sweep (tricept workspace) needs of one pose, in one pass. The reciprocal conditions are the
+    exact 1-norm ones of :func:`cldk_inverse_rate` and :func:`jac_e_inverse` (0 where singular);
+    ``det J_e = det A det D`` by the wrist's block structure (:func:`jac_e_inverse`); ``w_v =
+    sqrt(det(J_v J_v^T))``, Yoshikawa's measure of the tool point's translation (``J_v`` the
+    linear rows of J_e)."""
+    x_p = x[:3]
+    p_e, _ = kin.fk(model, x)
+    o_w = kin.wrist_centre(model, x_p)
+    a = kin.jac_p_inv(model, x_p)
+    adj, det_jp = kin.adjugate_3x3(a)
+    denom = _norm1(a) * _norm1(adj)
+    rcond_jp = ca.if_else(denom > 0, ca.fabs(det_jp) / denom, 0)
+    axes = kin.joint_axes(x)
+    _, det_a = kin.adjugate_3x3(ca.jacobian(o_w, x_p))
+    _, det_d = kin.adjugate_3x3(axes[:, 3:])
+    _, rcond_je = jac_e_inverse(model, x)
+    j_v = ca.jacobian(p_e, x)
+    _, det_vv = kin.adjugate_3x3(ca.mtimes(j_v, j_v.T))
+    w_v = ca.sqrt(ca.if_else(det_vv > 0, det_vv, 0))
+    return [p_e, o_w, kin.leg_lengths(model, x_p), det_jp, rcond_jp, det_a * det_d, rcond_je, w_v]
+
+
 def inverse_dynamics_tau(model: Model, x: SX, xdot: SX, y: SX, gamma_ext: SX,
                          assumptions: LegAssumptions = APPROXIMATE) -> list[SX]:
     """``[gamma, tau]`` with ``gamma = B y + C xdot + g + gamma_ext`` and ``tau = J^T gamma``, of

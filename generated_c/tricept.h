@@ -1290,6 +1290,52 @@ void tricept_tool_kinematics_casadi_version(int* major, int* minor, int* patch);
 int tricept_tool_kinematics_casadi_int_size(void);
 int tricept_tool_kinematics_casadi_real_size(void);
 
+/* tricept_workspace_pose: Workspace sweep: tool point, wrist centre, leg lengths, det and conditioning of J_p^-1 and J_e, and the translational manipulability, in one pass.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   out 0 p_e [3x1]
+ *   out 1 o_w [3x1] wrist centre, m
+ *   out 2 q_p [3x1] leg lengths, m
+ *   out 3 det_jp_inv [1x1] det J_p^-1, m^2
+ *   out 4 rcond_jp [1x1] reciprocal 1-norm condition of J_p^-1
+ *   out 5 det_je [1x1] det J_e, m^2
+ *   out 6 rcond_je [1x1] reciprocal 1-norm condition of J_e
+ *   out 7 w_v [1x1] sqrt(det(J_v J_v^T)), m^2
+ */
+#define TRICEPT_WORKSPACE_POSE_N_IN 1
+#define TRICEPT_WORKSPACE_POSE_N_OUT 8
+#define TRICEPT_WORKSPACE_POSE_SZ_ARG 1
+#define TRICEPT_WORKSPACE_POSE_SZ_RES 8
+#define TRICEPT_WORKSPACE_POSE_SZ_IW 0
+#define TRICEPT_WORKSPACE_POSE_SZ_W 0
+#define TRICEPT_WORKSPACE_POSE_NNZ_IN_X 6
+#define TRICEPT_WORKSPACE_POSE_NNZ_OUT_P_E 3
+#define TRICEPT_WORKSPACE_POSE_NNZ_OUT_O_W 3
+#define TRICEPT_WORKSPACE_POSE_NNZ_OUT_Q_P 3
+#define TRICEPT_WORKSPACE_POSE_NNZ_OUT_DET_JP_INV 1
+#define TRICEPT_WORKSPACE_POSE_NNZ_OUT_RCOND_JP 1
+#define TRICEPT_WORKSPACE_POSE_NNZ_OUT_DET_JE 1
+#define TRICEPT_WORKSPACE_POSE_NNZ_OUT_RCOND_JE 1
+#define TRICEPT_WORKSPACE_POSE_NNZ_OUT_W_V 1
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_workspace_pose_eval(const casadi_real x[6], casadi_real p_e[3], casadi_real o_w[3], casadi_real q_p[3], casadi_real det_jp_inv[1], casadi_real rcond_jp[1], casadi_real det_je[1], casadi_real rcond_je[1], casadi_real w_v[1]);
+int tricept_workspace_pose(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_workspace_pose_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_workspace_pose_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_workspace_pose_checkout(void);
+void tricept_workspace_pose_release(int mem);
+void tricept_workspace_pose_incref(void);
+void tricept_workspace_pose_decref(void);
+casadi_int tricept_workspace_pose_n_in(void);
+casadi_int tricept_workspace_pose_n_out(void);
+casadi_real tricept_workspace_pose_default_in(casadi_int i);
+const char* tricept_workspace_pose_name_in(casadi_int i);
+const char* tricept_workspace_pose_name_out(casadi_int i);
+const casadi_int* tricept_workspace_pose_sparsity_in(casadi_int i);
+const casadi_int* tricept_workspace_pose_sparsity_out(casadi_int i);
+void tricept_workspace_pose_casadi_version(int* major, int* minor, int* patch);
+int tricept_workspace_pose_casadi_int_size(void);
+int tricept_workspace_pose_casadi_real_size(void);
+
 /* tricept_inverse_dynamics_tau: gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma in one pass.
  *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
  *   in  1 xdot [6x1] time derivative of x
@@ -1551,10 +1597,10 @@ int tricept_exact_inverse_dynamics_tau_casadi_int_size(void);
 int tricept_exact_inverse_dynamics_tau_casadi_real_size(void);
 
 /* Every generated function's suffix, for code that iterates over them: X(ik) X(fk) ... */
-#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(regressor) X(base_regressor) X(inverse_dynamics_param) X(mass_matrix_param) X(gravity_param) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(inverse_dynamics_tau) X(payload_dynamics) X(payload_base_params) X(euler_zyz_impedance) X(euler_zyx_impedance) X(cardan_sines) X(exact_inverse_dynamics_tau)
+#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(regressor) X(base_regressor) X(inverse_dynamics_param) X(mass_matrix_param) X(gravity_param) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(workspace_pose) X(inverse_dynamics_tau) X(payload_dynamics) X(payload_base_params) X(euler_zyz_impedance) X(euler_zyx_impedance) X(cardan_sines) X(exact_inverse_dynamics_tau)
 
 #define TRICEPT_SZ_ARG_MAX 4
-#define TRICEPT_SZ_RES_MAX 7
+#define TRICEPT_SZ_RES_MAX 8
 #define TRICEPT_SZ_IW_MAX 1
 #define TRICEPT_SZ_W_MAX 1
 /* The largest output of any function, in numbers. */
