@@ -12,13 +12,11 @@ is its loaded harness (:func:`harness_of`).
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import os
 import shutil
 import subprocess
 from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -26,6 +24,7 @@ from typing import Callable
 import casadi as ca
 import pytest
 
+from tricept.build import file_lock
 from tricept.codegen.table import build_named
 from tricept.codegen.tree import write_tree
 from tricept.codegen.config import CodegenConfig
@@ -95,23 +94,13 @@ def session_folder(tmp_path_factory) -> Path:
     return folder
 
 
-@contextmanager
-def _locked(path: Path):
-    with open(path, "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
 def made_once(tmp_path_factory, name: str, make: Callable[[Path], Path]) -> Path:
     """``make(folder)``'s result, made once per session in a fresh folder of
     :func:`session_folder` by whichever worker asks first (the others wait on a lock). If make
     fails, nothing is recorded and the next caller makes it again (and fails the same way)."""
     folder = session_folder(tmp_path_factory) / name
     done = folder.with_name(name + ".done")
-    with _locked(folder.with_name(name + ".lock")):
+    with file_lock(folder.with_name(name + ".lock")):
         if not done.exists():
             if folder.exists():
                 shutil.rmtree(folder)

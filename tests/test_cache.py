@@ -77,11 +77,11 @@ def seeded(tmp_path, monkeypatch):
     """A fresh cache (as ``cache``) that already holds a complete build of the shipped model's
     code: a copy of the session cache's entry (built once for the session's other tests), so
     that a test that throws the build away does not first have to make it."""
-    from tests.conftest import _locked
+    from tricept.build import file_lock
 
     code = generate(load_model())
     root = build.ensure_built(code).parent.parent  # in the session's cache
-    with _locked(root.with_name(root.name + ".lock")):
+    with file_lock(root.with_name(root.name + ".lock")):
         shutil.copytree(root, tmp_path / "cache" / root.name, symlinks=True)
     monkeypatch.setenv("TRICEPT_CACHE", str(tmp_path / "cache"))
     return code

@@ -126,7 +126,9 @@ def cache_root() -> Path:
 
 
 @contextmanager
-def _locked(path: Path):
+def file_lock(path: Path):
+    """An exclusive lock on the file ``path`` (made with its folder) while the block runs: the
+    cache's builds, and the test session's shared ones, are made by one process at a time."""
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
@@ -151,7 +153,7 @@ def ensure_built(generated: GeneratedCode, progress=lambda message: None, full: 
     done = root / "complete"
     build = root / "build" / f"{model.name}-{model.sha256[:12]}-release"
     all_done = root / "complete-all"
-    with _locked(root.with_name(root.name + ".lock")):
+    with file_lock(root.with_name(root.name + ".lock")):
         if not done.exists():
             progress(f"building the harness for model '{model.name}' (cached in {root})")
             if root.exists():
