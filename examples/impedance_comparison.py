@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 from tricept import impedance_study as st  # noqa: E402
 from tricept.harness_lib import load_harness  # noqa: E402
 from tricept.model import load_model  # noqa: E402
-from tricept.plot import save_figure  # noqa: E402
+from tricept.plot import orientation_error, save_figure  # noqa: E402
 
 COLORS = {"quaternion": "tab:blue", "euler_zyz": "tab:red", "euler_zyx": "tab:green"}
 
@@ -60,7 +60,7 @@ def plot_near_singularity(res: dict, path: Path) -> Path:
                             label=st.LABELS[form])
         run = res["runs"][("near_singular", form)]
         t = run.columns["t"]
-        angle = [st.rotation_from(run.quat("qd", row=k), run.quat(row=k))[0] for k in range(len(t))]
+        angle = orientation_error(run.columns, ["qw", "qx", "qy", "qz"], ["qdw", "qdx", "qdy", "qdz"])
         axes[0, 1].plot(t, np.degrees(angle), color=COLORS[form], label=st.LABELS[form])
         axes[1, 0].plot(t, np.linalg.norm(run.series("mux_el", "muy_el", "muz_el"), axis=1), color=COLORS[form],
                         label=st.LABELS[form])
@@ -85,12 +85,10 @@ def plot_tilted(res: dict, path: Path) -> Path:
         run = res["runs"][("tilted", form)]
         t = run.columns["t"]
         r = res["tilted"][form]
-        twist, tilt = st.swing_twist(np.array(run.scenario.target_orientation), run.series("qw", "qx", "qy", "qz"))
-        axes[0].plot(t, np.degrees(twist), color=COLORS[form], label=st.LABELS[form])
-        axes[1].plot(t, np.degrees(tilt), color=COLORS[form], label=st.LABELS[form])
+        axes[0].plot(t, np.degrees(r["twist_series"]), color=COLORS[form], label=st.LABELS[form])
+        axes[1].plot(t, np.degrees(r["tilt_series"]), color=COLORS[form], label=st.LABELS[form])
         normal = np.array(run.scenario.planes[0].normal)
         axes[2].plot(t, -run.series("fx", "fy", "fz") @ normal, color=COLORS[form], label=st.LABELS[form])
-        del r
     axes[0].set(xlabel="t [s]", ylabel="twist about the normal z_t [deg]", title="twist (stiffness 200 N m/rad)")
     axes[1].set(xlabel="t [s]", ylabel="tilt of the tool axis from z_t [deg]", title="tilt (stiffness 10 N m/rad)")
     axes[2].set(xlabel="t [s]", ylabel="normal force [N]", title="contact force on the tilted surface")

@@ -35,6 +35,7 @@ from tricept.dk import solve
 from tricept.errors import InputError
 from tricept.harness_lib import HarnessError, load_harness
 from tricept.model import Geometry, Model, load_model
+from tricept.provenance import json_safe
 
 SCAN = 181  # points per axis of the torus scan that finds the limits region and the singular set
 FINE = 241  # points per axis of the vectorised grid behind the contours
@@ -224,19 +225,6 @@ def dumps(value, level: int = 0) -> str:
     return json.dumps(value)
 
 
-def _clean(value):
-    """JSON-safe: NaN and inf become None, numpy scalars plain numbers."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callable[[str], None] = lambda m: None) -> dict:
     """The map (module docstring) of the model file ``model_path`` (None: the shipped model) on an
     n x n grid: PNG plots and ``dk_map.json`` written into ``out``; returns the JSON's dict."""
@@ -375,7 +363,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
     paths = _plots(model, result, out)
     result["files"] = [p.name for p in paths] + ["dk_map.json"]
     result["wall_time_s"] = time.perf_counter() - t_start
-    result = _clean(result)
+    result = json_safe(result)
     (out / "dk_map.json").write_text(dumps(result) + "\n", encoding="utf-8")
     if not_found or failures:
         progress(f"solver problems: {len(not_found)} point(s) where the query pose was not among the solutions, "

@@ -42,6 +42,7 @@ from tricept.errors import InputError
 from tricept.harness_lib import HarnessError, load_harness
 from tricept.model import EXACT_LEG_KEYS, Model, cardan_angles_deg, leg_lengths, load_model
 from tricept.demo import push_scenario
+from tricept.provenance import json_safe
 from tricept.sampling import random_configurations
 from tricept.scenario import SHIPPED_SCENARIOS, Scenario, load_scenario
 from tricept.sim_run import run_simulation
@@ -389,17 +390,6 @@ def _plots(result: dict, samples: dict, traces: dict, out: Path) -> list[Path]:
 
 # ---------------------------------------------------------------- the study
 
-def _clean(value):
-    """JSON-safe: NaN and inf become None."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def study_scenarios(model: Model, progress: Callable[[str], None] = print) -> tuple[Scenario, Scenario]:
     """(free, push): the shipped scenarios where they fit the model; otherwise the demo's push
     task placed about the model's home pose (tricept.demo.push_scenario) and the same motion
@@ -469,7 +459,7 @@ def run_exact_study(model_path, out_dir, n_states: int = 2000, progress: Callabl
     paths = _plots(result, samples, traces, out)
     result["files"] = [p.name for p in paths] + ["exact_study.json", "tables.md"]
     result["wall_time_s"] = time.perf_counter() - t_start
-    result = _clean(result)
+    result = json_safe(result)
     (out / "exact_study.json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
     (out / "tables.md").write_text(format_tables(result), encoding="utf-8")
     return result

@@ -26,6 +26,7 @@ import numpy as np
 from tricept.harness_lib import Harness
 from tricept.model import Model
 from tricept.pose import quat_to_rot
+from tricept.provenance import json_safe
 from tricept.scenario import ORIENTATION_FORMS, SHIPPED_SCENARIOS, Scenario, parse_scenario
 from tricept.sim_run import run_simulation
 
@@ -182,12 +183,13 @@ def swing_twist(q_task: np.ndarray, quats: np.ndarray) -> tuple[np.ndarray, np.n
 def direction_sweep(h: Harness, model: Model, form: str, degrees=(0.0, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 45.0, 90.0),
                     magnitude: float = 15.0) -> list[dict]:
     """Near the ZYZ form's singularity (phi_2 = 0: no displacement at all): the ``moment``
-    scenario with a moment of ``magnitude`` in the desired x-y plane at ``psi`` degrees from x."""
+    scenario with a moment of ``magnitude`` in the desired x-y plane at ``psi`` degrees from x.
+    Each result keeps its ``"run"``."""
     out = []
     for psi in degrees:
         a = np.radians(psi)
         res = moment_response(h, model, form, magnitude * np.array([np.cos(a), np.sin(a), 0.0]))
-        run = res.pop("run")
+        run = res["run"]
         res["psi_deg"] = psi
         res["max_abs_wrist_tau"] = float(np.abs(run.series("tau4", "tau5", "tau6")).max())
         res["max_abs_leg_tau"] = float(np.abs(run.series("tau1", "tau2", "tau3")).max())
@@ -195,33 +197,30 @@ def direction_sweep(h: Harness, model: Model, form: str, degrees=(0.0, 0.5, 1.0,
     return out
 
 
-def _finite(v):
-    if isinstance(v, float) and not np.isfinite(v):
-        return str(v)
-    return v
-
-
 def study(h: Harness, model: Model, progress: Callable[[str], None] = lambda s: None) -> dict:
     """Every case of docs/impedance.md for each form; runs are kept under ``"runs"`` for plots."""
     res: dict = {"general_axis": {}, "eigenvector": {}, "direction_sweep": {}, "tilted": {}, "magnitude_sweep": {},
                  "runs": {}}
     for form in FORMS:
-        progress(f"{form}: moment about a general axis")
-        r = moment_response(h, model, form, [12.0, -9.0, 15.0])
-        res["runs"][("general", form)] = r.pop("run")
-        res["general_axis"][form] = r
+        progress(f"{form}: moment about a general axis, scaled")
         res["magnitude_sweep"][form] = []
         for scale in (0.1, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0):
             r = moment_response(h, model, form, scale * np.array([12.0, -9.0, 15.0]))
-            r.pop("run")
+            run = r.pop("run")
+            if scale == 1.0:  # the shipped moment itself
+                res["runs"][("general", form)] = run
+                res["general_axis"][form] = dict(r)
             r["scale"] = scale
             res["magnitude_sweep"][form].append(r)
         progress(f"{form}: moments about the eigenvectors of K_o")
         res["eigenvector"][form] = eigenvector_case(h, model, form)
         progress(f"{form}: moment directions near the ZYZ singularity")
-        res["direction_sweep"][form] = direction_sweep(h, model, form)
-        r = moment_response(h, model, form, 15.0 * np.array([np.cos(np.radians(1.0)), np.sin(np.radians(1.0)), 0.0]))
-        res["runs"][("near_singular", form)] = r.pop("run")
+        sweep = direction_sweep(h, model, form)
+        for r in sweep:
+            run = r.pop("run")
+            if r["psi_deg"] == 1.0:  # the run the plots show
+                res["runs"][("near_singular", form)] = run
+        res["direction_sweep"][form] = sweep
         progress(f"{form}: the tilted surface")
         r = tilted_response(h, model, form)
         res["runs"][("tilted", form)] = r.pop("run")
@@ -233,11 +232,9 @@ def study(h: Harness, model: Model, progress: Callable[[str], None] = lambda s: 
 
 
 def to_json(res: dict) -> dict:
-    """The numbers of :func:`study`, without the runs and series."""
-    def clean(v):
+    """The numbers of :func:`study`, without the runs and the time series."""
+    def numbers(v):
         if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items() if k not in ("runs", "twist_series", "tilt_series")}
-        if isinstance(v, list):
-            return [clean(x) for x in v]
-        return _finite(v)
-    return clean({k: v for k, v in res.items() if k != "runs"})
+            return {k: numbers(x) for k, x in v.items() if k not in ("runs", "twist_series", "tilt_series")}
+        return [numbers(x) for x in v] if isinstance(v, list) else v
+    return json_safe(numbers(res))

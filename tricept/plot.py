@@ -26,7 +26,9 @@ def save_figure(fig, path: Path, dpi: int = 110) -> Path:
     return path
 
 
-def _orientation_error(c: dict, quat_cols: list[str], ref_cols: list[str]) -> np.ndarray:
+def orientation_error(c: dict, quat_cols: list[str], ref_cols: list[str]) -> np.ndarray:
+    """Per row, the angle (rad) of the rotation between the quaternion columns ``quat_cols`` and
+    ``ref_cols`` of ``c`` (scalar first)."""
     q, r = np.column_stack([c[k] for k in quat_cols]), np.column_stack([c[k] for k in ref_cols])
     dot = np.abs(np.sum(q * r, axis=1))
     # The angle from the vector part of r^-1 q is accurate near zero, unlike acos of the dot.
@@ -53,7 +55,7 @@ def plot_simulation(c: dict, out: Path, stem: str) -> list[Path]:
 
     if "qdw" in c:
         fig, ax = plt.subplots(figsize=(8, 3.5))
-        ax.semilogy(t, np.maximum(_orientation_error(c, ["qw", "qx", "qy", "qz"], ["qdw", "qdx", "qdy", "qdz"]),
+        ax.semilogy(t, np.maximum(orientation_error(c, ["qw", "qx", "qy", "qz"], ["qdw", "qdx", "qdy", "qdz"]),
                                   1e-16))
         ax.set_title("Orientation error, tool vs desired")
         ax.set_ylabel("angle [rad]")

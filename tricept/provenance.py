@@ -8,15 +8,32 @@ when it is given a file made for another model.
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import tempfile
 from importlib import metadata
 from pathlib import Path
 
+import numpy as np
+
 from tricept.errors import OutputError
 from tricept.model import Model
 from tricept.version import __version__
+
+
+def json_safe(value):
+    """``value`` for json.dumps as strict JSON: NaN and infinity become None (null), numpy
+    scalars plain numbers, tuples lists; dicts and lists recursively."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 def sidecar_path(csv: Path) -> Path:

@@ -42,9 +42,11 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from tqdm import tqdm
 
 from tricept.errors import InputError, RunError
 from tricept.model import Model
+from tricept.provenance import json_safe, write_sidecar
 
 COLUMNS = ("flags", "q1", "q2", "q3", "margin", "det_jp_inv", "rcond_jp", "det_je", "rcond_je", "w_e", "w_v",
            "pex", "pey", "pez", "owx", "owy", "owz")
@@ -262,27 +264,8 @@ class _Voxels:
 
 
 def _progress_bar(total: int, desc: str, enabled: bool):
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover - tqdm is a dependency; a bare stderr line otherwise
-        return _LineProgress(total, desc, enabled)
     return tqdm(total=total, desc=f"[tricept] {desc}", unit=" poses" if "pose" in desc else "", unit_scale=True,
                 file=sys.stderr, disable=not enabled, leave=False, mininterval=0.5)
-
-
-class _LineProgress:
-    def __init__(self, total: int, desc: str, enabled: bool):
-        self.total, self.desc, self.enabled, self.done, self.last = total, desc, enabled, 0, 0.0
-
-    def update(self, k: int) -> None:
-        self.done += k
-        if self.enabled and (time.monotonic() - self.last > 1 or self.done >= self.total):
-            self.last = time.monotonic()
-            print(f"\r[tricept] {self.desc}: {self.done}/{self.total}", end="", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self.enabled:
-            print(file=sys.stderr, flush=True)
 
 
 def wrist_singular_q5(model: Model) -> list[float]:
@@ -323,7 +306,6 @@ def ellipsoids(ev: Evaluator, x: np.ndarray) -> list[dict]:
 
 def _write(path: Path, header, rows: np.ndarray, model: Model, options: WorkspaceOptions, what: str) -> Path:
     from tricept.csvio import write_csv
-    from tricept.provenance import write_sidecar
 
     write_csv(path, list(header), rows)
     write_sidecar(path, model, options=asdict(options), contents=what,
@@ -571,19 +553,8 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
                            dk=(da, db, dr, dk_rows, dk_in), ells=ells, ell_out=ell_out)
     summary["files"] = sorted([p.name for p in files] + [p.name for p in plots] + ["workspace.json"])
     summary["wall_time_s"] = time.perf_counter() - t_start
-    (out / "workspace.json").write_text(json.dumps(_finite(summary), indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    (out / "workspace.json").write_text(json.dumps(json_safe(summary), indent=1, sort_keys=True) + "\n", encoding="utf-8")
     return summary
-
-
-def _finite(v):
-    """JSON without NaN or infinity (None instead)."""
-    if isinstance(v, dict):
-        return {k: _finite(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_finite(x) for x in v]
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
 
 
 # ---------------------------------------------------------------- tricept bench

@@ -150,18 +150,17 @@ static int euler_map(int form, const th_real phi[3], const th_real phidot[3], th
 /* The Euler form's moment m on the compliant frame that balances its stiffness, T^T m = K_o phi;
  * zero, with *rcond = 0, where T is singular and no moment does. */
 static void euler_elastic_moment(const th_real t[9], const th_real k_phi[3], th_real m[3], th_real* rcond) {
-  th_real tt[9];
-  int piv[3], i, k;
+  th_real tt[9], tt_inv[9];
+  int i, k;
   for (i = 0; i < 3; ++i)
     for (k = 0; k < 3; ++k) tt[i + 3 * k] = t[k + 3 * i];
-  *rcond = th_rcond1(3, tt);
-  memcpy(m, k_phi, 3 * sizeof *m);
-  if (!(*rcond > 0) || th_lu(3, tt, piv) != TH_OK) {
+  *rcond = th_inverse_rcond1(3, tt, tt_inv);
+  if (!(*rcond > 0)) {
     *rcond = 0;
     memset(m, 0, 3 * sizeof *m);
     return;
   }
-  th_lu_solve(3, tt, piv, m);
+  th_mat3_mul_vec(tt_inv, k_phi, m);
 }
 
 th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[6], const th_real h[6],
@@ -238,7 +237,6 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     }
     memcpy(dw, s->dw, sizeof dw);
     memcpy(elastic, kpe, sizeof elastic);
-    memset(phiddot, 0, sizeof phiddot);
     for (i = 0; i < 3; ++i) dwdot[i] = (mu_c[i] - p->rot_damping[i] * dw[i] - kpe[i]) / p->rot_mass[i];
   }
   th_mat3_mul_vec(r_c, dw, tmp);
@@ -270,21 +268,22 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
   if (!th_all_finite(out_tau, 6) || !th_all_finite(y, 6)) return TH_E_DIVERGED;
 
   /* Advance the impedance deviation (semi-implicit Euler; exact rotation update). */
+  /* Each form advances its own rotational state; the other one's stays as it is. */
+  memcpy(qdc_next, s->q_dc, sizeof qdc_next);
+  memcpy(dw_next, s->dw, sizeof dw_next);
+  memcpy(phi_next, s->phi, sizeof phi_next);
+  memcpy(phidot_next, s->phidot, sizeof phidot_next);
   for (i = 0; i < 3; ++i) {
     dv_next[i] = s->dv[i] + p->dt * ddp[i];
     dp_next[i] = s->dp[i] + p->dt * dv_next[i];
-    dw_next[i] = s->dw[i] + p->dt * dwdot[i];
-    phidot_next[i] = s->phidot[i] + p->dt * phiddot[i];
-    phi_next[i] = s->phi[i] + p->dt * phidot_next[i];
+    if (euler) {
+      phidot_next[i] += p->dt * phiddot[i];
+      phi_next[i] += p->dt * phidot_next[i];
+    } else {
+      dw_next[i] += p->dt * dwdot[i];
+    }
   }
-  memcpy(qdc_next, s->q_dc, sizeof qdc_next);
-  if (euler) {
-    memcpy(dw_next, s->dw, sizeof dw_next);
-  } else {
-    memcpy(phi_next, s->phi, sizeof phi_next);
-    memcpy(phidot_next, s->phidot, sizeof phidot_next);
-    th_quat_integrate(qdc_next, dw_next, p->dt);
-  }
+  if (!euler) th_quat_integrate(qdc_next, dw_next, p->dt);
   if (!th_all_finite(dp_next, 3) || !th_all_finite(dv_next, 3) || !th_all_finite(dw_next, 3) ||
       !th_all_finite(qdc_next, 4) || !th_all_finite(phi_next, 3) || !th_all_finite(phidot_next, 3))
     return TH_E_DIVERGED;

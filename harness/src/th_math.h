@@ -279,10 +279,11 @@ static inline th_real th_norm1(int n, const th_real* a) {
   return best;
 }
 
-/* Reciprocal 1-norm condition number of a (n <= 6), exact via the explicit inverse (n solves):
- * cheap at this size and, unlike an estimate, never optimistic. 0 if a is singular. */
-static inline th_real th_rcond1(int n, const th_real* a) {
-  th_real lu[36], inv[36];
+/* The inverse of a (n <= 6, column-major) into inv, by one LU and n solves, and the exact
+ * reciprocal 1-norm condition number 1 / (||a||_1 ||a^-1||_1): cheap at this size and, unlike an
+ * estimate, never optimistic. Returns 0 if a is singular (inv is then not to be used). */
+static inline th_real th_inverse_rcond1(int n, const th_real* a, th_real* inv) {
+  th_real lu[36];
   int piv[6], i, j;
   for (i = 0; i < n * n; ++i) lu[i] = a[i];
   if (th_lu(n, lu, piv) != TH_OK) return 0;
@@ -292,6 +293,12 @@ static inline th_real th_rcond1(int n, const th_real* a) {
   }
   if (!th_all_finite(inv, n * n)) return 0;
   return TH_R(1.0) / (th_norm1(n, a) * th_norm1(n, inv));
+}
+
+/* Reciprocal 1-norm condition number of a (n <= 6), as th_inverse_rcond1. */
+static inline th_real th_rcond1(int n, const th_real* a) {
+  th_real inv[36];
+  return th_inverse_rcond1(n, a, inv);
 }
 
 #endif
