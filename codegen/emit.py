@@ -7,6 +7,7 @@ give the same bytes. Nothing here derives: the Functions arrive built.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
@@ -106,12 +107,42 @@ def model_constants(model: Model) -> list[tuple[str, str]]:
         out += [(f"Q{4 + i}_MIN", _c_float(lo)), (f"Q{4 + i}_MAX", _c_float(hi))]
     out.append(("GRAVITY_INIT", "{" + ", ".join(_c_float(v) for v in model.gravity) + "}"))
     out.append(("HOME_INIT", "{" + ", ".join(_c_float(v) for v in model.home) + "}"))
+    # [calibration]'s joint zero offsets (zero without it): q = reading + offset (th_readings_to_joints).
+    cal = model.calibration
+    out.append(("LEG_OFFSETS_INIT", "{" + ", ".join(_c_float(v) for v in cal.leg_length_offsets) + "}"))
+    out.append(("WRIST_OFFSETS_INIT", "{" + ", ".join(_c_float(v) for v in cal.wrist_angle_offsets) + "}"))
     # In double in every build: the direct kinematics' degree-28 polynomial needs it (th_dk.c).
     rows = lambda points: "{" + ", ".join("{" + ", ".join(_c_double(v) for v in p) + "}" for p in points) + "}"
     out.append(("BASE_JOINTS_DOUBLE_INIT", rows(g.base_joints)))
     out.append(("PLATFORM_JOINTS_DOUBLE_INIT", rows(g.platform_joints)))
     out.append(("LIMITS_DOUBLE_INIT", "{" + ", ".join(_c_double(v) for v in (*lim.leg_length, *lim.radial_length)) + "}"))
+    out += passive_limit_constants(model)
     return out
+
+
+# A cosine no swing has: the passive-limit cosine of a model without that limit, so a check
+# ``cos >= LIMIT_COS`` always passes (a limit of pi, a swing up to pi, is no limit either).
+NO_PASSIVE_LIMIT_COS = -2.0
+
+
+def passive_limit_constants(model: Model) -> list[tuple[str, str]]:
+    """``HAS_PASSIVE_LIMITS`` (0 or 1) and the cosines of ``limits.cardan`` and
+    ``limits.spherical`` (``NO_PASSIVE_LIMIT_COS`` where absent), for comparison with
+    N_passive_cosines. Each cosine is correctly rounded (mpmath, rounded once): no libm decides
+    an emitted digit."""
+    import mpmath
+
+    lim = model.limits
+    cosines = []
+    for angle in (lim.cardan, lim.spherical):
+        if angle is None or angle >= math.pi:
+            cosines.append(NO_PASSIVE_LIMIT_COS)
+        else:
+            with mpmath.workdps(40):
+                cosines.append(float(mpmath.cos(mpmath.mpf(angle))))
+    has = int(any(c != NO_PASSIVE_LIMIT_COS for c in cosines))
+    return [("HAS_PASSIVE_LIMITS", str(has)), ("CARDAN_LIMIT_COS", _c_float(cosines[0])),
+            ("SPHERICAL_LIMIT_COS", _c_float(cosines[1]))]
 
 
 @dataclass(frozen=True)

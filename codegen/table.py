@@ -110,10 +110,12 @@ def _coriolis(m: Model, x, xdot):
 
 
 def _gravity(m: Model, x, assumptions=dyn.APPROXIMATE):
-    """The cheaper of two exact forms, dU/dx or the RNEA at rest, by instruction count once common
-    subexpressions are merged."""
+    """The cheapest of the exact forms, dU/dx, the RNEA at rest and (exact model) the arm's RNEA
+    plus the legs' dU/dx, by instruction count once common subexpressions are merged."""
     zero = ca.SX.zeros(6, 1)
     forms = [dyn.gravity_vector(m, x, assumptions), rnea.inverse_dynamics_rnea(m, x, zero, zero, assumptions)]
+    if assumptions.exact:
+        forms.append(rnea.gravity_exact_split(m, x))
     cost = [ca.Function("g", [x], [ca.cse(f)]).n_instructions() for f in forms]
     return [forms[cost.index(min(cost))]]
 
@@ -298,6 +300,13 @@ FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
                    f"Classical rotational impedance, {c.upper()} Euler angles: R(phi), the rate map T(phi) and "
                    "Tdot phidot (derive/euler.py).")
       for c in euler.CONVENTIONS),
+    FunctionSpec("passive_cosines", (X_P,),
+                 (Port("cos_cardan", 3, doc="u_i . u_i(home): cosine of each Cardan joint's swing from home"),
+                  Port("cos_spherical", 3, doc="(R_p^T u_i) . (R_p^T u_i)(home): cosine of each spherical joint's "
+                                               "swing from home")),
+                 lambda m, x_p: list(kin.passive_cosines(m, x_p)),
+                 "Passive-joint swings from home, as cosines, for limits.cardan and limits.spherical (header: "
+                 "CARDAN_LIMIT_COS, SPHERICAL_LIMIT_COS)."),
     FunctionSpec("cardan_sines", (X_P,), (Port("sigma", 3, doc="|c_i x u_i|, sine of the leg axis' angle to +-c_i"),),
                  lambda m, x_p: [legs.cardan_sines(m, x_p)],
                  "Distance of each leg from its Cardan joint's singular set u_i = +-c_i (exact model).",

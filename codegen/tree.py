@@ -53,7 +53,9 @@ def write_tree(files: dict[str, str], out_dir: Path) -> None:
                 fh.write(text)
                 fh.flush()
                 os.fsync(fh.fileno())
-        os.chmod(tmp, 0o755)
+        mask = os.umask(0o022)  # read by setting it, restored at once
+        os.umask(mask)
+        os.chmod(tmp, 0o777 & ~mask)  # as mkdir would make it, not mkdtemp's 0700
         if out_dir.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.old-", dir=out_dir.parent))
             os.rmdir(old)

@@ -20,6 +20,7 @@ import casadi as ca
 
 from tricept.derive import kinematics as kin
 from tricept.derive import lagrange, legs
+from tricept.exact import exact, exact_array, rounded
 from tricept.model import Body, Model
 
 SX = ca.SX
@@ -146,10 +147,32 @@ def christoffel_coriolis(b: SX, x: SX, xdot: SX) -> SX:
     return lagrange.christoffel(b, x, xdot)
 
 
+def first_moment(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:
+    """``M(x) = sum m c(x)`` (kg m, base frame): the moving bodies' first moment about O, so that
+    ``U = -g . M`` (the cylinders' constant share at the Cardan centres left out, as in
+    :func:`energies`). Each body enters as ``m o + R (m c)``, ``m c`` exact and rounded once."""
+    out = SX.zeros(3, 1)
+    for motion in body_motions(model, x):
+        body = model.body(motion.name)
+        h = rounded(exact(body.mass) * exact_array(body.com))
+        out += float(body.mass) * motion.origin + ca.mtimes(motion.rotation, ca.DM(h))
+    motions = {m.name: m for m in body_motions(model, x)}
+    for carrier, mass, position in _point_masses(model, assumptions):
+        motion = motions[carrier]
+        out += mass * (motion.origin + ca.mtimes(motion.rotation, ca.DM(position)))
+    if assumptions.exact:
+        out += legs.first_moment(model, x[:3])
+    return out
+
+
 def gravity_vector(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMATE) -> SX:
-    """``g(x) = dU/dx``."""
-    _, u = energies(model, x, SX.zeros(6, 1), assumptions)
-    return ca.gradient(u, x)
+    """``g(x) = dU/dx = -(dM/dx)^T g`` with ``M`` the first moment (:func:`first_moment`).
+
+    The gravity vector multiplies the Jacobian last, so no product of two of the model's numbers
+    is ever formed in floating point (differentiating ``U`` itself would make CasADi fold ``m g_k``
+    into one constant, rounded twice): every constant stays the correctly rounded value of its
+    exact expression (:mod:`tricept.exact`)."""
+    return ca.mtimes(ca.jacobian(first_moment(model, x, assumptions), x).T, -ca.DM(model.gravity))
 
 
 def inverse_dynamics_explicit(model: Model, x: SX, xdot: SX, y: SX,

@@ -58,6 +58,47 @@ def leg_lengths(model: Model, x_p: SX) -> SX:
     return ca.vertcat(*[ca.norm_2(l) for l in leg_vectors(model, x_p)])
 
 
+def home_leg_axes(model: Model) -> tuple[tuple[tuple[float, ...], ...], tuple[tuple[float, ...], ...]]:
+    """``(u, v)`` at the model's home pose: ``u[i]`` the unit leg axis ``u_i`` (base frame) and
+    ``v[i] = R_p^T u_i`` (the leg seen from the platform), the directions the passive-joint
+    limits are measured from (spec section 4). Each component is the correctly rounded value of
+    its exact expression in the model's numbers (mpmath at 40 digits, rounded once), so the
+    emitted constants do not depend on the machine's libm or BLAS."""
+    import mpmath
+
+    g = model.geometry
+    with mpmath.workdps(40):
+        alpha, beta, r = (mpmath.mpf(v) for v in model.home[:3])
+        ca_, sa, cb, sb = mpmath.cos(alpha), mpmath.sin(alpha), mpmath.cos(beta), mpmath.sin(beta)
+        rp = mpmath.matrix([[cb, 0, sb], [sa * sb, ca_, -sa * cb], [-ca_ * sb, sa, ca_ * cb]])  # R_x R_y
+        u_out, v_out = [], []
+        for a, b in zip(g.base_joints, g.platform_joints):
+            lv = rp * mpmath.matrix([b[0], b[1], b[2] + r]) - mpmath.matrix(list(a))
+            u = lv / mpmath.norm(lv)
+            v = rp.T * u
+            u_out.append(tuple(float(c) for c in u))
+            v_out.append(tuple(float(c) for c in v))
+    return tuple(u_out), tuple(v_out)
+
+
+def passive_cosines(model: Model, x_p: SX) -> tuple[SX, SX]:
+    """``(cos_cardan, cos_spherical)`` (3 each): the cosines of the passive joints' swings from
+    home (spec section 4): ``u_i . u_i(home)`` in the base frame (the Cardan joint) and
+    ``(R_p^T u_i) . (R_p^T u_i)(home)`` (the spherical joint), with ``u_i = l_i / q_i``. A swing is
+    within ``limits.cardan`` (``limits.spherical``) where its cosine is at least the limit's."""
+    u_home, v_home = home_leg_axes(model)
+    rp = platform_rotation(x_p)
+    g = model.geometry
+    cos_c, cos_s = [], []
+    for a, b, u0, v0 in zip(g.base_joints, g.platform_joints, u_home, v_home):
+        # R_p^T l_i = b_i + [0, 0, r] - R_p^T a_i: the leg in the platform frame, no second rotation.
+        local = ca.DM(b) + e_z(x_p[2]) - ca.mtimes(rp.T, ca.DM(a))
+        q = ca.norm_2(local)
+        cos_c.append(ca.dot(ca.mtimes(rp, local), ca.DM(u0)) / q)
+        cos_s.append(ca.dot(local, ca.DM(v0)) / q)
+    return ca.vertcat(*cos_c), ca.vertcat(*cos_s)
+
+
 def jac_p_inv(model: Model, x_p: SX) -> SX:
     """``J_p^{-1} = dk/dx_p`` (3x3): maps ``xdot_p`` to leg rates."""
     return ca.jacobian(leg_lengths(model, x_p), x_p)

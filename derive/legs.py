@@ -40,10 +40,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 from tricept.derive import kinematics as kin
 from tricept.derive import lagrange
+from tricept.derive.parameters import exact_inertia_matrix
+from tricept.exact import exact, exact_array, rounded
 from tricept.model import ExactLegs, Model
 
 SX = ca.SX
@@ -94,10 +95,14 @@ def leg_inertia(model: Model) -> LegInertia:
     """The model's legs in standard parameters (from centres of mass along the leg and inertias
     about them, spec 3b)."""
     legs = exact_legs(model)
-    m_p, m_c, l_p, l_c = model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com, legs.cylinder_com
-    across = np.diag([1.0, 1.0, 0.0]) * (m_p * l_p ** 2 + m_c * l_c ** 2)
-    return LegInertia(m_p, m_p * l_p, m_c * l_c,
-                      ca.DM(legs.cylinder_inertia_matrix() + legs.piston_inertia_matrix() + across))
+    # Exact rationals, rounded once (tricept.exact): these are emitted constants.
+    m_p, m_c, l_p, l_c = (exact(v) for v in (model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com,
+                                             legs.cylinder_com))
+    across = m_p * l_p ** 2 + m_c * l_c ** 2
+    inertia = exact_inertia_matrix(legs.cylinder_inertia) + exact_inertia_matrix(legs.piston_inertia)
+    inertia[0, 0] += across
+    inertia[1, 1] += across
+    return LegInertia(float(m_p), float(m_p * l_p), float(m_c * l_c), ca.DM(rounded(inertia)))
 
 
 def exact_legs(model: Model) -> ExactLegs:
@@ -179,6 +184,19 @@ def leg_potential(p: LegInertia, a, c, s: SX, gravity) -> SX:
     f = leg_frame(a, c, s)
     g = ca.DM(gravity)
     return -p.m_p * ca.dot(g, s) - (p.h_p + p.h_c) * ca.dot(g, f.u)
+
+
+def first_moment(model: Model, x_p: SX) -> SX:
+    """The legs' share of the robot's first moment about O (kg m, base frame):
+    ``sum_i m_p s_i + (h_p + h_c) u_i``, the cylinders' masses at the fixed ``a_i`` left out (see
+    :func:`leg_potential`). ``h_p + h_c`` exact, rounded once."""
+    legs = exact_legs(model)
+    m_p = exact(model.legs.piston_mass)
+    h = m_p * exact(legs.piston_com) + exact(model.legs.cylinder_mass) * exact(legs.cylinder_com)
+    out = SX.zeros(3, 1)
+    for a, c, s in zip(model.geometry.base_joints, legs.cardan_axes, spherical_centres(model, x_p)):
+        out += float(m_p) * s + float(h) * leg_frame(a, c, s).u
+    return out
 
 
 def _legs(model: Model, x_p: SX, inertia: LegInertia | None = None):
@@ -341,7 +359,7 @@ def platform_wrench(model: Model, x: SX, xdot: SX, omega: SX, omega_dot: SX, acc
     force, moment = SX.zeros(3, 1), SX.zeros(3, 1)
     omega_sq = ca.dot(omega, omega)
     for a, c, b in zip(model.geometry.base_joints, legs.cardan_axes, model.geometry.platform_joints):
-        rho = ca.DM(b) - kin.e_z(model.geometry.wrist_offset)
+        rho = ca.DM(rounded(exact_array(b) - exact_array([0, 0, model.geometry.wrist_offset])))
         sdot = v_origin + ca.cross(omega, rho)
         # omega x (omega x rho) = omega (omega . rho) - rho |omega|^2, |omega|^2 shared by the legs.
         sddot_g = acc + ca.cross(omega_dot, rho) + omega * ca.dot(omega, rho) - rho * omega_sq

@@ -16,13 +16,17 @@ numbers for the three, as the model file has):
   Ixz, Iyz, Izz``. A leg body's centre of mass lies on the leg axis (spec 4), so its first moment
   is ``mz`` alone: ``m l`` with ``l`` the model's ``piston_com`` or ``cylinder_com``.
 
-The functions here are linear algebra on numbers: no symbols, no derivation.
+The functions here are linear algebra on numbers: no symbols, no derivation. They compute in
+exact rationals from the model file's decimal strings (:mod:`tricept.exact`): the ``*_exact``
+functions and the linear forms (:func:`selector` and what builds on it) return object arrays
+of exact values; :func:`standard_values` is their correctly rounded float image.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from tricept.exact import exact, exact_array, exact_eye, exact_zeros, rounded
 from tricept.model import Body, Model
 
 ARM_BODIES = ("gimbal", "sleeve", "platform", "wrist1", "wrist2", "wrist3")
@@ -33,10 +37,14 @@ INERTIA_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
 UNITS = {"m": "kg", "mx": "kg m", "my": "kg m", "mz": "kg m"}
 
 
-def point_inertia(mass: float, point: np.ndarray) -> np.ndarray:
-    """Rotational inertia of a point mass about the origin, ``m S(c)^T S(c)`` (the parallel-axis term)."""
-    point = np.asarray(point, float)
-    return mass * (point @ point * np.eye(3) - np.outer(point, point))
+def point_inertia(mass, point) -> np.ndarray:
+    """Rotational inertia of a point mass about the origin, ``m S(c)^T S(c)`` (the parallel-axis
+    term). Exact (an object array) when ``point`` is, in floats otherwise."""
+    point = np.asarray(point)
+    if point.dtype != object:
+        point = point.astype(float)
+        return mass * (point @ point * np.eye(3) - np.outer(point, point))
+    return mass * (point @ point * exact_eye() - np.outer(point, point))
 
 
 def to_vector(mass, first_moment, inertia) -> np.ndarray:
@@ -55,15 +63,22 @@ def from_vector(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def body_vector(body: Body) -> np.ndarray:
-    """A body of the model file (mass, centre of mass, inertia about it) as its ten standard parameters."""
-    com = np.asarray(body.com, float)
-    return to_vector(body.mass, body.mass * com, body.inertia_matrix() + point_inertia(body.mass, com))
+    """A body of the model file (mass, centre of mass, inertia about it) as its ten standard
+    parameters, exact (an object array of Fractions)."""
+    mass, com = exact(body.mass), exact_array(body.com)
+    return to_vector(mass, mass * com, exact_inertia_matrix(body.inertia) + point_inertia(mass, com))
 
 
-def _leg_body_vector(mass: float, com: float, inertia: np.ndarray) -> np.ndarray:
+def exact_inertia_matrix(six) -> np.ndarray:
+    """The model file's ``[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`` as an exact symmetric 3x3."""
+    ixx, iyy, izz, ixy, ixz, iyz = (exact(v) for v in six)
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=object)
+
+
+def _leg_body_vector(mass: float, com: float, inertia) -> np.ndarray:
     """A leg body with its centre of mass ``com`` along the leg axis from its joint, as
-    LEG_BODY_PARAMETERS about the joint (leg frame)."""
-    v = body_vector(Body(mass, (0.0, 0.0, com), _six(inertia)))
+    LEG_BODY_PARAMETERS about the joint (leg frame), exact; ``inertia`` in the model file's six."""
+    v = body_vector(Body(mass, (0, 0, com), inertia))
     return np.concatenate([v[:1], v[3:]])
 
 
@@ -82,14 +97,19 @@ def standard_names(model: Model) -> tuple[str, ...]:
 
 
 def standard_values(model: Model) -> np.ndarray:
-    """The model file's standard parameters ``pi`` (SI units, the order of :func:`standard_names`)."""
+    """The model file's standard parameters ``pi`` (SI units, the order of :func:`standard_names`),
+    each the correctly rounded value of :func:`standard_values_exact`."""
+    return rounded(standard_values_exact(model))
+
+
+def standard_values_exact(model: Model) -> np.ndarray:
+    """``pi`` in exact rationals from the model file's decimal strings (an object array)."""
     arm = [body_vector(model.body(b)) for b in ARM_BODIES]
-    legs, exact = model.legs, model.legs.exact
-    if exact is None:
-        return np.concatenate(arm + [np.array([legs.piston_mass, legs.cylinder_mass])])
-    return np.concatenate(arm + [_leg_body_vector(legs.piston_mass, exact.piston_com, exact.piston_inertia_matrix()),
-                                 _leg_body_vector(legs.cylinder_mass, exact.cylinder_com,
-                                                  exact.cylinder_inertia_matrix())])
+    legs, ex = model.legs, model.legs.exact
+    if ex is None:
+        return np.concatenate(arm + [exact_array([legs.piston_mass, legs.cylinder_mass])])
+    return np.concatenate(arm + [_leg_body_vector(legs.piston_mass, ex.piston_com, ex.piston_inertia),
+                                 _leg_body_vector(legs.cylinder_mass, ex.cylinder_com, ex.cylinder_inertia)])
 
 
 def index(model: Model, name: str) -> int:
@@ -99,11 +119,11 @@ def index(model: Model, name: str) -> int:
 
 def selector(model: Model, names: tuple[str, ...]) -> np.ndarray:
     """The 0/1 matrix (len(names) x n_p) that picks ``names`` out of ``pi``: a linear form over ``pi``
-    for each of them."""
+    for each of them (exact: an object array of ints)."""
     all_names = standard_names(model)
-    out = np.zeros((len(names), len(all_names)))
+    out = exact_zeros((len(names), len(all_names)))
     for row, name in enumerate(names):
-        out[row, all_names.index(name)] = 1.0
+        out[row, all_names.index(name)] = 1
     return out
 
 

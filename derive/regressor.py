@@ -23,7 +23,8 @@ constants. Units: SI; the parameters' units are those of :data:`parameters.UNITS
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
 
 import casadi as ca
 import numpy as np
@@ -32,6 +33,7 @@ from tricept.derive import dynamics as dyn
 from tricept.derive import legs as leg_bodies
 from tricept.derive import parameters as params
 from tricept.derive import rnea
+from tricept.exact import rounded
 from tricept.model import Model, cache_key
 from tricept.sampling import random_configurations
 
@@ -45,7 +47,7 @@ _LEG_LABELS = ("legs.mz_piston", "legs.mz_cylinder") + tuple(f"legs.{p}" for p i
 @dataclass(frozen=True)
 class Candidates:
     """The regrouped parameters that survive the rules: ``forms`` (n_c x n_p), the linear form
-    over ``pi`` of each; ``slots`` where each goes: ``(link, entry)`` of the chain (entry in
+    over ``pi`` of each (exact: an object array of rationals, :mod:`tricept.exact`); ``slots`` where each goes: ``(link, entry)`` of the chain (entry in
     BODY_PARAMETERS order) or ``(-1, k)`` the k-th of :func:`parameters.leg_forms`."""
 
     labels: tuple[str, ...]
@@ -55,7 +57,9 @@ class Candidates:
 
 @dataclass(frozen=True)
 class BaseParameters:
-    """A minimal set of base parameters: ``pi_b = K pi``, ``values = K pi_model``."""
+    """A minimal set of base parameters: ``pi_b = K pi``, ``values = K pi_model``. ``matrix`` and
+    ``values`` are floats, each the correctly rounded value of its exact rational (computed from
+    the model file's decimal strings, never by BLAS)."""
 
     names: tuple[str, ...]  # the candidate's label, with an R where it combines several standard parameters
     kept: tuple[int, ...]  # indices into Candidates
@@ -64,6 +68,11 @@ class BaseParameters:
     definitions: tuple[str, ...]  # each base parameter in standard ones, human readable
     dropped: tuple[str, ...]  # candidates not seen at all (zero columns)
     combined: tuple[str, ...]  # candidates seen only in the combinations of the definitions
+    # How far each floating-point decision sat from its threshold (the decisions, not the digits,
+    # are what is emitted, so they must not be close calls): the relative column norms of the
+    # dropped (largest) and of the others (smallest), and the relative residuals of the kept
+    # candidates (smallest) and of the dependent ones (largest; 0 where there are none).
+    margins: dict[str, float] = field(default_factory=dict)
 
     @property
     def size(self) -> int:
@@ -141,12 +150,12 @@ def regressor(model: Model, x: SX, xdot: SX, y: SX) -> SX:
     cand = candidates(model)
     theta = SX.sym("theta", len(cand.labels))
     y_theta = ca.jacobian(candidate_inverse_dynamics(model, x, xdot, y, theta), theta)
-    return ca.mtimes(y_theta, ca.DM(cand.forms))
+    return ca.mtimes(y_theta, ca.DM(rounded(cand.forms)))
 
 
 def _format_form(row: np.ndarray, names: tuple[str, ...]) -> str:
     terms = []
-    for coef, name in zip(row, names):
+    for coef, name in zip((float(c) for c in row), names):
         if abs(coef) < 1e-15:
             continue
         if abs(coef - 1.0) < 1e-15:
@@ -181,6 +190,7 @@ def _base_parameters(model: Model) -> BaseParameters:
     dependent: dict[int, np.ndarray] = {}
     dropped = []
     basis = np.zeros((w.shape[0], 0))
+    residuals = []
     for j in range(n_c):
         if norms[j] <= ZERO_TOLERANCE * norms.max():
             dropped.append(j)
@@ -188,22 +198,47 @@ def _base_parameters(model: Model) -> BaseParameters:
         col = w[:, j] / norms[j]
         residual = col - basis @ (basis.T @ col)
         residual -= basis @ (basis.T @ residual)  # twice is enough (Gram-Schmidt, re-orthogonalised)
-        if np.linalg.norm(residual) > KEEP_TOLERANCE:
+        residuals.append(float(np.linalg.norm(residual)))
+        if residuals[-1] > KEEP_TOLERANCE:
             kept.append(j)
-            basis = np.column_stack([basis, residual / np.linalg.norm(residual)])
+            basis = np.column_stack([basis, residual / residuals[-1]])
         else:
-            dependent[j] = np.linalg.lstsq(w[:, kept], w[:, j], rcond=None)[0]
+            dependent[j] = _exact_least_squares(w[:, kept], w[:, j])
+    relative = norms / norms.max()
+    margins = {"dropped_norm_max": float(max((relative[j] for j in dropped), default=0.0)),
+               "seen_norm_min": float(min(relative[j] for j in range(n_c) if j not in dropped)),
+               "kept_residual_min": min(r for r in residuals if r > KEEP_TOLERANCE),
+               "dependent_residual_max": max((r for r in residuals if r <= KEEP_TOLERANCE), default=0.0)}
     matrix = cand.forms[kept].copy()
     for j, beta in dependent.items():
-        matrix += np.outer(beta, cand.forms[j])
+        matrix = matrix + np.outer(beta, cand.forms[j])
     std = params.standard_names(model)
     definitions = tuple(_format_form(row, std) for row in matrix)
     # A base parameter that is one standard parameter has its name; a combination carries an R, as in
     # Khalil and Dombre (gimbal.myR = gimbal.my + sleeve.my).
     names = tuple(d if d in std else cand.labels[j] + "R" for j, d in zip(kept, definitions))
-    values = matrix @ params.standard_values(model)
-    return BaseParameters(names, tuple(kept), matrix, values, definitions,
-                          tuple(cand.labels[j] for j in dropped), tuple(cand.labels[j] for j in dependent))
+    values = rounded(matrix @ params.standard_values_exact(model))
+    return BaseParameters(names, tuple(kept), rounded(matrix), values, definitions,
+                          tuple(cand.labels[j] for j in dropped), tuple(cand.labels[j] for j in dependent), margins)
+
+
+def _exact_least_squares(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``argmin |a x - b|`` from the normal equations in exact rationals (object array): the
+    sampled columns are floats, but no BLAS summation order decides the coefficients, which are
+    emitted. Gauss-Jordan with the largest pivot of each column."""
+    af = [[Fraction(v) for v in row] for row in np.asarray(a, float)]
+    bf = [Fraction(v) for v in np.asarray(b, float)]
+    n = len(af[0])
+    m = [[sum((af[k][i] * af[k][j] for k in range(len(af))), Fraction(0)) for j in range(n)]
+         + [sum((af[k][i] * bf[k] for k in range(len(af))), Fraction(0))] for i in range(n)]
+    for c in range(n):
+        piv = max(range(c, n), key=lambda r: abs(m[r][c]))
+        m[c], m[piv] = m[piv], m[c]
+        for r in range(n):
+            if r != c and m[r][c] != 0:
+                f = m[r][c] / m[c][c]
+                m[r] = [x - f * y for x, y in zip(m[r], m[c])]
+    return np.array([m[i][n] / m[i][i] for i in range(n)], dtype=object)
 
 
 def stacked(model: Model, f: ca.Function, n: int, rng: np.random.Generator) -> np.ndarray:

@@ -8,6 +8,10 @@ inertia numerically, at derivation time, so the generated code carries one rigid
 Before the recursions see it, the chain's inertial parameters are regrouped into base
 parameters (:func:`regroup`): the same B, C and g from fewer non-zero parameters, hence fewer
 operations. Gravity enters as a base acceleration ``-g``.
+
+The chain's numbers (pistons folded in, shifts, regrouping) are computed in exact rationals from
+the model file's decimal strings and rounded once where they enter CasADi (:mod:`tricept.exact`),
+so each regrouped constant is the correctly rounded value of its exact expression on any machine.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from tricept.derive import dynamics as dyn
 from tricept.derive import legs as leg_bodies
 from tricept.derive import parameters as params
 from tricept.derive.dynamics import APPROXIMATE, EXACT, LegAssumptions, check_assumptions
+from tricept.exact import exact_array, exact_eye, rounded
 from tricept.model import Body, Model
 
 SX = ca.SX
@@ -51,8 +56,9 @@ _LAYOUT = (("gimbal", "R", 0), ("sleeve", "R", 1), ("platform", "P", 2), ("wrist
 
 def _shifted(mass, moment, inertia, p) -> tuple:
     """(m, h, I) about a new origin from which the old one is at ``p`` (same axes): the
-    parallel-axis shift, linear in (m, h, I), so it works on forms (any trailing axes)."""
-    p = np.asarray(p, float)
+    parallel-axis shift, linear in (m, h, I), so it works on forms (any trailing axes); exact
+    when its arguments are."""
+    p = exact_array(p) if np.asarray(moment).dtype == object else np.asarray(p, float)
     sp = _skew(p)
     sh = _skew(moment)
     mass = np.asarray(mass)
@@ -77,7 +83,7 @@ def chain_forms(model: Model, pistons: bool = True) -> list[ChainLink]:
     from the platform frame's, so that the prismatic joint's offset is ``r + d_w`` and the wrist
     joints all sit at the origin of their parent: no lever arm is left to propagate in the wrist.
     """
-    wrist_centre = np.array([0.0, 0.0, model.geometry.wrist_offset])
+    wrist_centre = exact_array([0, 0, model.geometry.wrist_offset])
     links = []
     for name, kind, axis in _LAYOUT:
         mass, moment, inertia = params.body_forms(model, name)
@@ -88,29 +94,49 @@ def chain_forms(model: Model, pistons: bool = True) -> list[ChainLink]:
             if pistons:
                 m_p = params.selector(model, ("piston.m",))[0]
                 for b in model.geometry.platform_joints:
-                    rho = np.asarray(b, float) - wrist_centre
+                    rho = exact_array(b) - wrist_centre
                     mass = mass + m_p
                     moment = moment + np.multiply.outer(rho, m_p)
-                    inertia = inertia + np.multiply.outer(params.point_inertia(1.0, rho), m_p)
+                    inertia = inertia + np.multiply.outer(params.point_inertia(1, rho), m_p)
         links.append(ChainLink(name, kind, axis, offset, mass, moment, inertia))
     return links
 
 
 def evaluate(links: list[ChainLink], values: np.ndarray) -> list[ChainLink]:
-    """Links whose fields are forms over a parameter vector, at ``values`` (numbers)."""
-    return [replace(k, mass=float(k.mass @ values), first_moment=k.first_moment @ values,
+    """Links whose fields are forms over a parameter vector, at ``values`` (numbers: exact values
+    give exact fields, floats float ones)."""
+    return [replace(k, mass=k.mass @ values, first_moment=k.first_moment @ values,
                     inertia_origin=k.inertia_origin @ values) for k in links]
+
+
+def round_links(links: list[ChainLink]) -> list[ChainLink]:
+    """Exact links with every field rounded once to float (offsets included)."""
+    return [replace(k, offset=tuple(float(v) for v in k.offset), mass=float(k.mass),
+                    first_moment=rounded(np.asarray(k.first_moment)),
+                    inertia_origin=rounded(np.asarray(k.inertia_origin))) for k in links]
+
+
+def exact_chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
+    """:func:`chain` in exact rationals (object arrays of Fractions)."""
+    check_assumptions(assumptions)
+    return evaluate(chain_forms(model, pistons=not assumptions.exact), params.standard_values_exact(model))
 
 
 def chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
     """The equivalent open chain of the model, in numbers: pistons lumped into the platform under
     the simplifying assumptions, the arm bodies alone for the exact model (whose legs are added by
-    :mod:`tricept.derive.legs`). See :func:`chain_forms`."""
-    check_assumptions(assumptions)
-    return evaluate(chain_forms(model, pistons=not assumptions.exact), params.standard_values(model))
+    :mod:`tricept.derive.legs`). See :func:`chain_forms`. Each number is the correctly rounded
+    value of its exact expression."""
+    return round_links(exact_chain(model, assumptions))
 
 
-def regroup(links: list[ChainLink]) -> list[ChainLink]:
+def regrouped_chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
+    """``regroup(chain(model))`` regrouped in exact arithmetic and rounded once: what the generated
+    recursions carry."""
+    return regroup(exact_chain(model, assumptions), exact_result=False)
+
+
+def regroup(links: list[ChainLink], exact_result: bool = True) -> list[ChainLink]:
     """The chain with its inertial parameters regrouped into base parameters.
 
     Works from the tip down, moving into the parent whatever part of a body's inertia cannot
@@ -131,20 +157,23 @@ def regroup(links: list[ChainLink]) -> list[ChainLink]:
     parameter vector (:func:`chain_forms`): the forms' regrouped entries are the base-parameter
     candidates (:mod:`tricept.derive.regressor`). The regrouped bodies need not be physical (a
     diagonal inertia entry may be negative); only the joint projections of the wrenches computed
-    with them are. Units as :class:`ChainLink`.
+    with them are. Units as :class:`ChainLink`. Exact fields (:mod:`tricept.exact`) are regrouped
+    exactly; with ``exact_result`` false the numbers are then rounded once to float.
     """
     numbers = np.ndim(links[0].mass) == 0
     if numbers:
-        links = [replace(k, mass=np.array([k.mass]), first_moment=np.asarray(k.first_moment, float)[:, None],
-                         inertia_origin=np.asarray(k.inertia_origin, float)[..., None]) for k in links]
+        links = [replace(k, mass=np.array([k.mass]), first_moment=np.asarray(k.first_moment)[:, None],
+                         inertia_origin=np.asarray(k.inertia_origin)[..., None]) for k in links]
     links = list(links)
+    exact_fields = np.asarray(links[0].first_moment).dtype == object
+    eye = exact_eye() if exact_fields else np.eye(3)
     for i in reversed(range(len(links))):
         link = links[i]
-        mass, moment, inertia = (np.array(v, float) for v in (link.mass, link.first_moment, link.inertia_origin))
+        mass, moment, inertia = (np.array(v) for v in (link.mass, link.first_moment, link.inertia_origin))
         if link.kind == "R":
-            e = np.eye(3)[link.axis]
+            e = eye[link.axis]
             kept = [k for k in range(3) if k != link.axis][1]
-            moved_inertia = np.multiply.outer(np.eye(3) - np.outer(e, e), inertia[kept, kept])
+            moved_inertia = np.multiply.outer(eye - np.outer(e, e), inertia[kept, kept])
             moved = (mass, np.multiply.outer(e, e @ moment), moved_inertia)
             links[i] = replace(link, mass=np.zeros_like(mass), first_moment=moment - moved[1],
                                inertia_origin=inertia - moved_inertia)
@@ -158,7 +187,9 @@ def regroup(links: list[ChainLink]) -> list[ChainLink]:
             links[i - 1] = replace(parent, mass=parent.mass + m, first_moment=parent.first_moment + h,
                                    inertia_origin=parent.inertia_origin + rot_inertia)
     if numbers:
-        links = evaluate(links, np.array([1.0]))
+        links = evaluate(links, np.array([1], dtype=object) if exact_fields else np.array([1.0]))
+    if not exact_result:
+        links = round_links(links)
     return links
 
 
@@ -171,8 +202,8 @@ def _unit(axis: int) -> ca.DM:
 def _link_frame(link: ChainLink, q: SX) -> tuple[SX, SX]:
     """(E, p): rotation parent->child and child origin in the parent frame at coordinate q."""
     if link.kind == "R":
-        return _ROT[link.axis](q), ca.DM(link.offset)
-    return ca.DM.eye(3), ca.DM(link.offset) + _unit(link.axis) * q
+        return _ROT[link.axis](q), ca.DM([float(v) for v in link.offset])
+    return ca.DM.eye(3), ca.DM([float(v) for v in link.offset]) + _unit(link.axis) * q
 
 
 def inverse_dynamics_rnea(model: Model, x: SX, xdot: SX, y: SX, assumptions: LegAssumptions = APPROXIMATE,
@@ -185,7 +216,7 @@ def inverse_dynamics_rnea(model: Model, x: SX, xdot: SX, y: SX, assumptions: Leg
     if assumptions.exact:
         def legs(omega, omega_dot, acc):
             return leg_bodies.platform_wrench(model, x, xdot, omega, omega_dot, acc, g)
-    return newton_euler(regroup(chain(model, assumptions)), g, x, xdot, y, platform_legs=legs)
+    return newton_euler(regrouped_chain(model, assumptions), g, x, xdot, y, platform_legs=legs)
 
 
 def newton_euler(links: list[ChainLink], gravity: tuple[float, float, float], x: SX, xdot: SX, y: SX,
@@ -240,7 +271,7 @@ def newton_euler(links: list[ChainLink], gravity: tuple[float, float, float], x:
 
 def _as_casadi(v) -> Any:
     """A link's field for the recursions: CasADi expressions as they are, numbers as DM."""
-    return v if isinstance(v, (ca.SX, ca.DM)) else ca.DM(np.asarray(v, float))
+    return v if isinstance(v, (ca.SX, ca.DM)) else ca.DM(np.asarray(rounded(np.asarray(v)), float))
 
 
 def _body_wrench(link: ChainLink, omega: SX, omega_dot: SX, acc: SX) -> tuple[SX, SX]:
@@ -271,7 +302,7 @@ def mass_matrix_crba(model: Model, x: SX, assumptions: LegAssumptions = APPROXIM
     chain; its projection on joint j's axis is ``B_ji``. Only the upper triangle is computed;
     symmetry gives the rest. The chain is regrouped (:func:`regroup`), which leaves B unchanged.
     """
-    out = crba(regroup(chain(model, assumptions)), x)
+    out = crba(regrouped_chain(model, assumptions), x)
     return out + leg_bodies.mass_matrix(model, x) if assumptions.exact and with_legs else out
 
 
@@ -312,6 +343,15 @@ def crba(links: list[ChainLink], x: SX) -> SX:
         for j in range(i):
             b[i][j] = b[j][i]
     return ca.vertcat(*[ca.horzcat(*row) for row in b])
+
+
+def gravity_exact_split(model: Model, x: SX) -> SX:
+    """The exact model's ``g(x)``: the arm chain's by Newton-Euler at rest plus the legs' as
+    ``-(dM_legs/dx)^T g`` (:func:`tricept.derive.legs.first_moment`); often the cheapest form,
+    and like the others it never multiplies two of the model's numbers in floating point."""
+    zero = SX.zeros(6, 1)
+    arm = newton_euler(regrouped_chain(model, EXACT), model.gravity, x, zero, zero)
+    return arm + ca.mtimes(ca.jacobian(leg_bodies.first_moment(model, x[:3]), x).T, -ca.DM(model.gravity))
 
 
 def coriolis_exact(model: Model, x: SX, xdot: SX) -> SX:

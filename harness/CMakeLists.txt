@@ -126,7 +126,7 @@ target_include_directories(sim_check PRIVATE src)
 target_link_libraries(sim_check tricept_sim)
 add_test(NAME sim_check COMMAND sim_check)
 
-foreach(t math cldk dk controller contract workspace)
+foreach(t math cldk dk controller contract workspace calibration)
   add_executable(test_${t} tests/test_${t}.c)
   target_include_directories(test_${t} PRIVATE src)
   target_link_libraries(test_${t} tricept_sim)

@@ -237,9 +237,10 @@ def harness_build(tmp_path_factory):
 # --dist loadfile (./run test), which hands whole modules to its workers in collection order,
 # starts the long ones early and ends with short ones on both workers. Modules not named here
 # follow in their usual order; without xdist the order only moves these modules to the front.
-LONGEST_FIRST = ["test_wheel.py", "test_c_package.py", "test_trig.py", "test_bad_inputs.py", "test_cli.py",
-                 "test_fma.py", "test_demo.py", "test_harness_build.py", "test_memory_safety.py", "test_cache.py",
-                 "test_mcu.py", "test_reliability.py", "test_dk.py", "test_closed_loop.py"]
+LONGEST_FIRST = ["test_wheel.py", "test_demo_models.py", "test_c_package.py", "test_demo_models_whole.py",
+                 "test_trig.py", "test_bad_inputs.py", "test_cli.py", "test_fma.py", "test_demo.py",
+                 "test_harness_build.py", "test_memory_safety.py", "test_cache.py", "test_mcu.py",
+                 "test_reliability.py", "test_dk.py", "test_closed_loop.py"]
 
 
 def pytest_collection_modifyitems(config, items):

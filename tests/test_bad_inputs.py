@@ -136,9 +136,10 @@ CASES = [
 ]
 
 
-# Cases that break more than one rule, and so give one line for each: r = 5 m also makes all
-# three legs too long.
-LINES = {"x0_radial": 4}
+# Cases that break more than one independent rule, and so give one line for each (none today:
+# r = 5 m also makes all three legs too long, but the legs are judged only once r is within its
+# limits, so x0_radial is one line).
+LINES: dict[str, int] = {}
 
 
 def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess:

@@ -20,7 +20,7 @@ from tests.dk_reference import brute_force_dk
 from tricept import pose
 from tricept.dk import solve
 from tricept.harness_lib import TH_E_NONFINITE, TH_E_PARAM, HarnessError
-from tricept.model import load_model
+from tricept.model import load_model, passive_limit_problems
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = json.loads((ROOT / "tests" / "dk_cases.json").read_text())
@@ -65,7 +65,8 @@ def _check_against(model, result, reference, x_true=None):
 
 
 def _check_invariants(model, result):
-    """Residuals (in numpy, not the C), angle ranges, limits flags, order, distinctness."""
+    """Residuals (in numpy, not the C), angle ranges, limits flags (legs, r and passive joints),
+    order, distinctness."""
     lo, hi = model.limits.leg_length
     legs_in = all(lo <= q <= hi for q in result.q_p)
     seen_outside = False
@@ -73,7 +74,8 @@ def _check_invariants(model, result):
         a, b, r = s.x_p
         assert np.abs(pose.leg_lengths(model.geometry, s.x_p) - result.q_p).max() <= RESIDUAL
         assert -math.pi < a <= math.pi and -math.pi < b <= math.pi
-        assert s.within_limits == (legs_in and model.limits.radial_length[0] <= r <= model.limits.radial_length[1])
+        assert s.within_limits == (legs_in and model.limits.radial_length[0] <= r <= model.limits.radial_length[1]
+                                   and not passive_limit_problems(model, s.x_p))
         assert not (s.within_limits and seen_outside), "a solution within limits after one outside"
         seen_outside |= not s.within_limits
         for other in result.solutions[:k]:
@@ -121,6 +123,28 @@ def test_symmetric_robot_at_its_home_pose_with_equal_legs(solvers):
     q = pose.leg_lengths(model.geometry, x_true)
     reference = brute_force_dk(np.array(model.geometry.base_joints), np.array(model.geometry.platform_joints), q)
     _check_against(model, solve(h, q), reference, x_true)
+
+
+def test_symmetric_robot_on_its_symmetry_plane_beta_zero(solvers):
+    """Poses with beta = 0 up to rounding (-eps, 0, +eps: numerically the plane through the shipped
+    robot's symmetry, where legs 2 and 3 are equally long or one ulp apart), alpha and r spread
+    over the limits. Legs 2 and 3 one ulp apart made the pair (2, 3)'s spurious factor S
+    nearly constant and ~1e-31 of its scale, so the pair scored best while its quotient was
+    rounding noise, and th_dk_all failed with TH_E_DIVERGED (46 of `tricept workspace`'s 343
+    solves). Every solution must be there, as the reference finds them."""
+    model, h = solvers("shipped")
+    a, b = np.array(model.geometry.base_joints), np.array(model.geometry.platform_joints)
+    lo, hi = model.limits.radial_length
+    swing = model.limits.cardan if model.limits.cardan is not None else 0.5
+    eps = np.finfo(float).eps
+    ulp_apart = 0
+    for k, (alpha, r) in enumerate([(al, rr) for al in np.linspace(-swing, swing, 3) for rr in np.linspace(lo, hi, 3)]):
+        beta = (-eps, 0.0, eps)[k % 3]
+        x_true = np.array([alpha, beta, r])
+        q = pose.leg_lengths(model.geometry, x_true)
+        ulp_apart += 0 < abs(q[1] - q[2]) <= 4 * eps
+        _check_against(model, solve(h, q), brute_force_dk(a, b, q), x_true)
+    assert ulp_apart >= 2, "the poses no longer give legs 2 and 3 an ulp apart: the test lost its point"
 
 
 def test_unreachable_leg_lengths_give_an_empty_set(solvers):

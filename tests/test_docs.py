@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import random
 import re
+from pathlib import Path
 
 import pytest
 import sympy as sp
@@ -19,6 +20,8 @@ import sympy as sp
 from tricept.codegen import docs
 from tricept.derive.structure import gravity_dependencies, mass_matrix_dependencies
 from tricept.model import load_model
+
+ROOT = Path(__file__).resolve().parent.parent
 
 # sin/cos/tan whose parenthesised argument (one nesting level allowed) contains "/2" or "/ 2".
 # "(?![\d.])" keeps "/20" or "/2.5" out; a square of a half angle, "cos(q/2)**2", matches too.
@@ -128,3 +131,11 @@ def test_plain_trig_identities():
     assert docs.plain_trig(e) is e  # no half angle: printed as the derivation wrote it
     with pytest.raises(ValueError):
         docs.plain_trig(sp.sin(h))  # a genuine half angle has no full-angle form
+
+
+def test_docs_spec_is_the_shared_contract_byte_for_byte():
+    """docs/spec.md is the project's copy of shared/spec/MODEL.md, kept identical to it."""
+    shared = ROOT.parent / "shared" / "spec" / "MODEL.md"
+    if not shared.is_file():
+        pytest.skip(f"{shared} is not beside this checkout")
+    assert (ROOT / "docs" / "spec.md").read_bytes() == shared.read_bytes()

@@ -255,11 +255,12 @@ def test_the_start_depends_on_the_seed_only():
 
 
 def test_a_home_on_the_wrist_singular_set_moves_the_centre(tmp_path):
-    """Without a home key the wrist is at zero (sin q5 = 0): the start is centred where
-    |sin q5| = 0.4 instead, and meets every constraint."""
+    """A home with the wrist straight (sin q5 = 0): the start is centred where |sin q5| = 0.4
+    instead, and meets every constraint."""
     text = (ROOT / "tricept/models/tricept.toml").read_text()
-    lines = [line for line in text.splitlines() if not line.startswith("home =")]
-    path = tmp_path / "no_home.toml"
+    lines = [line if not line.startswith("home =") else "home = [0.0, 0.0, 0.85, 0.0, 0.0, 0.0]"
+             for line in text.splitlines()]
+    path = tmp_path / "singular_home.toml"
     path.write_text("\n".join(lines) + "\n")
     model = load_model(path)
     assert model.home[4] == 0.0

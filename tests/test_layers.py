@@ -1,4 +1,4 @@
-"""The package is layered: base (model, validation, errors, sampling, numeric pose) < derive <
+"""The package is layered: base (model, validation, exact numbers, errors, sampling, numeric pose) < derive <
 codegen < application. No module imports from a layer above its own, and loading input
 files derives nothing."""
 
@@ -15,7 +15,7 @@ from tests.conftest import ROOT
 
 # Package folder -> import prefix, as pyproject.toml's package-dir installs them.
 PACKAGE_DIRS = {"tricept": "tricept", "derive": "tricept.derive", "codegen": "tricept.codegen"}
-BASE = {"tricept", "tricept.version", "tricept.errors", "tricept.validate", "tricept.model", "tricept.pose",
+BASE = {"tricept", "tricept.version", "tricept.errors", "tricept.validate", "tricept.exact", "tricept.model", "tricept.pose",
         "tricept.sampling", "tricept.stability"}
 RANKS = {"base": 0, "derive": 1, "codegen": 2, "application": 3}
 # What the base layer may import from outside the package: the standard library and numpy.

@@ -25,7 +25,7 @@ BAD_MODELS = [
     # missing keys
     ("missing_top", _edit(r"^gravity = .*$", ""), "gravity", "missing"),
     ("missing_nested", _edit(r"^tool_offset = .*$", ""), "geometry.tool_offset", "missing"),
-    ("missing_body", _edit(r"^\[bodies\.wrist3\].*?(?=^\[)", "", re.DOTALL), "bodies.wrist3", "missing"),
+    ("missing_body", _edit(r"^\[bodies\.wrist3\].*?(?=^\[)", "", re.DOTALL), "[bodies.wrist3]", "missing table"),
     ("missing_body_mass", _edit(r"^mass = 6\.0$", ""), "bodies.gimbal.mass", "missing"),
     # unknown keys
     ("unknown_top", "colour = 'red'\n" + SHIPPED_TEXT, "colour", "unknown key"),
@@ -118,9 +118,9 @@ def test_bad_model_is_refused_naming_the_key(tmp_path, text, key, problem):
     with pytest.raises(ModelError) as info:
         load_model(path)
     lines = str(info.value).splitlines()
-    # One line per problem, each naming the file; the first names the key. Only a home pose
-    # outside the radial limit breaks more than one rule (its legs are then too long as well).
-    assert len(lines) == (4 if key == "home[2]" else 1), lines
+    # One line per problem, each naming the file; the first names the key. A home pose outside
+    # the radial limit is one line too: its legs are judged only once r is within its limits.
+    assert len(lines) == 1, lines
     assert all(line.startswith(f"{path}: ") for line in lines), lines
     message = lines[0]
     assert message.startswith(f"{path}: {key}") if key else str(path) in message, message
@@ -154,8 +154,14 @@ def test_cli_refuses_bad_model_with_one_line_and_writes_nothing(tmp_path, case):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]
 
 
-def test_default_home_is_mid_stroke_with_wrist_at_zero(tmp_path):
+def test_default_home_is_mid_stroke_with_q5_off_the_wrist_singular_set(tmp_path):
+    """Spec section 4: alpha = beta = 0, r mid-range, q4 = q6 = 0, q5 = 0.5 rad, each clipped
+    into its limits."""
     path = tmp_path / "m.toml"
     path.write_text(_edit(r"^home = .*$", ""))
     model = load_model(path)
-    assert model.home == pytest.approx((0.0, 0.0, 0.85, 0.0, 0.0, 0.0), abs=1e-15)
+    assert model.home == pytest.approx((0.0, 0.0, 0.85, 0.0, 0.5, 0.0), abs=1e-15)
+    clipped = re.sub(r"^wrist = .*$", "wrist = [[0.1, 3.1], [-2.0, 0.3], [-3.1, -0.2]]",
+                     _edit(r"^home = .*$", ""), count=1, flags=re.MULTILINE)
+    path.write_text(clipped)
+    assert load_model(path).home == pytest.approx((0.0, 0.0, 0.85, 0.1, 0.3, -0.2), abs=1e-15)

@@ -19,7 +19,7 @@ from tricept import workspace as ws
 from tricept.codegen.table import build_function, function_spec
 from tricept.dk import solve
 from tricept.harness_lib import HarnessError
-from tricept.model import limit_problems, load_model
+from tricept.model import leg_limit_problems, limit_problems, load_model
 from tricept.pose import jac_p_inv, leg_lengths, platform_rotation, rcond, tool_pose
 
 MODELS = {"shipped": None, "asymmetric": ASYMMETRIC, "wide_stroke": WIDE_STROKE}
@@ -86,7 +86,9 @@ def test_limit_flags_match_limit_problems(case):
         problems = limit_problems(model, xk)
         assert inside[k] == (not problems), (xk, problems, flags[k])
         assert bool(flags[k] & ws.RADIAL_OUT) == any("radial_length" in p for p in problems)
-        assert bool(flags[k] & ws.LEG_OUT) == any("leg_length" in p for p in problems)
+        # limit_problems judges the legs only once r is within its limits (one mistake, one line);
+        # the flag is set on the legs' own lengths whatever r is.
+        assert bool(flags[k] & ws.LEG_OUT) == bool(leg_limit_problems(model.geometry, model.limits, xk))
         assert bool(flags[k] & ws.WRIST_OUT) == any("limits.wrist" in p for p in problems)
         q = leg_lengths(model.geometry, xk[:3])
         margin = min(np.min(q - lo), np.min(hi - q), xk[2] - rlo, rhi - xk[2])

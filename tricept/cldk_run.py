@@ -76,8 +76,10 @@ def failure_detail(model: Model, status: int, x: np.ndarray, x_hat: np.ndarray |
 def run_cldk(h: Harness, traj: np.ndarray, dt: float, variant: str, x0: np.ndarray, gain: float | None = None,
              integrator: str = "euler") -> np.ndarray:
     """Output rows (OUTPUT_HEADER) for every trajectory row; HarnessError names the row, the time
-    and what was broken on failure."""
+    and what was broken on failure. The trajectory's q columns are readings (spec section 4):
+    th_cldk_step adds the leg length offsets, and the wrist columns get theirs here."""
     opt = cldk_options(h, variant, dt, gain, integrator)
+    wrist_offsets = np.array(h.model.calibration.wrist_angle_offsets)
     state = CldkState()
     h.check(h.lib.th_cldk_init(C.byref(state), C.byref(opt), (C.c_double * 3)(*x0[:3])), "cldk init")
     out = np.empty((len(traj), len(OUTPUT_HEADER)))
@@ -87,17 +89,20 @@ def run_cldk(h: Harness, traj: np.ndarray, dt: float, variant: str, x0: np.ndarr
         q[:] = row[1:4]
         qd[:] = row[7:10]
         st = h.lib.th_cldk_step(C.byref(state), q, qd, x_p, xd_p)
+        wrist = row[4:7] + wrist_offsets
         if st != 0:
-            estimate = np.array([*state.x_p, *row[4:7]])
+            estimate = np.array([*state.x_p, *wrist])
             raise HarnessError(st, f"row {k + 2} (t = {row[0]:.6g} s): "
                                    f"{failure_detail(h.model, st, estimate)}{h.describe(st)}")
-        out[k] = [row[0], *x_p, *row[4:7], *state.error, *xd_p, *row[10:13]]
+        out[k] = [row[0], *x_p, *wrist, *state.error, *xd_p, *row[10:13]]
     return out
 
 
 def start_from_legs(h: Harness, row: np.ndarray, variant: str, dt: float) -> np.ndarray:
     """The initial estimate x from a trajectory row's leg lengths alone (th_cldk_init_from_legs:
-    the direct-kinematics solution within limits nearest the home pose) and its wrist angles."""
+    the direct-kinematics solution within limits nearest the home pose) and its wrist angles;
+    the row holds readings, to which the harness (legs) and this (wrist) add the model's
+    calibration offsets."""
     opt = cldk_options(h, variant, dt)
     state, n_within = CldkState(), C.c_int()
     q = (C.c_double * 3)(*row[1:4])
@@ -105,7 +110,7 @@ def start_from_legs(h: Harness, row: np.ndarray, variant: str, dt: float) -> np.
     if st != 0:
         raise HarnessError(st, f"row 2 (t = {row[0]:.6g} s): starting from the leg lengths q_p = "
                                f"({', '.join(f'{v:.6g}' for v in row[1:4])}) m without --x0: {h.describe(st)}")
-    return np.array([*state.x_p, *row[4:7]])
+    return np.array([*state.x_p, *h.model.calibration.joints(row[1:7])[3:]])
 
 
 def check_gain(gain: float | None, dt: float, variant: str, model: Model, x0: np.ndarray | None) -> None:

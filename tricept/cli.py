@@ -162,8 +162,9 @@ def _cmd_dk(args: argparse.Namespace) -> int:
     from tricept.harness_lib import load_harness
     from tricept.model import load_model
 
-    q_p = parse_leg_lengths(args.legs)
+    readings = parse_leg_lengths(args.legs)
     model = load_model(args.model)
+    q_p = model.calibration.joints(readings)  # the arguments are readings (spec section 4)
     result = solve(load_harness(model, _progress), q_p)
     if args.json:
         print(json.dumps(result.as_json()))
@@ -233,6 +234,18 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         result = run_mcu_bench(args.model, Path(args.work) / "cortex-m4f",
                                progress=lambda m: print(m, file=sys.stderr, flush=True))
         table = format_mcu_table(result)
+        print(table)
+        if args.json:
+            write_json(result, Path(args.json))
+        if args.markdown:
+            Path(args.markdown).write_text("```text\n" + table + "\n```\n")
+        return EXIT_OK
+    if args.target == "commands":
+        from tricept.bench_commands import format_command_table, run_command_bench
+
+        result = run_command_bench(args.model, repeats=3 if args.quick else 7,
+                                   progress=lambda m: print(m, file=sys.stderr, flush=True))
+        table = format_command_table(result)
         print(table)
         if args.json:
             write_json(result, Path(args.json))
@@ -372,7 +385,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = _sub(sub, "bench", "time the generated code against Pinocchio (native, same flags)",
                  ["tricept bench", "tricept bench --model tests/models/asymmetric.toml --json asym.json",
-                  "tricept bench --no-pinocchio --markdown bench.md", "tricept bench --target cortex-m4f --json m4f.json"],
+                  "tricept bench --no-pinocchio --markdown bench.md", "tricept bench --target cortex-m4f --json m4f.json",
+                  "tricept bench --target commands"],
                  _cmd_bench)
     bench.add_argument("--model", metavar="FILE", help=MODEL_HELP)
     bench.add_argument("--json", metavar="FILE", help="also write every figure as JSON")
@@ -382,9 +396,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true",
                        help="a smoke run: the generated code timed in 2 ms batches, 3 repeats (checks that "
                             "everything builds and runs; its timings are noise, not for reading)")
-    bench.add_argument("--target", choices=("host", "cortex-m4f"), default="host",
+    bench.add_argument("--target", choices=("host", "cortex-m4f", "commands"), default="host",
                        help="host: time on this machine (default); cortex-m4f: cross-compile, run under qemu "
-                            "(mps2-an386) and report text, data, stack and instructions per call, float and double")
+                            "(mps2-an386) and report text, data, stack and instructions per call, float and double; "
+                            "commands: wall time of warm `tricept dk`, `simulate push` and `cldk` in fresh processes")
 
     cldk = _sub(sub, "cldk", "closed-loop direct kinematics along a joint trajectory CSV",
                 ["tricept cldk --trajectory out/demo_trajectory.csv --variant inverse --out x.csv",
@@ -418,7 +433,7 @@ def build_parser() -> argparse.ArgumentParser:
     dk = _sub(sub, "dk", "every real direct-kinematics solution x_p = (alpha, beta, r) for three leg lengths",
               ["tricept dk 0.93,0.79,0.94", "tricept dk 0.93,0.79,0.94 --json",
                "tricept dk 1.0,1.05,0.98 --model my_robot.toml"], _cmd_dk)
-    dk.add_argument("legs", metavar="Q1,Q2,Q3", help="leg lengths q1,q2,q3, m")
+    dk.add_argument("legs", metavar="Q1,Q2,Q3", help="leg length readings q1,q2,q3, m (the model's [calibration] offsets are added)")
     dk.add_argument("--model", metavar="FILE", help=MODEL_HELP)
     dk.add_argument("--json", action="store_true",
                     help='print {"solutions": [{"x_p": [alpha, beta, r], "within_limits": true}, ...]} '

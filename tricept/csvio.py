@@ -27,8 +27,22 @@ def check_output_path(path: Path, option: str = "--out") -> None:
         raise InputError(f"{option} {path}: cannot write there ({parent} is not a writable folder)")
 
 
+def current_umask() -> int:
+    """The process's umask (it can only be read by setting it: set and restored at once)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def user_file_mode() -> int:
+    """The mode a file the toolchain writes gets, 0o666 less the user's umask, as ``open`` would
+    give it: atomic writes go through ``tempfile.mkstemp``, whose files are 0600."""
+    return 0o666 & ~current_umask()
+
+
 def write_csv(path: Path, header: list[str], rows: np.ndarray) -> None:
-    """Write atomically: a temporary file in the same folder, renamed into place when complete."""
+    """Write atomically: a temporary file in the same folder, renamed into place when complete,
+    with the user's umask (:func:`user_file_mode`)."""
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -37,6 +51,7 @@ def write_csv(path: Path, header: list[str], rows: np.ndarray) -> None:
         raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     try:
         with os.fdopen(fd, "w", newline="\n") as fh:
+            os.fchmod(fh.fileno(), user_file_mode())
             fh.write(",".join(header) + "\n")
             np.savetxt(fh, rows, delimiter=",", fmt="%.17g")
         os.replace(tmp, path)

@@ -26,7 +26,8 @@ from tricept.harness_lib import TH_DK_MAX_SOLUTIONS, DkInfo, Harness
 class DkSolution:
     """One solution: ``x_p`` (rad, rad, m; alpha and beta in (-pi, pi], r of either sign) and
     whether it is within the model's limits (r within ``radial_length``, every leg length within
-    ``leg_length``)."""
+    ``leg_length``, every passive joint within ``cardan`` and ``spherical`` where given: the
+    turned-over assembly modes are not)."""
 
     x_p: tuple[float, float, float]
     within_limits: bool

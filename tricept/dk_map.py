@@ -31,6 +31,7 @@ from typing import Callable
 
 import numpy as np
 
+from tricept import pose
 from tricept.dk import solve
 from tricept.errors import InputError
 from tricept.harness_lib import HarnessError, load_harness
@@ -89,6 +90,19 @@ def limits_margin(model: Model, q: np.ndarray, r) -> np.ndarray:
     m = np.minimum(q - lo, hi - q).min(axis=-1)
     r = np.broadcast_to(np.asarray(r, float), m.shape)
     return np.minimum(m, np.minimum(r - rlo, rhi - r))
+
+
+def passive_margin(model: Model, alpha, beta, r) -> np.ndarray:
+    """Smallest amount (rad) by which every passive joint's swing from home stays below
+    ``limits.cardan`` and ``limits.spherical`` (inf without them): >= 0 exactly where x_p's passive
+    joints are within their limits (spec section 4)."""
+    lim = model.limits
+    cardan, spherical = pose.passive_angles_grid(model.geometry, model.home[:3], alpha, beta, r)
+    out = np.full(cardan.shape[:-1], np.inf)
+    for bound, angles in ((lim.cardan, cardan), (lim.spherical, spherical)):
+        if bound is not None:
+            out = np.minimum(out, np.where(np.isnan(angles), -np.inf, bound - angles).min(axis=-1))
+    return out
 
 
 def _component(mask: np.ndarray, start: tuple[int, int]) -> np.ndarray:
@@ -246,7 +260,8 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
 
     bb, aa = np.meshgrid(betas, alphas, indexing="ij")  # [beta index, alpha index]
     q_grid, det_grid = kinematics_grid(geom, aa, bb, r0)
-    inside_grid = limits_margin(model, q_grid, r0) >= 0
+    passive_grid = passive_margin(model, aa, bb, r0)
+    inside_grid = (limits_margin(model, q_grid, r0) >= 0) & (passive_grid >= 0)
 
     shape = (n, n)
     n_real = np.full(shape, -1, int)
@@ -273,7 +288,8 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
                 if not pt["found"]:
                     not_found.append({**where, "nearest_solution_distance": pt["query_distance"],
                                       "n_solutions": pt["n"], "solutions": [list(s) for s in pt["solutions"]]})
-                elif pt["query_flag"] != bool(inside_grid[i, j]) and abs(limits_margin(model, q_grid[i, j], r0)) > 1e-12:
+                elif pt["query_flag"] != bool(inside_grid[i, j]) and abs(limits_margin(model, q_grid[i, j], r0)) > 1e-12 \
+                        and abs(passive_grid[i, j]) > 1e-9:
                     flag_mismatch.append({**where, "solver_within": pt["query_flag"],
                                           "python_within": bool(inside_grid[i, j])})
             done += 1
@@ -296,7 +312,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
     s_vals, s_max = _sweep_line(half, direction)
     sw_a, sw_b = a0 + s_vals * direction[0], b0 + s_vals * direction[1]
     sw_q, sw_det = kinematics_grid(geom, sw_a, sw_b, r0)
-    sw_inside = limits_margin(model, sw_q, r0) >= 0
+    sw_inside = (limits_margin(model, sw_q, r0) >= 0) & (passive_margin(model, sw_a, sw_b, r0) >= 0)
     sweep_points = []
     for k in range(SWEEP):
         x = np.array([sw_a[k], sw_b[k], r0])
@@ -395,7 +411,9 @@ def _plots(model: Model, result: dict, out: Path) -> list[Path]:
     fb = np.linspace(betas[0], betas[-1], FINE)
     fbb, faa = np.meshgrid(fb, fa, indexing="ij")
     fq, fdet = kinematics_grid(model.geometry, faa, fbb, r0)
-    fmargin = limits_margin(model, fq, r0)
+    # only the sign is drawn (the limits' outline): the leg and radial margin (m) and the passive
+    # one (rad) can share the array
+    fmargin = np.minimum(limits_margin(model, fq, r0), passive_margin(model, faa, fbb, r0))
     outline = patheffects.withStroke(linewidth=3, foreground="black")
     sw = result["sweep"]
     direction, s_lim = np.array(sw["direction"]), sw["s_range"]
@@ -441,7 +459,7 @@ def _plots(model: Model, result: dict, out: Path) -> list[Path]:
         count_map(np.array(grid["n_real"]), "a_real_solutions.png",
                   "a. Number of real direct-kinematics solutions of q_p = k(x_p)"),
         count_map(np.array(grid["n_within"]), "b_solutions_within_limits.png",
-                  "b. Number of those within the limits (r and every leg length)"),
+                  "b. Number of those within the limits (r, legs, passive joints)"),
     ]
 
     # c. distance to the nearest other solution

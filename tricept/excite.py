@@ -66,7 +66,9 @@ regressor samples), with the model's limits shrunk by the margins (``margin_leng
 - the parallel singular set: ``s det J_p^{-1}(x_p) >= 0.5 |det J_p^{-1}(home)|``
   (:data:`MIN_DET_RATIO`), ``s`` its sign at home;
 - for a model with the exact leg keys (whose base parameters include the legs' inertias), each
-  leg axis at least 15 degrees (:data:`MIN_CARDAN_DEG`) from the line of its Cardan axis.
+  leg axis at least 15 degrees (:data:`MIN_CARDAN_DEG`) from the line of its Cardan axis;
+- for a model with ``limits.cardan`` or ``limits.spherical``, each passive joint's swing from
+  home (``N_passive_cosines``) at most that limit less ``margin_angle``.
 
 A trajectory can overshoot a bound between constraint points, so at the points the optimiser
 keeps a little further inside (a quarter of each margin plus 1 mm or 3 mrad, 2 % of each rate
@@ -102,7 +104,7 @@ import casadi as ca
 import numpy as np
 
 from tricept.errors import InputError, RunError
-from tricept.model import Model, cache_key
+from tricept.model import PASSIVE_LIMIT_KEYS, Model, cache_key
 
 DEFAULT_SAMPLES = 60
 CONSTRAINT_DENSITY = 2  # constraint points per regressor sample
@@ -358,6 +360,18 @@ def _functions(model: Model) -> dict:
         labels += [f"leg {i} cos^2(angle to its Cardan axis)" for i in (1, 2, 3)]
         units += [""] * 3
         group += [0] * 3
+    out["n_cardan"] = 3 if model.legs.exact is not None else 0
+    # The passive joints' limits (spec section 4), as cosines of each swing from home (the
+    # generated N_passive_cosines), after the Cardan rows.
+    passive = [(k, key) for k, key in enumerate(PASSIVE_LIMIT_KEYS) if getattr(model.limits, key) is not None]
+    if passive:
+        cosines = build_named(model, "passive_cosines")["passive_cosines"](x[:3])
+        for k, key in passive:
+            rows.append(cosines[k])
+            labels += [f"leg {i} cos({'Cardan' if key == 'cardan' else 'spherical-joint'} swing)" for i in (1, 2, 3)]
+            units += [""] * 3
+            group += [0] * 3
+    out["passive"] = [key for _, key in passive]
     out["constraints"] = ca.Function("excite_g", [x, xd], [ca.vertcat(*rows)])
     out["labels"], out["units"], out["group"] = labels, units, np.array(group)
 
@@ -483,7 +497,7 @@ def _bounds(model: Model, o: ExciteOptions, centre: np.ndarray) -> _Bounds:
     else:
         lo.append(-inf), hi.append(-bound)
     desc.append(f"|det J_p^-1| >= {MIN_DET_RATIO} x its home value {abs(det_home):.4g}, its home sign")
-    extra = len(fns["labels"]) - len(lo)
+    extra = fns["n_cardan"]
     cos2 = math.cos(math.radians(MIN_CARDAN_DEG)) ** 2
     lo += [-inf] * extra
     hi += [cos2] * extra
@@ -493,6 +507,18 @@ def _bounds(model: Model, o: ExciteOptions, centre: np.ndarray) -> _Bounds:
     inner = ([in_len] * 3 + [INNER_RATE * o.max_leg_rate] * 3 + [in_len] + [in_ang] * 3
              + [INNER_RATE * o.max_joint_rate] * 3 + [INNER_SIN, INNER_DET * abs(det_home)]
              + [cos2 - math.cos(math.radians(MIN_CARDAN_DEG + INNER_CARDAN_DEG)) ** 2] * extra)
+    for key in fns["passive"]:
+        # swing <= limit - margin_angle as cos(swing) >= cos(limit - margin_angle); the optimiser
+        # keeps in_ang further inside, in angle (module notes).
+        bound = getattr(lim, key)
+        top = bound - o.margin_angle
+        if not top > 0:
+            raise InputError(f"margin_angle (--margin-angle) = {o.margin_angle:g}: leaves nothing of limits.{key} "
+                             f"{bound:g} rad")
+        lo += [math.cos(top)] * 3
+        hi += [inf] * 3
+        desc += [f"limits.{key} {bound:g} rad less margin_angle {o.margin_angle:g} (cos >= {math.cos(top):.6g})"] * 3
+        inner += [math.cos(max(top - in_ang, 0.0)) - math.cos(top)] * 3
     # IPOPT meets a bound to within its tolerance: never less than INNER_MIN inside.
     inner = np.maximum(np.array(inner), INNER_MIN)
     # A range too narrow for the allowance keeps a sliver of it.
@@ -746,8 +772,10 @@ def write_trajectory(excitation: Excitation, path: Path, command: list[str] | No
     check_output_path(path)
     check_output_path(full)
     verify(excitation)
-    data = rows(excitation)
+    data = rows(excitation).copy()
     e = excitation
+    # The q columns are what the robot's sensors read (spec section 4): joint value less offset.
+    data[:, 1:7] -= np.array(e.model.calibration.offsets)
     from tricept.derive.regressor import base_parameters
 
     meta = {"excite": {
@@ -766,6 +794,7 @@ def write_trajectory(excitation: Excitation, path: Path, command: list[str] | No
         "constraints": {"min_sin_q5": MIN_SIN_Q5, "min_det_ratio": MIN_DET_RATIO,
                         "min_cardan_deg": MIN_CARDAN_DEG if e.model.legs.exact is not None else None},
         "stats": {k: v for k, v in e.stats.items()},
+        "joint_columns": "q1..q6 are readings: the joint values less the model's [calibration] offsets",
     }}
     write_csv(full, FULL_HEADER, data)
     write_sidecar(full, e.model, command, **meta)

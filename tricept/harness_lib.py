@@ -7,14 +7,19 @@ struct mirrors below are checked against the library's own ``th_abi_sizes`` on l
 from __future__ import annotations
 
 import ctypes as C
+from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tricept.build import ensure_built
-from tricept.codegen.generate import GeneratedCode, generate
+from tricept.build import ensure_built, ensure_built_for_model
 from tricept.errors import RunError
 from tricept.model import Model
+
+if TYPE_CHECKING:  # imported where used: a warm command from a model never loads CasADi or derives
+    from tricept.codegen.generate import GeneratedCode
 
 D3, D4, D6 = C.c_double * 3, C.c_double * 4, C.c_double * 6
 
@@ -128,7 +133,7 @@ def status_name(status: int) -> str:
 class Harness:
     lib: C.CDLL
     model: Model
-    functions: dict  # suffix -> the casadi.Function whose generated C the library was built from
+    functions: Mapping  # suffix -> a casadi.Function of the generated C the library was built from
 
     def message(self, status: int) -> str:
         text = C.c_char_p()
@@ -182,11 +187,46 @@ def _declare(lib: C.CDLL) -> None:
         fn.restype = C.c_int
 
 
+class ExternalFunctions(Mapping):
+    """The generated functions of a built harness library, by suffix (``"jac_e"``, ...), each a
+    ``casadi.external`` of the library's own compiled code: nothing is derived, and CasADi is
+    imported only when a function is first used. The suffixes are those of the build's
+    generated tree (one ``N_suffix.c`` per function)."""
+
+    def __init__(self, lib_path: Path, model_name: str, tree: Path):
+        self._lib, self._prefix = str(lib_path), model_name + "_"
+        self._suffixes = tuple(sorted(p.stem[len(self._prefix):] for p in Path(tree).glob(f"{self._prefix}*.c")))
+        self._loaded: dict = {}
+
+    def __getitem__(self, suffix: str):
+        if suffix not in self._suffixes:
+            raise KeyError(suffix)
+        if suffix not in self._loaded:
+            import casadi as ca
+
+            self._loaded[suffix] = ca.external(self._prefix + suffix, self._lib)
+        return self._loaded[suffix]
+
+    def __iter__(self):
+        return iter(self._suffixes)
+
+    def __len__(self) -> int:
+        return len(self._suffixes)
+
+
 def load_harness(source: Model | GeneratedCode, progress=lambda message: None) -> Harness:
-    """The harness library built against a model's generated code (see build.ensure_built); a
-    Model is generated first."""
-    generated = source if isinstance(source, GeneratedCode) else generate(source)
-    lib_path = ensure_built(generated, progress) / "libtricept_harness.so"
+    """The harness library built against a model's generated code (see build.ensure_built).
+    From a Model the build is looked up without deriving (build.ensure_built_for_model: the
+    model is derived only on a cache miss) and ``functions`` are the library's own compiled
+    functions (:class:`ExternalFunctions`); from a GeneratedCode they are its CasADi Functions."""
+    if isinstance(source, Model):
+        build = ensure_built_for_model(source, progress)
+        lib_path = build / "libtricept_harness.so"
+        return _open(lib_path, source, ExternalFunctions(lib_path, source.name, build.parent.parent / "generated_c"))
+    return _open(ensure_built(source, progress) / "libtricept_harness.so", source.model, source.functions)
+
+
+def _open(lib_path: Path, model: Model, functions: Mapping) -> Harness:
     try:
         lib = C.CDLL(str(lib_path))
     except OSError as exc:
@@ -198,7 +238,7 @@ def load_harness(source: Model | GeneratedCode, progress=lambda message: None) -
         if C.sizeof(mirror) != size:
             raise AbiError(f"{lib_path}: {mirror.__name__} is {size} bytes in C, {C.sizeof(mirror)} in the binding "
                            "(a stale build: remove the cache folder and run again)")
-    return Harness(lib, generated.model, generated.functions)
+    return Harness(lib, model, functions)
 
 
 def as_ptr(a: np.ndarray):

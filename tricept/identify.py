@@ -46,9 +46,9 @@ import casadi as ca
 import numpy as np
 
 from tricept import signal
-from tricept.csvio import read_csv_columns
+from tricept.csvio import read_csv_columns, user_file_mode
 from tricept.errors import InputError, OutputError, RunError
-from tricept.model import Body, Model, cache_key, load_model, parse_model
+from tricept.model import PASSIVE_LIMIT_KEYS, Body, Model, cache_key, load_model, parse_model
 from tricept.validate import ValidationError
 from tricept.version import __version__
 
@@ -74,7 +74,8 @@ Progress = Callable[[str], None]
 @dataclass(frozen=True)
 class Log:
     """A validated log: ``t`` (n,), ``q`` and ``tau`` (n, 6); ``rows`` the file's line number of
-    each sample (header = 1)."""
+    each sample (header = 1). ``q`` holds true joint values: the log's readings plus the model's
+    calibration offsets (spec section 4)."""
 
     path: Path
     t: np.ndarray
@@ -146,7 +147,7 @@ def read_log(path: Path, model: Model, cutoff: float = DEFAULT_CUTOFF, n_b: int 
             what = ("a joint that does not move excites none of the parameters it carries" if name in POSITIONS
                     else "a force that never changes is no measurement")
             raise InputError(f"{path}: column {name} is constant ({cols[name][0]:.9g} in every row): {what}")
-    q = np.column_stack([cols[n] for n in POSITIONS])
+    q = model.calibration.joints(np.column_stack([cols[n] for n in POSITIONS]))  # readings + offsets
     tau = np.column_stack([cols[n] for n in FORCES])
     _check_limits(path, model, q, rows)
     return Log(path, t, q, tau, rows, sha, ignored)
@@ -171,7 +172,9 @@ def _check_limits(path: Path, model: Model, q: np.ndarray, rows: np.ndarray) -> 
             k = int(bad[0])
             v = q[k, j]
             side, bound = ("above", f"max {hi:g}") if v > hi else ("below", f"min {lo:g}")
-            raise InputError(f"{path}: row {rows[k]}, column {POSITIONS[j]}: {v:.9g} {UNITS[j]} {side} {key} "
+            offset = model.calibration.offsets[j]
+            what = f" (reading {v - offset:.9g} + calibration offset {offset:g})" if offset else ""
+            raise InputError(f"{path}: row {rows[k]}, column {POSITIONS[j]}: {v:.9g} {UNITS[j]}{what} {side} {key} "
                              f"{bound} of model '{model.name}' ({bad.size} row{'s' if bad.size > 1 else ''} outside)")
 
 
@@ -490,7 +493,7 @@ def _lists(rows) -> str:
 
 def model_toml(model: Model, bodies: dict[str, Body], piston: tuple, cylinder: tuple, header: list[str]) -> str:
     """The text of a model file (spec section 4): ``model``'s name, gravity, home, geometry,
-    limits and Cardan axes; ``bodies`` (the six arm bodies); ``piston`` and ``cylinder`` as
+    limits, Cardan axes and calibration offsets; ``bodies`` (the six arm bodies); ``piston`` and ``cylinder`` as
     (mass, com along the leg, inertia about the com). ``header`` lines become comments. Floats
     are written with ``repr`` (round-trip exact)."""
     from tricept.model import BODY_NAMES
@@ -502,6 +505,7 @@ def model_toml(model: Model, bodies: dict[str, Body], piston: tuple, cylinder: t
             f"wrist_offset = {_f(g.wrist_offset)}", f"tool_offset = {_f(g.tool_offset)}", "",
             "[limits]", f"leg_length = {_list(lim.leg_length)}", f"radial_length = {_list(lim.radial_length)}",
             f"wrist = {_lists(lim.wrist)}"]
+    out += [f"{key} = {_f(getattr(lim, key))}" for key in PASSIVE_LIMIT_KEYS if getattr(lim, key) is not None]
     for name in BODY_NAMES:
         b = bodies[name]
         out += ["", f"[bodies.{name}]", f"mass = {_f(b.mass)}", f"com = {_list(b.com)}", f"inertia = {_list(b.inertia)}"]
@@ -511,6 +515,10 @@ def model_toml(model: Model, bodies: dict[str, Body], piston: tuple, cylinder: t
         out += [f"cardan_axes = {_lists(exact.cardan_axes)}", f"cylinder_com = {_f(cylinder[1])}",
                 f"cylinder_inertia = {_list(cylinder[2])}", f"piston_com = {_f(piston[1])}",
                 f"piston_inertia = {_list(piston[2])}"]
+    cal = model.calibration
+    if not cal.is_zero:  # the joint zero offsets belong to the robot, not to its dynamics: kept as they are
+        out += ["", "[calibration]", f"leg_length_offsets = {_list(cal.leg_length_offsets)}",
+                f"wrist_angle_offsets = {_list(cal.wrist_angle_offsets)}"]
     return "\n".join(out) + "\n"
 
 
@@ -524,6 +532,7 @@ def write_text(path: Path, text: str) -> None:
         raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     try:
         with os.fdopen(fd, "w", newline="\n") as fh:
+            os.fchmod(fh.fileno(), user_file_mode())  # the user's umask, not mkstemp's 0600
             fh.write(text)
         os.replace(tmp, path)
     except OSError as exc:
@@ -776,7 +785,8 @@ def random_motion(model: Model, seed: int = 0, period: float = 10.0, harmonics: 
 def simulated_log(plant: Model, t, motion, noise_q=(1e-5, 1e-5, 1e-5, 1e-4, 1e-4, 1e-4), noise_tau: float = 0.01,
                   seed: int = 0) -> dict[str, np.ndarray]:
     """A log of ``plant`` along ``motion`` (anything with ``evaluate(t) -> x, xdot, xddot``):
-    ``q = (ik(x_p), x_w)`` plus Gaussian noise of ``noise_q`` (m, rad; per joint), ``tau = J^T
+    ``q = (ik(x_p), x_w)`` as the sensors read it (less the plant's calibration offsets, which
+    :func:`read_log` adds back) plus Gaussian noise of ``noise_q`` (m, rad; per joint), ``tau = J^T
     gamma`` of the plant's inverse dynamics (the exact model's when it has the exact keys) plus
     Gaussian noise of ``noise_tau`` times each channel's RMS. Returns ``t, x, xdot, xddot, q,
     tau`` (noisy) and ``q_clean, tau_clean``."""
@@ -784,7 +794,7 @@ def simulated_log(plant: Model, t, motion, noise_q=(1e-5, 1e-5, 1e-5, 1e-4, 1e-4
     x, xd, xdd = motion.evaluate(t)
     tau = predict_tau(plant, x, xd, xdd)
     ik = _functions(plant, "ik")["ik"]
-    q = np.column_stack([np.array(ik.map(len(t))(x[:, :3].T)).T, x[:, 3:]])
+    q = np.column_stack([np.array(ik.map(len(t))(x[:, :3].T)).T, x[:, 3:]]) - np.array(plant.calibration.offsets)
     rng = np.random.default_rng(seed)
     qn = q + rng.normal(size=q.shape) * np.asarray(noise_q, float)
     taun = tau + rng.normal(size=tau.shape) * noise_tau * np.sqrt(np.mean(tau ** 2, axis=0))

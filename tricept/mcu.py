@@ -223,10 +223,12 @@ def record_replay(h: Harness, sc: Scenario) -> Replay:
                              C.byref(desired)), "path")
     h.check(lib.th_ctrl_init(C.byref(ctrl), C.byref(cfg.ctrl), C.byref(desired)), "controller init")
     records, taus = [], []
+    leg_offsets = np.array(h.model.calibration.leg_length_offsets)
     for k in range(cycles + 1):
         t = k * cfg.dt
         q_p, jinv = np.zeros(3), np.zeros(9)
         loop.call("ik", x, q_p)
+        q_p -= leg_offsets  # the sensors' readings: th_cldk_step adds the calibration offsets back
         loop.call("jac_p_inv", x, jinv)
         qdot_p = np.array([jinv[i] * xdot[0] + jinv[i + 3] * xdot[1] + jinv[i + 6] * xdot[2] for i in range(3)])
         _, _, hw = loop.tool_contact(cfg.env, x, xdot, t)

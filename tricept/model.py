@@ -15,6 +15,7 @@ files.
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import re
 from dataclasses import dataclass
@@ -25,10 +26,13 @@ import numpy as np
 
 from tricept import pose
 from tricept.errors import ModelError
+from tricept.exact import exact
 from tricept.validate import (Problems, Section, ValidationError, fail, file_problems, interval, items, number,
                               read_toml, vector)
 
 BODY_NAMES: tuple[str, ...] = ("gimbal", "sleeve", "platform", "wrist1", "wrist2", "wrist3")
+# The optional passive-joint limits of [limits] (spec section 4), rad.
+PASSIVE_LIMIT_KEYS = ("cardan", "spherical")
 # The exact model's leg keys (spec sections 3b and 4): all together or none.
 EXACT_LEG_KEYS = ("cardan_axes", "cylinder_com", "cylinder_inertia", "piston_com", "piston_inertia")
 # A Cardan axis must be a unit vector to this tolerance; it is never normalised silently.
@@ -37,6 +41,10 @@ CARDAN_UNIT_TOL = 1e-9
 CARDAN_HOME_MARGIN_DEG = 30.0
 # At run time the harness treats a leg axis this close to +-c_i as singular (TH_CARDAN_MIN_SIN).
 CARDAN_SINGULAR_DEG = 5.0
+# q5 of the default home pose (rad): off the wrist's singular set sin(q5) = 0 (spec section 4).
+DEFAULT_HOME_Q5 = 0.5
+# The optional [calibration] table's keys (spec section 4): joint zero offsets, m and rad.
+CALIBRATION_KEYS = ("leg_length_offsets", "wrist_angle_offsets")
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]{0,30}")
 SHIPPED_MODEL = Path(__file__).resolve().parent / "models" / "tricept.toml"
 
@@ -68,9 +76,16 @@ class Geometry:
 
 @dataclass(frozen=True)
 class Limits:
+    """Joint limits (spec section 4). ``cardan`` and ``spherical`` (rad, in (0, pi], None: no
+    limit) bound the passive joints' swings from the home pose: the angle of each leg axis
+    ``u_i`` from its home direction in the base frame (the Cardan joint), and of ``R_p^T u_i``
+    from its home value (the spherical joint); see :func:`tricept.pose.passive_angles`."""
+
     leg_length: Interval  # q_i, m
     radial_length: Interval  # r, m
     wrist: tuple[Interval, Interval, Interval]  # q4, q5, q6, rad
+    cardan: float | None = None  # rad, largest swing of u_i from home, base frame
+    spherical: float | None = None  # rad, largest swing of R_p^T u_i from home, platform frame
 
 
 @dataclass(frozen=True)
@@ -102,6 +117,33 @@ class Legs:
 
 
 @dataclass(frozen=True)
+class Calibration:
+    """Joint zero offsets (spec section 4, ``[calibration]``): a sensor's reading plus its offset
+    is the true joint value, ``q_i = reading_i + offset_i``. Leg length offsets in m (q1..q3),
+    wrist angle offsets in rad (q4..q6); zero unless the model file gives them."""
+
+    leg_length_offsets: Vec3 = (0.0, 0.0, 0.0)  # m
+    wrist_angle_offsets: Vec3 = (0.0, 0.0, 0.0)  # rad
+
+    @property
+    def offsets(self) -> tuple[float, float, float, float, float, float]:
+        """The six offsets in joint order q1..q6 (m, m, m, rad, rad, rad)."""
+        return (*self.leg_length_offsets, *self.wrist_angle_offsets)  # type: ignore[return-value]
+
+    @property
+    def is_zero(self) -> bool:
+        return not any(self.offsets)
+
+    def joints(self, readings) -> np.ndarray:
+        """True joint values from readings: an array whose last axis holds q1..q6 (6 entries)
+        or the leg lengths q1..q3 only (3 entries), offsets added."""
+        r = np.asarray(readings, dtype=float)
+        if r.shape[-1:] not in ((6,), (3,)):
+            raise ValueError(f"readings: expected 3 or 6 joint values in the last axis, got shape {r.shape}")
+        return r + np.array(self.offsets[: r.shape[-1]])
+
+
+@dataclass(frozen=True)
 class Model:
     name: str
     gravity: Vec3
@@ -110,7 +152,8 @@ class Model:
     limits: Limits
     bodies: dict[str, Body]
     legs: Legs
-    sha256: str  # of the model file's bytes; stamped into generated code
+    sha256: str  # of the model's content (content_hash), not its file's bytes; stamped into generated code
+    calibration: Calibration = Calibration()  # joint zero offsets: true joint value = reading + offset
 
     def body(self, name: str) -> Body:
         return self.bodies[name]
@@ -144,6 +187,14 @@ def _positive_interval(value: Any, key: str) -> Interval:
     if lo <= 0:
         raise fail(key, f"lower limit must be positive, got {lo}")
     return (lo, hi)
+
+
+def _passive_limit(value: Any, key: str) -> float:
+    """A passive joint's range (rad): a cone half-angle about the home direction, in (0, pi]."""
+    angle = number(value, key)
+    if not 0 < angle <= math.pi:
+        raise fail(key, f"must be in (0, pi] rad (a swing from the home direction), got {angle}")
+    return angle
 
 
 def _wrist_limits(value: Any, key: str) -> tuple[Interval, Interval, Interval]:
@@ -192,7 +243,8 @@ def parse_model(data: dict, sha256: str = "") -> Model:
     Every key is checked; raises :class:`tricept.validate.ValidationError` with one
     ``key: problem`` line for each problem found."""
     p = Problems()
-    top = Section(p, data, "", {"name", "gravity", "geometry", "limits", "bodies", "legs"}, {"home"})
+    top = Section(p, data, "", {"name", "gravity", "geometry", "limits", "bodies", "legs"}, {"home", "calibration"},
+                  tables={"legs"})
     if not isinstance(data, dict):
         p.check()
     name = top.get("name", _name)
@@ -205,10 +257,15 @@ def parse_model(data: dict, sha256: str = "") -> Model:
     if None not in (base, platform, wrist_offset, tool_offset):
         geometry = Geometry(base, platform, wrist_offset, tool_offset)  # type: ignore[arg-type]
 
-    lim = top.section("limits", {"leg_length", "radial_length", "wrist"})
+    lim = top.section("limits", {"leg_length", "radial_length", "wrist"}, set(PASSIVE_LIMIT_KEYS))
     leg, radial, wrist = (lim.get("leg_length", _positive_interval), lim.get("radial_length", _positive_interval),
                           lim.get("wrist", _wrist_limits))
-    limits = Limits(leg, radial, wrist) if None not in (leg, radial, wrist) else None  # type: ignore[arg-type]
+    passive = [lim.get(k, _passive_limit) for k in PASSIVE_LIMIT_KEYS]
+    limits = None
+    if None not in (leg, radial, wrist) and all(v is not None or not lim.has(k) for k, v in zip(PASSIVE_LIMIT_KEYS,
+                                                                                                  passive)):
+        # The home pose is within the passive limits by their definition (a swing of 0 there).
+        limits = Limits(leg, radial, wrist, *passive)  # type: ignore[arg-type]
     if radial is not None and wrist_offset is not None and radial[0] + wrist_offset <= 0:
         # The pose IK takes the wrist centre on the positive radial half-line.
         p.add("geometry.wrist_offset", "r + d_w must stay positive over limits.radial_length")
@@ -222,16 +279,55 @@ def parse_model(data: dict, sha256: str = "") -> Model:
     exact = _exact_legs(legs_t)
 
     home = top.get("home", vector, 6)
-    if home is None and not top.has("home") and radial is not None:
-        home = (0.0, 0.0, 0.5 * sum(radial), 0.0, 0.0, 0.0)
+    if home is None and not top.has("home") and radial is not None and wrist is not None:
+        home = default_home(radial, wrist)
     home_ok = home is not None and geometry is not None and limits is not None and \
         p.take(_check_home, home, geometry, limits) is not None
     if home_ok and exact is not None:
         # Judged only on a home pose inside the limits: a refused one would only cascade.
         p.take(_check_cardan_home, home, geometry, exact)
+    calibration = _calibration(top.section("calibration", set(), set(CALIBRATION_KEYS)), leg)
     p.check()
     return Model(name, gravity, home, geometry, limits, bodies, Legs(piston, cylinder, exact),  # type: ignore[arg-type]
-                 sha256)
+                 sha256, calibration)
+
+
+def _calibration(sec: Section, leg_length: Interval | None) -> Calibration:
+    """``[calibration]`` (spec section 4), each key optional (zero). A leg offset must be smaller
+    in size than the leg's stroke (``limits.leg_length``'s span), a wrist offset at most pi: a
+    larger one is a unit or sign mistake, not a zero offset."""
+    stroke = leg_length[1] - leg_length[0] if leg_length is not None else None
+
+    def legs(value: Any, key: str) -> Vec3:
+        out = vector(value, key, 3)
+        p = Problems()
+        for i, v in enumerate(out):
+            if stroke is not None and not abs(v) < stroke:
+                p.add(f"{key}[{i}]", f"|{v:g}| m is not below the leg stroke {stroke:g} m "
+                                     f"(the span of limits.leg_length [{leg_length[0]:g}, {leg_length[1]:g}])")
+        p.check()
+        return out  # type: ignore[return-value]
+
+    def wrist(value: Any, key: str) -> Vec3:
+        out = vector(value, key, 3)
+        p = Problems()
+        for i, v in enumerate(out):
+            if not abs(v) <= math.pi:
+                p.add(f"{key}[{i}]", f"|{v:g}| rad is above the limit pi (an angle offset is at most half a turn)")
+        p.check()
+        return out  # type: ignore[return-value]
+
+    zero = (0.0, 0.0, 0.0)
+    return Calibration(sec.get("leg_length_offsets", legs, default=zero) or zero,
+                       sec.get("wrist_angle_offsets", wrist, default=zero) or zero)
+
+
+def default_home(radial: Interval, wrist: tuple[Interval, Interval, Interval]) -> tuple[float, ...]:
+    """The home pose of a model file without ``home`` (spec section 4): alpha = beta = 0, r
+    mid-range, q4 = q6 = 0, q5 = DEFAULT_HOME_Q5 (off the wrist's singular set), each wrist angle
+    clipped into its limits."""
+    wrist_home = [min(max(v, lo), hi) for v, (lo, hi) in zip((0.0, DEFAULT_HOME_Q5, 0.0), wrist)]
+    return (0.0, 0.0, 0.5 * (radial[0] + radial[1]), *wrist_home)
 
 
 def _unit_axes(value: Any, key: str) -> tuple[Vec3, Vec3, Vec3]:
@@ -292,7 +388,8 @@ def _check_home(home: tuple[float, ...], geometry: Geometry, limits: Limits) -> 
         lo, hi = limits.wrist[i]
         if not lo <= home[3 + i] <= hi:
             p.add(f"home[{3 + i}]", f"q{4 + i} = {home[3 + i]} outside limits.wrist[{i}] [{lo}, {hi}]")
-    for problem in leg_limit_problems(geometry, limits, home):
+    r_ok = limits.radial_length[0] <= home[2] <= limits.radial_length[1]
+    for problem in leg_limit_problems(geometry, limits, home) if r_ok else []:  # legs follow from r
         p.add("home", problem)
     p.check()
     return True
@@ -326,12 +423,37 @@ def limit_problems(model: Model, x) -> list[str]:
         if not lo <= v <= hi:
             side, bound = ("above", f"max {hi:g}") if v > hi else ("below", f"min {lo:g}")
             out.append(f"q{4 + i} = {v:.6g} rad {side} limits.wrist[{i}] {bound} (by {max(v - hi, lo - v):.3g} rad)")
-    return out + leg_limit_problems(model.geometry, lim, x)
+    if not lim.radial_length[0] <= x[2] <= lim.radial_length[1]:
+        return out  # the legs' lengths and swings follow from r: judged only once r is within its limits
+    return out + leg_limit_problems(model.geometry, lim, x) + passive_limit_problems(model, x)
+
+
+# The passive limits' names in messages, by key of [limits].
+_PASSIVE_NAMES = {"cardan": "Cardan swing", "spherical": "spherical-joint swing"}
+
+
+def passive_limit_problems(model: Model, x) -> list[str]:
+    """One line for each leg whose Cardan or spherical joint at ``x`` has swung further from its
+    home direction than ``limits.cardan`` or ``limits.spherical`` (rad; nothing without them),
+    e.g. ``leg 2 Cardan swing 0.81 rad above limits.cardan 0.7 (by 0.11 rad)``."""
+    lim = model.limits
+    bounds = {k: getattr(lim, k) for k in PASSIVE_LIMIT_KEYS if getattr(lim, k) is not None}
+    if not bounds:
+        return []
+    angles = dict(zip(PASSIVE_LIMIT_KEYS, pose.passive_angles(model.geometry, model.home[:3], x[:3])))
+    out = []
+    for i in range(3):
+        for key, bound in bounds.items():
+            angle = float(angles[key][i])
+            if not angle <= bound:  # NaN (a leg of zero length) counts as outside
+                out.append(f"leg {i + 1} {_PASSIVE_NAMES[key]} {angle:.6g} rad above limits.{key} {bound:g} "
+                           f"(by {angle - bound:.3g} rad)")
+    return out
 
 
 def check_within_limits(model: Model, x, key: str) -> np.ndarray:
     """``x`` as an array; raise ValidationError naming ``key``, one line per limit, if it leaves
-    the radial, wrist or leg limits."""
+    the radial, wrist, leg or passive-joint limits."""
     problems = limit_problems(model, x)
     if problems:
         raise ValidationError(*(f"{key}: {line}" for line in problems))
@@ -344,14 +466,32 @@ def cache_key(model: Model) -> tuple:
     return (model.name, model.sha256, repr(model))
 
 
+def _canonical(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value):
+        return {"n": str(exact(value))}  # 1.2, 1.20, 1.2e0 and 12e-1 are all "6/5"
+    return value if isinstance(value, (str, bool)) else repr(value)
+
+
+def content_hash(data: dict) -> str:
+    """SHA-256 of a parsed model file's content: keys sorted, numbers by their exact value, so
+    that the comments, the layout, the order of keys and tables and the way a number is written do
+    not change it (nor, hence, the generated code it is stamped into). Hex digits."""
+    text = json.dumps(_canonical(data), sort_keys=True, separators=(",", ":"), ensure_ascii=True)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def load_model(path: str | Path | None = None) -> Model:
     """Read and validate a model file; ``None`` loads the shipped model.
 
     Raises :class:`ModelError` with one line per problem, each naming the file and the key.
     """
     path = Path(path) if path is not None else SHIPPED_MODEL
-    raw, data = read_toml(path, "model file", ModelError)
+    _, data = read_toml(path, "model file", ModelError)
     try:
-        return parse_model(data, hashlib.sha256(raw).hexdigest())
+        return parse_model(data, content_hash(data))
     except ValidationError as exc:
         raise file_problems(path, exc, ModelError) from None

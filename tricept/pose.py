@@ -48,6 +48,55 @@ def leg_lengths(geom: "Geometry", x_p) -> np.ndarray:
     return np.linalg.norm(leg_vectors(geom, x_p), axis=1)
 
 
+def _angles_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise angle (rad, in [0, pi]) between the rows of ``u`` and ``v``, by atan2 of the
+    cross and dot products (accurate near 0 and pi, where acos of the dot is not)."""
+    return np.arctan2(np.linalg.norm(np.cross(u, v), axis=1), np.einsum("ij,ij->i", u, v))
+
+
+def passive_angles(geom: "Geometry", home_x_p, x_p) -> tuple[np.ndarray, np.ndarray]:
+    """The passive joints' swings from the home pose (spec section 4, ``limits.cardan`` and
+    ``limits.spherical``), rad, one per leg: ``(cardan, spherical)`` with ``cardan[i]`` the angle
+    between the leg axis ``u_i = l_i / q_i`` and its home direction, both in the base frame, and
+    ``spherical[i]`` the angle between ``R_p^T u_i`` (the leg seen from the platform) and its home
+    value. A leg of zero length (far outside any limit) gives NaN."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = []
+        for frame in (False, True):
+            axes = []
+            for xp in (x_p, home_x_p):
+                lv = leg_vectors(geom, xp)
+                u = lv / np.linalg.norm(lv, axis=1)[:, None]
+                axes.append(u @ platform_rotation(xp) if frame else u)  # rows R_p^T u_i
+            out.append(_angles_between(*axes))
+    return out[0], out[1]
+
+
+def passive_angles_grid(geom: "Geometry", home_x_p, alpha, beta, r) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`passive_angles` over broadcast arrays ``alpha, beta, r`` (rad, rad, m): ``(cardan,
+    spherical)`` of shape (..., 3), for maps."""
+    a, b, r = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float), np.asarray(r, float))
+    ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
+    z = np.zeros_like(a)
+    rp = np.stack([np.stack([cb, z, sb], -1), np.stack([sa * sb, ca, -sa * cb], -1),
+                   np.stack([-ca * sb, sa, ca * cb], -1)], -2)
+    home_rp = platform_rotation(home_x_p)
+    home_lv = leg_vectors(geom, home_x_p)
+    cardan, spherical = np.empty(a.shape + (3,)), np.empty(a.shape + (3,))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for i in range(3):
+            u0 = home_lv[i] / np.linalg.norm(home_lv[i])
+            local = np.stack([z + geom.platform_joints[i][0], z + geom.platform_joints[i][1],
+                              r + geom.platform_joints[i][2]], -1)
+            lv = np.einsum("...mk,...k->...m", rp, local) - np.array(geom.base_joints[i])
+            u = lv / np.linalg.norm(lv, axis=-1)[..., None]
+            v = np.einsum("...mk,...m->...k", rp, u)  # R_p^T u
+            for out, w, w0 in ((cardan, u, u0), (spherical, v, home_rp.T @ u0)):
+                w0 = np.broadcast_to(w0, w.shape)
+                out[..., i] = np.arctan2(np.linalg.norm(np.cross(w, w0), axis=-1), np.einsum("...m,...m->...", w, w0))
+    return cardan, spherical
+
+
 def jac_p_inv(geom: "Geometry", x_p) -> np.ndarray:
     """``J_p^-1 = dk/dx_p`` (3x3): row i is ``u_i^T dl_i/dx_p`` with ``u_i`` the unit leg axis."""
     alpha, beta = x_p[0], x_p[1]

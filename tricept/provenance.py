@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tricept.csvio import user_file_mode
 from tricept.errors import OutputError
 from tricept.model import Model
 from tricept.version import __version__
@@ -60,6 +61,7 @@ def write_sidecar(csv: Path, model: Model, command: list[str] | None = None, **e
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
         with os.fdopen(fd, "w") as fh:
+            os.fchmod(fh.fileno(), user_file_mode())  # the user's umask, not mkstemp's 0600
             json.dump(metadata_for(model, command, **extra), fh, indent=2, sort_keys=True)
             fh.write("\n")
         os.replace(tmp, path)

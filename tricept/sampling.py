@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from tricept import pose
 from tricept.model import Model, leg_lengths
 
 # alpha and beta have no limits of their own: the leg strokes bound them. The box is the whole
@@ -13,9 +14,10 @@ TILT_BOX = 1.5  # rad
 
 def random_configurations(model: Model, n: int, rng: np.random.Generator,
                           min_abs_sin_q5: float = 0.0, margin: float = 0.0) -> np.ndarray:
-    """``n`` configurations x (rows) with legs, r and wrist inside the limits.
+    """``n`` configurations x (rows) with legs, r, wrist and passive joints inside the limits.
 
-    ``margin`` (m or rad) keeps every limited coordinate that far inside its interval;
+    ``margin`` (m or rad) keeps every limited coordinate that far inside its interval (and every
+    passive joint's swing from home that far below ``limits.cardan`` or ``limits.spherical``);
     ``min_abs_sin_q5`` keeps the wrist away from its singular set ``sin q5 = 0``.
     """
     lim = model.limits
@@ -33,9 +35,21 @@ def random_configurations(model: Model, n: int, rng: np.random.Generator,
         if abs(np.sin(x[4])) < min_abs_sin_q5:
             continue
         q = leg_lengths(model.geometry, tuple(x[:3]))
-        if np.all(q >= lim.leg_length[0] + margin) and np.all(q <= lim.leg_length[1] - margin):
+        if np.all(q >= lim.leg_length[0] + margin) and np.all(q <= lim.leg_length[1] - margin) and \
+                passive_within(model, x[:3], margin):
             out.append(x)
     return np.array(out)
+
+
+def passive_within(model: Model, x_p, margin: float = 0.0) -> bool:
+    """Whether every Cardan and spherical joint at ``x_p`` has swung at least ``margin`` (rad)
+    less than ``limits.cardan`` and ``limits.spherical`` from home (True without them)."""
+    lim = model.limits
+    if lim.cardan is None and lim.spherical is None:
+        return True
+    cardan, spherical = pose.passive_angles(model.geometry, model.home[:3], x_p)
+    return all(bound is None or bool(np.all(angles <= bound - margin))
+               for bound, angles in ((lim.cardan, cardan), (lim.spherical, spherical)))
 
 
 def function_inputs(x: np.ndarray, fk, ik, rng: np.random.Generator,

@@ -14,8 +14,12 @@ from pathlib import Path
 from typing import Any, Callable, TypeVar
 
 from tricept.errors import InputError
+from tricept.exact import ModelNumber
 
 T = TypeVar("T")
+# How a missing required key is reported; a missing table reads ``[key]: missing table``.
+MISSING_KEY = "missing required key"
+MISSING_TABLE = "missing table"
 
 
 class ValidationError(ValueError):
@@ -57,7 +61,7 @@ def number(value: Any, key: str) -> float:
     # bool is an int subclass in Python; a TOML `true` is never a quantity.
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise fail(key, f"expected a number, got {type(value).__name__} {value!r}"[:200])
-    out = float(value)
+    out = value if isinstance(value, float) else float(value)  # a ModelNumber keeps its decimal value
     if not math.isfinite(out):
         raise fail(key, f"expected a finite number, got {value!r}")
     return out
@@ -139,7 +143,8 @@ def table(data: Any, key: str, required: set[str], optional: set[str] = frozense
     misspelt required key is reported once, as the misspelling, not as the correct key missing.
     """
     if not isinstance(data, dict):
-        raise fail(key or "<file>", f"expected a table, got {type(data).__name__}")
+        kind = "float" if isinstance(data, float) else type(data).__name__  # not the parser's ModelNumber
+        raise fail(key or "<file>", f"expected a table, got {kind}")
     prefix = f"{key}." if key else ""
     known = required | optional
     missing = set(required - data.keys())
@@ -153,7 +158,7 @@ def table(data: Any, key: str, required: set[str], optional: set[str] = frozense
             lines.append(f"{prefix}{name}: unknown key (did you mean '{match[0]}'?)")
         else:
             lines.append(f"{prefix}{name}: unknown key (known keys: {', '.join(sorted(known))})"[:240])
-    lines[:0] = [f"{prefix}{name}: missing required key" for name in sorted(missing)]
+    lines[:0] = [f"{prefix}{name}: {MISSING_KEY}" for name in sorted(missing)]
     if lines:
         raise ValidationError(*lines)
     return data
@@ -162,14 +167,30 @@ def table(data: Any, key: str, required: set[str], optional: set[str] = frozense
 class Section:
     """A TOML table under validation. Missing and unknown keys are reported once, when it is
     opened; each field is then parsed on its own, so that one bad value does not hide the next.
-    A field that is absent or bad reads as None (or ``default`` if absent)."""
+    A field that is absent or bad reads as None (or ``default`` if absent).
+
+    A missing required key that is a table (named in ``tables``, or opened with
+    :meth:`section`) is reported as ``[key]: missing table``, the way the file would write it."""
 
     def __init__(self, problems: Problems, data: Any, key: str, required: set[str],
-                 optional: set[str] = frozenset(), report: bool = True):
+                 optional: set[str] = frozenset(), report: bool = True, tables: set[str] = frozenset()):
         self.problems, self.key = problems, key
         self.data = data if isinstance(data, dict) else {}
+        self._missing: dict[str, int] = {}  # missing required key -> the index of its line in problems
         if report:
+            start = len(problems.lines)
             problems.take(table, data, key, required, optional)
+            for index in range(start, len(problems.lines)):
+                name, _, problem = problems.lines[index].rpartition(": ")
+                if problem == MISSING_KEY:
+                    self._missing[name[len(key) + 1:] if key else name] = index
+        for name in tables:
+            self.missing_table(name)
+
+    def missing_table(self, name: str) -> None:
+        """Report the required key ``name``, if it is missing, as a missing table."""
+        if name in self._missing:
+            self.problems.lines[self._missing[name]] = f"[{self.dotted(name)}]: {MISSING_TABLE}"
 
     def dotted(self, name: str) -> str:
         return f"{self.key}.{name}" if self.key else name
@@ -186,6 +207,7 @@ class Section:
         """The sub-table ``name``; an absent one is empty and silent (its absence, if it is
         required, was reported with this table)."""
         present = name in self.data
+        self.missing_table(name)
         return Section(self.problems, self.data.get(name, {}), self.dotted(name), required, optional, report=present)
 
 
@@ -211,7 +233,7 @@ def read_toml(path: Path, what: str, error: type[InputError] = InputError) -> tu
     """(raw bytes, parsed document) of a TOML file; ``error`` names the file and what is wrong."""
     raw = read_input_bytes(path, what, error)
     try:
-        return raw, tomllib.loads(decode_utf8(raw, path, error))
+        return raw, tomllib.loads(decode_utf8(raw, path, error), parse_float=ModelNumber)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: invalid TOML: {exc}") from None
 

@@ -8,7 +8,9 @@ Conventions (docs/spec.md, section 2): SI units and radians, base frame;
 
 - ``flags``: bit mask, 1 r outside ``limits.radial_length``, 2 a leg length outside
   ``limits.leg_length``, 4 a wrist angle outside ``limits.wrist``, 8 some quantity undefined
-  (written as 0). A pose is *within the limits* when ``flags & 7 == 0``.
+  (written as 0), 16 a Cardan or spherical joint swung beyond ``limits.cardan`` or
+  ``limits.spherical`` from its home direction. A pose is *within the limits* when
+  ``flags & 23 == 0``.
 - ``q1..q3`` leg lengths (m); ``margin`` the smallest distance inside the leg and radial limits
   (m, negative outside).
 - ``det_jp_inv`` = det J_p^-1 (m^2; its sign changes across the parallel singular set) and
@@ -51,8 +53,10 @@ from tricept.provenance import json_safe, write_sidecar
 COLUMNS = ("flags", "q1", "q2", "q3", "margin", "det_jp_inv", "rcond_jp", "det_je", "rcond_je", "w_e", "w_v",
            "pex", "pey", "pez", "owx", "owy", "owz")
 COL = {name: i for i, name in enumerate(COLUMNS)}
-RADIAL_OUT, LEG_OUT, WRIST_OUT, UNDEFINED = 1, 2, 4, 8
-OUTSIDE = RADIAL_OUT | LEG_OUT | WRIST_OUT
+RADIAL_OUT, LEG_OUT, WRIST_OUT, UNDEFINED, PASSIVE_OUT = 1, 2, 4, 8, 16
+OUTSIDE = RADIAL_OUT | LEG_OUT | WRIST_OUT | PASSIVE_OUT
+# The limits that depend on x_p alone (legs, r, passive joints): no wrist angle brings them back.
+XP_OUTSIDE = RADIAL_OUT | LEG_OUT | PASSIVE_OUT
 X_COLUMNS = ("alpha", "beta", "r", "q4", "q5", "q6")
 
 SCAN = 121  # points per axis of the (alpha, beta) torus scan that finds the box
@@ -186,7 +190,7 @@ def choose_box(ev: Evaluator, model: Model) -> dict:
     aa, bb, rr = np.meshgrid(offs, offs, np.linspace(rlo, rhi, SCAN_R), indexing="ij")
     x_p = np.stack([aa.ravel(), bb.ravel(), rr.ravel()], 1)
     out = ev.eval(poses(x_p, home[None, 3:]))
-    ok = ((out[:, COL["flags"]].astype(np.int64) & (RADIAL_OUT | LEG_OUT)) == 0).reshape(aa.shape).any(axis=2)
+    ok = ((out[:, COL["flags"]].astype(np.int64) & XP_OUTSIDE) == 0).reshape(aa.shape).any(axis=2)
     start = (int(np.argmin(np.abs(offs - home[0]))), int(np.argmin(np.abs(offs - home[1]))))
     ok[start] = True  # home is within the limits (the model loader checks it)
     region = _component(ok, start)
@@ -196,7 +200,8 @@ def choose_box(ev: Evaluator, model: Model) -> dict:
             "beta": [max(-math.pi, float(b.min()) - 2 * step), min(math.pi, float(b.max()) + 2 * step)],
             "r": [float(rlo), float(rhi)], "scan_points": int(len(x_p)), "scan_step": float(step),
             "scan_cells_within": int(ok.sum()), "scan_cells_home_region": int(region.sum()),
-            "note": "(alpha, beta) cells of the torus scan within the leg and radial limits at some r; the box "
+            "note": "(alpha, beta) cells of the torus scan within the leg, radial and passive-joint limits at "
+                    "some r; the box "
                     "covers the connected region around home; scan_cells_within - scan_cells_home_region cells "
                     "belong to other regions (other assembly modes), not swept"}
 
@@ -310,7 +315,8 @@ def _write(path: Path, header, rows: np.ndarray, model: Model, options: Workspac
     write_csv(path, list(header), rows)
     write_sidecar(path, model, options=asdict(options), contents=what,
                   flags="1 r outside limits.radial_length, 2 a leg outside limits.leg_length, 4 a wrist angle "
-                        "outside limits.wrist, 8 a quantity undefined (written as 0); within: flags & 7 == 0")
+                        "outside limits.wrist, 8 a quantity undefined (written as 0), 16 a passive joint beyond "
+                        "limits.cardan or limits.spherical; within: flags & 23 == 0")
     return path
 
 
@@ -354,9 +360,10 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
     ga, gb, gr = np.meshgrid(alphas, betas, rs, indexing="ij")
     x_p = np.stack([ga.ravel(), gb.ravel(), gr.ravel()], 1)
     grid_out = ev.eval(poses(x_p, home[None, 3:]))
-    xp_ok = (grid_out[:, COL["flags"]].astype(np.int64) & (RADIAL_OUT | LEG_OUT)) == 0
+    xp_ok = (grid_out[:, COL["flags"]].astype(np.int64) & XP_OUTSIDE) == 0
     if not xp_ok.any():
-        raise RunError("no point of the (alpha, beta, r) grid is within the leg and radial limits: raise "
+        raise RunError("no point of the (alpha, beta, r) grid is within the leg, radial and passive-joint limits: "
+                       "raise "
                        f"--resolution (now {n})")
     ow = grid_out[xp_ok][:, COL["owx"]:COL["owz"] + 1]
     n_vox = max(8, (2 * n) // 3)
@@ -376,7 +383,8 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
     kept = {k: [] for k in ("rcond_je", "w_e", "w_v")}
     pe_lo, pe_hi = np.full(3, np.inf), np.full(3, -np.inf)
     thread_s, evaluated, n_within, undefined = 0.0, 0, 0, 0
-    progress(f"sweeping {total:,} poses ({len(idx):,} x_p within the leg and radial limits x {len(wrist)} wrist samples)")
+    progress(f"sweeping {total:,} poses ({len(idx):,} x_p within the leg, radial and passive-joint limits x "
+             f"{len(wrist)} wrist samples)")
     bar = _progress_bar(total, "sweep, poses", options.progress_bar)
     buf = np.empty((per * len(wrist), len(COLUMNS)))
     try:
@@ -439,7 +447,7 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
     finally:
         bar.close()
     dk_rows = np.array(dk_rows, float)
-    dk_in = (dk_out[:, COL["flags"]].astype(np.int64) & (RADIAL_OUT | LEG_OUT)) == 0
+    dk_in = (dk_out[:, COL["flags"]].astype(np.int64) & XP_OUTSIDE) == 0
 
     # ellipsoids
     ell_x = _ellipsoid_poses(ev, model, box)
@@ -458,7 +466,8 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
                         ["alpha", "beta", "r", "q1", "q2", "q3", "margin", "x_p_within", "det_jp_inv", "rcond_jp",
                          "owx", "owy", "owz", "wrist_within", "rcond_je_min", "rcond_je_max", "w_e_min", "w_e_max"],
                         grid_rows, model, options,
-                        "the (alpha, beta, r) grid (alpha slowest, r fastest); x_p_within: legs and r within their "
+                        "the (alpha, beta, r) grid (alpha slowest, r fastest); x_p_within: legs, r and passive "
+                        "joints within their "
                         "limits; wrist_within: how many wrist samples (q4, q5 grid within limits, q6 at home) give a "
                         "pose within every limit, and over those the min and max of rcond_je and w_e (0 where none)"))
     for name, (_, _, x) in slices.items():
@@ -536,7 +545,8 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
         "rcond_je": _stats(kept["rcond_je"]), "w_e": _stats(kept["w_e"]), "w_v": _stats(kept["w_v"]),
         "parallel_singular_set": {
             "det_sign_changes_within_limits": sign_pairs,
-            "note": "grid neighbours, both within the leg and radial limits, where det J_p^-1 changes sign"},
+            "note": "grid neighbours, both within the leg, radial and passive-joint limits, where det J_p^-1 "
+                    "changes sign"},
         "wrist_singular_set": {"q5_values_within_limits": wrist_singular_q5(model),
                                "note": "sin q5 = 0 where q5 = k pi within limits.wrist[1]; J_e is singular there"},
         "direct_kinematics": {

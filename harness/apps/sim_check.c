@@ -2,7 +2,8 @@
  * contact with a compliant plane plus a moment disturbance, then a crossing of the wrist
  * singularity with the damped inverse. Exits non-zero on any error or non-finite output.
  * Both tasks are placed from the model's home pose and limits, so that they run for any valid
- * model; the wrist crossing is skipped for a model whose wrist limits exclude sin q5 = 0. */
+ * model (the contact task from home with q5 moved off zero where home is on the wrist's singular
+ * set); the wrist crossing is skipped for a model whose wrist limits exclude sin q5 = 0. */
 #include <stdio.h>
 #include <string.h>
 
@@ -59,18 +60,36 @@ static int radial_target(const th_real home[6], th_real target[6]) {
   return TH_E_RANGE;
 }
 
+/* The contact task's start: home, unless home is on or near the wrist's singular set
+ * (|sin q5| < CONTACT_MIN_SIN; a model file may put it there), where the controller would only
+ * damp: then home with q5 moved to the first of +-0.5, +-1 rad (the default home's q5 first, on
+ * home's side) within the limits. If none is, home itself. */
+#define CONTACT_MIN_SIN TH_R(0.2)
+static void contact_start(const th_real home[6], th_real start[6]) {
+  static const th_real q5s[] = {TH_R(0.5), TH_R(-0.5), TH_R(1.0), TH_R(-1.0)};
+  int k;
+  memcpy(start, home, 6 * sizeof *home);
+  if (TH_FABS(TH_SIN(home[4])) >= CONTACT_MIN_SIN) return;
+  for (k = 0; k < 4; ++k) {
+    start[4] = home[4] >= 0 ? q5s[k] : -q5s[k];
+    if (th_m_check_limits(start) == TH_OK) return;
+  }
+  memcpy(start, home, 6 * sizeof *home);
+}
+
 int main(void) {
   const th_real home[6] = TM_MACRO(HOME_INIT);
-  th_real r0[9], tilted[6], r1[9], target[6], p0[3], dir[3], len, lo[3], hi[3], s;
+  th_real r0[9], tilted[6], r1[9], target[6], p0[3], dir[3], len, lo[3], hi[3], s, start[6];
   th_sim_config cfg;
   int failures = 0, i;
 
-  defaults(&cfg, home);
-  if (radial_target(home, target) != TH_OK) {
+  contact_start(home, start);
+  defaults(&cfg, start);
+  if (radial_target(start, target) != TH_OK) {
     printf("contact: no target within the limits along the radial link\n");
     return 1;
   }
-  TH_GEN(fk, home, p0, r0);
+  TH_GEN(fk, start, p0, r0);
   TH_GEN(fk, target, cfg.target_p, r1);
   th_rot_to_quat(r1, cfg.target_quat);
   for (i = 0; i < 3; ++i) dir[i] = cfg.target_p[i] - p0[i];

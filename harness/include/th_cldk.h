@@ -50,7 +50,16 @@ th_status th_cldk_transpose_bound(const th_real x_p[3], th_real dt, th_real* bou
  * h = dt K lambda_max = 1 (dead-beat for Euler, halved every step for Heun). */
 th_status th_cldk_transpose_gain(const th_real x_p[3], th_real dt, th_real* gain);
 th_status th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const th_real x_p0[3]);
-/* Starts the CLDK from the measured leg lengths alone: every direct-kinematics solution
+/* True joint values from sensor readings (spec section 4, [calibration]): q_i = readings_i +
+ * offset_i, the model's leg length offsets (m) for q1..q3 and wrist angle offsets (rad) for
+ * q4..q6 (the generated header's LEG_OFFSETS_INIT and WRIST_OFFSETS_INIT, zero for a model
+ * without [calibration]). readings and q may be the same array. TH_E_NULL for a NULL pointer,
+ * TH_E_NONFINITE for a non-finite reading (q is then unchanged). */
+th_status th_readings_to_joints(const th_real readings[6], th_real q[6]);
+/* The same for the three leg length readings alone: q_p_i = readings_i + leg offset_i (m). */
+th_status th_leg_readings_to_lengths(const th_real readings[3], th_real q_p[3]);
+/* Starts the CLDK from the measured leg lengths alone (readings: th_leg_readings_to_lengths
+ * adds the calibration offsets first, and every check is on the true lengths): every direct-kinematics solution
  * (th_dk_all), and of those within the model's limits the one nearest hint (the last known
  * x_p; NULL: the model's home pose), Euclidean in (alpha, beta, r) with the angles wrapped.
  * *n_within (may be NULL) receives how many solutions were within limits. TH_E_UNREACHABLE
@@ -60,8 +69,9 @@ th_status th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const th_re
  * its limits. */
 th_status th_cldk_init_from_legs(th_cldk_state* s, const th_cldk_options* opt, const th_real q_p[3],
                                  const th_real hint[3], int* n_within);
-/* One step with measured leg lengths q_pd and rates qdot_pd: writes the estimate x_p and its
- * rate xdot_p consistent with this measurement, then advances the state by dt. */
+/* One step with measured leg lengths q_pd (readings: the calibration offsets are added first,
+ * th_leg_readings_to_lengths) and rates qdot_pd: writes the estimate x_p and its rate xdot_p
+ * consistent with this measurement, then advances the state by dt. */
 th_status th_cldk_step(th_cldk_state* s, const th_real q_pd[3], const th_real qdot_pd[3], th_real x_p[3], th_real xdot_p[3]);
 
 #ifdef __cplusplus

@@ -42,7 +42,8 @@ typedef struct {
 /* Every distinct real solution for the leg lengths q_p (m, > 0): *n solutions written to
  * x_p[0..*n-1] with alpha, beta in (-pi, pi] and r of either sign, each polished to a leg
  * residual of at most TH_DK_RESIDUAL_TOL (in practice ~1e-15 m). Those within the model's limits
- * (r within radial_length, every q_i within leg_length) come first, within_limits[k] = 1;
+ * (r within radial_length, every q_i within leg_length, every passive joint within
+ * limits.cardan and limits.spherical where the model has them) come first, within_limits[k] = 1;
  * each group is sorted by alpha, then beta, then r. Leg lengths no pose reaches give *n = 0
  * and TH_OK. capacity is the room in x_p and within_limits; TH_DK_MAX_SOLUTIONS always
  * suffices (TH_E_CAPACITY if there were more solutions than room). TH_E_PARAM for a

@@ -41,7 +41,7 @@ typedef enum {
   TH_OK = 0,
   TH_E_NULL = 1,      /* a required pointer is NULL */
   TH_E_NONFINITE = 2, /* an input is NaN or infinite */
-  TH_E_RANGE = 3,     /* a leg length, r or wrist angle outside the model's limits */
+  TH_E_RANGE = 3,     /* a leg length, r, wrist angle or passive-joint swing outside the model's limits */
   TH_E_SINGULAR = 4,  /* J_p (inverse CLDK) or J_e below the conditioning threshold */
   TH_E_PARAM = 5,     /* an option, gain or time step out of its valid range */
   TH_E_NOT_UNIT = 6,  /* a quaternion whose norm is not 1 within TH_UNIT_TOL */

@@ -34,11 +34,13 @@ enum {
 
 /* Flags of TH_WS_FLAGS. A pose is within every limit of the model exactly when
  * (flags & TH_WS_OUTSIDE) == 0 (the same rule as th_m_check_limits: r within radial_length,
- * every q_i within leg_length, every wrist angle within its interval, bounds inclusive). */
+ * every q_i within leg_length, every wrist angle within its interval, bounds inclusive, and
+ * every passive joint's swing from home within limits.cardan and limits.spherical). */
 #define TH_WS_RADIAL_OUT 1 /* r outside limits.radial_length */
 #define TH_WS_LEG_OUT 2    /* some leg length outside limits.leg_length */
 #define TH_WS_WRIST_OUT 4  /* some wrist angle q4..q6 outside limits.wrist */
-#define TH_WS_OUTSIDE (TH_WS_RADIAL_OUT | TH_WS_LEG_OUT | TH_WS_WRIST_OUT)
+#define TH_WS_PASSIVE_OUT 16 /* some Cardan or spherical joint beyond limits.cardan or limits.spherical */
+#define TH_WS_OUTSIDE (TH_WS_RADIAL_OUT | TH_WS_LEG_OUT | TH_WS_WRIST_OUT | TH_WS_PASSIVE_OUT)
 /* Some quantity of the row came out non-finite (e.g. J_p^-1 where a leg length is 0, far outside
  * any limits): it is written as 0 (a determinant, condition or manipulability of 0 reads as
  * singular) and this flag is set. No NaN or infinity is ever written. */

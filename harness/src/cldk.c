@@ -116,14 +116,33 @@ th_status th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const th_re
   return TH_OK;
 }
 
-th_status th_cldk_init_from_legs(th_cldk_state* s, const th_cldk_options* opt, const th_real q_p[3],
+th_status th_readings_to_joints(const th_real readings[6], th_real q[6]) {
+  static const th_real legs[3] = TM_MACRO(LEG_OFFSETS_INIT), wrist[3] = TM_MACRO(WRIST_OFFSETS_INIT);
+  int i;
+  if (!readings || !q) return TH_E_NULL;
+  if (!th_all_finite(readings, 6)) return TH_E_NONFINITE;
+  for (i = 0; i < 6; ++i) q[i] = readings[i] + (i < 3 ? legs[i] : wrist[i - 3]);
+  return TH_OK;
+}
+
+th_status th_leg_readings_to_lengths(const th_real readings[3], th_real q_p[3]) {
+  static const th_real legs[3] = TM_MACRO(LEG_OFFSETS_INIT);
+  int i;
+  if (!readings || !q_p) return TH_E_NULL;
+  if (!th_all_finite(readings, 3)) return TH_E_NONFINITE;
+  for (i = 0; i < 3; ++i) q_p[i] = readings[i] + legs[i];
+  return TH_OK;
+}
+
+th_status th_cldk_init_from_legs(th_cldk_state* s, const th_cldk_options* opt, const th_real readings[3],
                                  const th_real hint[3], int* n_within) {
   static const th_real home[6] = TM_MACRO(HOME_INIT);
-  th_real x0[3];
+  th_real x0[3], q_p[3];
   int i, st, count;
-  if (!s || !opt || !q_p) return TH_E_NULL;
+  if (!s || !opt || !readings) return TH_E_NULL;
   if ((st = check_options(opt)) != TH_OK) return st;
-  if (!th_all_finite(q_p, 3) || (hint && !th_all_finite(hint, 3))) return TH_E_NONFINITE;
+  if (!th_all_finite(readings, 3) || (hint && !th_all_finite(hint, 3))) return TH_E_NONFINITE;
+  if ((st = th_leg_readings_to_lengths(readings, q_p)) != TH_OK) return st;
   if (opt->check_limits)
     for (i = 0; i < 3; ++i)
       if (q_p[i] < TH_LEG_MIN || q_p[i] > TH_LEG_MAX) return TH_E_RANGE;
@@ -149,12 +168,14 @@ static int cldk_rate(const th_cldk_options* o, th_real gain, const th_real x_p[3
   return th_all_finite(xdot_p, 3) && th_all_finite(e, 3) ? TH_OK : TH_E_DIVERGED;
 }
 
-th_status th_cldk_step(th_cldk_state* s, const th_real q_pd[3], const th_real qdot_pd[3], th_real x_p[3], th_real xdot_p[3]) {
+th_status th_cldk_step(th_cldk_state* s, const th_real readings[3], const th_real qdot_pd[3], th_real x_p[3],
+                       th_real xdot_p[3]) {
   const th_cldk_options* o;
-  th_real rate[3], e[3], next[3], gain;
+  th_real rate[3], e[3], next[3], gain, q_pd[3];
   int st, i, refresh = 0;
-  if (!s || !q_pd || !qdot_pd || !x_p || !xdot_p) return TH_E_NULL;
-  if (!th_all_finite(q_pd, 3) || !th_all_finite(qdot_pd, 3)) return TH_E_NONFINITE;
+  if (!s || !readings || !qdot_pd || !x_p || !xdot_p) return TH_E_NULL;
+  if (!th_all_finite(readings, 3) || !th_all_finite(qdot_pd, 3)) return TH_E_NONFINITE;
+  if ((st = th_leg_readings_to_lengths(readings, q_pd)) != TH_OK) return st;
   o = &s->opt;
   if (o->check_limits)
     for (i = 0; i < 3; ++i)

@@ -31,6 +31,7 @@
                             * alpha close together leave each one off by ~1e-4, and 1e-3 then
                             * missed solutions (found at small r) */
 #define TAIL_TOL 1e-6
+#define DEGENERATE_TOL 1e-6 /* S_jk at most this fraction of its scale at every sample: zero to rounding */
 #define NEWTON_MAX 60
 #define ABERTH_MAX 200
 #define ABERTH_TOL 1e-8
@@ -177,7 +178,83 @@ static double spurious(double c[3][6], int j, int k) {
   return x * x + y * y - z * z;
 }
 
+/* The scale of S_jk, |l1|^2 |l2|^2 with l1 = (w1, u1, v1), l2 = (w2, u2, v2) the lines' coefficients:
+ * |S_jk| <= |l1 x l2|^2 <= |l1|^2 |l2|^2, and S_jk / scale is independent of the lengths' units. */
+static double spurious_scale(double c[3][6], int j, int k) {
+  double n1 = 0, n2 = 0;
+  int m;
+  for (m = 0; m < 3; ++m) {
+    n1 += (c[j][m] - c[k][m]) * (c[j][m] - c[k][m]);
+    n2 += (c[j][m + 3] - c[k][m + 3]) * (c[j][m + 3] - c[k][m + 3]);
+  }
+  return n1 * n2;
+}
+
 static const int PAIRS[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+
+/* Each leg pair's score for the samples at phase off: min |S| / max |S| over the samples (the
+ * division by S^2 amplifies the resultant's rounding where |S| is small). A pair whose S is zero
+ * to rounding at every sample scores 0, i.e. is never used: there Res_t(D, R_jk) and S^2 are both
+ * rounding noise, and their quotient is noise too, though a nearly constant S scores 1. That
+ * happens where the pair's equations coincide along a whole curve of alpha: on a robot
+ * symmetric in legs j and k, with their lengths equal (S = 0 exactly) or one ulp apart (S
+ * ~1e-31 of its scale, on the plane beta = 0 of the shipped model). The threshold: on that
+ * model the quotient's tail grows like 2e-16 / sqrt(max |S| / scale), so at DEGENERATE_TOL the
+ * pair would still do (tail ~2e-13), and the other pairs do better. */
+static void score_pairs(const problem* pr, double off, double score[3]) {
+  double c[3][6], lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {0, 0, 0}, scale[3] = {0, 0, 0};
+  int i, k;
+  for (i = 0; i < NS; ++i) {
+    const double al = off + 2 * PI * i / NS;
+    leg_coeffs(pr, cos(al), sin(al), c);
+    for (k = 0; k < 3; ++k) {
+      const double s = fabs(spurious(c, PAIRS[k][0], PAIRS[k][1]));
+      lo[k] = fmin(lo[k], s);
+      hi[k] = fmax(hi[k], s);
+      scale[k] = fmax(scale[k], spurious_scale(c, PAIRS[k][0], PAIRS[k][1]));
+    }
+  }
+  for (k = 0; k < 3; ++k) score[k] = hi[k] > DEGENERATE_TOL * scale[k] ? lo[k] / hi[k] : 0;
+}
+
+/* Samples Res_t(D, R_jk) / S_jk^2 of the pair at NS angles from offset into v, their DFT
+ * F_k = (1/NS) sum_i v_i e^{-i k alpha_i}, k = 0..DEG + 2, into f (F_{-k} = conj(F_k)) and S's
+ * (k = 0..4) into g. Returns the tail max(|F_15|, |F_16|) / max_{k<=14} |F_k|, the largest of
+ * those in *fmax_all; INFINITY if the samples are not finite or all zero. */
+static double sample_quotient(const problem* pr, int pair, double offset, double v[NS], cx f[DEG + 3], cx g[5],
+                              double* fmax_all) {
+  double c[3][6], tail = 0;
+  int i, k;
+  for (k = 0; k <= DEG + 2; ++k) f[k] = cx_of(0, 0);
+  for (k = 0; k <= 4; ++k) g[k] = cx_of(0, 0);
+  for (i = 0; i < NS; ++i) {
+    const double al = offset + 2 * PI * i / NS, ca = cos(al), sa = sin(al);
+    double d[5], rjk[7], s;
+    cx w = cx_of(1, 0);
+    leg_coeffs(pr, ca, sa, c);
+    beta_polys(c, PAIRS[pair][0], PAIRS[pair][1], 1, 0, d, rjk);
+    s = spurious(c, PAIRS[pair][0], PAIRS[pair][1]);
+    v[i] = resultant(d, rjk) / (s * s) / NS;
+    for (k = 0; k <= DEG + 2; ++k) {
+      f[k].re += v[i] * w.re;
+      f[k].im += v[i] * w.im;
+      if (k <= 4) { /* S's own coefficients (degree 4), for the roots of S */
+        g[k].re += s / NS * w.re;
+        g[k].im += s / NS * w.im;
+      }
+      w = cx_mul(w, cx_of(ca, -sa));
+    }
+  }
+  *fmax_all = 0;
+  for (k = 0; k <= DEG + 2; ++k) {
+    if (k <= DEG)
+      *fmax_all = fmax(*fmax_all, cx_abs(f[k]));
+    else
+      tail = fmax(tail, cx_abs(f[k]));
+  }
+  if (!(*fmax_all > 0) || !isfinite(*fmax_all)) return INFINITY;
+  return tail / *fmax_all;
+}
 
 /* p(z) / p'(z) for every root at once, the roots in the inner loop so that the compiler can
  * run several Horner recurrences in one vector register. A root inside the unit circle runs
@@ -546,12 +623,23 @@ th_status th_dk_leg_lengths(const double x_p[3], double q_p[3]) {
   return TH_OK;
 }
 
+/* Within every limit that constrains x_p: leg lengths, r and the passive joints' swings (which
+ * tell the turned-over assembly modes from the one the robot is built in). The swings are
+ * judged in th_real, through the generated N_passive_cosines: in a float build a solution
+ * within about 1e-7 of a passive limit may be judged either way. */
 static int within(const double x[3], const double q_p[3]) {
   static const double lim[4] = TM_MACRO(LIMITS_DOUBLE_INIT);
   int i;
   for (i = 0; i < 3; ++i)
     if (q_p[i] < lim[0] || q_p[i] > lim[1]) return 0;
-  return x[2] >= lim[2] && x[2] <= lim[3];
+  if (!(x[2] >= lim[2] && x[2] <= lim[3])) return 0;
+#if TH_HAS_PASSIVE_LIMITS
+  {
+    const th_real xp[3] = {(th_real)x[0], (th_real)x[1], (th_real)x[2]};
+    if (th_m_check_passive(xp) != TH_OK) return 0;
+  }
+#endif
+  return 1;
 }
 
 static int before(const double a[3], int wa, const double b[3], int wb) {
@@ -566,10 +654,10 @@ th_status th_dk_solve(const double q_p[3], double x_p[][3], int within_limits[],
                       th_dk_info* info) {
   problem pr;
   solution_set set;
-  double c[3][6], v[NS], best_score = -1, offset = 0, fmax_all = 0, tail = 0;
+  double v[NS], score[4][3], offset = 0, fmax_all = 0, tail = 0;
   cx f[DEG + 3], g[5], coef[NZ + 1], z[NZ];
-  int flags[TH_DK_MAX_SOLUTIONS], order[TH_DK_MAX_SOLUTIONS];
-  int i, j, k, pair = 0, deg, iterations, candidates = 0;
+  int flags[TH_DK_MAX_SOLUTIONS], order[TH_DK_MAX_SOLUTIONS], tried[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  int i, j, k, pair = 0, deg, iterations, candidates = 0, n_scored = 0;
   if (!q_p || !x_p || !within_limits || !n) return TH_E_NULL;
   for (i = 0; i < 3; ++i) {
     if (!isfinite(q_p[i])) return TH_E_NONFINITE;
@@ -581,58 +669,33 @@ th_status th_dk_solve(const double q_p[3], double x_p[][3], int within_limits[],
   /* The pair of legs and the samples' phase that keep |S| away from zero at every sample: the
    * division by S^2 is exact for the polynomials, not for the rounding in the resultant. The
    * first phase that keeps min |S| / max |S| above 1e-2 (it costs at most a factor 1e4 in
-   * the quotient's rounding error) will do. */
-  for (j = 0; j < 4 && best_score < 1e-2; ++j) {
-    const double off = 0.1234 + j * (2 * PI / NS) / 4;
-    double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {0, 0, 0};
-    for (i = 0; i < NS; ++i) {
-      const double al = off + 2 * PI * i / NS;
-      leg_coeffs(&pr, cos(al), sin(al), c);
-      for (k = 0; k < 3; ++k) {
-        const double s = fabs(spurious(c, PAIRS[k][0], PAIRS[k][1]));
-        lo[k] = fmin(lo[k], s);
-        hi[k] = fmax(hi[k], s);
+   * the quotient's rounding error) will do. Should the sampled polynomial still fail its own
+   * check (the tail), the next best untried (phase, pair) is sampled, scoring further phases as
+   * the rule above needs them: the check failing for one choice says nothing of the others,
+   * and TH_E_DIVERGED is left for when every usable one fails. */
+  for (;;) {
+    double best = 0; /* the best untried score; a pair scoring 0 is unusable */
+    int jb = -1, kb = 0;
+    for (j = 0; j < 4; ++j) {
+      if (j == n_scored) {
+        if (best >= 1e-2) break;
+        score_pairs(&pr, 0.1234 + j * (2 * PI / NS) / 4, score[j]);
+        ++n_scored;
       }
+      for (k = 0; k < 3; ++k)
+        if (!tried[j][k] && score[j][k] > best) {
+          best = score[j][k];
+          jb = j;
+          kb = k;
+        }
     }
-    for (k = 0; k < 3; ++k)
-      if (hi[k] > 0 && lo[k] / hi[k] > best_score) {
-        best_score = lo[k] / hi[k];
-        pair = k;
-        offset = off;
-      }
+    if (jb < 0) return TH_E_DIVERGED;
+    tried[jb][kb] = 1;
+    pair = kb;
+    offset = 0.1234 + jb * (2 * PI / NS) / 4;
+    tail = sample_quotient(&pr, pair, offset, v, f, g, &fmax_all);
+    if (tail <= TAIL_TOL) break;
   }
-  if (!(best_score > 0)) return TH_E_DIVERGED;
-
-  /* F_k = (1/NS) sum_i v_i e^{-i k alpha_i}, k = 0..NS/2; F_{-k} = conj(F_k). */
-  for (k = 0; k <= DEG + 2; ++k) f[k] = cx_of(0, 0);
-  for (k = 0; k <= 4; ++k) g[k] = cx_of(0, 0);
-  for (i = 0; i < NS; ++i) {
-    const double al = offset + 2 * PI * i / NS, ca = cos(al), sa = sin(al);
-    double d[5], rjk[7], s;
-    cx w = cx_of(1, 0);
-    leg_coeffs(&pr, ca, sa, c);
-    beta_polys(c, PAIRS[pair][0], PAIRS[pair][1], 1, 0, d, rjk);
-    s = spurious(c, PAIRS[pair][0], PAIRS[pair][1]);
-    v[i] = resultant(d, rjk) / (s * s) / NS;
-    for (k = 0; k <= DEG + 2; ++k) {
-      f[k].re += v[i] * w.re;
-      f[k].im += v[i] * w.im;
-      if (k <= 4) { /* S's own coefficients (degree 4), for the roots of S below */
-        g[k].re += s / NS * w.re;
-        g[k].im += s / NS * w.im;
-      }
-      w = cx_mul(w, cx_of(ca, -sa));
-    }
-  }
-  for (k = 0; k <= DEG + 2; ++k) {
-    if (k <= DEG)
-      fmax_all = fmax(fmax_all, cx_abs(f[k]));
-    else
-      tail = fmax(tail, cx_abs(f[k]));
-  }
-  if (!(fmax_all > 0) || !isfinite(fmax_all)) return TH_E_DIVERGED;
-  tail /= fmax_all;
-  if (!(tail <= TAIL_TOL)) return TH_E_DIVERGED;
 
   /* z^deg R(z), trimming a leading degree that vanishes (roots at 0 and infinity, never real) */
   for (deg = DEG; deg > 0 && cx_abs(f[deg]) <= 1e-14 * fmax_all; --deg) {

@@ -212,6 +212,7 @@ static th_real max_abs(th_real worst, const th_real* v, int n) {
 }
 
 th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows, long* rows_done, th_sim_stats* stats) {
+  static const th_real leg_offsets[3] = TM_MACRO(LEG_OFFSETS_INIT), wrist_offsets[3] = TM_MACRO(WRIST_OFFSETS_INIT);
   long rows, k, cycles;
   th_sim_stats st_acc;
   th_real prev_qc[4];
@@ -268,7 +269,7 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
 
   for (k = 0; k <= cycles; ++k) {
     const th_real t = (th_real)k * cfg->dt;
-    th_real q_p[3], qdot_p[3], h[6], p_e[3], quat_e[4], x_hat[6], xdot_hat[6], tau[6], e_max;
+    th_real q_p[3], qdot_p[3], h[6], p_e[3], quat_e[4], x_hat[6], xdot_hat[6], tau[6], e_max, readings[6], joints[6];
     th_ctrl_diag diag;
     th_real* row = out + (k / cfg->output_every) * TH_SIM_COLUMNS;
 
@@ -281,10 +282,14 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
       for (i = 0; i < 3; ++i) q_p[i] += cfg->noise_leg_length * noise_normal(&noise);
     if (cfg->noise_force > 0 || cfg->noise_moment > 0)
       for (i = 0; i < 6; ++i) h[i] += (i < 3 ? cfg->noise_force : cfg->noise_moment) * noise_normal(&noise);
+    /* The sensors read each joint less its calibration offset (true value = reading + offset):
+     * the CLDK takes the leg readings, the wrist readings go through th_readings_to_joints. */
+    for (i = 0; i < 6; ++i) readings[i] = i < 3 ? q_p[i] - leg_offsets[i] : plant.x[i] - wrist_offsets[i - 3];
     st_acc.stage_last = TH_SIM_STAGE_CLDK;
-    if ((st = th_cldk_step(&cldk, q_p, qdot_p, x_hat, xdot_hat)) != TH_OK) goto stop;
+    if ((st = th_cldk_step(&cldk, readings, qdot_p, x_hat, xdot_hat)) != TH_OK) goto stop;
+    if ((st = th_readings_to_joints(readings, joints)) != TH_OK) goto stop;
     for (i = 3; i < 6; ++i) {
-      x_hat[i] = plant.x[i];
+      x_hat[i] = joints[i];
       xdot_hat[i] = plant.xdot[i];
     }
     memcpy(st_acc.x_hat_last, x_hat, sizeof x_hat);

@@ -5,7 +5,7 @@ th_status th_status_message(int status, const char** message) {
       "ok",
       "a required pointer is NULL",
       "an input is NaN or infinite",
-      "a leg length, r or wrist angle is outside the model's limits",
+      "a leg length, r, wrist angle or passive joint's swing is outside the model's limits",
       "the Jacobian is singular or below the conditioning threshold",
       "an option, gain or time step is out of its valid range",
       "a quaternion is not of unit norm",

@@ -23,8 +23,33 @@ th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]) {
     if (x[3 + i] < lo[i] || x[3 + i] > hi[i]) return TH_E_RANGE;
   for (i = 0; i < 3; ++i)
     if (!(q_p[i] >= TH_LEG_MIN && q_p[i] <= TH_LEG_MAX)) return TH_E_RANGE;
+  return th_m_check_passive(x);
+}
+
+th_status th_m_passive_limits(const th_real x_p[3], int* leg, int* joint) {
+#if TH_HAS_PASSIVE_LIMITS
+  /* Cosines, not angles: cos is decreasing on [0, pi], so swing <= limit iff cos >= cos(limit),
+   * and no acos is needed. A model without one of the limits has the cosine -2 for it. */
+  const th_real bound[2] = {TM_MACRO(CARDAN_LIMIT_COS), TM_MACRO(SPHERICAL_LIMIT_COS)};
+  th_real c[6];
+  int i, k, st;
+  if ((st = TH_GEN(passive_cosines, x_p, c, c + 3)) != TH_OK) return st;
+  for (i = 0; i < 3; ++i)
+    for (k = 0; k < 2; ++k)
+      if (!(c[3 * k + i] >= bound[k])) {
+        if (leg) *leg = i + 1;
+        if (joint) *joint = k == 0 ? TH_PASSIVE_CARDAN : TH_PASSIVE_SPHERICAL;
+        return TH_E_RANGE;
+      }
+#else
+  (void)x_p;
+  (void)leg;
+  (void)joint;
+#endif
   return TH_OK;
 }
+
+th_status th_m_check_passive(const th_real x_p[3]) { return th_m_passive_limits(x_p, 0, 0); }
 
 th_status th_m_check_limits(const th_real x[6]) {
   th_real q[3];

@@ -19,10 +19,25 @@
 /* Wrist limits of the model: lo[i], hi[i] for q4, q5, q6. */
 th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]);
 
-/* TH_OK if x is inside every limit of the model (legs from k(x_p), r, wrist), else TH_E_RANGE. */
+/* TH_OK if x is inside every limit of the model (legs from k(x_p), r, wrist, and the passive
+ * joints' swings: th_m_check_passive), else TH_E_RANGE. */
 th_status th_m_check_limits(const th_real x[6]);
 /* The same with the leg lengths q_p = k(x_p) already computed. */
 th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]);
+
+/* 1 if the model has limits.cardan or limits.spherical (spec section 4), else 0. */
+#define TH_HAS_PASSIVE_LIMITS TM_MACRO(HAS_PASSIVE_LIMITS)
+/* Which passive joint th_m_passive_limits found outside its limit. */
+#define TH_PASSIVE_CARDAN 1
+#define TH_PASSIVE_SPHERICAL 2
+/* TH_OK if every leg's Cardan and spherical joint at x_p has swung no further from its home
+ * direction than limits.cardan and limits.spherical (N_passive_cosines against the header's
+ * CARDAN_LIMIT_COS and SPHERICAL_LIMIT_COS; always TH_OK for a model without them), else
+ * TH_E_RANGE with *leg (1..3) and *joint (TH_PASSIVE_*) naming the first one outside, each
+ * pointer may be NULL. A non-finite cosine (a leg of zero length) counts as outside. */
+th_status th_m_passive_limits(const th_real x_p[3], int* leg, int* joint);
+/* th_m_passive_limits without the naming. */
+th_status th_m_check_passive(const th_real x_p[3]);
 
 /* 1 if this build's model has the exact model's generated functions (spec 3b), else 0. */
 #define TH_HAS_EXACT TM_MACRO(HAS_EXACT_MODEL)

@@ -64,6 +64,7 @@ th_status th_workspace_eval(long n, const th_real* x, th_real* out) {
       margin = min2(margin, min2(q - TH_LEG_MIN, TH_LEG_MAX - q));
       if (!(xk[3 + i] >= wlo[i] && xk[3 + i] <= whi[i])) flags |= TH_WS_WRIST_OUT;
     }
+    if (TH_HAS_PASSIVE_LIMITS && th_m_check_passive(xk) != TH_OK) flags |= TH_WS_PASSIVE_OUT;
     o[TH_WS_MARGIN] = margin;
     /* No NaN or infinity leaves this function: anything undefined is 0 and flagged. */
     for (i = 1; i < TH_WS_COLUMNS; ++i)

@@ -30,6 +30,16 @@ static int check_count = 0;
 #define TOL(d, f) TH_R(d)
 #endif
 
+/* Leg length readings from the true lengths q[3] (m), in place: q less the model's [calibration]
+ * leg offsets, what the CLDK's measurement entry points take (they add the offsets back,
+ * th_leg_readings_to_lengths). A macro, expanded where the test has included th_model.h. */
+#define CHECK_AS_READINGS(q)                                                 \
+  do {                                                                       \
+    static const th_real check_offsets_[3] = TM_MACRO(LEG_OFFSETS_INIT);     \
+    int check_i_;                                                            \
+    for (check_i_ = 0; check_i_ < 3; ++check_i_) (q)[check_i_] -= check_offsets_[check_i_]; \
+  } while (0)
+
 #define CHECK_CLOSE(a, b, tol) CHECK(fabs((double)(a) - (double)(b)) <= (double)(tol), "%.17g vs %.17g (tol %g)", (double)(a), (double)(b), (double)(tol))
 
 #define CHECK_DONE(name)                                                                   \

@@ -33,6 +33,7 @@ static th_real run_constant(int variant, const th_real x_true[3], const th_real 
   memset(&opt, 0, sizeof opt);
   memset(&s, 0, sizeof s);
   TH_GEN(ik, x_true, q);
+  CHECK_AS_READINGS(q);
   CHECK(th_cldk_default_options(variant, TH_R(1e-3), &opt) == TH_OK, "options");
   if (variant == TH_CLDK_TRANSPOSE) CHECK(th_cldk_transpose_gain(x_true, TH_R(1e-3), &opt.gain) == TH_OK, "gain");
   CHECK(th_cldk_init(&s, &opt, x0) == TH_OK, "init");
@@ -88,6 +89,7 @@ int main(void) {
   CHECK(th_cldk_step(&s, q, qd, xp, xdp) == TH_E_NONFINITE, "NaN measurement accepted");
   TH_GEN(ik, x0, q);
   q[0] = TH_LEG_MAX + TH_R(0.01);
+  CHECK_AS_READINGS(q);
   CHECK(th_cldk_step(&s, q, qd, xp, xdp) == TH_E_RANGE, "leg beyond limit accepted");
   CHECK(memcmp(&s, &before, sizeof s) == 0, "state changed on error");
   for (i = 0; i < 3; ++i) CHECK(xp[i] == 7 && xdp[i] == 7, "outputs touched on error");
@@ -111,6 +113,7 @@ int main(void) {
     opt.min_rcond = TH_R(1e-3);
     TH_GEN(ik, near, q);
     for (i = 0; i < 3; ++i) q[i] += TH_R(1e-3);
+    CHECK_AS_READINGS(q);
     st = th_cldk_init(&s, &opt, near);
     CHECK(st == TH_OK, "init near singularity: %d", st);
     CHECK(th_rcond1(3, jinv) < opt.min_rcond, "test point not near a singularity (rcond %g)", (double)th_rcond1(3, jinv));

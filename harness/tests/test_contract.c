@@ -109,6 +109,7 @@ int main(void) {
     CHECK(th_cldk_step(&cs, bad, qd, out3a, out3b) == TH_E_NONFINITE, "NaN q");
     memcpy(bad, q, sizeof bad);
     bad[1] = TH_LEG_MIN - TH_R(1e-3);
+    CHECK_AS_READINGS(bad); /* below the limit as a joint value, whatever the offsets */
     CHECK(th_cldk_step(&cs, bad, qd, out3a, out3b) == TH_E_RANGE, "leg below limit");
     bad[0] = -INFINITY;
     CHECK(th_cldk_step(&cs, q, bad, out3a, out3b) == TH_E_NONFINITE, "inf qdot");

@@ -1,6 +1,7 @@
 /* Direct kinematics (th_dk.h) and the CLDK's start from the legs, for whatever model the build
  * is for: every pose is derived from the model's home pose and limits. The independent
  * brute-force comparison is in tests/test_dk.py. */
+#include <float.h>
 #include <string.h>
 
 #include "check.h"
@@ -61,12 +62,14 @@ static void check_solution_set(const double q[3], const double x_true[3]) {
     if (!within[k]) seen_outside = 1;
     CHECK(!(within[k] && seen_outside), "solution %d within limits listed after one outside", k);
     {
-      /* the flag: r within its stroke and every leg within its stroke */
+      /* the flag: r within its stroke, every leg within its stroke and every passive joint
+       * within its limit */
       static const double lim[4] = TM_MACRO(LIMITS_DOUBLE_INIT);
+      const th_real xr[3] = {(th_real)x[k][0], (th_real)x[k][1], (th_real)x[k][2]};
       const int legs_in = q[0] >= lim[0] && q[0] <= lim[1] && q[1] >= lim[0] && q[1] <= lim[1] && q[2] >= lim[0] &&
                           q[2] <= lim[1];
-      CHECK(within[k] == (legs_in && x[k][2] >= lim[2] && x[k][2] <= lim[3]), "solution %d's within_limits flag %d", k,
-            within[k]);
+      CHECK(within[k] == (legs_in && x[k][2] >= lim[2] && x[k][2] <= lim[3] && th_m_check_passive(xr) == TH_OK),
+            "solution %d's within_limits flag %d", k, within[k]);
     }
     for (j = 0; j < k; ++j) CHECK(distance(x[k], x[j]) >= TH_DK_SAME_TOL, "solutions %d and %d are one", j, k);
   }
@@ -95,11 +98,170 @@ static int unreachable_legs(double q[3]) {
   return 0;
 }
 
+#if TH_HAS_PASSIVE_LIMITS
+/* The first (leg, joint) whose swing is beyond its limit at x_p, leg-major like th_m_passive_limits
+ * (0 if none), and the smallest margin cos - cos(limit) over all six. */
+static int passive_first(const th_real x_p[3], int* leg, int* joint, th_real* margin) {
+  const th_real bound[2] = {TM_MACRO(CARDAN_LIMIT_COS), TM_MACRO(SPHERICAL_LIMIT_COS)};
+  th_real c[6];
+  int i, k, found = 0;
+  TH_GEN(passive_cosines, x_p, c, c + 3);
+  *margin = TH_R(1e30);
+  for (i = 0; i < 3; ++i)
+    for (k = 0; k < 2; ++k) {
+      if (c[3 * k + i] - bound[k] < *margin) *margin = c[3 * k + i] - bound[k];
+      if (!found && c[3 * k + i] < bound[k]) {
+        *leg = i + 1;
+        *joint = k == 0 ? TH_PASSIVE_CARDAN : TH_PASSIVE_SPHERICAL;
+        found = 1;
+      }
+    }
+  return found;
+}
+#endif
+
+/* The passive-joint limits (spec section 4), for a model that has them: a pose just past one is
+ * refused naming the leg and the joint, and the CLDK's start from the legs, hinted at an
+ * assembly mode that only the passive limits rule out (a turned-over one), picks the one within
+ * them. th_dk_all's flags follow the same rule in check_solution_set. */
+static void test_passive_limits(void) {
+#if TH_HAS_PASSIVE_LIMITS
+  static const th_real home[6] = TM_MACRO(HOME_INIT);
+  static const double dirs[4][3] = {{1, 0.3, 0}, {-0.3, 1, 0}, {-1, -0.2, 0}, {0.2, -1, 0}};
+  double q[3], x[TH_DK_MAX_SOLUTIONS][3], hx[3];
+  int within[TH_DK_MAX_SOLUTIONS], n = 0, d, i, k, crossed = 0, hinted = 0;
+  for (d = 0; d < 4; ++d) {
+    /* walk from home along dirs[d] until some swing passes its limit, then bisect the step */
+    th_real lo = 0, hi = 0, t, xp[3], margin;
+    int leg = 0, joint = 0, got_leg = -1, got_joint = -1, it;
+    for (t = TH_R(0.01); t < TH_R(3.2); t += TH_R(0.01)) {
+      for (i = 0; i < 3; ++i) xp[i] = home[i] + t * (th_real)dirs[d][i];
+      if (passive_first(xp, &leg, &joint, &margin)) {
+        hi = t;
+        break;
+      }
+      lo = t;
+    }
+    if (!(hi > 0)) continue;
+    for (it = 0; it < 60; ++it) {
+      const th_real mid = TH_R(0.5) * (lo + hi);
+      if (!(mid > lo && mid < hi)) break;
+      for (i = 0; i < 3; ++i) xp[i] = home[i] + mid * (th_real)dirs[d][i];
+      if (passive_first(xp, &leg, &joint, &margin))
+        hi = mid;
+      else
+        lo = mid;
+    }
+    ++crossed;
+    for (i = 0; i < 3; ++i) xp[i] = home[i] + hi * (th_real)dirs[d][i];
+    CHECK(passive_first(xp, &leg, &joint, &margin) && margin > -TOL(1e-9, 1e-5), "direction %d: %g past", d,
+          (double)margin);
+    CHECK(th_m_passive_limits(xp, &got_leg, &got_joint) == TH_E_RANGE && got_leg == leg && got_joint == joint,
+          "direction %d just past: leg %d joint %d, expected leg %d joint %d", d, got_leg, got_joint, leg, joint);
+    CHECK(th_m_check_passive(xp) == TH_E_RANGE, "direction %d: th_m_check_passive", d);
+    {
+      th_real xf[6];
+      for (i = 0; i < 6; ++i) xf[i] = i < 3 ? xp[i] : home[i];
+      CHECK(th_m_check_limits(xf) == TH_E_RANGE, "direction %d: th_m_check_limits just past", d);
+    }
+    for (i = 0; i < 3; ++i) xp[i] = home[i] + lo * (th_real)dirs[d][i];
+    got_leg = -1;
+    CHECK(th_m_passive_limits(xp, &got_leg, &got_joint) == TH_OK && got_leg == -1, "direction %d just inside", d);
+  }
+  if (!crossed) printf("passive_limits: no direction from home reaches a passive limit: crossing checks skipped\n");
+  CHECK(th_m_check_passive(home) == TH_OK, "home within the passive limits");
+
+  /* the CLDK's start from the home legs, hinted at each solution that the leg and radial limits
+   * allow and only the passive ones rule out */
+  for (i = 0; i < 3; ++i) hx[i] = (double)home[i];
+  th_dk_leg_lengths(hx, q);
+  CHECK(th_dk_all(q, x, within, TH_DK_MAX_SOLUTIONS, &n) == TH_OK, "home legs");
+  for (k = 0; k < n; ++k) {
+    static const double lim[4] = TM_MACRO(LIMITS_DOUBLE_INIT);
+    const th_real xr[3] = {(th_real)x[k][0], (th_real)x[k][1], (th_real)x[k][2]};
+    th_cldk_options opt;
+    th_cldk_state s;
+    th_real qr[3];
+    int n_within = -1, count = 0, j, st;
+    if (within[k] || !(x[k][2] >= lim[2] && x[k][2] <= lim[3])) continue;
+    CHECK(th_m_check_passive(xr) == TH_E_RANGE, "solution %d outside only by its passive joints", k);
+    ++hinted;
+    for (j = 0; j < n; ++j) count += within[j];
+    for (i = 0; i < 3; ++i) qr[i] = (th_real)q[i];
+    CHECK_AS_READINGS(qr); /* the CLDK takes readings */
+    th_cldk_default_options(TH_CLDK_TRANSPOSE, TH_R(1e-3), &opt);
+    st = th_cldk_init_from_legs(&s, &opt, qr, xr, &n_within);
+    CHECK(st == TH_OK || st == TH_E_AMBIGUOUS, "init from legs hinted at solution %d: %d", k, st);
+    if (st != TH_OK) continue;
+    CHECK(n_within == count && count >= 1, "n_within %d, %d flagged", n_within, count);
+    CHECK(th_m_check_passive(s.x_p) == TH_OK, "the start is within the passive limits");
+    CHECK(distance(x[k], (const double[3]){(double)s.x_p[0], (double)s.x_p[1], (double)s.x_p[2]}) > 1e-3,
+          "the start is the hinted turned-over solution %d", k);
+  }
+  printf("passive_limits: %d directions crossed a limit; %d of %d solutions at the home legs hinted, outside only "
+         "by the passive limits\n", crossed, hinted, n);
+#else
+  printf("passive_limits: skipped (the model has no limits.cardan or limits.spherical)\n");
+#endif
+}
+
+/* Poses with beta = 0 up to rounding (-eps, 0, +eps), alpha and r spread over the limits. On a
+ * robot symmetric about the plane beta = 0 (the shipped one: joints at 90/210/330 deg) legs 2 and
+ * 3 are then equally long or one ulp apart, and that pair's spurious factor S is zero or ~1e-31
+ * of its scale for every alpha: the resultant divided by S^2 is rounding noise, and choosing that
+ * pair made th_dk_all fail with TH_E_DIVERGED. The three solution sets must agree, as leg lengths
+ * an ulp apart give solutions an ulp apart (the poses keep clear of the singular set). */
+static void test_beta_zero_plane(void) {
+  static const th_real home[6] = TM_MACRO(HOME_INIT);
+  static const double lim[4] = TM_MACRO(LIMITS_DOUBLE_INIT);
+  static const double betas[3] = {-DBL_EPSILON, 0, DBL_EPSILON};
+  int ia, ir, ib, k, j, poses = 0, ulp_apart = 0;
+  for (ia = -3; ia <= 3; ++ia)
+    for (ir = 0; ir <= 4; ++ir) {
+      double sets[3][TH_DK_MAX_SOLUTIONS][3], q[3];
+      int within[TH_DK_MAX_SOLUTIONS], counts[3] = {0, 0, 0}, ok = 1;
+      double x[3];
+      th_real xr[6];
+      x[0] = (double)home[0] + 0.2 * ia;
+      x[1] = 0;
+      x[2] = lim[2] + (lim[3] - lim[2]) * ir / 4;
+      for (k = 0; k < 6; ++k) xr[k] = k < 3 ? (th_real)x[k] : home[k];
+      if (th_m_check_limits(xr) != TH_OK) continue; /* within every limit (legs, r, passive joints) */
+      ++poses;
+      for (ib = 0; ib < 3; ++ib) {
+        th_status st;
+        x[1] = betas[ib];
+        th_dk_leg_lengths(x, q);
+        ulp_apart += q[1] != q[2] && fabs(q[1] - q[2]) <= 4 * DBL_EPSILON;
+        check_solution_set(q, x);
+        st = th_dk_all(q, sets[ib], within, TH_DK_MAX_SOLUTIONS, &counts[ib]);
+        CHECK(st == TH_OK, "alpha %g, beta %g, r %g: status %d", x[0], x[1], x[2], st);
+        ok &= st == TH_OK;
+      }
+      if (!ok) continue;
+      for (ib = 0; ib < 3; ib += 2) {
+        CHECK(counts[ib] == counts[1], "alpha %g, r %g: %d solutions at beta %g, %d at 0", x[0], x[2], counts[ib],
+              betas[ib], counts[1]);
+        for (k = 0; k < counts[1]; ++k) {
+          double d = 1e300;
+          for (j = 0; j < counts[ib]; ++j) d = fmin(d, distance(sets[1][k], sets[ib][j]));
+          CHECK(d <= 1e-9, "alpha %g, r %g: solution %d at beta 0 is %g from the set at beta %g", x[0], x[2], k, d,
+                betas[ib]);
+        }
+      }
+    }
+  CHECK(poses >= 1, "no pose on beta = 0 within the limits");
+  printf("beta_zero_plane: %d poses within the limits, %d leg-length triples with legs 2 and 3 an ulp apart\n", poses,
+         ulp_apart);
+}
+
 int main(void) {
   double poses[8][3], q[3], x[TH_DK_MAX_SOLUTIONS][3];
   int within[TH_DK_MAX_SOLUTIONS], n, np, k, i;
   np = test_poses(poses, 8);
   CHECK(np >= 2, "only %d test poses fit the limits", np);
+  test_passive_limits();
+  test_beta_zero_plane();
 
   for (k = 0; k < np; ++k) {
     /* the double leg lengths against the generated N_ik */
@@ -150,6 +312,7 @@ int main(void) {
         qr[i] = (th_real)q[i];
         hint[i] = (th_real)poses[k][i];
       }
+      CHECK_AS_READINGS(qr);
       st = th_cldk_init_from_legs(&s, &opt, qr, hint, &n_within);
       CHECK(st == TH_OK || st == TH_E_AMBIGUOUS, "init from legs, pose %d: %d", k, st);
       if (st != TH_OK) continue;
@@ -160,6 +323,7 @@ int main(void) {
     /* no hint: the nearest to home */
     th_dk_leg_lengths(poses[np - 1], q);
     for (i = 0; i < 3; ++i) qr[i] = (th_real)q[i];
+    CHECK_AS_READINGS(qr); /* the CLDK takes readings */
     th_dk_all(q, x, within, TH_DK_MAX_SOLUTIONS, &n);
     {
       static const th_real home[6] = TM_MACRO(HOME_INIT);
@@ -192,6 +356,7 @@ int main(void) {
     th_cldk_default_options(TH_CLDK_TRANSPOSE, TH_R(1e-3), &opt);
     if (unreachable_legs(q)) {
       for (i = 0; i < 3; ++i) qr[i] = (th_real)q[i];
+      CHECK_AS_READINGS(qr); /* the CLDK takes readings */
       opt.check_limits = 0;
       CHECK(th_cldk_init_from_legs(&s, &opt, qr, 0, 0) == TH_E_UNREACHABLE, "unreachable legs");
       opt.check_limits = 1;
@@ -237,6 +402,7 @@ int main(void) {
       double qd3[3];
       th_dk_leg_lengths(poses[np - 1], qd3);
       for (i = 0; i < 3; ++i) qr[i] = (th_real)qd3[i];
+      CHECK_AS_READINGS(qr);
     }
     CHECK(th_cldk_init(&s, &opt, from) == TH_OK, "init");
     g0 = s.gain;

@@ -68,16 +68,19 @@ static void test_against_generated(th_real x[][6], int n) {
     th_real q[3], p_e[3], r_e[9], jpi[9], jac_e[36], m[9], l[9];
     double w_v_ref, rcond_jp, rcond_je, w_e_ref, scale;
     for (i = 0; i < TH_WS_COLUMNS; ++i) CHECK(isfinite(o[i]), "pose %d column %d not finite", k, i);
-    CHECK((double)flags == (double)o[TH_WS_FLAGS] && flags >= 0 && flags < 16, "pose %d flags %g", k, (double)o[TH_WS_FLAGS]);
+    CHECK((double)flags == (double)o[TH_WS_FLAGS] && flags >= 0 && flags < 32, "pose %d flags %g", k, (double)o[TH_WS_FLAGS]);
     CHECK(((flags & TH_WS_OUTSIDE) == 0) == (th_m_check_limits(x[k]) == TH_OK), "pose %d limits flags %d", k, flags);
     CHECK(((flags & TH_WS_RADIAL_OUT) != 0) == (x[k][2] < TH_RADIAL_MIN || x[k][2] > TH_RADIAL_MAX), "pose %d radial", k);
+    CHECK(((flags & TH_WS_PASSIVE_OUT) != 0) == (th_m_check_passive(x[k]) != TH_OK), "pose %d passive joints", k);
     CHECK(!(flags & TH_WS_UNDEFINED), "pose %d undefined", k);
     if ((flags & TH_WS_OUTSIDE) == 0) {
       ++inside;
       CHECK(o[TH_WS_MARGIN] >= 0, "pose %d inside with margin %g", k, (double)o[TH_WS_MARGIN]);
     } else {
       ++outside;
-      if (!(flags & TH_WS_WRIST_OUT)) CHECK(o[TH_WS_MARGIN] < 0, "pose %d outside with margin %g", k, (double)o[TH_WS_MARGIN]);
+      /* the margin covers the legs and r only */
+      if (!(flags & (TH_WS_WRIST_OUT | TH_WS_PASSIVE_OUT)))
+        CHECK(o[TH_WS_MARGIN] < 0, "pose %d outside with margin %g", k, (double)o[TH_WS_MARGIN]);
     }
     CHECK(TH_GEN(ik, x[k], q) == TH_OK && TH_GEN(fk, x[k], p_e, r_e) == TH_OK, "generated");
     CHECK(TH_GEN(jac_p_inv, x[k], jpi) == TH_OK && TH_GEN(jac_e, x[k], jac_e) == TH_OK, "generated");
