@@ -42,7 +42,6 @@ from dataclasses import dataclass
 import casadi as ca
 
 from tricept.derive import kinematics as kin
-from tricept.derive import lagrange
 from tricept.derive.parameters import exact_inertia_matrix
 from tricept.exact import exact, exact_array, rounded
 from tricept.model import ExactLegs, Model

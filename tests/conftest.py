@@ -246,3 +246,17 @@ LONGEST_FIRST = ["test_wheel.py", "test_demo_models.py", "test_c_package.py", "t
 def pytest_collection_modifyitems(config, items):
     rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order
+
+
+def push_forces(columns: dict, scenario) -> tuple[float, float]:
+    """(measured, expected) final normal force of a push task against its one plane: the
+    springs in series, ``K k_e d / (K + k_e)`` (``K`` the impedance stiffness along the normal,
+    ``d`` how far the target lies behind the surface). ``columns`` are a simulation CSV's."""
+    import numpy as np
+
+    (plane,) = scenario.planes
+    normal = np.array(plane.normal)
+    force = -np.array([columns["fx"][-1], columns["fy"][-1], columns["fz"][-1]]) @ normal
+    k = float(normal @ np.diag(scenario.impedance["stiffness"]) @ normal)
+    depth = float(np.dot(np.array(plane.point) - np.array(scenario.target_position), normal))
+    return float(force), k * plane.stiffness * depth / (k + plane.stiffness)

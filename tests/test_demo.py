@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from tests.conftest import ASYMMETRIC, ODD_LIMITS, ROOT, WIDE_STROKE
+from tests.conftest import ASYMMETRIC, ODD_LIMITS, ROOT, WIDE_STROKE, push_forces
 from tricept import demo, pose
 from tricept.csvio import read_numeric_csv
 from tricept.harness_lib import HarnessError
@@ -46,12 +46,8 @@ def test_demo_runs_on_another_geometry(tmp_path):
     sc = demo.push_scenario(load_model(ASYMMETRIC))
     names, rows = read_numeric_csv(out / "push.csv")
     c = {n: rows[:, i] for i, n in enumerate(names)}
-    (plane,) = sc.planes
-    normal = np.array(plane.normal)
-    force = -np.array([c["fx"][-1], c["fy"][-1], c["fz"][-1]]) @ normal
-    k = float(normal @ np.diag(sc.impedance["stiffness"]) @ normal)
-    depth = float(np.dot(np.array(plane.point) - np.array(sc.target_position), normal))
-    assert force == pytest.approx(k * plane.stiffness * depth / (k + plane.stiffness), rel=1e-6)
+    force, expected = push_forces(c, sc)
+    assert force == pytest.approx(expected, rel=1e-6)
 
 
 def test_a_failed_demo_writes_nothing(tmp_path, monkeypatch):

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.conftest import ASYMMETRIC
+from tests.conftest import ASYMMETRIC, push_forces
 from tricept import demo, placement, pose
 from tricept.build import build_harness
 from tricept.codegen.generate import generate
@@ -182,12 +182,8 @@ def _check_run(model, sc, c: dict) -> None:
     outside = [(float(t), limit_problems(model, xi)) for t, xi in zip(c["t"][::10], x[::10]) if limit_problems(model, xi)]
     assert not outside, f"{model.name}: outside the limits at t = {outside[0][0]} s: {outside[0][1]}"
     assert np.abs(np.sin(x[:, 4])).min() > placement.WRIST_MIN_SIN / 2, f"{model.name}: near the wrist's singular set"
-    (plane,) = sc.planes
-    n = np.array(plane.normal)
-    force = -np.array([c["fx"][-1], c["fy"][-1], c["fz"][-1]]) @ n
-    k = float(n @ np.diag(sc.impedance["stiffness"]) @ n)
-    depth = float(np.dot(np.array(plane.point) - np.array(sc.target_position), n))
-    assert force == pytest.approx(k * plane.stiffness * depth / (k + plane.stiffness), rel=1e-3)
+    force, expected = push_forces(c, sc)
+    assert force == pytest.approx(expected, rel=1e-3)
 
 
 def session_seed() -> int:

@@ -228,24 +228,18 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from tricept.bench import format_markdown, format_table, run_bench, write_json
 
-    if args.target == "cortex-m4f":
-        from tricept.mcu import format_mcu_table, run_mcu_bench
+    progress = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    if args.target in ("cortex-m4f", "commands"):
+        if args.target == "cortex-m4f":
+            from tricept.mcu import format_mcu_table, run_mcu_bench
 
-        result = run_mcu_bench(args.model, Path(args.work) / "cortex-m4f",
-                               progress=lambda m: print(m, file=sys.stderr, flush=True))
-        table = format_mcu_table(result)
-        print(table)
-        if args.json:
-            write_json(result, Path(args.json))
-        if args.markdown:
-            Path(args.markdown).write_text("```text\n" + table + "\n```\n")
-        return EXIT_OK
-    if args.target == "commands":
-        from tricept.bench_commands import format_command_table, run_command_bench
+            result = run_mcu_bench(args.model, Path(args.work) / "cortex-m4f", progress=progress)
+            table = format_mcu_table(result)
+        else:
+            from tricept.bench_commands import format_command_table, run_command_bench
 
-        result = run_command_bench(args.model, repeats=3 if args.quick else 7,
-                                   progress=lambda m: print(m, file=sys.stderr, flush=True))
-        table = format_command_table(result)
+            result = run_command_bench(args.model, repeats=3 if args.quick else 7, progress=progress)
+            table = format_command_table(result)
         print(table)
         if args.json:
             write_json(result, Path(args.json))
@@ -253,7 +247,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             Path(args.markdown).write_text("```text\n" + table + "\n```\n")
         return EXIT_OK
     result = run_bench(args.model, Path(args.work), with_pinocchio=not args.no_pinocchio,
-                       progress=lambda m: print(m, file=sys.stderr, flush=True), quick=args.quick)
+                       progress=progress, quick=args.quick)
     print(format_table(result))
     if args.json:
         write_json(result, Path(args.json))
