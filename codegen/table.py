@@ -15,17 +15,15 @@ from typing import Callable
 import casadi as ca
 
 from tricept.derive import dynamics as dyn
-from tricept.derive import euler
-from tricept.derive import fused
+from tricept.derive import euler, fused
 from tricept.derive import kinematics as kin
 from tricept.derive import legs
 from tricept.derive import parameters as params
-from tricept.derive import regressor
-from tricept.derive import rnea
+from tricept.derive import regressor, rnea
 from tricept.derive.dynamics import EXACT
 from tricept.errors import UnknownFunctionError
 from tricept.model import Model
-from tricept.validate import closest_hint
+from tricept.model.validate import closest_hint
 
 # Groups of rows, for CodegenConfig.groups: the spec's kinematic and dynamic tables, and the
 # fused passes of the control cycle that the C harness calls.

@@ -20,8 +20,8 @@ import casadi as ca
 
 from tricept.derive import kinematics as kin
 from tricept.derive import lagrange, legs
-from tricept.exact import exact, exact_array, rounded
 from tricept.model import Body, Model
+from tricept.model.exact import exact, exact_array, rounded
 
 SX = ca.SX
 
@@ -171,7 +171,7 @@ def gravity_vector(model: Model, x: SX, assumptions: LegAssumptions = APPROXIMAT
     The gravity vector multiplies the Jacobian last, so no product of two of the model's numbers
     is ever formed in floating point (differentiating ``U`` itself would make CasADi fold ``m g_k``
     into one constant, rounded twice): every constant stays the correctly rounded value of its
-    exact expression (:mod:`tricept.exact`)."""
+    exact expression (:mod:`tricept.model.exact`)."""
     return ca.mtimes(ca.jacobian(first_moment(model, x, assumptions), x).T, -ca.DM(model.gravity))
 
 

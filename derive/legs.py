@@ -43,8 +43,8 @@ import casadi as ca
 
 from tricept.derive import kinematics as kin
 from tricept.derive.parameters import exact_inertia_matrix
-from tricept.exact import exact, exact_array, rounded
 from tricept.model import ExactLegs, Model
+from tricept.model.exact import exact, exact_array, rounded
 
 SX = ca.SX
 
@@ -94,7 +94,7 @@ def leg_inertia(model: Model) -> LegInertia:
     """The model's legs in standard parameters (from centres of mass along the leg and inertias
     about them, spec 3b)."""
     legs = exact_legs(model)
-    # Exact rationals, rounded once (tricept.exact): these are emitted constants.
+    # Exact rationals, rounded once (tricept.model.exact): these are emitted constants.
     m_p, m_c, l_p, l_c = (exact(v) for v in (model.legs.piston_mass, model.legs.cylinder_mass, legs.piston_com,
                                              legs.cylinder_com))
     across = m_p * l_p ** 2 + m_c * l_c ** 2

@@ -17,7 +17,7 @@ numbers for the three, as the model file has):
   is ``mz`` alone: ``m l`` with ``l`` the model's ``piston_com`` or ``cylinder_com``.
 
 The functions here are linear algebra on numbers: no symbols, no derivation. They compute in
-exact rationals from the model file's decimal strings (:mod:`tricept.exact`): the ``*_exact``
+exact rationals from the model file's decimal strings (:mod:`tricept.model.exact`): the ``*_exact``
 functions and the linear forms (:func:`selector` and what builds on it) return object arrays
 of exact values; :func:`standard_values` is their correctly rounded float image.
 """
@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from tricept.exact import exact, exact_array, exact_eye, exact_zeros, rounded
 from tricept.model import Body, Model
+from tricept.model.exact import exact, exact_array, exact_eye, exact_zeros, rounded
 
 ARM_BODIES = ("gimbal", "sleeve", "platform", "wrist1", "wrist2", "wrist3")
 BODY_PARAMETERS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")

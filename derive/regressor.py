@@ -33,9 +33,9 @@ from tricept.derive import dynamics as dyn
 from tricept.derive import legs as leg_bodies
 from tricept.derive import parameters as params
 from tricept.derive import rnea
-from tricept.exact import rounded
 from tricept.model import Model, cache_key
-from tricept.sampling import random_configurations
+from tricept.model.exact import rounded
+from tricept.model.sampling import random_configurations
 
 SX = ca.SX
 KEEP_TOLERANCE = 1e-8  # relative residual of a candidate's column against the kept ones (columns scaled to 1)
@@ -47,7 +47,7 @@ _LEG_LABELS = ("legs.mz_piston", "legs.mz_cylinder") + tuple(f"legs.{p}" for p i
 @dataclass(frozen=True)
 class Candidates:
     """The regrouped parameters that survive the rules: ``forms`` (n_c x n_p), the linear form
-    over ``pi`` of each (exact: an object array of rationals, :mod:`tricept.exact`); ``slots`` where each goes: ``(link, entry)`` of the chain (entry in
+    over ``pi`` of each (exact: an object array of rationals, :mod:`tricept.model.exact`); ``slots`` where each goes: ``(link, entry)`` of the chain (entry in
     BODY_PARAMETERS order) or ``(-1, k)`` the k-th of :func:`parameters.leg_forms`."""
 
     labels: tuple[str, ...]

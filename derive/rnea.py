@@ -10,7 +10,7 @@ parameters (:func:`regroup`): the same B, C and g from fewer non-zero parameters
 operations. Gravity enters as a base acceleration ``-g``.
 
 The chain's numbers (pistons folded in, shifts, regrouping) are computed in exact rationals from
-the model file's decimal strings and rounded once where they enter CasADi (:mod:`tricept.exact`),
+the model file's decimal strings and rounded once where they enter CasADi (:mod:`tricept.model.exact`),
 so each regrouped constant is the correctly rounded value of its exact expression on any machine.
 """
 
@@ -22,13 +22,13 @@ from typing import Any, Callable
 import casadi as ca
 import numpy as np
 
-from tricept.derive import kinematics as kin
 from tricept.derive import dynamics as dyn
+from tricept.derive import kinematics as kin
 from tricept.derive import legs as leg_bodies
 from tricept.derive import parameters as params
 from tricept.derive.dynamics import APPROXIMATE, EXACT, LegAssumptions, check_assumptions
-from tricept.exact import exact_array, exact_eye, rounded
 from tricept.model import Body, Model
+from tricept.model.exact import exact_array, exact_eye, rounded
 
 SX = ca.SX
 _ROT = {0: kin.rot_x, 1: kin.rot_y, 2: kin.rot_z}
@@ -157,7 +157,7 @@ def regroup(links: list[ChainLink], exact_result: bool = True) -> list[ChainLink
     parameter vector (:func:`chain_forms`): the forms' regrouped entries are the base-parameter
     candidates (:mod:`tricept.derive.regressor`). The regrouped bodies need not be physical (a
     diagonal inertia entry may be negative); only the joint projections of the wrenches computed
-    with them are. Units as :class:`ChainLink`. Exact fields (:mod:`tricept.exact`) are regrouped
+    with them are. Units as :class:`ChainLink`. Exact fields (:mod:`tricept.model.exact`) are regrouped
     exactly; with ``exact_result`` false the numbers are then rounded once to float.
     """
     numbers = np.ndim(links[0].mass) == 0

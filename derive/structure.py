@@ -13,7 +13,7 @@ import numpy as np
 from tricept.derive import dynamics as dyn
 from tricept.derive import rnea
 from tricept.model import Model
-from tricept.sampling import random_configurations
+from tricept.model.sampling import random_configurations
 
 COORDINATES = ("alpha", "beta", "r", "q4", "q5", "q6")
 _SAMPLES = 20

@@ -3,9 +3,9 @@
     .venv/bin/python examples/identification.py --out docs/identification
 
 1. The "true" robot: the shipped model with changed bodies (the plant of
-   tests/test_identification_e2e.py: masses x 0.85 to 1.3, centres of mass moved, a heavier
+   tests/ident/test_identification_e2e.py: masses x 0.85 to 1.3, centres of mass moved, a heavier
    wrist3 with a product of inertia, the legs' bodies changed too), written as a model file.
-2. The motion: ``tricept excite``'s trajectory for the shipped model (``tricept.excite.optimise``
+2. The motion: ``tricept excite``'s trajectory for the shipped model (``tricept.ident.excite.optimise``
    with its default options: five harmonics, period 10 s, seed 0).
 3. Noise-free recovery: the exact x, xdot, xddot and forces straight into the least squares.
 4. The log: 200 Hz over three periods, ``tau = J^T gamma`` of the true robot's exact model,
@@ -14,7 +14,7 @@
 6. Validation on another motion (seed 7, period 8 s): the identified model's forces against
    the true ones, and the nominal model's.
 7. For comparison, the same with a random, not optimised, Fourier motion
-   (``tricept.identify.random_motion``, seed 0) instead of the excitation.
+   (``tricept.ident.identify.random_motion``, seed 0) instead of the excitation.
 
 Writes into OUT: excitation.png, condition.png, identify_fit.png, identify_parameters.png
 (redrawn with the true values), validation.png, identification.json (every number) and
@@ -35,21 +35,22 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from tricept.analysis.plot import save_figure  # noqa: E402
 from tricept.cli import main as tricept_main  # noqa: E402
-from tricept.excite import ExciteOptions, optimise  # noqa: E402
 from tricept.derive import parameters as params  # noqa: E402
 from tricept.derive.regressor import base_parameters  # noqa: E402
-from tricept.identify import (FORCE_UNITS, changed_robot_text, identify_from_states, plot_parameters,  # noqa: E402
-                              predict_tau, random_motion, simulated_log, stacked_regressor, write_log)
+from tricept.ident.excite import ExciteOptions, optimise  # noqa: E402
+from tricept.ident.identify import (FORCE_UNITS, changed_robot_text, identify_from_states,  # noqa: E402
+                                    plot_parameters, predict_tau, random_motion, simulated_log, stacked_regressor,
+                                    write_log)
 from tricept.model import load_model  # noqa: E402
-from tricept.plot import save_figure  # noqa: E402
 
 SAMPLE_RATE, DURATION = 200.0, 30.0
 VALIDATION_SEED, VALIDATION_PERIOD = 7, 8.0
 
 
 def true_text(nominal) -> str:
-    """The true robot: :func:`tricept.identify.changed_robot_text`."""
+    """The true robot: :func:`tricept.ident.identify.changed_robot_text`."""
     return changed_robot_text(nominal, "the true robot of examples/identification.py")
 
 
@@ -180,7 +181,7 @@ def run(out: Path, work: Path) -> dict:
         "nominal_percent": (100 * np.sqrt(np.mean((tau_nom - tau_true) ** 2, axis=0)) / rms).tolist()}
 
     # The same with a random, not optimised, motion of the same form (for comparison).
-    from tricept.identify import run_identify
+    from tricept.ident.identify import run_identify
 
     random_log = simulated_log(plant, np.arange(0.0, DURATION, 1.0 / SAMPLE_RATE), random_motion(nominal, seed=0),
                                seed=1)

@@ -4,7 +4,7 @@ against the classical Euler-angle forms, in closed-loop simulations of the shipp
     .venv/bin/python examples/impedance_comparison.py --out docs/impedance
 
 Runs the shipped scenarios ``moment`` and ``tilted`` (tricept/scenarios/) with
-``[impedance] orientation`` set to each form (tricept/impedance_study.py says what is measured),
+``[impedance] orientation`` set to each form (tricept/analysis/impedance_study.py says what is measured),
 and writes into OUT: general_axis.png, near_singularity.png, tilted.png, impedance.json (every
 number) and tables.md (the tables of the doc). About 90 simulations of 7-8 s, some 30 s.
 """
@@ -23,10 +23,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tricept import impedance_study as st  # noqa: E402
-from tricept.harness_lib import load_harness  # noqa: E402
+from tricept.analysis import impedance_study as st  # noqa: E402
+from tricept.analysis.plot import orientation_error, save_figure  # noqa: E402
 from tricept.model import load_model  # noqa: E402
-from tricept.plot import orientation_error, save_figure  # noqa: E402
+from tricept.native.harness_lib import load_harness  # noqa: E402
 
 COLORS = {"quaternion": "tab:blue", "euler_zyz": "tab:red", "euler_zyx": "tab:green"}
 

@@ -24,12 +24,12 @@ from typing import Callable
 import casadi as ca
 import pytest
 
-from tricept.build import file_lock
-from tricept.codegen.table import build_named
-from tricept.codegen.tree import write_tree
 from tricept.codegen.config import CodegenConfig
 from tricept.codegen.generate import generate
+from tricept.codegen.table import build_named
+from tricept.codegen.tree import write_tree
 from tricept.model import Model, load_model
+from tricept.native.build import file_lock
 
 ROOT = Path(__file__).resolve().parent.parent
 ASYMMETRIC = ROOT / "tests" / "models" / "asymmetric.toml"
@@ -73,10 +73,10 @@ def rendered(model: Model, fma: bool = True) -> dict[str, str]:
 
 
 def harness_of(model: Model):
-    """``tricept.harness_lib.load_harness(model)``, loaded once per worker process (the library
-    has no mutable globals: tests/test_harness_build.py checks that). A test of loading itself
+    """``tricept.native.harness_lib.load_harness(model)``, loaded once per worker process (the library
+    has no mutable globals: tests/native/test_harness_build.py checks that). A test of loading itself
     calls load_harness."""
-    from tricept.harness_lib import load_harness
+    from tricept.native.harness_lib import load_harness
 
     key = _model_key(model)
     if key not in _HARNESSES:
@@ -156,7 +156,7 @@ def _compiled_once(tmp_path_factory, model: Model, tree: Path, name: str) -> Com
 @pytest.fixture(scope="session", autouse=True)
 def isolated_harness_cache(tmp_path_factory):
     """Harness builds of this test session go to a fresh cache (inherited by CLI subprocesses),
-    one for all the session's workers (tricept.build.ensure_built locks each build)."""
+    one for all the session's workers (tricept.native.build.ensure_built locks each build)."""
     old = os.environ.get("TRICEPT_CACHE")
     cache = session_folder(tmp_path_factory) / "tricept_cache"
     cache.mkdir(exist_ok=True)
@@ -204,14 +204,14 @@ def compiled(request, compiled_shipped, compiled_asymmetric) -> Compiled:
 @pytest.fixture(scope="session")
 def harness_build(tmp_path_factory):
     """``harness_build(compiled, **options)``: the CMake build of the harness for a compiled
-    tree with ``tricept.build.build_harness``'s options, built once per session and shared by
+    tree with ``tricept.native.build.build_harness``'s options, built once per session and shared by
     the tests that only read it (ctest, valgrind, nm, cmake --install).
 
     The default build (Release, double, everything) is the one that ``ensure_built`` makes of
     the same files with the same options: it is made in the session's harness cache, where the
     CLI runs of the tests find it (and it finds theirs)."""
-    from tricept.build import build_harness, ensure_built
     from tricept.codegen.generate import GeneratedCode
+    from tricept.native.build import build_harness, ensure_built
 
     builds: dict = {}
 

@@ -39,7 +39,7 @@ threaded), about 2 s on a busy machine; 200 000 starts about 5-13 s.
 
 Why it is independent of the code under test
 --------------------------------------------
-``brute_force_dk`` uses numpy only: it imports nothing from ``tricept`` (not ``tricept.pose``,
+``brute_force_dk`` uses numpy only: it imports nothing from ``tricept`` (not ``tricept.model.pose``,
 nor the model loader: it takes plain arrays; the self-check below reads the model files with
 ``tomllib``), it writes its own residual and Jacobian from the definition of ``k`` above, and
 it uses no elimination, resultant or polynomial at all, unlike a solver that reduces the

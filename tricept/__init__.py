@@ -21,7 +21,7 @@ _EXPORTS = {
     "GeneratedCode": "tricept.codegen.generate",
     "generate": "tricept.codegen.generate",
     "write_tree": "tricept.codegen.tree",
-    "load_scenario": "tricept.scenario",
+    "load_scenario": "tricept.io.scenario",
     "TriceptError": "tricept.errors",
     "InputError": "tricept.errors",
     "ModelError": "tricept.errors",

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     import numpy as np
 
     from tricept.derive.regressor import BaseParameters
-    from tricept.dk import DkResult
+    from tricept.native.dk import DkResult
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,11 +83,11 @@ class Robot(Model):
 
     def direct_kinematics(self, q_p) -> "DkResult":
         """Every real solution ``x_p = (alpha, beta, r)`` for leg lengths ``q_p`` (m), those within
-        the limits first (:class:`tricept.dk.DkResult`), by the C harness's ``th_dk_all``. The first
+        the limits first (:class:`tricept.native.dk.DkResult`), by the C harness's ``th_dk_all``. The first
         call builds the harness for this model (cached by content, like ``--model`` on the command
         line); docs/direct_kinematics.md has the method."""
-        from tricept.dk import solve
-        from tricept.harness_lib import load_harness
+        from tricept.native.dk import solve
+        from tricept.native.harness_lib import load_harness
 
         if not self._harness:
             self._harness.append(load_harness(self.generate()))

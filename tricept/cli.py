@@ -105,12 +105,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_cldk(args: argparse.Namespace) -> int:
-    from tricept.cldk_run import OUTPUT_HEADER, check_gain, parse_x0, run_cldk, start_from_legs
-    from tricept.csvio import check_output_path, write_csv
-    from tricept.harness_lib import load_harness
+    from tricept.io.csvio import check_output_path, write_csv
+    from tricept.io.provenance import model_mismatch, write_sidecar
+    from tricept.io.trajectory import load_trajectory
     from tricept.model import load_model
-    from tricept.provenance import model_mismatch, write_sidecar
-    from tricept.trajectory import load_trajectory
+    from tricept.native.cldk_run import OUTPUT_HEADER, check_gain, parse_x0, run_cldk, start_from_legs
+    from tricept.native.harness_lib import load_harness
 
     check_output_path(Path(args.out))
     model = load_model(args.model)
@@ -134,12 +134,12 @@ def _cmd_cldk(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from tricept.csvio import check_output_path, write_csv
-    from tricept.harness_lib import load_harness
+    from tricept.io.csvio import check_output_path, write_csv
+    from tricept.io.provenance import write_sidecar
+    from tricept.io.scenario import load_scenario, resolve_scenario_path
     from tricept.model import load_model
-    from tricept.provenance import write_sidecar
-    from tricept.scenario import load_scenario, resolve_scenario_path
-    from tricept.sim_run import run_simulation
+    from tricept.native.harness_lib import load_harness
+    from tricept.native.sim_run import run_simulation
 
     check_output_path(Path(args.out))
     model = load_model(args.model)
@@ -158,9 +158,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_dk(args: argparse.Namespace) -> int:
     import json
 
-    from tricept.dk import format_table, parse_leg_lengths, solve
-    from tricept.harness_lib import load_harness
     from tricept.model import load_model
+    from tricept.native.dk import format_table, parse_leg_lengths, solve
+    from tricept.native.harness_lib import load_harness
 
     readings = parse_leg_lengths(args.legs)
     model = load_model(args.model)
@@ -174,7 +174,7 @@ def _cmd_dk(args: argparse.Namespace) -> int:
 
 
 def _cmd_dk_map(args: argparse.Namespace) -> int:
-    from tricept.dk_map import run_dk_map
+    from tricept.analysis.dk_map import run_dk_map
 
     out = _output_folder(args.out)
     if args.n < 3:
@@ -185,7 +185,7 @@ def _cmd_dk_map(args: argparse.Namespace) -> int:
 
 
 def _cmd_workspace(args: argparse.Namespace) -> int:
-    from tricept.workspace import options_from, run_workspace
+    from tricept.analysis.workspace import options_from, run_workspace
 
     out = _output_folder(args.out)
     options = options_from(args.quick, resolution=args.resolution, wrist_resolution=args.wrist_resolution,
@@ -213,8 +213,8 @@ class _OneLineParser(argparse.ArgumentParser):
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from tricept.plot import plot_result
-    from tricept.provenance import model_mismatch
+    from tricept.analysis.plot import plot_result
+    from tricept.io.provenance import model_mismatch
 
     if args.model:
         from tricept.model import load_model
@@ -226,17 +226,17 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from tricept.bench import format_markdown, format_table, run_bench, write_json
+    from tricept.bench.host import format_markdown, format_table, run_bench, write_json
 
     progress = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
     if args.target in ("cortex-m4f", "commands"):
         if args.target == "cortex-m4f":
-            from tricept.mcu import format_mcu_table, run_mcu_bench
+            from tricept.bench.mcu import format_mcu_table, run_mcu_bench
 
             result = run_mcu_bench(args.model, Path(args.work) / "cortex-m4f", progress=progress)
             table = format_mcu_table(result)
         else:
-            from tricept.bench_commands import format_command_table, run_command_bench
+            from tricept.bench.commands import format_command_table, run_command_bench
 
             result = run_command_bench(args.model, repeats=3 if args.quick else 7, progress=progress)
             table = format_command_table(result)
@@ -257,7 +257,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_exact_study(args: argparse.Namespace) -> int:
-    from tricept.exact_study import run_exact_study
+    from tricept.analysis.exact_study import run_exact_study
 
     out = _output_folder(args.out)
     if args.states < 1:
@@ -304,8 +304,8 @@ def _cmd_params(args: argparse.Namespace) -> int:
 def _cmd_excite(args: argparse.Namespace) -> int:
     import time
 
-    from tricept.csvio import check_output_path
-    from tricept.excite import ExciteOptions, full_path, optimise, write_trajectory
+    from tricept.ident.excite import ExciteOptions, full_path, optimise, write_trajectory
+    from tricept.io.csvio import check_output_path
     from tricept.model import load_model
 
     out = Path(args.out)
@@ -331,7 +331,7 @@ def _cmd_excite(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
-    from tricept.identify import DEFAULT_CUTOFF, format_summary, run_identify
+    from tricept.ident.identify import DEFAULT_CUTOFF, format_summary, run_identify
 
     cutoff = DEFAULT_CUTOFF if args.cutoff is None else args.cutoff
     result = run_identify(Path(args.data), args.model, Path(args.out), cutoff,

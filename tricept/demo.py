@@ -1,12 +1,12 @@
 """``tricept demo``: the main job end to end on a model (shipped by default).
 
 Derive and generate the C once (written to ``out/generated_c``), build the harness against it
-(cached by content, see tricept.build) and run its C tests, run the CLDK (both variants) along a
+(cached by content, see tricept.native.build) and run its C tests, run the CLDK (both variants) along a
 demo trajectory from an offset initial estimate, run an interaction task placed from the
 model's own home pose and workspace, plot everything, and print a summary.
 
 Both start from the home pose, or, where the home is on or near a singular set or a limit, from
-the nearest pose that keeps the margins of :mod:`tricept.placement` (the demo says which and
+the nearest pose that keeps the margins of :mod:`tricept.io.placement` (the demo says which and
 why). A model that leaves no room for the task is refused (InputError, exit 2) before anything
 is derived, built or written.
 
@@ -16,43 +16,32 @@ step has succeeded: a failed demo writes nothing.
 
 from __future__ import annotations
 
-import math
 import os
 import shutil
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from tricept import placement, pose
-from tricept.build import ensure_built, run_ctest
-from tricept.cldk_run import OUTPUT_HEADER, run_cldk
+from tricept.analysis.plot import plot_result
 from tricept.codegen.generate import generate
 from tricept.codegen.tree import TreeError, foreign_files, write_tree
-from tricept.csvio import write_csv
 from tricept.errors import InputError
-from tricept.harness_lib import load_harness
-from tricept.model import Model, check_within_limits, load_model
-from tricept.plot import plot_result
-from tricept.provenance import write_sidecar
-from tricept.scenario import SHIPPED_SCENARIOS, Scenario, check_contact_period, parse_scenario
-from tricept.sim_run import run_simulation, translational_inverse_inertia
-from tricept.trajectory import DEMO_FREQUENCY, HEADER, demo_motion, joint_trajectory
-from tricept.validate import ValidationError, read_toml
+from tricept.io.csvio import write_csv
+from tricept.io.placement import place_demo
+from tricept.io.provenance import write_sidecar
+from tricept.io.scenario import check_contact_period
+from tricept.io.trajectory import DEMO_FREQUENCY, HEADER, demo_motion, joint_trajectory
+from tricept.model import check_within_limits, load_model
+from tricept.model.validate import ValidationError
+from tricept.native.build import ensure_built, run_ctest
+from tricept.native.cldk_run import OUTPUT_HEADER, run_cldk
+from tricept.native.harness_lib import load_harness
+from tricept.native.sim_run import run_simulation, translational_inverse_inertia
 
 # Initial CLDK estimate error, as a fraction of the demo motion's amplitude in (alpha, beta, r).
 DEMO_OFFSET = np.array([0.27, -0.25, 0.25, 0.0, 0.0, 0.0])
-# The interaction task, as fractions of the radial stroke: the surface this far ahead of the
-# tool along the radial direction, the target this far beyond the surface.
-GAP, DEPTH, LATERAL = 0.08, 0.1, 0.06
-TURN = 0.2  # rad, about the radial direction
-# Task sizes tried from one start (halving each time), and start poses tried before giving up.
-TASK_SHRINKS = 8
-MAX_TASK_STARTS = 40
-PUSH_TEMPLATE = SHIPPED_SCENARIOS / "push.toml"
-
 
 class _Clock:
     def __init__(self) -> None:
@@ -62,107 +51,6 @@ class _Clock:
         now = time.perf_counter()
         print(f"[demo] {message} ({now - self.t:.2f} s)", flush=True)
         self.t = now
-
-
-def _quat_about(axis: np.ndarray, angle: float) -> np.ndarray:
-    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * axis / np.linalg.norm(axis)])
-
-
-def _lateral(direction: np.ndarray) -> np.ndarray:
-    side = np.cross(direction, [1.0, 0.0, 0.0])
-    if np.linalg.norm(side) < 0.3:
-        side = np.cross(direction, [0.0, 1.0, 0.0])
-    return side / np.linalg.norm(side)
-
-
-@dataclass(frozen=True)
-class Placement:
-    """Where the demo runs: ``start`` (x, rad and m) is where the CLDK trajectory is centred and
-    the push task starts; ``scenario`` the push task; ``note`` empty when ``start`` is the model's
-    home, else why the demo starts elsewhere."""
-
-    start: tuple[float, ...]
-    scenario: Scenario
-    note: str = ""
-
-
-def _push_from(model: Model, start: np.ndarray, template: dict) -> tuple[Scenario | None, str]:
-    """The push task from ``start`` (see :func:`push_scenario`), or None and why it does not fit."""
-    p0, r0 = pose.tool_pose(model.geometry, start)
-    q0 = pose.rot_to_quat(r0)
-    stroke = model.limits.radial_length[1] - model.limits.radial_length[0]
-    radial = pose.platform_rotation(start[:3])[:, 2]
-    last = "no candidate"
-    for sign in (1.0, -1.0):
-        direction = sign * radial
-        for k in range(TASK_SHRINKS):
-            scale = stroke * 0.5 ** k
-            surface = p0 + GAP * scale * direction
-            target = surface + DEPTH * scale * direction + LATERAL * scale * _lateral(direction)
-            quat = placement.quat_mul(_quat_about(direction, TURN * 0.5 ** k), q0)
-            # Where the surface stops the tool: the target, pushed back onto the plane.
-            rest = target + float(np.dot(surface - target, -direction)) * -direction
-            problems = placement.path_problems(model, placement.path_configurations(model, start, target, quat, rest))
-            if problems:
-                last = problems[0]
-                continue
-            data = dict(template)
-            data["initial"] = {"x": [float(v) for v in start]}
-            data["target"] = {**template["target"], "position": target.tolist(), "orientation": quat.tolist()}
-            data["environment"] = {"planes": [{**template["environment"]["planes"][0], "point": surface.tolist(),
-                                               "normal": (-direction).tolist()}]}
-            try:
-                return parse_scenario(data, model), ""
-            except ValidationError as exc:
-                last = exc.problems[0]
-    return None, last
-
-
-def place_demo(model: Model) -> Placement:
-    """The demo's start pose and push task for ``model``, keeping the margins of
-    :mod:`tricept.placement` at the start, along the task's path and where the surface stops the
-    tool. The start is the home if it keeps them and the task fits about it; otherwise the first
-    of :func:`tricept.placement.start_candidates` that does. Deterministic; derives nothing.
-    Raises InputError saying why if no start pose within MAX_TASK_STARTS leaves room for the task."""
-    _, template = read_toml(PUSH_TEMPLATE, "scenario")
-    home = np.array(model.home, dtype=float)
-    home_problems = placement.margin_problems(model, home)
-    why, tried, candidates, last_problem = "", 0, placement.start_candidates(model), ""
-    for x in candidates:
-        problems = placement.margin_problems(model, x)
-        if problems:
-            last_problem = problems[0]
-            continue
-        scenario, why_not = _push_from(model, x, template)
-        if scenario is not None:
-            note = ""
-            if tuple(x) != tuple(home):
-                reason = home_problems[0] if home_problems else f"the push task does not fit about it: {why}"
-                note = (f"the home pose {placement.fmt(home)} cannot start the demo: {reason}; starting from the "
-                        f"nearby pose {placement.fmt(x)} instead")
-            return Placement(tuple(float(v) for v in x), scenario, note)
-        why = why or why_not
-        tried += 1
-        if tried >= MAX_TASK_STARTS:
-            break
-    head = f"model '{model.name}': no room for the demo's push task (its margins: README, tricept/placement.py)"
-    if not tried:
-        raise InputError(f"{head}: the home pose {placement.fmt(home)} breaks a margin ({home_problems[0]}), and so "
-                         f"does each of the {len(candidates) - 1} start poses tried near it (the last: {last_problem})")
-    raise InputError(f"{head}: from each of {tried} start poses that keep the margins the task's path breaks one "
-                     f"(the first: {why})")
-
-
-def push_scenario(model: Model) -> Scenario:
-    """The shipped push task (gains, impedance, surface stiffness, timing) placed for ``model``:
-    from the demo's start pose (the home pose unless that is singular or leaves no room, see
-    :func:`place_demo`) the tool moves along the radial direction, a little sideways and turning
-    about that direction, onto a plane across its path; the target lies beyond the plane.
-
-    Distances scale with the model's radial stroke; they shrink (by half at a time) until the
-    start, the path and the rest pose keep the margins of :mod:`tricept.placement`, and the task
-    is tried retracting if extending cannot work."""
-    return place_demo(model).scenario
 
 
 def _stage(out: Path) -> Path:

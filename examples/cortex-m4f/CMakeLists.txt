@@ -6,7 +6,7 @@
 #   cmake -S examples/cortex-m4f -B build-m4f                      # -DTRICEPT_REAL=double for double
 #   cmake -S examples/cortex-m4f -B build-host -DTRICEPT_M4F_HOST=ON
 #
-# tricept/mcu.py (tricept bench --target cortex-m4f, tests/test_mcu.py) drives both.
+# tricept/bench/mcu.py (tricept bench --target cortex-m4f, tests/bench/test_mcu.py) drives both.
 cmake_minimum_required(VERSION 3.16)
 
 option(TRICEPT_M4F_HOST "build the replay for this machine instead of the Cortex-M4F" OFF)
@@ -29,7 +29,7 @@ set(CMAKE_C_EXTENSIONS OFF)
 
 set(TRICEPT_HARNESS_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../../harness" CACHE PATH "the harness's CMake project")
 set(TRICEPT_REAL "float" CACHE STRING "scalar type: float (the M4F's FPU) or double (in software)")
-set(TRICEPT_M4F_FNBENCH_TABLE "" CACHE FILEPATH "fnbench_table.h written by tricept.mcu; empty: no fnbench")
+set(TRICEPT_M4F_FNBENCH_TABLE "" CACHE FILEPATH "fnbench_table.h written by tricept.bench.mcu; empty: no fnbench")
 set(TRICEPT_M4F_STACK_SIZE "65536" CACHE STRING "bytes of main stack in the firmware")
 
 option(TRICEPT_M4F_STACK_USAGE "compile with -fstack-usage (a .su file beside each object)" ON)

@@ -1,6 +1,6 @@
 /* Direct kinematics (th_dk.h) and the CLDK's start from the legs, for whatever model the build
  * is for: every pose is derived from the model's home pose and limits. The independent
- * brute-force comparison is in tests/test_dk.py. */
+ * brute-force comparison is in tests/native/test_dk.py. */
 #include <float.h>
 #include <string.h>
 

@@ -2,7 +2,7 @@
  * are derived from the model's home pose and limits, inside and outside them. Every column is
  * checked against the generated functions and an independent computation (LU instead of the
  * adjugate, the block structure of J_e, Cholesky for det(J_v J_v^T)); the numpy cross-check is
- * tests/test_workspace.py. */
+ * tests/analysis/test_workspace.py. */
 #include <string.h>
 
 #include "check.h"

@@ -1,0 +1,92 @@
+"""Provenance of result files: a ``NAME.meta.json`` sidecar beside each CSV the toolchain writes.
+
+The sidecar names the model (name and SHA-256 of its file), the tricept and CasADi versions and
+the command line, so that a result can be traced to what made it, and a later command can warn
+when it is given a file made for another model.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from tricept.errors import OutputError
+from tricept.io.csvio import user_file_mode
+from tricept.model import Model
+from tricept.version import __version__
+
+
+def json_safe(value):
+    """``value`` for json.dumps as strict JSON: NaN and infinity become None (null), numpy
+    scalars plain numbers, tuples lists; dicts and lists recursively."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def sidecar_path(csv: Path) -> Path:
+    csv = Path(csv)
+    return csv.with_name(csv.stem + ".meta.json")
+
+
+def _casadi_version() -> str:
+    try:
+        return metadata.version("casadi")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def metadata_for(model: Model, command: list[str] | None = None, **extra) -> dict:
+    return {"model": model.name, "model_sha256": model.sha256, "tricept": __version__, "casadi": _casadi_version(),
+            "command": ["tricept", *sys.argv[1:]] if command is None else list(command), **extra}
+
+
+def write_sidecar(csv: Path, model: Model, command: list[str] | None = None, **extra) -> Path:
+    """Write ``csv``'s sidecar atomically; returns its path."""
+    path = sidecar_path(csv)
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        with os.fdopen(fd, "w") as fh:
+            os.fchmod(fh.fileno(), user_file_mode())  # the user's umask, not mkstemp's 0600
+            json.dump(metadata_for(model, command, **extra), fh, indent=2, sort_keys=True)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    finally:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def read_sidecar(csv: Path) -> dict | None:
+    """The sidecar of ``csv``, or None if it has none (or an unreadable one)."""
+    try:
+        data = json.loads(sidecar_path(csv).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def model_mismatch(csv: Path, model: Model, given: str) -> str | None:
+    """A warning if ``csv``'s sidecar names another model than ``model`` (``given`` says how the
+    model was chosen, e.g. "--model robot.toml" or "the shipped model"), else None."""
+    meta = read_sidecar(csv)
+    if meta is None or meta.get("model_sha256") in (None, model.sha256):
+        return None
+    return (f"{csv} was made with model '{meta.get('model')}' (sha256 {str(meta.get('model_sha256'))[:12]}), "
+            f"not with {given} '{model.name}' (sha256 {model.sha256[:12]}); pass --model with the file that made it")
