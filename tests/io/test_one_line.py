@@ -124,8 +124,7 @@ def _mode(path: Path) -> int:
 
 def test_written_files_get_the_users_umask(umask, tmp_path):
     from tricept.codegen.tree import write_tree
-    from tricept.ident.identify import write_text
-    from tricept.io.csvio import write_csv
+    from tricept.io.csvio import write_csv, write_text
     from tricept.io.provenance import write_sidecar
 
     plain = tmp_path / "plain.txt"

@@ -34,8 +34,6 @@ docs/identification.md has the method, its numbers and what to do with a real ro
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -45,9 +43,9 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from tricept.errors import InputError, OutputError, RunError
+from tricept.errors import InputError, RunError
 from tricept.ident import signal
-from tricept.io.csvio import read_csv_columns, user_file_mode
+from tricept.io.csvio import read_csv_columns, write_text
 from tricept.model import PASSIVE_LIMIT_KEYS, Body, Model, cache_key, load_model, parse_model
 from tricept.model.validate import ValidationError
 from tricept.version import __version__
@@ -520,26 +518,6 @@ def model_toml(model: Model, bodies: dict[str, Body], piston: tuple, cylinder: t
         out += ["", "[calibration]", f"leg_length_offsets = {_list(cal.leg_length_offsets)}",
                 f"wrist_angle_offsets = {_list(cal.wrist_angle_offsets)}"]
     return "\n".join(out) + "\n"
-
-
-def write_text(path: Path, text: str) -> None:
-    """Write atomically: a temporary file in the same folder, renamed into place."""
-    path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    try:
-        with os.fdopen(fd, "w", newline="\n") as fh:
-            os.fchmod(fh.fileno(), user_file_mode())  # the user's umask, not mkstemp's 0600
-            fh.write(text)
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 # --------------------------------------------------------------------------- the command

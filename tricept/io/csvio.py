@@ -7,6 +7,7 @@ import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable, TextIO
 
 import numpy as np
 
@@ -40,29 +41,40 @@ def user_file_mode() -> int:
     return 0o666 & ~current_umask()
 
 
-def write_csv(path: Path, header: list[str], rows: np.ndarray) -> None:
-    """Write atomically: a temporary file in the same folder, renamed into place when complete,
-    with the user's umask (:func:`user_file_mode`)."""
+def write_atomically(path: Path, fill: Callable[[TextIO], None]) -> Path:
+    """Write ``path`` atomically: ``fill`` writes a temporary file in the same folder, which is
+    renamed into place when complete, with the user's umask (:func:`user_file_mode`); on any
+    failure nothing is left behind. An OSError becomes an OutputError naming the file."""
     path = Path(path)
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    try:
         with os.fdopen(fd, "w", newline="\n") as fh:
             os.fchmod(fh.fileno(), user_file_mode())
-            fh.write(",".join(header) + "\n")
-            np.savetxt(fh, rows, delimiter=",", fmt="%.17g")
+            fill(fh)
         os.replace(tmp, path)
+        tmp = None
     except OSError as exc:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
         raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    except BaseException:
-        if os.path.exists(tmp):
+    finally:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
-        raise
+    return path
+
+
+def write_text(path: Path, text: str) -> Path:
+    """``text`` written to ``path`` by :func:`write_atomically`."""
+    return write_atomically(path, lambda fh: fh.write(text))
+
+
+def write_csv(path: Path, header: list[str], rows: np.ndarray) -> None:
+    """A CSV file of ``header`` and ``rows`` (full double precision), by :func:`write_atomically`."""
+    def fill(fh: TextIO) -> None:
+        fh.write(",".join(header) + "\n")
+        np.savetxt(fh, rows, delimiter=",", fmt="%.17g")
+
+    write_atomically(path, fill)
 
 
 def read_numeric_csv(path: Path, header: list[str] | None = None) -> tuple[list[str], np.ndarray]:

@@ -9,16 +9,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
-import tempfile
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
-from tricept.errors import OutputError
-from tricept.io.csvio import user_file_mode
+from tricept.io.csvio import write_text
 from tricept.model import Model
 from tricept.version import __version__
 
@@ -56,21 +53,8 @@ def metadata_for(model: Model, command: list[str] | None = None, **extra) -> dic
 
 def write_sidecar(csv: Path, model: Model, command: list[str] | None = None, **extra) -> Path:
     """Write ``csv``'s sidecar atomically; returns its path."""
-    path = sidecar_path(csv)
-    tmp = None
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-        with os.fdopen(fd, "w") as fh:
-            os.fchmod(fh.fileno(), user_file_mode())  # the user's umask, not mkstemp's 0600
-            json.dump(metadata_for(model, command, **extra), fh, indent=2, sort_keys=True)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    finally:
-        if tmp is not None and os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    text = json.dumps(metadata_for(model, command, **extra), indent=2, sort_keys=True) + "\n"
+    return write_text(sidecar_path(csv), text)
 
 
 def read_sidecar(csv: Path) -> dict | None:
