@@ -1,7 +1,7 @@
 """Every documented Python name resolves: the top-level API (``tricept.load_model``, ``Robot``,
 ``generate``, ``CodegenConfig``, ``write_tree``, ...) and every dotted ``tricept.*`` name that the
-README, docs/ and examples/ mention, so that moving a module cannot silently break what users
-were told to import."""
+README, ARCHITECTURE.md, docs/ and examples/ mention, so that moving a module cannot silently
+break what users were told to import."""
 
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ _DOTTED = re.compile(r"\btricept(?:\.[A-Za-z_][A-Za-z0-9_]*)+")
 
 
 def documented_names() -> list[str]:
-    texts = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")), *sorted((ROOT / "examples").rglob("*.py")),
-             *sorted((ROOT / "examples").rglob("*.md"))]
+    texts = [ROOT / "README.md", ROOT / "ARCHITECTURE.md", *sorted((ROOT / "docs").glob("*.md")),
+             *sorted((ROOT / "examples").rglob("*.py")), *sorted((ROOT / "examples").rglob("*.md"))]
     names = set()
     for path in texts:
         for name in _DOTTED.findall(path.read_text(encoding="utf-8")):
