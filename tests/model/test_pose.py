@@ -14,6 +14,7 @@ def test_numeric_pose_matches_the_generated_functions(compiled):
     for x in random_configurations(m, 50, rng, min_abs_sin_q5=0.05):
         assert np.max(np.abs(pose.leg_lengths(m.geometry, x[:3]) - np.array(f["ik"](x[:3])).ravel())) < 1e-13
         assert np.max(np.abs(pose.jac_p_inv(m.geometry, x[:3]) - np.array(f["jac_p_inv"](x[:3])))) < 1e-12
+        assert np.max(np.abs(pose.jac_e(m.geometry, x) - np.array(f["jac_e"](x)))) < 1e-12
         p, r = pose.tool_pose(m.geometry, x)
         p_ref, r_ref = (np.array(v) for v in f["fk"](x))
         assert np.max(np.abs(p - p_ref.ravel())) < 1e-13 and np.max(np.abs(r - r_ref)) < 1e-13

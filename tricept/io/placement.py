@@ -69,23 +69,6 @@ def shrunk_limits(limits: Limits, fraction: float) -> Limits:
     return dataclasses.replace(limits, **{f.name: shrink(getattr(limits, f.name)) for f in dataclasses.fields(limits)})
 
 
-def jac_e(geom, x) -> np.ndarray:
-    """The geometric Jacobian ``J_e(x)`` (6x6, linear part first, base frame; spec section 2) of
-    the equivalent open chain: revolute alpha about x and beta about ``R_x(alpha) y`` through O,
-    prismatic r along ``R_p z``, the wrist's revolutes through ``o_w``."""
-    rx, rp = pose.rot_x(x[0]), pose.platform_rotation(x)
-    p_e, r_e = pose.tool_pose(geom, x)
-    o_w = rp[:, 2] * (x[2] + geom.wrist_offset)
-    z5 = rp @ pose.rot_z(x[3])[:, 1]
-    out = np.zeros((6, 6))
-    for col, (axis, centre) in enumerate([(np.array([1.0, 0.0, 0.0]), np.zeros(3)), (rx[:, 1], np.zeros(3))]):
-        out[:3, col], out[3:, col] = np.cross(axis, p_e - centre), axis
-    out[:3, 2] = rp[:, 2]
-    for col, axis in ((3, rp[:, 2]), (4, z5), (5, r_e[:, 2])):
-        out[:3, col], out[3:, col] = np.cross(axis, p_e - o_w), axis
-    return out
-
-
 def margin_problems(model: Model, x, fraction: float = LIMIT_MARGIN) -> list[str]:
     """One line for each margin that ``x`` breaks: the model's limits shrunk by ``fraction``
     (:func:`shrunk_limits`), ``WRIST_MIN_SIN``, ``PARALLEL_MIN_RCOND`` and ``TASK_MIN_RCOND``."""
@@ -99,7 +82,7 @@ def margin_problems(model: Model, x, fraction: float = LIMIT_MARGIN) -> list[str
     if not rc_p >= PARALLEL_MIN_RCOND:
         out.append(f"rcond(J_p^-1) = {rc_p:.3g} below PARALLEL_MIN_RCOND = {PARALLEL_MIN_RCOND:g} (x_p = "
                    f"({x[0]:.4g}, {x[1]:.4g}, {x[2]:.4g}): near the parallel singular set)")
-    rc_e = pose.rcond(jac_e(model.geometry, x))
+    rc_e = pose.rcond(pose.jac_e(model.geometry, x))
     if not rc_e >= TASK_MIN_RCOND:
         out.append(f"rcond(J_e) = {rc_e:.3g} below TASK_MIN_RCOND = {TASK_MIN_RCOND:g}")
     if model.legs.exact is not None:

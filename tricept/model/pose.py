@@ -55,33 +55,20 @@ def leg_lengths(geom: Geometry, x_p) -> np.ndarray:
     return np.linalg.norm(leg_vectors(geom, x_p), axis=1)
 
 
-def _angles_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise angle (rad, in [0, pi]) between the rows of ``u`` and ``v``, by atan2 of the
-    cross and dot products (accurate near 0 and pi, where acos of the dot is not)."""
-    return np.arctan2(np.linalg.norm(np.cross(u, v), axis=1), np.einsum("ij,ij->i", u, v))
-
-
 def passive_angles(geom: Geometry, home_x_p, x_p) -> tuple[np.ndarray, np.ndarray]:
     """The passive joints' swings from the home pose (spec section 4, ``limits.cardan`` and
     ``limits.spherical``), rad, one per leg: ``(cardan, spherical)`` with ``cardan[i]`` the angle
     between the leg axis ``u_i = l_i / q_i`` and its home direction, both in the base frame, and
     ``spherical[i]`` the angle between ``R_p^T u_i`` (the leg seen from the platform) and its home
-    value. A leg of zero length (far outside any limit) gives NaN."""
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = []
-        for frame in (False, True):
-            axes = []
-            for xp in (x_p, home_x_p):
-                lv = leg_vectors(geom, xp)
-                u = lv / np.linalg.norm(lv, axis=1)[:, None]
-                axes.append(u @ platform_rotation(xp) if frame else u)  # rows R_p^T u_i
-            out.append(_angles_between(*axes))
-    return out[0], out[1]
+    value. A leg of zero length (far outside any limit) gives NaN. :func:`passive_angles_grid`
+    at one point."""
+    return passive_angles_grid(geom, home_x_p, x_p[0], x_p[1], x_p[2])
 
 
 def passive_angles_grid(geom: Geometry, home_x_p, alpha, beta, r) -> tuple[np.ndarray, np.ndarray]:
     """:func:`passive_angles` over broadcast arrays ``alpha, beta, r`` (rad, rad, m): ``(cardan,
-    spherical)`` of shape (..., 3), for maps."""
+    spherical)`` of shape (..., 3), for maps. Each angle by atan2 of the cross and dot products
+    (accurate near 0 and pi, where acos of the dot is not)."""
     a, b, r = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float), np.asarray(r, float))
     ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
     z = np.zeros_like(a)
@@ -135,6 +122,23 @@ def tool_pose(geom: Geometry, x) -> tuple[np.ndarray, np.ndarray]:
     r_e = rp @ rot_z(x[3]) @ rot_y(x[4]) @ rot_z(x[5])
     p_e = rp[:, 2] * (x[2] + geom.wrist_offset) + r_e[:, 2] * geom.tool_offset
     return p_e, r_e
+
+
+def jac_e(geom: Geometry, x) -> np.ndarray:
+    """The geometric Jacobian ``J_e(x)`` (6x6, linear part first, base frame; spec section 2) of
+    the equivalent open chain: revolute alpha about x and beta about ``R_x(alpha) y`` through O,
+    prismatic r along ``R_p z``, the wrist's revolutes through ``o_w``."""
+    rx, rp = rot_x(x[0]), platform_rotation(x)
+    p_e, r_e = tool_pose(geom, x)
+    o_w = rp[:, 2] * (x[2] + geom.wrist_offset)
+    z5 = rp @ rot_z(x[3])[:, 1]
+    out = np.zeros((6, 6))
+    for col, (axis, centre) in enumerate([(np.array([1.0, 0.0, 0.0]), np.zeros(3)), (rx[:, 1], np.zeros(3))]):
+        out[:3, col], out[3:, col] = np.cross(axis, p_e - centre), axis
+    out[:3, 2] = rp[:, 2]
+    for col, axis in ((3, rp[:, 2]), (4, z5), (5, r_e[:, 2])):
+        out[:3, col], out[3:, col] = np.cross(axis, p_e - o_w), axis
+    return out
 
 
 def pose_ik(geom: Geometry, p_e, r_e) -> np.ndarray:
