@@ -10,6 +10,7 @@ from __future__ import annotations
 import casadi as ca
 
 from tricept.model import Model
+from tricept.model.pose import WRIST_SINGULAR_SIN
 
 SX = ca.SX
 
@@ -173,8 +174,6 @@ def rot_stiffness(quat: SX, k_o: SX) -> SX:
     return 2 * ca.mtimes(e_mat.T, k_o)
 
 
-# Below this value of sin(q5) the wrist is treated as singular (q4 and q6 axes aligned).
-WRIST_SINGULAR_SIN = 1e-9
 
 
 def ik_pose(model: Model, p_e: SX, r_e: SX) -> tuple[SX, SX]:
@@ -189,6 +188,14 @@ def ik_pose(model: Model, p_e: SX, r_e: SX) -> tuple[SX, SX]:
     ``q5 in [0, pi]``. Its singular set is ``sin q5 = 0``: only ``q4 + q6`` (at q5 = 0) or
     ``q6 - q4`` (at q5 = pi) is defined, and there ``q4 = 0`` is chosen. The other branch is
     ``(q4 + pi, -q5, q6 + pi)``.
+
+    Near that set ``q4 = atan2(r23, r13)`` is the angle of a vector of rounding-error size (in
+    float, 1e-7 of noise beside ``sin q5`` of the same order), so ``q6`` is not taken from the
+    third row, which would be a second independent guess, but from the well-conditioned sum
+    ``q4 + q6 = atan2(r21 - r12, r11 + r22)`` (both scaled by ``1 + cos q5``) on the
+    hemisphere ``cos q5 >= 0``, and from the difference ``q4 - q6 = atan2(-(r21 + r12), r22 -
+    r11)`` (scaled by ``1 - cos q5``) on the other: whatever ``q4`` the noise gives, the three
+    angles reproduce ``R_w`` to rounding.
     """
     d_w, d_e = model.geometry.wrist_offset, model.geometry.tool_offset
     o_w = p_e - d_e * r_e[:, 2]
@@ -202,8 +209,10 @@ def ik_pose(model: Model, p_e: SX, r_e: SX) -> tuple[SX, SX]:
     q5 = ca.atan2(s5, r_w[2, 2])
     regular = s5 > WRIST_SINGULAR_SIN
     q4 = ca.if_else(regular, ca.atan2(r_w[1, 2], r_w[0, 2]), 0)
-    q6_singular = ca.if_else(r_w[2, 2] > 0, ca.atan2(r_w[1, 0], r_w[0, 0]), ca.atan2(r_w[1, 0], r_w[1, 1]))
-    q6 = ca.if_else(regular, ca.atan2(r_w[2, 1], -r_w[2, 0]), q6_singular)
+    q4_plus_q6 = ca.atan2(r_w[1, 0] - r_w[0, 1], r_w[0, 0] + r_w[1, 1])
+    q4_minus_q6 = ca.atan2(-(r_w[1, 0] + r_w[0, 1]), r_w[1, 1] - r_w[0, 0])
+    q6_unwrapped = ca.if_else(r_w[2, 2] >= 0, q4_plus_q6 - q4, q4 - q4_minus_q6)
+    q6 = ca.atan2(ca.sin(q6_unwrapped), ca.cos(q6_unwrapped))
 
     x = ca.vertcat(x_p, q4, q5, q6)
     q = ca.vertcat(leg_lengths(model, x_p), q4, q5, q6)

@@ -33,7 +33,8 @@ from tricept.derive import dynamics as dyn
 from tricept.derive import legs as leg_bodies
 from tricept.derive import parameters as params
 from tricept.derive import rnea
-from tricept.model import Model, cache_key
+from tricept.derive.memo import per_model
+from tricept.model import Model
 from tricept.model.exact import rounded
 from tricept.model.sampling import random_configurations
 
@@ -79,6 +80,7 @@ class BaseParameters:
         return len(self.names)
 
 
+@per_model
 def candidates(model: Model) -> Candidates:
     """The regrouped chain's (and exact legs') nonzero entries, as linear forms over ``pi``."""
     labels, forms, slots = [], [], []
@@ -168,15 +170,10 @@ def _format_form(row: np.ndarray, names: tuple[str, ...]) -> str:
     return text[2:] if text.startswith("+ ") else text
 
 
-_CACHE: dict[tuple, BaseParameters] = {}
-
-
+@per_model
 def base_parameters(model: Model) -> BaseParameters:
     """The model's base parameters (module notes). Deterministic: fixed random states."""
-    key = cache_key(model)
-    if key not in _CACHE:
-        _CACHE[key] = _base_parameters(model)
-    return _CACHE[key]
+    return _base_parameters(model)
 
 
 def _base_parameters(model: Model) -> BaseParameters:

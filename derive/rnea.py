@@ -27,6 +27,7 @@ from tricept.derive import kinematics as kin
 from tricept.derive import legs as leg_bodies
 from tricept.derive import parameters as params
 from tricept.derive.dynamics import APPROXIMATE, EXACT, LegAssumptions, check_assumptions
+from tricept.derive.memo import per_model
 from tricept.model import Body, Model
 from tricept.model.exact import exact_array, exact_eye, rounded
 
@@ -73,6 +74,7 @@ def _skew(v) -> np.ndarray:
     return np.array([[z, -v[2], v[1]], [v[2], z, -v[0]], [-v[1], v[0], z]])
 
 
+@per_model
 def chain_forms(model: Model, pistons: bool = True) -> list[ChainLink]:
     """The equivalent open chain, its inertial fields linear forms over the standard parameters
     ``pi`` (:mod:`tricept.derive.parameters`): with ``pistons``, each piston's mass as a point
@@ -116,6 +118,7 @@ def round_links(links: list[ChainLink]) -> list[ChainLink]:
                     inertia_origin=rounded(np.asarray(k.inertia_origin))) for k in links]
 
 
+@per_model
 def exact_chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
     """:func:`chain` in exact rationals (object arrays of Fractions)."""
     check_assumptions(assumptions)
@@ -130,6 +133,7 @@ def chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[Chain
     return round_links(exact_chain(model, assumptions))
 
 
+@per_model
 def regrouped_chain(model: Model, assumptions: LegAssumptions = APPROXIMATE) -> list[ChainLink]:
     """``regroup(chain(model))`` regrouped in exact arithmetic and rounded once: what the generated
     recursions carry."""

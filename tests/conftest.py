@@ -16,6 +16,7 @@ import hashlib
 import os
 import shutil
 import subprocess
+import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 ASYMMETRIC = ROOT / "tests" / "models" / "asymmetric.toml"
 WIDE_STROKE = ROOT / "tests" / "models" / "wide_stroke.toml"
 ODD_LIMITS = ROOT / "tests" / "models" / "odd_limits.toml"
+HOME_ON_LIMITS = ROOT / "tests" / "models" / "home_on_limits.toml"
 STRICT_CFLAGS = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror"]
 
 
@@ -118,7 +120,7 @@ def compile_shared(sources: list[Path], out: Path, extra: list[str] | None = Non
     obj_dir.mkdir(exist_ok=True)
     objects = [obj_dir / f"{s.stem}.o" for s in sources]
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
-        procs = list(pool.map(lambda so: subprocess.run(["cc", *flags, "-c", str(so[0]), "-o", str(so[1])],
+        procs = list(pool.map(lambda so: subprocess.run([*compiler_command(), *flags, "-c", str(so[0]), "-o", str(so[1])],
                                                         capture_output=True, text=True), zip(sources, objects)))
     for src, proc in zip(sources, procs):
         assert proc.returncode == 0, f"cc {' '.join(flags)} -c {src}\n{proc.stderr}"
@@ -166,6 +168,56 @@ def isolated_harness_cache(tmp_path_factory):
         del os.environ["TRICEPT_CACHE"]
     else:
         os.environ["TRICEPT_CACHE"] = old
+
+
+OBJECT_CACHE = ROOT / "tests" / "tools" / "objcache.sh"
+
+
+_OWN_OBJECT_CACHE: list[Path] = []
+
+
+def pytest_configure(config):
+    """Every C compile of the session goes through one content-addressed object cache
+    (tests/tools/objcache.sh): CMake builds through CMAKE_C_COMPILER_LAUNCHER, which CMake reads
+    from the environment, and :func:`compile_shared` through :func:`compiler_command`. The suite
+    builds the same generated C in many folders and variants; each distinct translation unit is
+    compiled once. Set up here, in the controller before pytest-xdist starts its workers, which
+    inherit the environment. TRICEPT_OBJECT_CACHE=DIR keeps a cache across runs (the edit loop);
+    TRICEPT_OBJECT_CACHE=0 turns it off; a launcher the user set is kept."""
+    if os.environ.get("PYTEST_XDIST_WORKER") or os.environ.get("TRICEPT_OBJECT_CACHE") == "0":
+        return
+    if not os.environ.get("TRICEPT_OBJECT_CACHE"):
+        folder = Path(tempfile.mkdtemp(prefix="tricept-objects-"))
+        _OWN_OBJECT_CACHE.append(folder)
+        os.environ["TRICEPT_OBJECT_CACHE"] = str(folder)
+    folder = Path(os.environ["TRICEPT_OBJECT_CACHE"])
+    folder.mkdir(parents=True, exist_ok=True)
+    # A copy outside the checkout: builds record their launcher, and an installed wheel's builds
+    # must not name the checkout (tests/app/test_wheel.py).
+    launcher = folder / OBJECT_CACHE.name
+    shutil.copy2(OBJECT_CACHE, launcher)
+    (folder / "log").unlink(missing_ok=True)  # this run's hits and misses only
+    os.environ.setdefault("CMAKE_C_COMPILER_LAUNCHER", str(launcher))
+
+
+def pytest_terminal_summary(terminalreporter):
+    """How much the object cache saved (its log, one line per compile)."""
+    cache = os.environ.get("TRICEPT_OBJECT_CACHE")
+    log = Path(cache) / "log" if cache and cache != "0" else None
+    if log and log.exists():
+        lines = log.read_text().split()
+        terminalreporter.write_line(f"object cache: {lines.count('hit')} of {len(lines)} compiles were hits")
+
+
+def pytest_unconfigure(config):
+    for folder in _OWN_OBJECT_CACHE:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def compiler_command() -> list[str]:
+    """``cc``, through the session's object cache when it is on (:func:`pytest_configure`)."""
+    cache = os.environ.get("TRICEPT_OBJECT_CACHE")
+    return [str(OBJECT_CACHE), "cc"] if cache and cache != "0" else ["cc"]
 
 
 @pytest.fixture(scope="session")

@@ -2,8 +2,9 @@
  * contact with a compliant plane plus a moment disturbance, then a crossing of the wrist
  * singularity with the damped inverse. Exits non-zero on any error or non-finite output.
  * Both tasks are placed from the model's home pose and limits, so that they run for any valid
- * model (the contact task from home with q5 moved off zero where home is on the wrist's singular
- * set); the wrist crossing is skipped for a model whose wrist limits exclude sin q5 = 0. */
+ * model (from home, or where home is on a limit or on the wrist's singular set from a pose on
+ * the way to the middle of the limits: task_start); the wrist crossing is skipped for a model
+ * whose wrist limits exclude sin q5 = 0. */
 #include <stdio.h>
 #include <string.h>
 
@@ -60,19 +61,59 @@ static int radial_target(const th_real home[6], th_real target[6]) {
   return TH_E_RANGE;
 }
 
-/* The contact task's start: home, unless home is on or near the wrist's singular set
- * (|sin q5| < CONTACT_MIN_SIN; a model file may put it there), where the controller would only
- * damp: then home with q5 moved to the first of +-0.5, +-1 rad (the default home's q5 first, on
- * home's side) within the limits. If none is, home itself. */
+/* Room around a pose: it and its neighbours a step along each coordinate (ROOM of the
+ * coordinate's range; ROOM rad for alpha and beta, which have no range of their own) are
+ * within every limit, so that the controller's tracking error does not leave them. */
+#define ROOM TH_R(0.02)
+static int has_room(const th_real x[6]) {
+  th_real lo[3], hi[3], step[6], y[6];
+  int i, sign;
+  th_m_wrist_limits(lo, hi);
+  step[0] = step[1] = ROOM;
+  step[2] = ROOM * (TH_RADIAL_MAX - TH_RADIAL_MIN);
+  for (i = 0; i < 3; ++i) step[3 + i] = ROOM * (hi[i] - lo[i]);
+  if (th_m_check_limits(x) != TH_OK) return 0;
+  for (i = 0; i < 6; ++i)
+    for (sign = -1; sign <= 1; sign += 2) {
+      memcpy(y, x, sizeof y);
+      y[i] += (th_real)sign * step[i];
+      if (th_m_check_limits(y) != TH_OK) return 0;
+    }
+  return 1;
+}
+
+/* q5 off the wrist's singular set (|sin q5| >= CONTACT_MIN_SIN), where the controller would
+ * only damp: x's own, else the first of +-0.5, +-1 rad (the default home's q5 first, on x's
+ * side) that leaves room. Returns 0 if none does. */
 #define CONTACT_MIN_SIN TH_R(0.2)
-static void contact_start(const th_real home[6], th_real start[6]) {
+static int off_wrist_singularity(th_real x[6]) {
   static const th_real q5s[] = {TH_R(0.5), TH_R(-0.5), TH_R(1.0), TH_R(-1.0)};
+  const th_real own = x[4];
   int k;
-  memcpy(start, home, 6 * sizeof *home);
-  if (TH_FABS(TH_SIN(home[4])) >= CONTACT_MIN_SIN) return;
+  if (TH_FABS(TH_SIN(own)) >= CONTACT_MIN_SIN && has_room(x)) return 1;
   for (k = 0; k < 4; ++k) {
-    start[4] = home[4] >= 0 ? q5s[k] : -q5s[k];
-    if (th_m_check_limits(start) == TH_OK) return;
+    x[4] = own >= 0 ? q5s[k] : -q5s[k];
+    if (has_room(x)) return 1;
+  }
+  x[4] = own;
+  return 0;
+}
+
+/* The tasks' start: home if it has room around it and its wrist is off the singular set (a
+ * model file may put home on a limit, or on sin q5 = 0), else the first pose with both on the
+ * way from home towards the middle of the limits (alpha = beta = 0, r and the wrist angles
+ * mid-range). If none has, home itself. */
+static void task_start(const th_real home[6], th_real start[6]) {
+  th_real lo[3], hi[3], middle[6];
+  int k, i;
+  th_m_wrist_limits(lo, hi);
+  middle[0] = middle[1] = 0;
+  middle[2] = TH_R(0.5) * (TH_RADIAL_MIN + TH_RADIAL_MAX);
+  for (i = 0; i < 3; ++i) middle[3 + i] = TH_R(0.5) * (lo[i] + hi[i]);
+  for (k = 0; k <= 16; ++k) {
+    const th_real lambda = (th_real)k / TH_R(16.0);
+    for (i = 0; i < 6; ++i) start[i] = home[i] + lambda * (middle[i] - home[i]);
+    if (off_wrist_singularity(start)) return;
   }
   memcpy(start, home, 6 * sizeof *home);
 }
@@ -83,7 +124,7 @@ int main(void) {
   th_sim_config cfg;
   int failures = 0, i;
 
-  contact_start(home, start);
+  task_start(home, start);
   defaults(&cfg, start);
   if (radial_target(start, target) != TH_OK) {
     printf("contact: no target within the limits along the radial link\n");
@@ -112,7 +153,7 @@ int main(void) {
   s = TH_R(0.3);
   if (TH_R(0.5) * hi[1] < s) s = TH_R(0.5) * hi[1];
   if (-TH_R(0.5) * lo[1] < s) s = -TH_R(0.5) * lo[1];
-  memcpy(tilted, home, sizeof tilted);
+  memcpy(tilted, start, sizeof tilted);
   tilted[4] = s;
   if (!(s > 0) || th_m_check_limits(tilted) != TH_OK) {
     printf("wrist_singularity: skipped (sin q5 = 0 is outside this model's wrist limits)\n");

@@ -102,7 +102,7 @@ th_status th_cldk_init(th_cldk_state* s, const th_cldk_options* opt, const th_re
   if (!s || !opt || !x_p0) return TH_E_NULL;
   if ((st = check_options(opt)) != TH_OK) return st;
   if (!th_all_finite(x_p0, 3)) return TH_E_NONFINITE;
-  if (x_p0[2] < TH_RADIAL_MIN || x_p0[2] > TH_RADIAL_MAX) return TH_E_RANGE;
+  if (!TH_WITHIN(x_p0[2], TH_RADIAL_MIN, TH_RADIAL_MAX)) return TH_E_RANGE;
   gain = opt->gain;
   if (auto_gain(opt) && (st = gain_at(opt, x_p0, &gain)) != TH_OK) return st;
   s->opt = *opt;
@@ -145,7 +145,7 @@ th_status th_cldk_init_from_legs(th_cldk_state* s, const th_cldk_options* opt, c
   if ((st = th_leg_readings_to_lengths(readings, q_p)) != TH_OK) return st;
   if (opt->check_limits)
     for (i = 0; i < 3; ++i)
-      if (q_p[i] < TH_LEG_MIN || q_p[i] > TH_LEG_MAX) return TH_E_RANGE;
+      if (!TH_WITHIN(q_p[i], TH_LEG_MIN, TH_LEG_MAX)) return TH_E_RANGE;
   if ((st = th_dk_nearest(q_p, hint ? hint : home, opt->min_separation, x0, &count)) != TH_OK) return st;
   if ((st = th_cldk_init(s, opt, x0)) != TH_OK) return st;
   if (n_within) *n_within = count;
@@ -179,7 +179,7 @@ th_status th_cldk_step(th_cldk_state* s, const th_real readings[3], const th_rea
   o = &s->opt;
   if (o->check_limits)
     for (i = 0; i < 3; ++i)
-      if (q_pd[i] < TH_LEG_MIN || q_pd[i] > TH_LEG_MAX) return TH_E_RANGE;
+      if (!TH_WITHIN(q_pd[i], TH_LEG_MIN, TH_LEG_MAX)) return TH_E_RANGE;
   gain = s->gain;
   if (auto_gain(o)) {
     for (i = 0; i < 3; ++i)

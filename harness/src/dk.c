@@ -629,10 +629,11 @@ th_status th_dk_leg_lengths(const double x_p[3], double q_p[3]) {
  * within about 1e-7 of a passive limit may be judged either way. */
 static int within(const double x[3], const double q_p[3]) {
   static const double lim[4] = TM_MACRO(LIMITS_DOUBLE_INIT);
+  const double slack = (double)TH_LIMIT_SLACK;
   int i;
   for (i = 0; i < 3; ++i)
-    if (q_p[i] < lim[0] || q_p[i] > lim[1]) return 0;
-  if (!(x[2] >= lim[2] && x[2] <= lim[3])) return 0;
+    if (!(q_p[i] >= lim[0] - slack && q_p[i] <= lim[1] + slack)) return 0;
+  if (!(x[2] >= lim[2] - slack && x[2] <= lim[3] + slack)) return 0;
 #if TH_HAS_PASSIVE_LIMITS
   {
     const th_real xp[3] = {(th_real)x[0], (th_real)x[1], (th_real)x[2]};

@@ -17,12 +17,12 @@ th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]) {
 th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]) {
   th_real lo[3], hi[3];
   int i;
-  if (x[2] < TH_RADIAL_MIN || x[2] > TH_RADIAL_MAX) return TH_E_RANGE;
+  if (!TH_WITHIN(x[2], TH_RADIAL_MIN, TH_RADIAL_MAX)) return TH_E_RANGE;
   th_m_wrist_limits(lo, hi);
   for (i = 0; i < 3; ++i)
-    if (x[3 + i] < lo[i] || x[3 + i] > hi[i]) return TH_E_RANGE;
+    if (!TH_WITHIN(x[3 + i], lo[i], hi[i])) return TH_E_RANGE;
   for (i = 0; i < 3; ++i)
-    if (!(q_p[i] >= TH_LEG_MIN && q_p[i] <= TH_LEG_MAX)) return TH_E_RANGE;
+    if (!TH_WITHIN(q_p[i], TH_LEG_MIN, TH_LEG_MAX)) return TH_E_RANGE;
   return th_m_check_passive(x);
 }
 
@@ -36,7 +36,7 @@ th_status th_m_passive_limits(const th_real x_p[3], int* leg, int* joint) {
   if ((st = TH_GEN(passive_cosines, x_p, c, c + 3)) != TH_OK) return st;
   for (i = 0; i < 3; ++i)
     for (k = 0; k < 2; ++k)
-      if (!(c[3 * k + i] >= bound[k])) {
+      if (!(c[3 * k + i] >= bound[k] - TH_LIMIT_SLACK)) {
         if (leg) *leg = i + 1;
         if (joint) *joint = k == 0 ? TH_PASSIVE_CARDAN : TH_PASSIVE_SPHERICAL;
         return TH_E_RANGE;

@@ -16,6 +16,19 @@
 #define TH_RADIAL_MIN TM_MACRO(RADIAL_LENGTH_MIN)
 #define TH_RADIAL_MAX TM_MACRO(RADIAL_LENGTH_MAX)
 
+/* Limits are judged with this slack (m for lengths, rad for angles, and on the passive joints'
+ * cosines): a pose on a limit, as the direct kinematics or the CLDK recover it with rounding
+ * (a robot at rest against a stop, a home pose on a limit), is within it. Far below anything
+ * mechanical (1 nm, or 10 um in float, whose rounding of a 1 m quantity is 6e-8), far above
+ * the rounding. tricept.model.loader.LIMIT_SLACK is the double value. */
+#if TH_REAL_IS_FLOAT
+#define TH_LIMIT_SLACK TH_R(1e-5)
+#else
+#define TH_LIMIT_SLACK TH_R(1e-9)
+#endif
+/* lo - slack <= v <= hi + slack; false for NaN. */
+#define TH_WITHIN(v, lo, hi) ((v) >= (lo) - TH_LIMIT_SLACK && (v) <= (hi) + TH_LIMIT_SLACK)
+
 /* Wrist limits of the model: lo[i], hi[i] for q4, q5, q6. */
 th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]);
 

@@ -56,13 +56,13 @@ th_status th_workspace_eval(long n, const th_real* x, th_real* out) {
       th_real* rc = o + (i == 0 ? TH_WS_RCOND_JP : TH_WS_RCOND_JE);
       if (*rc > 1) *rc = 1;
     }
-    if (!(xk[2] >= TH_RADIAL_MIN && xk[2] <= TH_RADIAL_MAX)) flags |= TH_WS_RADIAL_OUT;
+    if (!TH_WITHIN(xk[2], TH_RADIAL_MIN, TH_RADIAL_MAX)) flags |= TH_WS_RADIAL_OUT;
     margin = min2(xk[2] - TH_RADIAL_MIN, TH_RADIAL_MAX - xk[2]);
     for (i = 0; i < 3; ++i) {
       const th_real q = o[TH_WS_Q1 + i];
-      if (!(q >= TH_LEG_MIN && q <= TH_LEG_MAX)) flags |= TH_WS_LEG_OUT;
+      if (!TH_WITHIN(q, TH_LEG_MIN, TH_LEG_MAX)) flags |= TH_WS_LEG_OUT;
       margin = min2(margin, min2(q - TH_LEG_MIN, TH_LEG_MAX - q));
-      if (!(xk[3 + i] >= wlo[i] && xk[3 + i] <= whi[i])) flags |= TH_WS_WRIST_OUT;
+      if (!TH_WITHIN(xk[3 + i], wlo[i], whi[i])) flags |= TH_WS_WRIST_OUT;
     }
     if (TH_HAS_PASSIVE_LIMITS && th_m_check_passive(xk) != TH_OK) flags |= TH_WS_PASSIVE_OUT;
     o[TH_WS_MARGIN] = margin;

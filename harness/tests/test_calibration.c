@@ -52,8 +52,10 @@ static void test_cldk_takes_readings(void) {
   CHECK(th_cldk_init_from_legs(&s, &opt, readings, 0, &n_within) == TH_OK, "start from the home's readings");
   CHECK(n_within >= 1, "home within limits");
   for (i = 0; i < 3; ++i) CHECK_CLOSE(s.x_p[i], home[i], TOL(1e-9, 2e-4));
-  /* Start off the home pose and let the steps pull the estimate onto the readings' pose. */
+  /* Start off the home pose (r towards the middle of its stroke: home may be on a limit) and
+   * let the steps pull the estimate onto the readings' pose. */
   for (i = 0; i < 3; ++i) start[i] = home[i] + (i < 2 ? TH_R(0.01) : TH_R(0.005));
+  if (home[2] > TH_R(0.5) * (TH_RADIAL_MIN + TH_RADIAL_MAX)) start[2] = home[2] - TH_R(0.005);
   CHECK(th_cldk_init(&s, &opt, start) == TH_OK, "init");
   for (k = 0; k < 60; ++k) CHECK(th_cldk_step(&s, readings, qd, xp, xdp) == TH_OK, "step %ld", k);
   for (i = 0; i < 3; ++i) CHECK_CLOSE(s.x_p[i], home[i], TOL(1e-9, 2e-4));

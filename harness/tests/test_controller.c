@@ -63,7 +63,7 @@ int main(void) {
   /* Run-time base parameters: the model file's pi_b gives the model family's own gravity at rest;
    * a payload's pi_b its gravity too (N_gravity_param), and the other family is refused. */
   {
-    th_real pi_b[TH_MAX_BASE_PARAMS], g_param[6];
+    th_real pi_b[TH_MAX_BASE_PARAMS], g_param[6], g_model[6];
     const th_real com[3] = {TH_R(0.01), TH_R(-0.02), TH_R(0.12)}, inertia[6] = {TH_R(0.004), TH_R(0.005),
                                                                                  TH_R(0.003), 0, 0, 0};
     th_ctrl_state sp;
@@ -77,12 +77,31 @@ int main(void) {
     CHECK(th_model_base_params(pi_b) == TH_OK, "model pi_b");
     TH_GEN(gravity_param, x, pi_b, g_param);
     for (i = 0; i < 6; ++i) CHECK_CLOSE(diag.gamma[i], g_param[i], TOL(1e-9, 1e-4) * (1 + TH_FABS(g_param[i])));
+    memcpy(g_model, g_param, sizeof g_model);
     CHECK(th_payload_base_params(TH_R(2.5), com, inertia, pi_b) == TH_OK, "payload pi_b");
     CHECK(th_ctrl_set_base_params(&sp, pi_b, n) == TH_OK, "set pi_b");
     CHECK(th_ctrl_step(&sp, x, zero6, zero6, &d, tau, &diag) == TH_OK, "step with a payload");
     TH_GEN(gravity_param, x, pi_b, g_param);
     for (i = 0; i < 6; ++i) CHECK_CLOSE(diag.gamma[i], g_param[i], TOL(1e-9, 1e-4) * (1 + TH_FABS(g_param[i])));
-    CHECK(TH_FABS(g_param[2] - g[2]) > TH_R(1.0), "the payload's weight shows on the r row");
+    /* The payload's share is its weight through the Jacobian of its centre of mass,
+     * -J_e^T [F; d x F] with F = m g and d = R_e (com - d_e z) from the tool point: whatever the
+     * model's gravity direction and home, unlike any one row's size. */
+    {
+      const th_real grav[3] = TM_MACRO(GRAVITY_INIT);
+      const th_real com_t[3] = {com[0], com[1], com[2] - TM_MACRO(TOOL_OFFSET)};
+      th_real wrench[6], jac_e[36], expected, scale = 0;
+      TH_GEN(jac_e, x, jac_e);
+      for (i = 0; i < 3; ++i) wrench[i] = TH_R(2.5) * grav[i];
+      th_mat3_mul_vec(r_e, com_t, wrench + 3);
+      th_cross3(wrench + 3, wrench, wrench + 3);
+      for (i = 0; i < 6; ++i) scale += TH_FABS(wrench[i]);
+      for (i = 0; i < 6; ++i) {
+        int k;
+        expected = g_model[i];
+        for (k = 0; k < 6; ++k) expected -= jac_e[6 * i + k] * wrench[k];
+        CHECK_CLOSE(g_param[i], expected, TOL(1e-9, 1e-4) * (1 + TH_FABS(g_model[i]) + scale));
+      }
+    }
     CHECK(th_ctrl_set_base_params(&sp, pi_b, n + 1) == TH_E_PARAM, "wrong n_b accepted");
 #if TH_HAS_EXACT
     par.dynamics_model = TH_MODEL_APPROXIMATE;

@@ -63,12 +63,13 @@ static void check_solution_set(const double q[3], const double x_true[3]) {
     CHECK(!(within[k] && seen_outside), "solution %d within limits listed after one outside", k);
     {
       /* the flag: r within its stroke, every leg within its stroke and every passive joint
-       * within its limit */
+       * within its limit, each up to the harness's TH_LIMIT_SLACK */
       static const double lim[4] = TM_MACRO(LIMITS_DOUBLE_INIT);
+      const double sl = (double)TH_LIMIT_SLACK;
       const th_real xr[3] = {(th_real)x[k][0], (th_real)x[k][1], (th_real)x[k][2]};
-      const int legs_in = q[0] >= lim[0] && q[0] <= lim[1] && q[1] >= lim[0] && q[1] <= lim[1] && q[2] >= lim[0] &&
-                          q[2] <= lim[1];
-      CHECK(within[k] == (legs_in && x[k][2] >= lim[2] && x[k][2] <= lim[3] && th_m_check_passive(xr) == TH_OK),
+      const int legs_in = q[0] >= lim[0] - sl && q[0] <= lim[1] + sl && q[1] >= lim[0] - sl && q[1] <= lim[1] + sl &&
+                          q[2] >= lim[0] - sl && q[2] <= lim[1] + sl;
+      CHECK(within[k] == (legs_in && x[k][2] >= lim[2] - sl && x[k][2] <= lim[3] + sl && th_m_check_passive(xr) == TH_OK),
             "solution %d's within_limits flag %d", k, within[k]);
     }
     for (j = 0; j < k; ++j) CHECK(distance(x[k], x[j]) >= TH_DK_SAME_TOL, "solutions %d and %d are one", j, k);
@@ -109,8 +110,10 @@ static int passive_first(const th_real x_p[3], int* leg, int* joint, th_real* ma
   *margin = TH_R(1e30);
   for (i = 0; i < 3; ++i)
     for (k = 0; k < 2; ++k) {
-      if (c[3 * k + i] - bound[k] < *margin) *margin = c[3 * k + i] - bound[k];
-      if (!found && c[3 * k + i] < bound[k]) {
+      /* The harness judges limits with TH_LIMIT_SLACK (th_model.h): past means past by more. */
+      const th_real edge = bound[k] - TH_LIMIT_SLACK;
+      if (c[3 * k + i] - edge < *margin) *margin = c[3 * k + i] - edge;
+      if (!found && c[3 * k + i] < edge) {
         *leg = i + 1;
         *joint = k == 0 ? TH_PASSIVE_CARDAN : TH_PASSIVE_SPHERICAL;
         found = 1;

@@ -126,6 +126,29 @@ def test_ik_pose_at_wrist_singularity_is_finite_and_consistent(compiled):
         assert np.max(np.abs(_arr(fk(x_ik)[1]) - _arr(r))) < 1e-10
 
 
+def test_ik_pose_near_the_wrist_singularity_reproduces_a_noisy_rotation(compiled):
+    """Where sin q5 is of the size of rounding (a float build's 1e-7 of noise on R_e, here added
+    on purpose), q4 is an angle of noise: the IK's q6 must agree with whichever q4 it took, so
+    that the three reproduce the rotation to the noise, on both hemispheres (q5 near 0 and pi)."""
+    from tricept.model import pose
+
+    fk, ikp = compiled.external("fk"), compiled.external("ik_pose")
+    rng = np.random.default_rng(5)
+    xs = random_configurations(compiled.model, 40, rng)
+    worst = worst_numeric = 0.0
+    for k, x in enumerate(xs):
+        x = x.copy()
+        x[4] = [0.0, 1e-9, -3e-8, 2e-7, np.pi, np.pi - 4e-8][k % 6]
+        p, r = (_arr(v) for v in fk(x))
+        r_noisy = r + 1e-7 * rng.standard_normal((3, 3))
+        x_ik = _arr(ikp(p, r_noisy)[0]).ravel()
+        worst = max(worst, np.max(np.abs(_arr(fk(x_ik)[1]) - r_noisy)))
+        x_np = pose.pose_ik(compiled.model.geometry, p.ravel(), r_noisy)
+        worst_numeric = max(worst_numeric, np.max(np.abs(_arr(fk(x_np)[1]) - r_noisy)))
+    # The reproduction error is a few times the noise; a q6 guessed apart from q4 is off by O(1).
+    assert worst < 2e-6 and worst_numeric < 2e-6, (worst, worst_numeric)
+
+
 def test_rot_stiffness_about_eigenvectors(compiled):
     """Rotation by theta about eigenvector u_i of K_o: K'_o eps = gamma_i sin(theta) u_i."""
     kso = compiled.external("rot_stiffness")

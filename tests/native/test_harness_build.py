@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.conftest import ODD_LIMITS, WIDE_STROKE, render_model
+from tests.conftest import HOME_ON_LIMITS, ODD_LIMITS, WIDE_STROKE, render_model
 from tricept.codegen.tree import write_tree
 from tricept.model import load_model
 from tricept.native.build import build_harness, run_ctest
@@ -16,12 +16,14 @@ def test_harness_builds_and_ctest_passes(compiled, harness_build):
     assert "100% tests passed" in out, out
 
 
-@pytest.mark.parametrize("path", [ODD_LIMITS, WIDE_STROKE], ids=["odd_limits", "wide_stroke"])
+@pytest.mark.parametrize("path", [ODD_LIMITS, WIDE_STROKE, HOME_ON_LIMITS],
+                         ids=["odd_limits", "wide_stroke", "home_on_limits"])
 def test_ctest_passes_for_a_model_without_the_shipped_habits(tmp_path, path):
     """The C tests hold for any valid model: odd_limits has a 2 cm radial stroke, a q5 range
     without the wrist singularity and a home pose on the other wrist branch (so the checks
     that need sin q5 = 0 say they were skipped); wide_stroke has leg strokes that no tilt of the
-    home pose leaves."""
+    home pose leaves; home_on_limits has its home on four limits, where a task that starts at
+    home without room fails at its first tracking error."""
     model = load_model(path)
     write_tree(render_model(model), tmp_path / "gen")
     out = run_ctest(build_harness(model, tmp_path / "gen", tmp_path / "build"), verbose=True)

@@ -395,11 +395,24 @@ def _check_home(home: tuple[float, ...], geometry: Geometry, limits: Limits) -> 
     return True
 
 
+# Limits are judged with this slack (m, rad), as in the harness (TH_LIMIT_SLACK in a double
+# build, harness/src/th_model.h): a pose on a limit, as rounding recovers it (the direct
+# kinematics of a robot resting against a stop, a home pose on a limit), is within it.
+LIMIT_SLACK = 1e-9
+
+
+def _within(v: float, lo: float, hi: float) -> bool:
+    return lo - LIMIT_SLACK <= v <= hi + LIMIT_SLACK  # false for NaN
+
+
 def leg_limit_problems(geometry: Geometry, limits: Limits, x) -> list[str]:
-    """One line for each leg whose length at ``x`` is outside ``limits.leg_length``."""
+    """One line for each leg whose length at ``x`` is outside ``limits.leg_length`` (by more
+    than LIMIT_SLACK)."""
     lo, hi = limits.leg_length
     out = []
     for i, qi in enumerate(pose.leg_lengths(geometry, x[:3])):
+        if _within(qi, lo, hi):
+            continue
         if qi > hi:
             out.append(f"leg {i + 1} length {qi:.6g} m above limits.leg_length max {hi:g} "
                        f"(by {qi - hi:.3g} m)")
@@ -411,19 +424,20 @@ def leg_limit_problems(geometry: Geometry, limits: Limits, x) -> list[str]:
 
 def limit_problems(model: Model, x) -> list[str]:
     """Every limit of the model that ``x`` breaks, one line each, naming the joint, the value,
-    the limit and the amount, e.g. ``leg 2 length 1.43 m above limits.leg_length max 1.4``."""
+    the limit and the amount, e.g. ``leg 2 length 1.43 m above limits.leg_length max 1.4``.
+    A value within LIMIT_SLACK of its limit is within it."""
     lim = model.limits
     out = []
     lo, hi = lim.radial_length
-    if not lo <= x[2] <= hi:
+    if not _within(x[2], lo, hi):
         side, bound = ("above", f"max {hi:g}") if x[2] > hi else ("below", f"min {lo:g}")
         out.append(f"r = {x[2]:.6g} m {side} limits.radial_length {bound} (by {max(x[2] - hi, lo - x[2]):.3g} m)")
     for i, (lo, hi) in enumerate(lim.wrist):
         v = x[3 + i]
-        if not lo <= v <= hi:
+        if not _within(v, lo, hi):
             side, bound = ("above", f"max {hi:g}") if v > hi else ("below", f"min {lo:g}")
             out.append(f"q{4 + i} = {v:.6g} rad {side} limits.wrist[{i}] {bound} (by {max(v - hi, lo - v):.3g} rad)")
-    if not lim.radial_length[0] <= x[2] <= lim.radial_length[1]:
+    if not _within(x[2], *lim.radial_length):
         return out  # the legs' lengths and swings follow from r: judged only once r is within its limits
     return out + leg_limit_problems(model.geometry, lim, x) + passive_limit_problems(model, x)
 
@@ -445,7 +459,7 @@ def passive_limit_problems(model: Model, x) -> list[str]:
     for i in range(3):
         for key, bound in bounds.items():
             angle = float(angles[key][i])
-            if not angle <= bound:  # NaN (a leg of zero length) counts as outside
+            if not angle <= bound + LIMIT_SLACK:  # NaN (a leg of zero length) counts as outside
                 out.append(f"leg {i + 1} {_PASSIVE_NAMES[key]} {angle:.6g} rad above limits.{key} {bound:g} "
                            f"(by {angle - bound:.3g} rad)")
     return out

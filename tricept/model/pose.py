@@ -141,9 +141,15 @@ def jac_e(geom: Geometry, x) -> np.ndarray:
     return out
 
 
+# Below this value of sin(q5) the closed-form IK treats the wrist as singular (q4 and q6 axes
+# aligned) and takes q4 = 0 (here and in N_ik_pose, derive/kinematics.py).
+WRIST_SINGULAR_SIN = 1e-9
+
+
 def pose_ik(geom: Geometry, p_e, r_e) -> np.ndarray:
     """Closed-form ``x`` of a tool pose on the branch ``cos(beta) > 0``, ``q5 in [0, pi]``
-    (as ``N_ik_pose``; at the wrist's singular set ``sin q5 = 0`` it takes ``q4 = 0``)."""
+    (as ``N_ik_pose``, derive/kinematics.py: at the wrist's singular set ``sin q5 = 0`` it takes
+    ``q4 = 0``, and ``q6`` comes from the well-conditioned sum or difference of q4 and q6)."""
     p_e, r_e = np.asarray(p_e, float), np.asarray(r_e, float)
     o_w = p_e - geom.tool_offset * r_e[:, 2]
     r = float(np.linalg.norm(o_w)) - geom.wrist_offset
@@ -152,10 +158,12 @@ def pose_ik(geom: Geometry, p_e, r_e) -> np.ndarray:
     r_w = platform_rotation((alpha, beta)).T @ r_e
     s5 = math.hypot(r_w[0, 2], r_w[1, 2])
     q5 = math.atan2(s5, r_w[2, 2])
-    if s5 > 1e-9:
-        q4, q6 = math.atan2(r_w[1, 2], r_w[0, 2]), math.atan2(r_w[2, 1], -r_w[2, 0])
+    q4 = math.atan2(r_w[1, 2], r_w[0, 2]) if s5 > WRIST_SINGULAR_SIN else 0.0
+    if r_w[2, 2] >= 0:
+        q6 = math.atan2(r_w[1, 0] - r_w[0, 1], r_w[0, 0] + r_w[1, 1]) - q4
     else:
-        q4, q6 = 0.0, math.atan2(r_w[1, 0], r_w[0, 0] if r_w[2, 2] > 0 else r_w[1, 1])
+        q6 = q4 - math.atan2(-(r_w[1, 0] + r_w[0, 1]), r_w[1, 1] - r_w[0, 0])
+    q6 = math.atan2(math.sin(q6), math.cos(q6))
     return np.array([alpha, beta, r, q4, q5, q6])
 
 
