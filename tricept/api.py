@@ -28,6 +28,7 @@ if TYPE_CHECKING:
     import numpy as np
 
     from tricept.derive.regressor import BaseParameters
+    from tricept.mujoco.render import RenderResult
     from tricept.native.dk import DkResult
 
 
@@ -92,6 +93,29 @@ class Robot(Model):
         if not self._harness:
             self._harness.append(load_harness(self.generate()))
         return solve(self._harness[0], q_p)
+
+    def mjcf(self, planes=()) -> str:
+        """The robot as a MuJoCo model: the MJCF text that ``tricept export mjcf`` writes (the
+        closed chain, docs/mujoco.md), deterministic byte for byte. ``planes``: environment planes
+        (:class:`tricept.io.scenario.Plane`, e.g. ``tricept.load_scenario("push", robot).planes``).
+        Needs only numpy; ``mujoco.MjModel.from_xml_string(robot.mjcf())`` loads it, and
+        ``tricept.mujoco.mjcf.qpos_qvel(robot, x, xdot)`` gives the MuJoCo state of a configuration."""
+        from tricept.mujoco.mjcf import mjcf_xml
+
+        return mjcf_xml(self, planes)
+
+    def render(self, result_csv: str | Path, out: str | Path, **options) -> "RenderResult":
+        """Pictures of this robot moving through a ``simulate`` or ``cldk`` result, as ``tricept
+        render`` draws them: ``out`` is a .png (one frame), .gif or .mp4, written atomically.
+        ``options``: ``fps`` (30), ``size`` ("640x480" or (W, H)), ``camera`` ("free", "front",
+        "side", "top", "iso" or (azimuth, elevation) in degrees), ``time_s`` (a .png's time),
+        ``renderer`` ("auto", "mujoco", "matplotlib"), ``scenario`` or ``planes`` (the contact
+        planes; default: from the result's sidecar), ``progress`` (True). Returns what was written
+        (:class:`tricept.mujoco.render.RenderResult`: frames, size, renderer, time per frame,
+        bytes); docs/mujoco.md, "Rendering"."""
+        from tricept.mujoco.render import render_result
+
+        return render_result(self, result_csv, out, **options)
 
     def generate(self, config: CodegenConfig | None = None) -> GeneratedCode:
         """The generated C of this model (in memory; ``tricept.codegen.tree.write_tree`` writes

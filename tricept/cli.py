@@ -1,5 +1,5 @@
 """Command line (spec section 6): ``tricept generate | docs | cldk | simulate | dk | dk-map | workspace | plot |
-demo | bench | exact-study | params | excite | identify``.
+demo | bench | exact-study | params | excite | identify | export | render``.
 
 Exit status: 0 success; 1 ``--check`` found differences; 2 bad input (each line names the file
 and the key, nothing is written); 3 a run that failed (each line says what failed, where and
@@ -225,6 +225,20 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_render(args: argparse.Namespace) -> int:
+    from tricept.io.provenance import model_mismatch
+    from tricept.model import load_model
+    from tricept.mujoco.render import render_result
+
+    model = load_model(args.model)
+    _warn("render", model_mismatch(Path(args.result), model, _model_given(args)))
+    result = render_result(model, args.result, args.out, fps=args.fps, size=args.size, camera=args.camera,
+                           time_s=args.time, renderer=args.renderer, scenario=args.scenario,
+                           progress=not args.no_progress)
+    print(result.summary())
+    return EXIT_OK
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from tricept.bench.host import format_markdown, format_table, run_bench, write_json
 
@@ -327,6 +341,28 @@ def _cmd_excite(args: argparse.Namespace) -> int:
           f"{time.perf_counter() - began:.1f} s")
     start = ",".join(f"{v:.9g}" for v in exc.x_start)
     print(f"bring the robot to x(0) = {start} at rest first (for tricept cldk: --x0={start})")
+    return EXIT_OK
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from tricept.io.csvio import check_output_path, write_text
+    from tricept.model import load_model
+    from tricept.mujoco.mjcf import check_loads, mjcf_xml
+
+    out = Path(args.out)
+    check_output_path(out)
+    model = load_model(args.model)
+    planes = ()
+    if args.scenario:
+        from tricept.io.scenario import load_scenario
+
+        planes = load_scenario(args.scenario, model).planes
+    text = mjcf_xml(model, planes)
+    summary = check_loads(text)  # None without MuJoCo: the text is written unchecked
+    write_text(out, text)
+    note = summary or "not checked: MuJoCo is not installed (pip install mujoco)"
+    planes_text = "1 plane" if len(planes) == 1 else f"{len(planes)} planes"
+    print(f"{out}: MuJoCo model of '{model.name}' ({planes_text}); {note}")
     return EXIT_OK
 
 
@@ -468,6 +504,33 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--model", metavar="FILE",
                       help="the model you expect the result to come from: warn if its sidecar names another")
 
+    render = _sub(sub, "render", "pictures of the robot moving through a simulate or cldk result: .png, .gif or .mp4",
+                  ["tricept render push.csv --out push.mp4", "tricept render push.csv --out push.gif --size 320x240 --fps 12",
+                   "tricept render x.csv --out end.png --camera front --time 1.5",
+                   "tricept render task.csv --model my_robot.toml --scenario my_task.toml --camera 30,-25 --out task.mp4"],
+                  _cmd_render)
+    render.add_argument("result", metavar="RESULT.csv",
+                        help="a CSV written by tricept simulate or tricept cldk (columns t,alpha,beta,r,q4,q5,q6; "
+                             "fx,fy,fz drawn as the contact force where present)")
+    render.add_argument("--out", metavar="FILE", required=True,
+                        help="FILE.png (one frame), FILE.gif or FILE.mp4 (H.264), written atomically")
+    render.add_argument("--model", metavar="FILE", help=MODEL_HELP + "; warn if the result's sidecar names another")
+    render.add_argument("--scenario", metavar="SCENARIO",
+                        help="draw this scenario's contact planes (TOML, or a shipped one: push; default: the "
+                             "scenario or planes the result's sidecar records)")
+    render.add_argument("--fps", metavar="N", type=float, default=30.0,
+                        help="frames per second of the result's time, x interpolated linearly (default: 30)")
+    render.add_argument("--size", metavar="WxH", default="640x480", help="picture size in pixels (default: 640x480)")
+    render.add_argument("--camera", metavar="VIEW", default="free",
+                        help="free (default: a three-quarter view framing the whole robot), front, side, top, iso, "
+                             "or AZIMUTH,ELEVATION in degrees (MuJoCo's convention; elevation < 0 looks down)")
+    render.add_argument("--time", metavar="T", type=float,
+                        help="for a .png: the time of the frame, s (default: the last row's)")
+    render.add_argument("--renderer", choices=("auto", "mujoco", "matplotlib"), default=None,
+                        help="auto (default, or $TRICEPT_RENDERER): MuJoCo's offscreen renderer (EGL when headless), "
+                             "else a matplotlib drawing; mujoco or matplotlib to insist on one")
+    render.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
     demo = _sub(sub, "demo", "the main job end to end: derive, generate, build, CLDK, simulate, plot",
                 ["tricept demo", "tricept demo --model tests/models/asymmetric.toml --out out_asym"], _cmd_demo)
     demo.add_argument("--model", metavar="FILE", help=MODEL_HELP)
@@ -512,6 +575,16 @@ def build_parser() -> argparse.ArgumentParser:
                         help="margin inside the leg and radial length limits, m (default: 0.02)")
     excite.add_argument("--margin-angle", metavar="RAD", type=float,
                         help="margin inside the wrist limits, rad (default: 0.05)")
+
+    export = _sub(sub, "export", "export the robot to another tool: mjcf, the closed chain as a MuJoCo model",
+                  ["tricept export mjcf --out tricept.xml", "tricept export mjcf --model my_robot.toml --out mine.xml",
+                   "tricept export mjcf --scenario push --out push.xml"], _cmd_export)
+    export.add_argument("format", choices=("mjcf",),
+                        help="mjcf: MuJoCo's XML (docs/mujoco.md; open it with python -m mujoco.viewer --mjcf=FILE.xml)")
+    export.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    export.add_argument("--out", metavar="FILE.xml", required=True, help="the MJCF file, written atomically")
+    export.add_argument("--scenario", metavar="SCENARIO",
+                        help="also export the environment planes of this scenario (TOML, or a shipped one: push)")
 
     ident = _sub(sub, "identify", "identify the inertial parameters from a log of joint positions and actuator forces",
                  ["tricept identify log.csv --out identified.toml",

@@ -3,7 +3,8 @@
 Derive and generate the C once (written to ``out/generated_c``), build the harness against it
 (cached by content, see tricept.native.build) and run its C tests, run the CLDK (both variants) along a
 demo trajectory from an offset initial estimate, run an interaction task placed from the
-model's own home pose and workspace, plot everything, and print a summary.
+model's own home pose and workspace, plot everything, draw the push simulation as ``robot.gif``
+(a rendering failure is reported and the other results kept), and print a summary.
 
 Both start from the home pose, or, where the home is on or near a singular set or a limit, from
 the nearest pose that keeps the margins of :mod:`tricept.io.placement` (the demo says which and
@@ -42,6 +43,8 @@ from tricept.native.sim_run import run_simulation, translational_inverse_inertia
 
 # Initial CLDK estimate error, as a fraction of the demo motion's amplitude in (alpha, beta, r).
 DEMO_OFFSET = np.array([0.27, -0.25, 0.25, 0.0, 0.0, 0.0])
+# out/robot.gif, the push simulation drawn (tricept render): small, so that it takes a few seconds.
+DEMO_GIF_FPS, DEMO_GIF_SIZE = 12.0, (320, 240)
 
 class _Clock:
     def __init__(self) -> None:
@@ -72,6 +75,22 @@ def _publish(staging: Path, out: Path) -> None:
         elif target.exists() or target.is_symlink():
             target.unlink()
         os.replace(item, target)
+
+
+def _render_gif(model, staging: Path, out: Path, planes) -> str:
+    """Render the push simulation to ``staging/robot.gif`` (tricept.mujoco.render); the line to
+    print. A failure is that line, not an exception: a picture is not worth the other results."""
+    try:
+        from tricept.mujoco.render import render_result
+
+        result = render_result(model, staging / "push.csv", staging / "robot.gif", fps=DEMO_GIF_FPS,
+                               size=DEMO_GIF_SIZE, planes=planes, progress=False,
+                               note=lambda m: print(f"[demo] {m}", flush=True))
+    except Exception as exc:  # noqa: BLE001 - whatever broke, the demo's results stay
+        first = (str(exc).strip().splitlines() or [""])[0][:200]
+        return f"could not render {out / 'robot.gif'} ({type(exc).__name__}: {first}); the other results are kept"
+    return (f"rendered the push simulation to {out / 'robot.gif'} ({result.frames} frames, {result.size[0]}x"
+            f"{result.size[1]}, {result.renderer}, {result.bytes / 1e6:.2f} MB)")
 
 
 def run_demo(model_path: str | None, out: Path) -> int:
@@ -123,12 +142,15 @@ def run_demo(model_path: str | None, out: Path) -> int:
 
         columns, rows = run_simulation(harness, scenario)
         write_csv(staging / "push.csv", columns, rows)
-        write_sidecar(staging / "push.csv", model)
+        write_sidecar(staging / "push.csv", model, planes=[
+            {"point": list(pl.point), "normal": list(pl.normal), "stiffness": pl.stiffness, "damping": pl.damping}
+            for pl in scenario.planes])  # so that `tricept render push.csv` draws them
         clock.step(f"simulated the push interaction task ({len(rows)} control cycles)")
         plots = []
         for csv in ("push.csv", "cldk_inverse.csv", "cldk_transpose.csv"):
             plots += plot_result(staging / csv, staging / "plots")
         clock.step(f"wrote {len(plots)} plots to {out / 'plots'}")
+        clock.step(_render_gif(model, staging, out, scenario.planes))
         _publish(staging, out)
     except TreeError as exc:
         raise InputError(str(exc)) from None

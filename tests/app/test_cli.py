@@ -39,7 +39,7 @@ def test_every_option_has_help_and_every_command_an_example():
     parser = build_parser()
     subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert set(subs.choices) == {"generate", "docs", "bench", "cldk", "simulate", "dk", "dk-map", "workspace", "plot", "demo",
-                                 "exact-study", "params", "excite", "identify"}
+                                 "exact-study", "params", "excite", "identify", "export", "render"}
     for name, sub in subs.choices.items():
         assert sub.epilog and sub.epilog.startswith("examples:") and f"tricept {name}" in sub.epilog, name
         for action in sub._actions:

@@ -1,9 +1,10 @@
 """The package is layered, and its folders say how: model (the model file, validation, exact
 numbers, pose numerics, sampling, stability; with errors and version) < derive < codegen < io
 (CSV, provenance, scenarios, trajectories, the demo's task placement) < native (the harness's build,
-binding and runs) < analysis < ident and bench < the application (cli, demo, api). No module imports
-from a layer above its own, ident and bench do not import each other, no import cycle exists
-(imports inside functions included), and loading input files derives nothing."""
+binding and runs) < analysis and mujoco (the MJCF export) < ident and bench < the application (cli,
+demo, api). No module imports from a layer above its own, ident and bench do not import each other,
+nor do analysis and mujoco, no import cycle exists (imports inside functions included), and loading
+input files derives nothing."""
 
 from __future__ import annotations
 
@@ -20,8 +21,8 @@ from tests.conftest import ROOT
 PACKAGE_DIRS = {"tricept": "tricept", "derive": "tricept.derive", "codegen": "tricept.codegen"}
 # Each layer's packages, lowest first; modules directly in tricept/ are the application, except
 # these few that everything may use.
-LAYERS = {"model": 0, "derive": 1, "codegen": 2, "io": 3, "native": 4, "analysis": 5, "ident": 6, "bench": 6,
-          "application": 7}
+LAYERS = {"model": 0, "derive": 1, "codegen": 2, "io": 3, "native": 4, "analysis": 5, "mujoco": 5, "ident": 6,
+          "bench": 6, "application": 7}
 FOUNDATION = {"tricept", "tricept.version", "tricept.errors"}
 # What the model layer may import from outside the package: the standard library and numpy.
 BASE_THIRD_PARTY = {"numpy"}
