@@ -7,8 +7,8 @@ hanging or tilted, with or without ``home`` (sometimes a home on the wrist's sin
 and with or without the exact leg keys. Each is written as TOML text and loaded through
 ``parse_model``: a draw that the loader refuses is counted with its reason and another is drawn,
 until N_MODELS valid ones are placed. For each: the demo's placement keeps its margins, and the
-placed push task runs through the C harness's closed loop (a Debug build of the harness library:
-the same C, compiled fastest). tests/app/test_demo_models_whole.py runs the whole demo, with its
+placed push task runs through the C harness's closed loop (an unoptimised build of the harness
+library: the same C, compiled fastest). tests/app/test_demo_models_whole.py runs the whole demo, with its
 build, on N_WHOLE of the same draws (a separate module, so pytest-xdist runs the two at once).
 """
 
@@ -162,10 +162,11 @@ def _check_placement(model, placed) -> None:
 
 
 def _closed_loop(model, placed, folder: Path) -> dict:
-    """The placed push task through the harness's C closed loop (Debug build of the library)."""
+    """The placed push task through the harness's C closed loop (an unoptimised build of the
+    library: CMake's build type None, -O0 without debug information)."""
     generated = generate(model)
     write_tree(generated.files, folder / "generated_c")
-    build = build_harness(model, folder / "generated_c", folder / "build", build_type="Debug",
+    build = build_harness(model, folder / "generated_c", folder / "build", build_type="None",
                           target="tricept_harness")
     harness = _open(build / "libtricept_harness.so", model, generated.functions)
     columns, rows = run_simulation(harness, placed.scenario)

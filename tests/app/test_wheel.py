@@ -146,7 +146,10 @@ def venv(work, built) -> tuple[Path, str]:
     path = work / "venv"
     env = _clean_env()
     _run([sys.executable, "-m", "venv", path], "venv create", VENV_TIMEOUT, work, env)
-    proc = _run([path / "bin" / "python", "-m", "pip", "install", wheel], "install", INSTALL_TIMEOUT, work, env)
+    # --no-compile: pip would byte-compile all of sympy, matplotlib and the rest up front (18 of
+    # its 26 CPU seconds here); Python compiles what the runs below import as they import it.
+    proc = _run([path / "bin" / "python", "-m", "pip", "install", "--no-compile", wheel], "install", INSTALL_TIMEOUT,
+                work, env)
     return path, proc.stdout + proc.stderr
 
 
