@@ -145,7 +145,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     model = load_model(args.model)
     scenario = load_scenario(args.scenario, model)
     harness = load_harness(model, _progress)
-    columns, rows = run_simulation(harness, scenario)
+    if scenario.plant == "mujoco":
+        from tricept.mujoco.plant import run_mujoco_simulation
+
+        columns, rows = run_mujoco_simulation(harness, model, scenario)
+    else:
+        columns, rows = run_simulation(harness, scenario)
     write_csv(Path(args.out), columns, rows)
     write_sidecar(Path(args.out), model, scenario=str(resolve_scenario_path(args.scenario)))
     c = {n: rows[:, i] for i, n in enumerate(columns)}

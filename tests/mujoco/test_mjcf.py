@@ -28,7 +28,7 @@ from tricept.errors import EXIT_BAD_INPUT, EXIT_OK  # noqa: E402
 from tricept.io.scenario import load_scenario  # noqa: E402
 from tricept.model import load_model, pose  # noqa: E402
 from tricept.model.sampling import random_configurations  # noqa: E402
-from tricept.mujoco.mjcf import (ACTUATORS, BODY_ORDER, POINT_INERTIA, X_JOINTS, StateMap,  # noqa: E402
+from tricept.mujoco.mjcf import (ACTUATORS, BODY_ORDER, CONSTRAINT_SOLIMP, POINT_INERTIA, X_JOINTS, StateMap,  # noqa: E402
                                  joint_names, mjcf_xml, qpos_qvel)
 
 N_STATES = 100
@@ -75,7 +75,7 @@ def test_loads_names_home_and_runs_without_warnings(shipped_model, asymmetric_mo
                                       ("joint", mujoco.mjtObj.mjOBJ_JOINT, mj_model.njnt),
                                       ("actuator", mujoco.mjtObj.mjOBJ_ACTUATOR, mj_model.nu))}
     legs = [f"{part}_{i}" for i in (1, 2, 3) for part in ("cylinder", "piston")]
-    assert set(names["body"]) == {"world", *BODY_ORDER, *legs}
+    assert set(names["body"]) == {"world", *BODY_ORDER, "tool", *legs}  # tool: welded to wrist3, the F/T sensor's
     assert sorted(names["joint"]) == sorted(joint_names())
     assert names["actuator"] == list(ACTUATORS)
     assert mj_model.neq == 3 and all(mj_model.eq_type == mujoco.mjtEq.mjEQ_CONNECT)
@@ -134,12 +134,16 @@ def _rigid_qacc(mj_model, data) -> np.ndarray:
 
 
 def _compare_dynamics(model, compiled, fd_name, seed):
-    """Worst relative xddot error over N_STATES states: (mj_forward's, the rigid limit's)."""
+    """Worst relative xddot error over N_STATES states: (mj_forward's, the rigid limit's, and
+    mj_forward's error over what MuJoCo's softness leaves: ``(1 - d) |qacc_rigid - qacc_smooth|``,
+    the share 1 - d (d = 0.9999, its stiffest impedance) of the constraints' own correction of the
+    whole chain's acceleration)."""
     mj_model, data, smap = _mj(model)
     mj_model.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
     fdf, jpi = compiled.external(fd_name), compiled.external("jac_p_inv")
     act = [mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ACTUATORS]
-    soft, rigid = [], []
+    soft, rigid, softness = [], [], []
+    d = CONSTRAINT_SOLIMP[0]
     for x, xd, tau in zip(*_states(model, N_STATES, seed)):
         data.qpos[:], data.qvel[:] = smap(x, xd)
         data.ctrl[act] = tau
@@ -149,9 +153,12 @@ def _compare_dynamics(model, compiled, fd_name, seed):
         gamma = np.concatenate([np.array(jpi(x[:3]), dtype=float).T @ tau[:3], tau[3:]])
         xdd = np.array(fdf(x, xd, gamma), dtype=float).ravel()
         scale = np.linalg.norm(xdd)
-        soft.append(np.linalg.norm(data.qacc[smap.x_dofs] - xdd) / scale)
-        rigid.append(np.linalg.norm(_rigid_qacc(mj_model, data)[smap.x_dofs] - xdd) / scale)
-    return max(soft), max(rigid)
+        error = np.linalg.norm(data.qacc[smap.x_dofs] - xdd)
+        rigid_qacc = _rigid_qacc(mj_model, data)
+        soft.append(error / scale)
+        rigid.append(np.linalg.norm(rigid_qacc[smap.x_dofs] - xdd) / scale)
+        softness.append(error / ((1 - d) * np.linalg.norm(rigid_qacc - data.qacc_smooth)))
+    return max(soft), max(rigid), max(softness)
 
 
 @pytest.mark.parametrize("which", ["shipped", "asymmetric"])
@@ -159,16 +166,53 @@ def test_forward_dynamics_matches_the_exact_model(which, shipped_model, asymmetr
     """Exact keys present: MuJoCo's closed chain against N_exact_forward_dynamics."""
     model = {"shipped": shipped_model, "asymmetric": asymmetric_model}[which]
     compiled = request.getfixturevalue(f"compiled_{which}")
-    soft, rigid = _compare_dynamics(model, compiled, "exact_forward_dynamics", seed=5)
+    soft, rigid, _ = _compare_dynamics(model, compiled, "exact_forward_dynamics", seed=5)
     print(f"{which}: xddot worst relative error mj_forward {soft:.3g}, rigid limit {rigid:.3g}")
     assert soft <= SOFT_TOL and rigid <= RIGID_TOL, (soft, rigid)
 
 
 def test_forward_dynamics_without_exact_keys_matches_the_approximate_model(shipped_model, compiled_shipped):
     """No exact keys: the point-mass legs (with POINT_INERTIA) against N_forward_dynamics."""
-    soft, rigid = _compare_dynamics(_without_exact(shipped_model), compiled_shipped, "forward_dynamics", seed=6)
+    soft, rigid, _ = _compare_dynamics(_without_exact(shipped_model), compiled_shipped, "forward_dynamics", seed=6)
     print(f"approximate: xddot worst relative error mj_forward {soft:.3g}, rigid limit {rigid:.3g}")
     assert soft <= SOFT_TOL and rigid <= RIGID_TOL, (soft, rigid)
+
+
+@pytest.mark.parametrize("index", range(3))
+def test_forward_dynamics_matches_on_drawn_models(index, monkeypatch):
+    """Any valid model: the first three that tests/app/test_demo_models.py draws in this session
+    (the seed is printed; TRICEPT_DEMO_MODELS_SEED replays it), each against its own in-process
+    derivation: N_exact_forward_dynamics where the draw has the exact keys, N_forward_dynamics
+    where it has not. Without them the legs' point masses carry POINT_INERTIA, which the
+    approximate model neglects: on drawn robots it alone shows in the rigid limit, up to about
+    1e-8 relative, linearly in it (1.2e-8, 1.2e-9, 1.2e-10, 1.2e-11 at 1e-9 .. 1e-12 kg m^2 on
+    one draw); so there the rigid limit is checked with POINT_INERTIA / 1000."""
+    from tests.app.test_demo_models import placed_models, session_seed
+    from tests.conftest import functions_of
+
+    seed = session_seed()
+    _, _, model, _, drawn = placed_models(seed, 3)[index]
+    functions = functions_of(model)
+
+    class InProcess:
+        external = staticmethod(lambda name: functions[name])
+
+    exact = model.legs.exact is not None
+    fd_name = "exact_forward_dynamics" if exact else "forward_dynamics"
+    soft, rigid, softness = _compare_dynamics(model, InProcess, fd_name, seed=7)
+    if not exact:
+        from tricept.mujoco import mjcf
+
+        monkeypatch.setattr(mjcf, "POINT_INERTIA", POINT_INERTIA / 1000)
+        _, rigid_small, _ = _compare_dynamics(model, InProcess, fd_name, seed=7)
+        print(f"point masses: rigid limit {rigid:.3g} with POINT_INERTIA, {rigid_small:.3g} with a thousandth")
+        rigid = rigid_small
+    print(f"TRICEPT_DEMO_MODELS_SEED={seed} model {index} {drawn}: {fd_name} worst relative error "
+          f"mj_forward {soft:.3g} ({softness:.2f} of what the softness leaves), rigid limit {rigid:.3g}")
+    # Relative to |xddot| the softness can leave more than 1e-4 on a drawn robot whose legs'
+    # joints accelerate much more than x does (5.4e-4 on one draw, where the constraints' correction
+    # was 6 times |xddot|): the bound is the softness's own share, and the rigid limit is exact.
+    assert softness <= 1 and rigid <= RIGID_TOL, (soft, softness, rigid)
 
 
 def _energies(mj_model, data):
@@ -244,6 +288,36 @@ def test_planes_collide_with_the_tool_tip_only(shipped_model):
     data.qpos[:], data.qvel[:] = smap(x)
     mujoco.mj_forward(mj_model, data)
     assert data.ncon == 1 and abs(data.contact[0].dist + 1e-3) <= 1e-9
+
+
+def test_the_force_torque_sensor_reads_the_contact_wrench(shipped_model):
+    """The site ``tool`` sits on the body ``tool``, welded to wrist3 at the tool point and carrying
+    the tip: together the two bodies are the model's wrist3 (mass, centre of mass), and the
+    sensors read the wrench the tool exerts on the plane (site frame, about the tool point), not
+    wrist3's joint reaction: to what the tool body's 1e-9 kg and 1e-9 kg m^2 need to accelerate
+    (1e-7 here, against a 140 N contact)."""
+    scenario = load_scenario("push", shipped_model)
+    mj_model, data, smap = _mj(shipped_model, scenario.planes)
+    w3, tool = (mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("wrist3", "tool"))
+    site = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, "tool")
+    assert mj_model.body_parentid[tool] == w3 and mj_model.body_jntnum[tool] == 0 and mj_model.site_bodyid[site] == tool
+    body = shipped_model.bodies["wrist3"]
+    assert abs(mj_model.body_mass[w3] + mj_model.body_mass[tool] - body.mass) <= 1e-15 * body.mass
+    plane, n = scenario.planes[0], np.array(scenario.planes[0].normal)
+    p_e0, r_e0 = pose.tool_pose(shipped_model.geometry, shipped_model.home)
+    x = pose.pose_ik(shipped_model.geometry, p_e0 - (np.dot(p_e0 - np.array(plane.point), n) + 2e-3) * n, r_e0)
+    data.qpos[:], data.qvel[:] = smap(x)
+    data.ctrl[:] = [300.0, 300.0, 300.0, 2.0, -1.0, 0.5]
+    mujoco.mj_forward(mj_model, data)
+    assert mj_model.geom_bodyid[data.contact[0].geom[1]] == tool
+    assert (mj_model.geom_condim[data.contact[0].geom[0]], data.contact[0].dim) == (1, 1)  # frictionless
+    on_tool = np.zeros(6)
+    mujoco.mj_contactForce(mj_model, data, 0, on_tool)  # contact frame, on geom2 (the tip) from geom1
+    on_tool = data.contact[0].frame.reshape(3, 3).T @ on_tool[:3]
+    rot = data.site_xmat[site].reshape(3, 3)
+    force, torque = rot @ data.sensor("tool_force").data, rot @ data.sensor("tool_torque").data
+    assert np.linalg.norm(on_tool) > 10.0
+    assert np.max(np.abs(force + on_tool)) <= 1e-6 and np.max(np.abs(torque)) <= 1e-6, (force, on_tool, torque)
 
 
 def test_cli_writes_a_file_that_loads_and_refuses_a_bad_model(tmp_path, capsys):

@@ -10,9 +10,13 @@ Beyond the spec's minimum keys, a scenario may set (defaults in brackets):
 ``position`` (m), ``rotation`` (rad, a rotation vector in the base frame, |.| < pi/2) and
 ``frequency`` (Hz) [none]: a periodic motion added to the desired pose (see th_sim_config).
 
-Model choice and robustness: ``simulation.plant`` ["approximate"] or "exact" (the model the
-simulated robot follows) and ``controller.model`` ["approximate"] or "exact" (the one the
-controller's inverse dynamics uses), "exact" needing a model file with the exact leg keys;
+Model choice and robustness: ``simulation.plant`` ["approximate"], "exact" (the model the
+simulated robot follows) or "mujoco" (the exported MJCF stepped by MuJoCo, the C controller in the
+loop, contact by MuJoCo's solver with each plane's stiffness and damping; the MJCF is the exact
+model where the model file has the exact leg keys; needs ``pip install mujoco``; no
+``[target.oscillation]``; docs/mujoco.md, "The MuJoCo plant") and ``controller.model``
+["approximate"] or "exact" (the one the controller's inverse dynamics uses), "exact" needing a
+model file with the exact leg keys;
 ``simulation.payload_scale`` [1] the plant's tool and payload (wrist3) mass and inertia over the
 model's, which the controller keeps; ``simulation.delay_cycles`` [0] control periods between the
 controller's command and the plant (at most 16); ``[sensors]`` ``leg_length_noise`` (m),
@@ -40,6 +44,7 @@ kinematics of :mod:`tricept.model.pose` and the bounds of :mod:`tricept.model.st
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -138,6 +143,21 @@ def _dynamics_model(value, key: str, model: Model) -> str:
         raise fail(key, f"'exact' needs the exact model, and model '{model.name}' has no exact leg keys ([legs] "
                         "cardan_axes, cylinder_com, cylinder_inertia, piston_com, piston_inertia; spec section 4)")
     return out
+
+
+PLANTS = DYNAMICS_MODELS + ("mujoco",)
+
+
+def _plant(value, key: str, model: Model) -> str:
+    """``simulation.plant``: one of our dynamic models, or "mujoco" where MuJoCo is importable
+    (looked up, not imported: tricept.mujoco.plant runs it)."""
+    out = choice(value, key, PLANTS)
+    if out == "mujoco":
+        if importlib.util.find_spec("mujoco") is None:
+            raise fail(key, "'mujoco' needs MuJoCo, which is not installed: pip install mujoco "
+                            "(tricept is tested with mujoco>=3.7,<4)")
+        return out
+    return _dynamics_model(out, key, model)
 
 
 def _rotation_amplitude(value, key: str) -> tuple[float, ...]:
@@ -283,7 +303,7 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
             p.add("simulation.dt", f"time step {dt} s is longer than the simulation ({duration} s)")
         elif duration / dt > 2e7:
             p.add("simulation.duration", f"{duration / dt:.3g} control steps: more than 2e7")
-    plant = sim.get("plant", _dynamics_model, model, default="approximate")
+    plant = sim.get("plant", _plant, model, default="approximate")
     payload_scale = sim.get("payload_scale", positive, default=1.0)
     delay_cycles = sim.get("delay_cycles", whole, 0, MAX_DELAY_CYCLES, default=0)
     sens = top.section("sensors", set(), {"leg_length_noise", "force_noise", "moment_noise", "seed"})
@@ -304,6 +324,9 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     osc_position = osc.get("position", vector, 3, default=(0.0, 0.0, 0.0))
     osc_rotation = osc.get("rotation", _rotation_amplitude, default=(0.0, 0.0, 0.0))
     osc_frequency = osc.get("frequency", non_negative, default=0.0)
+    if plant == "mujoco" and (any(osc_position or ()) or any(osc_rotation or ())):
+        p.add("target.oscillation", "not supported with simulation.plant = \"mujoco\" (the harness composes the "
+                                    "oscillation inside th_sim_run only)")
 
     ctl = top.section("controller", set(GAIN_KEYS), {"min_rcond", "singular_policy", "damping_factor", "model",
                                                       "parameters", "payload"})

@@ -7,7 +7,12 @@ open chain. Frames and units as in spec section 2 (SI units, radians; base frame
   gimbal's y axis) > ``platform`` (slide ``r`` along the sleeve's z axis; origin p, orientation
   ``R_p = R_x(alpha) R_y(beta)``) > ``wrist1`` (hinge ``q4`` about z, at ``o_w = p + d_w z_p``) >
   ``wrist2`` (hinge ``q5`` about y) > ``wrist3`` (hinge ``q6`` about z, orientation ``R_e``),
-  with the site ``tool`` at ``p_e = o_w + d_e z_e`` in the orientation ``R_e``.
+  with the site ``tool`` at ``p_e = o_w + d_e z_e`` in the orientation ``R_e`` on the body
+  ``tool``, welded to wrist3 there and carrying the tool-tip sphere: so the ``force``/``torque``
+  sensors at the site read the wrench between wrist3 and the tool, which is the contact's (the
+  wrench the tool exerts, in the tool frame, about p_e). The tool body holds the compiler's floors
+  (:data:`MIN_MASS`, :data:`POINT_INERTIA`) at wrist3's centre of mass, and wrist3 that much less,
+  so that the two are exactly the model's wrist3.
 - For each leg i: ``cylinder_i`` at ``a_i`` on the hinges ``cardan{i}_1`` (about ``c_i``, fixed
   in the base) and ``cardan{i}_2`` (about the cylinder's y axis, perpendicular to ``c_i`` and to
   the leg axis ``u_i``), and its child ``piston_i`` on the slide ``q{i}`` along ``u_i``, whose
@@ -81,7 +86,7 @@ X_JOINTS = ("alpha", "beta", "r", "q4", "q5", "q6")
 ACTUATORS = ("q1", "q2", "q3", "q4", "q5", "q6")
 
 
-def _require_mujoco():
+def require_mujoco():
     """The ``mujoco`` module, or :class:`InputError` naming the install command."""
     try:
         import mujoco
@@ -305,6 +310,17 @@ def _inertial(mass: float, com: Sequence[float], inertia: Sequence[float]) -> st
     return f'<inertial pos="{_vec(com)}"{quat} mass="{_num(mass)}" diaginertia="{_vec(moments)}"/>'
 
 
+def _tool_split(b) -> tuple[float, Sequence[float], Sequence[float]] | None:
+    """wrist3's ``(mass, com, inertia)`` less what the ``tool`` body carries: the compiler's floors
+    :data:`MIN_MASS` and :data:`POINT_INERTIA` (it floors even a massless body), which the tool body
+    holds at wrist3's centre of mass with isotropic inertia, so the two together are exactly the
+    model's wrist3. None (wrist3 written whole) when wrist3 is too light to give that much."""
+    if b.mass < 2 * MIN_MASS or min(principal_inertia(b.inertia)[0]) < 2 * POINT_INERTIA:
+        return None
+    i = tuple(float(v) for v in b.inertia)
+    return b.mass - MIN_MASS, b.com, (i[0] - POINT_INERTIA, i[1] - POINT_INERTIA, i[2] - POINT_INERTIA, *i[3:])
+
+
 def _capsule(name: str, start: Sequence[float], end: Sequence[float], radius: float, rgba: str) -> str | None:
     if _norm(_lin((1.0, end), (-1.0, start))) < 1e-6:
         return None
@@ -335,10 +351,12 @@ def mjcf_xml(model: Model, planes: Sequence = ()) -> str:
 
     ``planes``: objects with ``.point``, ``.normal`` (unit, into free space), ``.stiffness``
     (N/m) and ``.damping`` (N s/m), as :class:`tricept.io.scenario.Plane`; each becomes a plane
-    geom that collides with the tool-tip sphere (nothing else collides). Their contact uses
-    MuJoCo's default solref/solimp: the scenario's stiffness and damping are recorded in a
-    comment, and a caller that wants them sets ``geom_solref`` itself (docs/mujoco.md says why
-    MuJoCo's direct form ``-stiffness -damping`` is not in N/m)."""
+    geom that collides with the tool-tip sphere (nothing else collides). Their contact is
+    frictionless (``condim = 1``, as the harness's planes) and the plane's parameters rule it
+    (``priority = 1``), at MuJoCo's default solref/solimp: the scenario's stiffness and damping
+    are recorded in a comment; :func:`tricept.mujoco.plant.plane_contact` sets the solref/solimp
+    that make them N/m and N s/m (docs/mujoco.md says why MuJoCo's direct form ``-stiffness
+    -damping`` is not)."""
     geom, home = model.geometry, tuple(float(v) for v in model.home)
     legs = _leg_frames(model)
     a_pts, b_pts = geom.base_joints, geom.platform_joints
@@ -389,7 +407,7 @@ def mjcf_xml(model: Model, planes: Sequence = ()) -> str:
             f"written {_num(TOOL_TIP_RADIUS)} m behind its surface (the tool-tip sphere's radius) -->")
         add(f'<geom name="plane{k}" type="plane" pos="{_vec(_lin((1.0, plane.point), (-TOOL_TIP_RADIUS, n)))}" '
             f'zaxis="{_vec(n)}" size="{_num(4 * scale + 1.0)} {_num(4 * scale + 1.0)} {_num(0.1 * scale + 0.01)}" '
-            f'contype="1" conaffinity="1" rgba="0.5 0.6 0.5 0.5"/>')
+            f'contype="1" conaffinity="1" condim="1" priority="1" rgba="0.5 0.6 0.5 0.5"/>')
 
     open_(f'<body name="gimbal" quat="{_quat(_rot(0, home[0]))}">')
     add(f'<joint name="alpha" type="hinge" axis="1 0 0" ref="{_num(home[0])}"/>')
@@ -415,12 +433,21 @@ def mjcf_xml(model: Model, planes: Sequence = ()) -> str:
         open_(f'<body name="wrist{k + 1}"{pos} quat="{_quat(wrist_rot[k])}">')
         add(f'<joint name="q{k + 4}" type="hinge" axis="{wrist_axes[k]}" ref="{_num(home[3 + k])}" '
             f'range="{_vec(model.limits.wrist[k])}"/>')
-        body(f"wrist{k + 1}")
+        if k < 2:
+            body(f"wrist{k + 1}")
+    w3, w3_split = model.bodies["wrist3"], _tool_split(model.bodies["wrist3"])
+    add(_inertial(*w3_split) if w3_split else _inertial(w3.mass, w3.com, w3.inertia))
     add(f'<geom name="wrist" class="visual" type="sphere" size="{_num(0.1 * scale)}" rgba="{BLUE}"/>')
     add(_capsule("tool", [0, 0, 0], [0, 0, d_e], 0.03 * scale, TOOL))
-    add(f'<site name="tool" pos="0 0 {_num(d_e)}" size="{_num(0.02 * scale)}"/>')
-    add(f'<geom name="tool_tip" type="sphere" pos="0 0 {_num(d_e)}" size="{_num(TOOL_TIP_RADIUS)}" '
-        f'contype="1" conaffinity="1" rgba="{TOOL}"/>')
+    # The force-torque sensor's body: welded to wrist3 at the tool point, so the sensors read the
+    # wrench between it and wrist3, which is the contact's (module docstring).
+    open_(f'<body name="tool" pos="0 0 {_num(d_e)}">')
+    add(f'<inertial pos="{_vec(_lin((1.0, w3.com), (-d_e, (0.0, 0.0, 1.0))))}" mass="{_num(MIN_MASS)}" '
+        f'diaginertia="{_vec([POINT_INERTIA] * 3)}"/>')
+    add(f'<site name="tool" size="{_num(0.02 * scale)}"/>')
+    add(f'<geom name="tool_tip" type="sphere" size="{_num(TOOL_TIP_RADIUS)}" contype="1" conaffinity="1" '
+        f'rgba="{TOOL}"/>')
+    close("body")
     for k in (3, 2, 1):
         close("body")
     close("body")  # platform
@@ -505,13 +532,14 @@ def check_loads(text: str) -> str | None:
     violation = float(np.max(np.abs(data.efc_pos[:data.nefc]))) if data.nefc else 0.0
     summary = (f"loads in MuJoCo {mujoco.__version__}: {mj_model.nbody - 1} bodies, {mj_model.njnt} joints, "
                f"{mj_model.neq} connect constraints, closure error at home {violation:.2g} m")
-    if _version(mujoco.__version__) < MIN_MUJOCO:
+    if mujoco_version(mujoco.__version__) < MIN_MUJOCO:
         summary += (f" (warning: MuJoCo before {'.'.join(map(str, MIN_MUJOCO))} drops the connect constraints' "
                     "velocity term, so its accelerations err by O(xdot^2): docs/mujoco.md)")
     return summary
 
 
-def _version(text: str) -> tuple[int, ...]:
+def mujoco_version(text: str) -> tuple[int, ...]:
+    """``(major, minor, patch)`` of a version string such as ``mujoco.__version__``."""
     parts = []
     for piece in text.split(".")[:3]:
         digits = "".join(ch for ch in piece if ch.isdigit())
@@ -522,7 +550,7 @@ def _version(text: str) -> tuple[int, ...]:
 
 def load_mj_model(model: Model, planes: Sequence = ()):
     """``mujoco.MjModel`` of :func:`mjcf_xml` (raises :class:`InputError` without MuJoCo)."""
-    mujoco = _require_mujoco()
+    mujoco = require_mujoco()
     return mujoco.MjModel.from_xml_string(mjcf_xml(model, planes))
 
 
@@ -567,7 +595,7 @@ class StateMap:
     up by name. Build once per model: :func:`state_map`."""
 
     def __init__(self, model: Model, mj_model=None):
-        mujoco = _require_mujoco()
+        mujoco = require_mujoco()
         self.model = model
         self.mj_model = mj_model if mj_model is not None else load_mj_model(model)
         self._map = leg_joint_map(model)

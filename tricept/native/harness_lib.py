@@ -168,6 +168,7 @@ def _declare(lib: C.CDLL) -> None:
         "th_dk_solve": [_P(C.c_double), _P(C.c_double), _P(C.c_int), C.c_int, _P(C.c_int), _P(DkInfo)],
         "th_dk_leg_lengths": [_P(C.c_double), _P(C.c_double)],
         "th_cldk_step": [_P(CldkState), _P(C.c_double), _P(C.c_double), _P(C.c_double), _P(C.c_double)],
+        "th_readings_to_joints": [_P(C.c_double), _P(C.c_double)],
         "th_path_eval": [_P(C.c_double), _P(C.c_double), _P(C.c_double), _P(C.c_double), C.c_double, C.c_double,
                          _P(FrameMotion)],
         "th_ctrl_init": [_P(CtrlState), _P(CtrlParams), _P(FrameMotion)],

@@ -6,6 +6,7 @@ import ctypes as C
 
 import numpy as np
 
+from tricept.errors import InputError
 from tricept.io.scenario import Scenario, check_contact_period
 from tricept.native.cldk_run import cldk_options, failure_detail
 from tricept.native.harness_lib import (ORIENTATION_FORMS, TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness,
@@ -68,6 +69,9 @@ def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> t
     """(column names, rows); HarnessError names the time of a failure. ``stats``, if given, is
     filled with the whole-run statistics. Before the run, a control period that is unstable in
     contact with a plane (at the initial or the target pose) is refused with InputError."""
+    if sc.plant not in _MODEL:
+        raise InputError(f"simulation.plant = {sc.plant!r}: th_sim_run simulates our own models only (the MuJoCo "
+                         "plant runs in tricept.mujoco.plant.run_mujoco_simulation)")
     if sc.planes:
         poses = [sc.x0] + ([sc.target_x] if sc.target_x else [])
         check_contact_period(sc, [translational_inverse_inertia(h, x, sc.plant) for x in poses])
