@@ -14,6 +14,7 @@ build, on N_WHOLE of the same draws (a separate module, so pytest-xdist runs the
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import subprocess
@@ -200,10 +201,11 @@ def session_seed() -> int:
 _PROCESS_SEED = time.time_ns() % 2 ** 32
 
 
+@functools.lru_cache(maxsize=4)
 def placed_models(seed: int, n: int) -> list[tuple[int, str, object, object, dict]]:
     """The first ``n`` drawn models that the loader accepts and the demo places, as (index,
     TOML text, Model, placement.Placement, what was drawn), each placement checked; prints what was
-    refused and why."""
+    refused and why. Drawn once per process for each (seed, n): callers must not change them."""
     rng = np.random.default_rng(seed)
     refused, no_room, kinds = Counter(), [], Counter()
     out = []

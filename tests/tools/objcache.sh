@@ -20,7 +20,7 @@ if [ -z "$cache" ] || [ "$cache" = 0 ]; then exec "$compiler" "$@"; fi
 
 args=("$@")
 n=${#args[@]}
-out= depfile= deps=0 compile=0 sources=0
+out= depfile= deps=0 compile=0 sources=0 optimised=0
 flags=()
 i=0
 while [ "$i" -lt "$n" ]; do
@@ -35,15 +35,21 @@ while [ "$i" -lt "$n" ]; do
     -I | -D | -U | -include | -isystem | -iquote | -idirafter | -imacros) i=$((i + 1)) ;;
     -I* | -D* | -U*) ;;
     -E | -S | -M | -MM | -x | - | -save-temps*) exec "$compiler" "$@" ;;
+    -O0) flags+=("$a"); optimised=0 ;;
+    -O*) flags+=("$a"); optimised=1 ;;
     -*) flags+=("$a") ;;
     *) sources=$((sources + 1)) ;;
   esac
   i=$((i + 1))
 done
-if [ "$compile" != 1 ] || [ -z "$out" ] || [ "$sources" != 1 ] || { [ "$deps" = 1 ] && [ -z "$depfile" ]; }; then
+# An unoptimised compile costs about what looking it up does (the preprocessing and the hash), and
+# the suite's unoptimised builds are of models drawn once: those go straight to the compiler.
+if [ "$compile" != 1 ] || [ -z "$out" ] || [ "$sources" != 1 ] || { [ "$deps" = 1 ] && [ -z "$depfile" ]; } ||
+  [ "$optimised" != 1 ]; then
   exec "$compiler" "$@"
 fi
 
+mkdir -p "$cache" 2>/dev/null
 tmp="$out.objcache.$$"
 pre=()
 i=0

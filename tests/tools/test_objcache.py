@@ -59,11 +59,19 @@ def test_a_different_flag_or_header_content_misses(tmp_path, change):
 def test_a_failed_compile_is_reported_and_not_stored(tmp_path):
     cache = tmp_path / "cache"
     root = _tree(tmp_path / "a")
-    out = _compile(root, cache, "-Werror")
+    out = _compile(root, cache, "-O2", "-Werror")
     assert out.returncode != 0 and "unused" in out.stderr and _entries(cache) == 0
     (root / "f.c").write_text("int f(int x) { return x + ; }\n")
-    out = _compile(root, cache)
+    out = _compile(root, cache, "-O2")
     assert out.returncode != 0 and "error" in out.stderr and _entries(cache) == 0
+    assert (cache / "log").read_text().split() == ["miss", "miss"]  # both looked up, neither stored
+
+
+def test_an_unoptimised_compile_is_not_looked_up(tmp_path):
+    cache = tmp_path / "cache"
+    for flags in ((), ("-O0",), ("-O2", "-O0")):
+        assert _compile(_tree(tmp_path / f"a{len(flags)}"), cache, *flags).returncode == 0
+    assert _entries(cache) == 0 and not (cache / "log").exists()
 
 
 def test_without_a_cache_folder_it_is_the_compiler(tmp_path):
