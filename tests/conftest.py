@@ -285,14 +285,18 @@ def harness_build(tmp_path_factory):
     return get
 
 
-# Test modules in order of how long they take (the longest first), so that pytest-xdist's
+# Test modules in order of how long they take (the longest first; summed durations of a run,
+# measured with --durations=0), so that pytest-xdist's
 # --dist loadfile (./run test), which hands whole modules to its workers in collection order,
 # starts the long ones early and ends with short ones on both workers. Modules not named here
 # follow in their usual order; without xdist the order only moves these modules to the front.
-LONGEST_FIRST = ["test_wheel.py", "test_demo_models.py", "test_c_package.py", "test_demo_models_whole.py",
-                 "test_trig.py", "test_bad_inputs.py", "test_cli.py", "test_fma.py", "test_demo.py",
-                 "test_harness_build.py", "test_memory_safety.py", "test_cache.py", "test_mcu.py",
-                 "test_reliability.py", "test_dk.py", "test_closed_loop.py"]
+# The wheel's module first all the same: its fresh venv's install waits on the disk as much as on
+# the CPU, so it starts while the other worker compiles.
+LONGEST_FIRST = ["test_wheel.py", "test_demo_models.py", "test_c_package.py", "test_memory_safety.py",
+                 "test_harness_build.py", "test_trig.py", "test_demo_models_whole.py", "test_codegen.py", "test_fma.py",
+                 "test_cache.py", "test_float.py", "test_mcu.py", "test_dynamics.py", "test_dk.py",
+                 "test_bad_inputs.py", "test_determinism.py", "test_excite.py", "test_reliability.py",
+                 "test_calibration.py", "test_demo.py", "test_cli.py", "test_identification_e2e.py"]
 
 
 def pytest_collection_modifyitems(config, items):
