@@ -146,10 +146,10 @@ def venv(work, built) -> tuple[Path, str]:
     path = work / "venv"
     env = _clean_env()
     _run([sys.executable, "-m", "venv", path], "venv create", VENV_TIMEOUT, work, env)
-    # --no-compile: pip would byte-compile all of sympy, matplotlib and the rest up front (18 of
-    # its 26 CPU seconds here); Python compiles what the runs below import as they import it.
-    proc = _run([path / "bin" / "python", "-m", "pip", "install", "--no-compile", wheel], "install", INSTALL_TIMEOUT,
-                work, env)
+    # pip byte-compiles every module up front (most of its 26 CPU seconds here), and that pays: with
+    # PYTHONDONTWRITEBYTECODE set (as on these machines) nothing else ever would, and each run below
+    # would compile numpy, CasADi and matplotlib again from source.
+    proc = _run([path / "bin" / "python", "-m", "pip", "install", wheel], "install", INSTALL_TIMEOUT, work, env)
     return path, proc.stdout + proc.stderr
 
 
