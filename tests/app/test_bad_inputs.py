@@ -121,6 +121,10 @@ CASES = [
     ("sc_oscillation_rotation", "scenario", _scenario_edit("move_time = 1.5\n", "move_time = 1.5\n\n"
                                                            "[target.oscillation]\nrotation = [2.0, 0.0, 0.0]\n"),
      [], "target.oscillation.rotation: amplitude must stay below pi/2"),
+    ("sc_mujoco_oscillation", "scenario",
+     _scenario_edit('plant = "approximate"', 'plant = "mujoco"').replace(
+         "move_time = 1.5\n", "move_time = 1.5\n\n[target.oscillation]\nfrequency = 1.0\nposition = [0.01, 0.0, 0.0]\n", 1),
+     [], 'target.oscillation: not supported with simulation.plant = "mujoco"'),
     ("sc_empty", "scenario", "", [], "empty file"),
     ("sc_binary", "scenario", b"\x00\x01\x02\xff", [], "not a UTF-8 text file"),
     # model files, through simulate
