@@ -28,12 +28,13 @@ from tricept.errors import EXIT_BAD_INPUT, EXIT_OK  # noqa: E402
 from tricept.io.scenario import load_scenario  # noqa: E402
 from tricept.model import load_model, pose  # noqa: E402
 from tricept.model.sampling import random_configurations  # noqa: E402
-from tricept.mujoco.mjcf import (ACTUATORS, BODY_ORDER, CONSTRAINT_SOLIMP, POINT_INERTIA, X_JOINTS, StateMap,  # noqa: E402
+from tricept.mujoco.mjcf import (ACTUATORS, BODY_ORDER, POINT_INERTIA, X_JOINTS, StateMap,  # noqa: E402
                                  joint_names, mjcf_xml, qpos_qvel)
 
 N_STATES = 100
 SOFT_TOL = 1e-4  # relative xddot, mj_forward with the soft connect constraints
 RIGID_TOL = 1e-9  # relative xddot, the same constraint equations in their rigid limit
+SOLVER_TOL = 1e-6  # relative xddot, mj_forward's iterative solution against the direct one
 CLOSURE_TOL = 1e-9  # m
 
 
@@ -121,29 +122,35 @@ def test_assembled_exactly_at_home_and_at_random_states(shipped_model, asymmetri
         assert np.max(np.abs(data.qpos[coords] - x)) == 0.0
 
 
-def _rigid_qacc(mj_model, data) -> np.ndarray:
-    """qacc of MuJoCo's constraint equations in the rigid limit: ``qacc = a0 + M^-1 J^T f`` with
-    ``J M^-1 J^T f = aref - J a0`` (a0 = qacc_smooth), i.e. mj_forward's solution with R = 0."""
+def _constraint_qacc(mj_model, data, soft: bool) -> np.ndarray:
+    """qacc of MuJoCo's constraint equations: ``qacc = a0 + M^-1 J^T f`` with
+    ``(J M^-1 J^T + R) f = aref - J a0`` (a0 = qacc_smooth), solved directly: with ``soft`` R is
+    MuJoCo's own regulariser ``efc_R`` (what mj_forward's solver converges to), else R = 0, the
+    rigid limit."""
     n, nv = data.nefc, mj_model.nv
     jac = np.array(data.efc_J[:n * nv]).reshape(n, nv)
     minv_jt = np.zeros((n, nv))
     mujoco.mj_solveM(mj_model, data, minv_jt, jac)
     a0 = np.array(data.qacc_smooth)
-    force = np.linalg.solve(jac @ minv_jt.T, data.efc_aref[:n] - jac @ a0)
+    regulariser = np.diag(np.array(data.efc_R[:n])) if soft else 0.0
+    force = np.linalg.solve(jac @ minv_jt.T + regulariser, data.efc_aref[:n] - jac @ a0)
     return a0 + minv_jt.T @ force
+
+
+def _rigid_qacc(mj_model, data) -> np.ndarray:
+    return _constraint_qacc(mj_model, data, soft=False)
 
 
 def _compare_dynamics(model, compiled, fd_name, seed):
     """Worst relative xddot error over N_STATES states: (mj_forward's, the rigid limit's, and
-    mj_forward's error over what MuJoCo's softness leaves: ``(1 - d) |qacc_rigid - qacc_smooth|``,
-    the share 1 - d (d = 0.9999, its stiffest impedance) of the constraints' own correction of the
-    whole chain's acceleration)."""
+    mj_forward's error over the softness's own effect: ``|qacc_soft - qacc_rigid|`` on x, the
+    difference that MuJoCo's regulariser efc_R makes to the same constraint equations, plus
+    SOLVER_TOL of |xddot| for mj_forward's iterative solution of them)."""
     mj_model, data, smap = _mj(model)
     mj_model.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
     fdf, jpi = compiled.external(fd_name), compiled.external("jac_p_inv")
     act = [mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in ACTUATORS]
     soft, rigid, softness = [], [], []
-    d = CONSTRAINT_SOLIMP[0]
     for x, xd, tau in zip(*_states(model, N_STATES, seed)):
         data.qpos[:], data.qvel[:] = smap(x, xd)
         data.ctrl[act] = tau
@@ -157,7 +164,8 @@ def _compare_dynamics(model, compiled, fd_name, seed):
         rigid_qacc = _rigid_qacc(mj_model, data)
         soft.append(error / scale)
         rigid.append(np.linalg.norm(rigid_qacc[smap.x_dofs] - xdd) / scale)
-        softness.append(error / ((1 - d) * np.linalg.norm(rigid_qacc - data.qacc_smooth)))
+        effect = np.linalg.norm((_constraint_qacc(mj_model, data, soft=True) - rigid_qacc)[smap.x_dofs])
+        softness.append(error / (effect + SOLVER_TOL * scale))
     return max(soft), max(rigid), max(softness)
 
 
@@ -208,10 +216,10 @@ def test_forward_dynamics_matches_on_drawn_models(index, monkeypatch):
         print(f"point masses: rigid limit {rigid:.3g} with POINT_INERTIA, {rigid_small:.3g} with a thousandth")
         rigid = rigid_small
     print(f"TRICEPT_DEMO_MODELS_SEED={seed} model {index} {drawn}: {fd_name} worst relative error "
-          f"mj_forward {soft:.3g} ({softness:.2f} of what the softness leaves), rigid limit {rigid:.3g}")
-    # Relative to |xddot| the softness can leave more than 1e-4 on a drawn robot whose legs'
-    # joints accelerate much more than x does (5.4e-4 on one draw, where the constraints' correction
-    # was 6 times |xddot|): the bound is the softness's own share, and the rigid limit is exact.
+          f"mj_forward {soft:.3g} ({softness:.3g} of the softness's own effect), rigid limit {rigid:.3g}")
+    # Relative to |xddot| the softness can leave more than 1e-4 on a drawn robot (up to 1e-3 seen):
+    # the bound is the softness's own effect, computed from MuJoCo's regulariser, and the rigid
+    # limit is exact.
     assert softness <= 1 and rigid <= RIGID_TOL, (soft, softness, rigid)
 
 
