@@ -34,10 +34,12 @@ import numpy as np
 
 from tricept.errors import InputError
 from tricept.io.scenario import Scenario, check_contact_period
-from tricept.model import Model
+from tricept.model import Model, pose
 from tricept.mujoco.mjcf import ACTUATORS, MIN_MUJOCO, TIMESTEP, StateMap, mjcf_xml, mujoco_version, require_mujoco
 from tricept.native.cldk_run import failure_detail
-from tricept.native.harness_lib import (CldkState, CtrlDiag, CtrlState, FrameMotion, Harness, HarnessError, as_ptr)
+from tricept.native.harness_lib import (STAGE_CLDK, STAGE_CONTROLLER, STAGE_PATH, STAGE_PLANT, TH_E_DIVERGED,
+                                        TH_E_RANGE, CldkState, CtrlDiag, CtrlState, FrameMotion, Harness,
+                                        HarnessError, as_ptr)
 from tricept.native.sim_run import sim_config, translational_inverse_inertia
 
 # The contact's impedance d, constant over the penetration: MuJoCo's smallest (mjMINIMP). The
@@ -45,8 +47,6 @@ from tricept.native.sim_run import sim_config, translational_inverse_inertia
 # contact's approximate inverse inertia (plane_contact): d this small keeps M_add to grams.
 CONTACT_IMPEDANCE = 1e-4
 CONTACT_SOLIMP_WIDTH = 1e-3  # m; irrelevant while d0 = dwidth
-TH_E_RANGE, TH_E_DIVERGED = 3, 8
-STAGE_SENSORS, STAGE_CLDK, STAGE_PATH, STAGE_CONTROLLER, STAGE_PLANT = range(5)
 
 
 @dataclass(frozen=True)
@@ -201,15 +201,6 @@ class MujocoPlant:
         return names
 
 
-def _quat_of(mat9: np.ndarray, mujoco) -> np.ndarray:
-    """Unit quaternion (scalar first, eta >= 0, as th_rot_to_quat) of a row-major rotation."""
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(mat9, dtype=float))
-    if q[0] < 0:
-        q = -q
-    return q / np.linalg.norm(q)
-
-
 def run_mujoco_simulation(harness: Harness, model: Model, sc: Scenario) -> tuple[list[str], np.ndarray]:
     """(column names, rows) of ``sc`` on the MuJoCo plant: ``harness.sim_columns()``, each with the
     meaning it has for the other plants. HarnessError names the time of a failure (a C call's
@@ -239,7 +230,7 @@ def run_mujoco_simulation(harness: Harness, model: Model, sc: Scenario) -> tuple
     p0, r0 = np.zeros(3), np.zeros(9)
     if fk(as_ptr(x0), as_ptr(p0), as_ptr(r0)) != 0:
         raise HarnessError(7, "the generated fk failed at the initial state")
-    quat0 = _quat_of(r0.reshape(3, 3).T.ravel(), mujoco)  # r0 is column-major
+    quat0 = pose.rot_to_quat(r0.reshape(3, 3).T)  # r0 is column-major
     target_p, target_quat = np.array(sc.target_position, float), np.array(sc.target_orientation, float)
     cldk, ctrl, desired, diag = CldkState(), CtrlState(), FrameMotion(), CtrlDiag()
     h.check(lib.th_cldk_init(C.byref(cldk), C.byref(cfg.cldk), as_ptr(x0)), "the CLDK's start")
@@ -308,7 +299,7 @@ def run_mujoco_simulation(harness: Harness, model: Model, sc: Scenario) -> tuple
             row = out[k // sc.output_every]
             row[0] = t
             row[1:4] = d.site_xpos[plant.site]
-            row[4:8] = _quat_of(d.site_xmat[plant.site], mujoco)
+            row[4:8] = pose.rot_to_quat(d.site_xmat[plant.site].reshape(3, 3))
             row[8:14] = h_meas
             row[14:20] = tau
             row[20:23], row[23:27] = desired.p[:], desired.quat[:]

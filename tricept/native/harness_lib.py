@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # imported where used: a warm command from a model never load
 D3, D4, D6 = C.c_double * 3, C.c_double * 4, C.c_double * 6
 
 TH_OK, TH_E_NONFINITE, TH_E_RANGE, TH_E_SINGULAR, TH_E_PARAM = 0, 2, 3, 4, 5
-TH_E_AMBIGUOUS, TH_E_UNREACHABLE = 10, 11
+TH_E_DIVERGED, TH_E_AMBIGUOUS, TH_E_UNREACHABLE = 8, 10, 11
 STATUS_NAMES = ("TH_OK", "TH_E_NULL", "TH_E_NONFINITE", "TH_E_RANGE", "TH_E_SINGULAR", "TH_E_PARAM",
                 "TH_E_NOT_UNIT", "TH_E_GENERATED", "TH_E_DIVERGED", "TH_E_CAPACITY",
                 "TH_E_AMBIGUOUS", "TH_E_UNREACHABLE")
@@ -34,6 +34,7 @@ TH_SINGULAR_REFUSE, TH_SINGULAR_DAMPED = 0, 1
 # th_orientation_form, by the scenario's [impedance] orientation
 ORIENTATION_FORMS = {"quaternion": 0, "euler_zyz": 1, "euler_zyx": 2}
 SIM_STAGES = ("reading the sensors", "the CLDK", "the desired path", "the controller", "the plant")
+STAGE_SENSORS, STAGE_CLDK, STAGE_PATH, STAGE_CONTROLLER, STAGE_PLANT = range(len(SIM_STAGES))  # th_sim_stage
 TH_MAX_PLANES = TH_MAX_DISTURBANCES = 8
 TH_MAX_BASE_PARAMS = 76
 
