@@ -296,7 +296,8 @@ LONGEST_FIRST = ["test_wheel.py", "test_demo_models.py", "test_c_package.py", "t
                  "test_harness_build.py", "test_trig.py", "test_demo_models_whole.py", "test_codegen.py", "test_fma.py",
                  "test_cache.py", "test_float.py", "test_mcu.py", "test_dynamics.py", "test_dk.py",
                  "test_bad_inputs.py", "test_determinism.py", "test_excite.py", "test_reliability.py",
-                 "test_calibration.py", "test_demo.py", "test_cli.py", "test_identification_e2e.py"]
+                 "test_calibration.py", "test_demo.py", "test_cli.py", "test_identification_e2e.py",
+                 "test_calibrate_e2e.py", "test_calibrate_inputs.py", "test_calibration_model.py"]
 
 
 def pytest_collection_modifyitems(config, items):

@@ -1,5 +1,6 @@
 """Command line (spec section 6): ``tricept generate | docs | cldk | simulate | dk | dk-map | workspace | plot |
-demo | bench | exact-study | params | excite | identify | export | render``.
+demo | bench | exact-study | params | excite | identify | export | render |
+calibration-poses | calibrate``.
 
 Exit status: 0 success; 1 ``--check`` found differences; 2 bad input (each line names the file
 and the key, nothing is written); 3 a run that failed (each line says what failed, where and
@@ -9,6 +10,7 @@ when: the harness status, the time or row, and the joint, limit or quantity).
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -380,6 +382,54 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     print(format_summary(result))
     return EXIT_OK
 
+def _cmd_calibration_poses(args: argparse.Namespace) -> int:
+    from tricept.ident.calibration_poses import HEADER, choose_poses
+    from tricept.io.csvio import check_output_path, write_csv
+    from tricept.io.provenance import write_sidecar
+    from tricept.model import load_model
+
+    out = Path(args.out)
+    check_output_path(out)
+    target = _triple(args.target_offset, "--target-offset", "m")
+    model = load_model(args.model)
+    if args.n < 1:
+        raise UsageError(f"--n {args.n}: must be a positive number of poses")
+    poses = choose_poses(model, args.n, args.seed, target, _progress)
+    write_csv(out, HEADER, poses.rows())
+    ident = poses.identifiability
+    write_sidecar(out, model, poses={"n": len(poses.x), "seed": args.seed, "target_offset": list(target),
+                                     "candidates": poses.candidates, "identifiable": list(ident.kept_names),
+                                     "kept_nominal": ident.describe_dropped(), "observability": poses.indices,
+                                     "o1_random_sets_median": poses.o1_random_median})
+    print(f"{out}: {len(poses.x)} poses (readings q1..q6) for the {len(ident.kept)} identifiable parameters of "
+          f"'{model.name}'; observability O1 {poses.o1:.3g}, {poses.o1 / poses.o1_random_median:.2f} times the "
+          f"median of random sets of {len(poses.x)} within the limits")
+    return EXIT_OK
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from tricept.ident.calibrate import DEFAULT_SIGMA_ROTATION, format_summary, run_calibrate
+
+    result = run_calibrate(Path(args.measurements), args.model, Path(args.out), args.sigma,
+                           DEFAULT_SIGMA_ROTATION if args.sigma_rotation is None else args.sigma_rotation,
+                           robust=args.loss == "huber", plots=Path(args.plots) if args.plots else None,
+                           progress=_progress)
+    print(format_summary(result))
+    return EXIT_OK
+
+
+def _triple(text: str, option: str, unit: str) -> tuple[float, float, float]:
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise UsageError(f"{option} {text}: expected three comma-separated numbers ({unit})") from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise UsageError(f"{option} {text}: expected three finite comma-separated numbers ({unit})")
+    return values  # type: ignore[return-value]
+
+
+DEFAULT_POSES = 50  # tricept.ident.calibration_poses.DEFAULT_POSES (kept here so that --help imports nothing)
 MODEL_HELP = "model TOML file (default: the shipped model, tricept/models/tricept.toml)"
 
 
@@ -606,6 +656,36 @@ def build_parser() -> argparse.ArgumentParser:
                        help="cutoff of the zero-phase Butterworth low-pass on x and tau, Hz (default: 5)")
     ident.add_argument("--plots", metavar="DIR", help="also write PNG plots (measured vs predicted forces, the "
                        "estimates with 2-sigma bars) into DIR")
+    poses = _sub(sub, "calibration-poses", "joint readings of N measurement poses chosen for kinematic calibration",
+                 ["tricept calibration-poses --out poses.csv",
+                  "tricept calibration-poses --model my_robot.toml --n 40 --target-offset 0.03,0.04,0 --out poses.csv"],
+                 _cmd_calibration_poses)
+    poses.add_argument("--model", metavar="FILE", help=MODEL_HELP)
+    poses.add_argument("--n", type=int, default=DEFAULT_POSES, help=f"number of poses (default: {DEFAULT_POSES})")
+    poses.add_argument("--out", metavar="POSES.csv", required=True,
+                       help="the poses: pose,q1..q6 (the readings to drive to),alpha,beta,r")
+    poses.add_argument("--target-offset", metavar="X,Y,Z", default="0,0,0",
+                       help="where the target will be, roughly, in the end-effector frame, m (default: 0,0,0)")
+    poses.add_argument("--seed", type=int, default=0, help="seed of the candidate poses (default: 0)")
+    cal = _sub(sub, "calibrate", "kinematic calibration: the geometry and joint offsets that explain measured "
+               "target positions", ["tricept calibrate measurements.csv --out calibrated.toml",
+                                    "tricept calibrate measurements.csv --model my_robot.toml --out calibrated.toml "
+                                    "--plots plots"], _cmd_calibrate)
+    cal.add_argument("measurements", metavar="MEASUREMENTS.csv",
+                     help="q1..q6 (readings), mx,my,mz (m, instrument frame), optional mqw,mqx,mqy,mqz and sigma (m); "
+                          "other columns are ignored (docs/calibration.md)")
+    cal.add_argument("--model", metavar="FILE", help=MODEL_HELP + "; the nominal model")
+    cal.add_argument("--out", metavar="CALIBRATED.toml", required=True,
+                     help="the calibrated model file (and its CALIBRATED.meta.json sidecar)")
+    cal.add_argument("--sigma", type=float, metavar="M",
+                     help="standard deviation of a measured coordinate, m, where the file has no sigma column "
+                          "(default: estimated from the residuals)")
+    cal.add_argument("--sigma-rotation", type=float, metavar="RAD",
+                     help="standard deviation of a measured orientation, rad (default: 1e-4)")
+    cal.add_argument("--loss", choices=("huber", "squares"), default="huber",
+                     help="huber (default: outliers down-weighted and reported) or squares")
+    cal.add_argument("--plots", metavar="DIR", help="also write PNG plots (residuals per pose, parameter changes "
+                     "with their sigma) into DIR")
     return parser
 
 

@@ -39,7 +39,8 @@ def test_every_option_has_help_and_every_command_an_example():
     parser = build_parser()
     subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert set(subs.choices) == {"generate", "docs", "bench", "cldk", "simulate", "dk", "dk-map", "workspace", "plot", "demo",
-                                 "exact-study", "params", "excite", "identify", "export", "render"}
+                                 "exact-study", "params", "excite", "identify", "export", "render",
+                                 "calibration-poses", "calibrate"}
     for name, sub in subs.choices.items():
         assert sub.epilog and sub.epilog.startswith("examples:") and f"tricept {name}" in sub.epilog, name
         for action in sub._actions:
@@ -263,3 +264,10 @@ def test_an_unforeseen_error_is_one_line_with_exit_3(tmp_path, monkeypatch, caps
     err = capsys.readouterr().err.strip().splitlines()
     assert code == EXIT_RUN_FAILED and len(err) == 1, err
     assert "internal error ZeroDivisionError: division by zero" in err[0] and "TRICEPT_TRACEBACK=1" in err[0]
+
+
+def test_calibration_poses_help_gives_the_library_default():
+    from tricept.cli import DEFAULT_POSES
+    from tricept.ident.calibration_poses import DEFAULT_POSES as LIBRARY
+
+    assert DEFAULT_POSES == LIBRARY
