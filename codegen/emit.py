@@ -16,6 +16,7 @@ import jinja2
 
 from tricept.codegen.config import CodegenConfig
 from tricept.codegen.fma import fuse_multiply_add
+from tricept.codegen.misra import misra_form
 from tricept.codegen.scalar import MATH, math_macro, scalar_generic
 from tricept.codegen.trig import share_trig
 from tricept.codegen.table import FunctionSpec
@@ -56,14 +57,15 @@ def _silence_unused(body: str, name: str) -> str:
     return body
 
 
-_WORK_SIZE = re.compile(r"if \(sz_(arg|res|iw|w)\) \*sz_\1 = (\d+);")
+# As codegen/misra.py leaves CasADi's ``if (sz_w) *sz_w = 3;``.
+_WORK_SIZE = re.compile(r"if \(sz_(arg|res|iw|w)!=NULL\) \{ \*sz_\1 = (\d+); \}")
 
 
 def _work_sizes(body: str, name: str) -> dict[str, int]:
     """The work sizes the generated C reports (``NAME_work``), which can differ from the
     in-process Function's: generated code keeps scalars in locals instead of ``w``."""
     start = body.index(f"int {name}_work(")
-    sizes = dict(_WORK_SIZE.findall(body[start:body.index("}", start)]))
+    sizes = dict(_WORK_SIZE.findall(body[start:body.index("\n}", start)]))
     if sorted(sizes) != ["arg", "iw", "res", "w"]:
         raise RuntimeError(f"{name}: cannot read the work sizes from CasADi's code")
     return {f"sz_{k}": int(v) for k, v in sizes.items()}
@@ -77,7 +79,8 @@ def _function_body(function: ca.Function, config: CodegenConfig) -> str:
     body = share_trig(body)  # codegen/trig.py: sin and cos of the inputs together
     if config.fma:
         body = fuse_multiply_add(body)[0]
-    return scalar_generic(body, function.name())
+    body = scalar_generic(body, function.name())
+    return misra_form(body, function.name())  # codegen/misra.py: MISRA C:2012, last
 
 
 def _c_float(value: float) -> str:
@@ -214,7 +217,8 @@ def render(model: Model, built: list[tuple[FunctionSpec, ca.Function]],
     ``config.fma`` fuses each product that feeds a single add into ``TRICEPT_FMA``
     (codegen.fma); without it the bodies are CasADi's as written, which the fused code with
     ``TRICEPT_NO_FMA`` defined reproduces bit for bit. Every body is then made scalar-generic
-    (codegen.scalar): the header maps its literals and math calls to ``casadi_real``.
+    (codegen.scalar): the header maps its literals and math calls to ``casadi_real``; and last
+    put in MISRA C:2012 form (codegen.misra, docs/misra.md), which changes no value.
     """
     config = config or CodegenConfig()
     common = {

@@ -17,10 +17,12 @@ beyond (and for infinities; NaN stays NaN). The entries are read in place from t
 scalar stores; each original call becomes a copy from the helper's output arrays.
 Where ``casadi_real`` is not ``double`` (a float build), with ``-ffast-math`` (which would undo
 the rounding trick), where double expressions are evaluated in a wider type (``FLT_EVAL_METHOD``
-not 0, e.g. x87), or with ``TRICEPT_LIBM_TRIG`` defined, the helper calls the math functions
-instead, for the wanted lanes only and adjacent so that the compiler can merge each pair; that
-build is bit-identical to CasADi's code. The choice is made by ``sizeof`` and the preprocessor,
-so one source serves every case and stays C99.
+not 0, e.g. x87), where double is not IEEE binary64 (``DBL_MANT_DIG`` not 53), or with
+``TRICEPT_LIBM_TRIG`` defined, the helper calls the math functions instead, for the wanted lanes
+only and adjacent so that the compiler can merge each pair; that build is bit-identical to
+CasADi's code. The choice is made by the preprocessor (the header's ``TRICEPT_REAL_IS_FLOAT``
+and ``<float.h>``), so one source serves every case, stays C99 and has no invariant condition
+(MISRA C:2012 rule 14.3); the helper's text is written to MISRA C:2012 as it stands (codegen/misra.py).
 
 A ``sin`` or ``cos`` of a computed value is left as CasADi wrote it, except that the partner
 call of the same value, if any, is moved right behind the first one (into a fresh variable), so
@@ -55,6 +57,13 @@ _BODY = re.compile(r"^static int casadi_f\d+\(const casadi_real\*\* arg, casadi_
 _DECLARATION = re.compile(rf"^  casadi_real {_VAR}(?:, {_VAR})*;$")
 _NAME = re.compile(rf"\b{_VAR}\b")
 
+# Where the helper calls libm for every lane: chosen by the preprocessor (one line: the passes
+# after this one treat an indented continuation line as a statement). Each macro is tested with
+# defined() on the same line before its value is (MISRA C:2012 rule 20.9).
+_LIBM_ONLY = " || ".join(("defined(TRICEPT_LIBM_TRIG)", "defined(__FAST_MATH__)", "!defined(FLT_EVAL_METHOD)",
+                          "(FLT_EVAL_METHOD != 0)", "!defined(DBL_MANT_DIG)", "(DBL_MANT_DIG != 53)",
+                          "(TRICEPT_REAL_IS_FLOAT != 0)"))
+
 # The helper, emitted once per file before the first body that uses it. Statement lines are
 # indented by two spaces like CasADi's, so later passes (fused multiply-add, scalar-generic
 # literals and math calls) treat them like the rest of the body; it names no aN variable.
@@ -64,52 +73,51 @@ _HELPER_C = f"""
  * |x| < {LIBM_BEYOND} and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
 #include <float.h>
-static void {HELPER}(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {{
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {{
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {{
-#endif
-    for (i=0; i<n; ++i) {{
-      if (!(used >> i & 1)) continue;
-      s[i]=sin(x[i]);
-      c[i]=cos(x[i]);
+static void {HELPER}(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {{
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if {_LIBM_ONLY}
+  for (lane=0U; lane<(unsigned int)n; ++lane) {{
+    if (((used >> lane) & 1U) != 0U) {{
+      s[lane]=sin(x[lane]);
+      c[lane]=cos(x[lane]);
     }}
-    return;
   }}
+#else
+  int i;
   for (i=0; i<n; ++i) {{
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*6.3661977236758138e-01+6755399441055744.0)-6755399441055744.0;
-    m=k-4.0*((k*0.25+6755399441055744.0)-6755399441055744.0);
-    r=(((x[i]-k*1.5707963267341256e+00)-k*6.077100506303966e-11)-k*2.0222662487111665e-21)
-      -k*8.4784276603689e-32;
+    k=((x[i]*6.3661977236758138e-01)+6755399441055744.0)-6755399441055744.0;
+    m=k-(4.0*(((k*0.25)+6755399441055744.0)-6755399441055744.0));
+    r=(((x[i]-(k*1.5707963267341256e+00))-(k*6.077100506303966e-11))-(k*2.0222662487111665e-21))
+      -(k*8.4784276603689e-32);
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-1.6666666666666632e-01+z*8.33333333332249e-03)+w*((-1.984126982985795e-04+z*2.7557313707070068e-06)
-      +w*(-2.5050760253406863e-08+z*1.58969099521155e-10));
-    sr=r+v*p;
-    q=w*((4.16666666666666e-02+z*-1.388888888887411e-03)+w*((2.480158728947673e-05+z*-2.7557314351390663e-07)
-      +w*(2.087572321298175e-09+z*-1.1359647557788195e-11)));
+    p=(-1.6666666666666632e-01+(z*8.33333333332249e-03))+(w*((-1.984126982985795e-04+(z*2.7557313707070068e-06))
+      +(w*(-2.5050760253406863e-08+(z*1.58969099521155e-10)))));
+    sr=r+(v*p);
+    q=w*((4.16666666666666e-02+(z*-1.388888888887411e-03))+(w*((2.480158728947673e-05+(z*-2.7557314351390663e-07))
+      +(w*(2.087572321298175e-09+(z*-1.1359647557788195e-11))))));
     hz=0.5*z;
     t=1.0-hz;
     cr=t+(((1.0-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==1.0 || m==-1.0) ? cr : sr;
-    cc=(m==1.0 || m==-1.0) ? sr : cr;
-    s[i]=(m==2.0 || m==-2.0 || m==-1.0) ? -ss : ss;
-    c[i]=(m==1.0 || m==2.0 || m==-2.0) ? -cc : cc;
+    ss=((m==1.0) || (m==-1.0)) ? cr : sr;
+    cc=((m==1.0) || (m==-1.0)) ? sr : cr;
+    s[i]=((m==2.0) || (m==-2.0) || (m==-1.0)) ? -ss : ss;
+    c[i]=((m==1.0) || (m==2.0) || (m==-2.0)) ? -cc : cc;
   }}
-  for (i=0; i<n; ++i) {{
-    if ((used >> i & 1) && !(fabs(x[i])<{LIBM_BEYOND}) && x[i]==x[i]) {{
-      s[i]=sin(x[i]);
-      c[i]=cos(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {{
+    if (((((used >> lane) & 1U) != 0U) && !(fabs(x[lane])<{LIBM_BEYOND})) && (x[lane]==x[lane])) {{
+      s[lane]=sin(x[lane]);
+      c[lane]=cos(x[lane]);
     }}
   }}
+#endif
 }}
 """
 

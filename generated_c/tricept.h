@@ -9,7 +9,9 @@
 #ifndef TRICEPT_GENERATED_H
 #define TRICEPT_GENERATED_H
 
+#include <float.h>
 #include <math.h>
+#include <stddef.h>
 
 #ifndef casadi_real
 #define casadi_real double
@@ -68,7 +70,7 @@
 #if (defined(FP_FAST_FMAF) || defined(__FP_FAST_FMAF)) && !defined(TRICEPT_NO_FMA)
 #define TRICEPT_FMA(x, y, z) fmaf(x, y, z)
 #else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
+#define TRICEPT_FMA(x, y, z) (((x) * (y)) + (z))
 #endif
 #elif TRICEPT_REAL_CAT(TRICEPT_REAL_KIND_, casadi_real) == 2
 #define TRICEPT_REAL_IS_FLOAT 0
@@ -105,7 +107,7 @@
 #if (defined(FP_FAST_FMA) || defined(__FP_FAST_FMA)) && !defined(TRICEPT_NO_FMA)
 #define TRICEPT_FMA(x, y, z) fma(x, y, z)
 #else
-#define TRICEPT_FMA(x, y, z) ((x) * (y) + (z))
+#define TRICEPT_FMA(x, y, z) (((x) * (y)) + (z))
 #endif
 #else
 #error "casadi_real must be float or double"
@@ -1640,6 +1642,8 @@ int tricept_exact_inverse_dynamics_tau_casadi_int_size(void);
 int tricept_exact_inverse_dynamics_tau_casadi_real_size(void);
 
 /* Every generated function's suffix, for code that iterates over them: X(ik) X(fk) ... */
+/* X is a macro's name, applied: parenthesised it would not expand (deviation, docs/misra.md). */
+/* cppcheck-suppress misra-c2012-20.7 */
 #define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(regressor) X(base_regressor) X(inverse_dynamics_param) X(mass_matrix_param) X(gravity_param) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(workspace_pose) X(inverse_dynamics_tau) X(payload_dynamics) X(payload_base_params) X(euler_zyz_impedance) X(euler_zyx_impedance) X(passive_cosines) X(cardan_sines) X(exact_inverse_dynamics_tau)
 
 #define TRICEPT_SZ_ARG_MAX 4

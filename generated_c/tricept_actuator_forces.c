@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_actuator_forces_ ## ID
@@ -43,7 +43,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_actuator_forces_casadi_version(int* major, int* minor, int* patch) {
@@ -63,10 +63,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32;
   casadi_real a33, a34;
-  a00=arg[0]? arg[0][1] : 0;
+  a00=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a33=TRICEPT_COS(a00);
   a01=TRICEPT_SIN(a00);
-  a02=arg[0]? arg[0][2] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a03=(a01*a02);
   a04=-TRICEPT_R(1.5588457268100001e-01);
   a00=a33;
@@ -76,7 +76,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(TRICEPT_R(2.)*a05);
   a07=(a02*a00);
   a08=TRICEPT_FMA(-a04,a01,a07);
-  a09=arg[0]? arg[0][0] : 0;
+  a09=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a34=TRICEPT_COS(a09);
   a10=TRICEPT_SIN(a09);
   a11=(a10*a01);
@@ -144,7 +144,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(a06/a05);
   a11=(a26*a06);
   a22=TRICEPT_FMA(a08,a27,-a11);
-  a11=arg[1]? arg[1][0] : 0;
+  a11=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a30=(a01*a09);
   a31=TRICEPT_FMA(a23,a30,-a13);
   a32=(a00*a09);
@@ -167,12 +167,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a18=(a18/a05);
   a05=(a27*a18);
   a12=TRICEPT_FMA(a06,a17,-a05);
-  a05=arg[1]? arg[1][1] : 0;
+  a05=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a12=(a12*a05);
   a29=TRICEPT_FMA(a22,a11,a12);
   a24=(a17*a08);
   a12=TRICEPT_FMA(a18,a26,-a24);
-  a24=arg[1]? arg[1][2] : 0;
+  a24=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a29=TRICEPT_FMA(a12,a24,a29);
   a12=TRICEPT_R(1.7999999999999999e-01);
   a10=(a12*a10);
@@ -210,7 +210,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a10=TRICEPT_FMA(a03,a06,-a14);
   a22=TRICEPT_FMA(a17,a10,a22);
   a29=(a29/a22);
-  if (res[0]!=0) res[0][0]=a29;
+  if (res[0]!=NULL) { res[0][0]=a29; }
   a29=(a01*a17);
   a27=TRICEPT_FMA(a27,a02,-a29);
   a27=(a27*a05);
@@ -219,7 +219,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=TRICEPT_FMA(a17,a03,-a26);
   a19=TRICEPT_FMA(a17,a24,a19);
   a19=(a19/a22);
-  if (res[0]!=0) res[0][1]=a19;
+  if (res[0]!=NULL) { res[0][1]=a19; }
   a06=(a06*a02);
   a01=TRICEPT_FMA(a01,a18,-a06);
   a01=(a01*a05);
@@ -228,13 +228,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=TRICEPT_FMA(a02,a08,-a18);
   a10=TRICEPT_FMA(a02,a24,a10);
   a10=(a10/a22);
-  if (res[0]!=0) res[0][2]=a10;
-  a10=arg[1]? arg[1][3] : 0;
-  if (res[0]!=0) res[0][3]=a10;
-  a10=arg[1]? arg[1][4] : 0;
-  if (res[0]!=0) res[0][4]=a10;
-  a10=arg[1]? arg[1][5] : 0;
-  if (res[0]!=0) res[0][5]=a10;
+  if (res[0]!=NULL) { res[0][2]=a10; }
+  a10=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
+  if (res[0]!=NULL) { res[0][3]=a10; }
+  a10=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
+  if (res[0]!=NULL) { res[0][4]=a10; }
+  a10=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
+  if (res[0]!=NULL) { res[0][5]=a10; }
   return 0;
 }
 
@@ -261,54 +261,61 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_actuator_forces_n_in(void) { return 2;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_actuator_forces_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_actuator_forces_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_actuator_forces_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "gamma";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "gamma"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_actuator_forces_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "tau";
-    default: return 0;
+    case 0: r = "tau"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_actuator_forces_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_actuator_forces_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_actuator_forces_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_actuator_forces_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_base_regressor_ ## ID
@@ -28,6 +28,7 @@
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -44,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_base_regressor_casadi_version(int* major, int* minor, int* patch) {
@@ -62,53 +63,51 @@ static const casadi_int casadi_s1[3] = {6, 43, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_base_regressor:(x[6],xdot[6],y[6])->(Y_b[6x43]) */
@@ -124,92 +123,92 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93, a94, a95;
   casadi_real a96, a97, a98;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
   a00=TRICEPT_R(9.8100000000000005e+00);
-  a01=arg[0]? arg[0][0] : 0;
+  a01=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a02=tricept_c0[0];
   a03=(a00*a02);
-  if (res[0]!=0) res[0][0]=a03;
+  if (res[0]!=NULL) { res[0][0]=a03; }
   a04=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][1]=a04;
-  if (res[0]!=0) res[0][2]=a04;
-  if (res[0]!=0) res[0][3]=a04;
-  if (res[0]!=0) res[0][4]=a04;
-  if (res[0]!=0) res[0][5]=a04;
+  if (res[0]!=NULL) { res[0][1]=a04; }
+  if (res[0]!=NULL) { res[0][2]=a04; }
+  if (res[0]!=NULL) { res[0][3]=a04; }
+  if (res[0]!=NULL) { res[0][4]=a04; }
+  if (res[0]!=NULL) { res[0][5]=a04; }
   a01=tricept_s0[0];
   a00=(a00*a01);
   a05=(-a00);
-  if (res[0]!=0) res[0][6]=a05;
-  if (res[0]!=0) res[0][7]=a04;
-  if (res[0]!=0) res[0][8]=a04;
-  if (res[0]!=0) res[0][9]=a04;
-  if (res[0]!=0) res[0][10]=a04;
-  if (res[0]!=0) res[0][11]=a04;
-  a05=arg[2]? arg[2][0] : 0;
-  if (res[0]!=0) res[0][12]=a05;
-  if (res[0]!=0) res[0][13]=a04;
-  if (res[0]!=0) res[0][14]=a04;
-  if (res[0]!=0) res[0][15]=a04;
-  if (res[0]!=0) res[0][16]=a04;
-  if (res[0]!=0) res[0][17]=a04;
-  a06=arg[0]? arg[0][1] : 0;
+  if (res[0]!=NULL) { res[0][6]=a05; }
+  if (res[0]!=NULL) { res[0][7]=a04; }
+  if (res[0]!=NULL) { res[0][8]=a04; }
+  if (res[0]!=NULL) { res[0][9]=a04; }
+  if (res[0]!=NULL) { res[0][10]=a04; }
+  if (res[0]!=NULL) { res[0][11]=a04; }
+  a05=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
+  if (res[0]!=NULL) { res[0][12]=a05; }
+  if (res[0]!=NULL) { res[0][13]=a04; }
+  if (res[0]!=NULL) { res[0][14]=a04; }
+  if (res[0]!=NULL) { res[0][15]=a04; }
+  if (res[0]!=NULL) { res[0][16]=a04; }
+  if (res[0]!=NULL) { res[0][17]=a04; }
+  a06=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a07=tricept_s0[1];
   a08=(a00*a07);
-  if (res[0]!=0) res[0][18]=a08;
+  if (res[0]!=NULL) { res[0][18]=a08; }
   a06=tricept_c0[1];
   a08=(a06*a03);
   a09=(-a08);
-  if (res[0]!=0) res[0][19]=a09;
-  if (res[0]!=0) res[0][20]=a04;
-  if (res[0]!=0) res[0][21]=a04;
-  if (res[0]!=0) res[0][22]=a04;
-  if (res[0]!=0) res[0][23]=a04;
+  if (res[0]!=NULL) { res[0][19]=a09; }
+  if (res[0]!=NULL) { res[0][20]=a04; }
+  if (res[0]!=NULL) { res[0][21]=a04; }
+  if (res[0]!=NULL) { res[0][22]=a04; }
+  if (res[0]!=NULL) { res[0][23]=a04; }
   a09=(a00*a06);
   a09=(-a09);
-  if (res[0]!=0) res[0][24]=a09;
+  if (res[0]!=NULL) { res[0][24]=a09; }
   a03=(a07*a03);
   a09=(-a03);
-  if (res[0]!=0) res[0][25]=a09;
-  if (res[0]!=0) res[0][26]=a04;
-  if (res[0]!=0) res[0][27]=a04;
-  if (res[0]!=0) res[0][28]=a04;
-  if (res[0]!=0) res[0][29]=a04;
+  if (res[0]!=NULL) { res[0][25]=a09; }
+  if (res[0]!=NULL) { res[0][26]=a04; }
+  if (res[0]!=NULL) { res[0][27]=a04; }
+  if (res[0]!=NULL) { res[0][28]=a04; }
+  if (res[0]!=NULL) { res[0][29]=a04; }
   a09=(a06*a05);
-  a10=arg[1]? arg[1][0] : 0;
+  a10=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a11=(a07*a10);
-  a12=arg[1]? arg[1][1] : 0;
+  a12=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a13=TRICEPT_FMA(-a11,a12,a09);
   a10=(a06*a10);
   a15=(a12*a07);
   a16=(a10*a15);
   a14=TRICEPT_FMA(a13,a06,-a16);
-  if (res[0]!=0) res[0][30]=a14;
+  if (res[0]!=NULL) { res[0][30]=a14; }
   a14=(a10*a11);
-  if (res[0]!=0) res[0][31]=a14;
-  if (res[0]!=0) res[0][32]=a04;
-  if (res[0]!=0) res[0][33]=a04;
-  if (res[0]!=0) res[0][34]=a04;
-  if (res[0]!=0) res[0][35]=a04;
+  if (res[0]!=NULL) { res[0][31]=a14; }
+  if (res[0]!=NULL) { res[0][32]=a04; }
+  if (res[0]!=NULL) { res[0][33]=a04; }
+  if (res[0]!=NULL) { res[0][34]=a04; }
+  if (res[0]!=NULL) { res[0][35]=a04; }
   a16=(a11*a06);
   a14=TRICEPT_FMA(a10,a07,-a16);
   a17=(a12*a15);
   a16=TRICEPT_FMA(a10,a14,-a17);
-  a17=arg[2]? arg[2][1] : 0;
+  a17=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
   a16=TRICEPT_FMA(a17,a06,a16);
-  if (res[0]!=0) res[0][36]=a16;
-  if (res[0]!=0) res[0][37]=a09;
-  if (res[0]!=0) res[0][38]=a04;
-  if (res[0]!=0) res[0][39]=a04;
-  if (res[0]!=0) res[0][40]=a04;
-  if (res[0]!=0) res[0][41]=a04;
+  if (res[0]!=NULL) { res[0][36]=a16; }
+  if (res[0]!=NULL) { res[0][37]=a09; }
+  if (res[0]!=NULL) { res[0][38]=a04; }
+  if (res[0]!=NULL) { res[0][39]=a04; }
+  if (res[0]!=NULL) { res[0][40]=a04; }
+  if (res[0]!=NULL) { res[0][41]=a04; }
   a16=(a12*a14);
-  if (res[0]!=0) res[0][42]=a16;
-  if (res[0]!=0) res[0][43]=a17;
-  if (res[0]!=0) res[0][44]=a04;
-  if (res[0]!=0) res[0][45]=a04;
-  if (res[0]!=0) res[0][46]=a04;
-  if (res[0]!=0) res[0][47]=a04;
+  if (res[0]!=NULL) { res[0][42]=a16; }
+  if (res[0]!=NULL) { res[0][43]=a17; }
+  if (res[0]!=NULL) { res[0][44]=a04; }
+  if (res[0]!=NULL) { res[0][45]=a04; }
+  if (res[0]!=NULL) { res[0][46]=a04; }
+  if (res[0]!=NULL) { res[0][47]=a04; }
   a15=(a11*a15);
   a16=TRICEPT_FMA(a13,a07,-a15);
   a15=(a12*a06);
@@ -217,38 +216,38 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a07*a05);
   a18=TRICEPT_FMA(a10,a12,a05);
   a16=TRICEPT_FMA(a18,a06,a16);
-  if (res[0]!=0) res[0][48]=a16;
+  if (res[0]!=NULL) { res[0][48]=a16; }
   a16=casadi_sq(a11);
   a19=casadi_sq(a10);
   a20=(a16-a19);
-  if (res[0]!=0) res[0][49]=a20;
-  if (res[0]!=0) res[0][50]=a04;
-  if (res[0]!=0) res[0][51]=a04;
-  if (res[0]!=0) res[0][52]=a04;
-  if (res[0]!=0) res[0][53]=a04;
+  if (res[0]!=NULL) { res[0][49]=a20; }
+  if (res[0]!=NULL) { res[0][50]=a04; }
+  if (res[0]!=NULL) { res[0][51]=a04; }
+  if (res[0]!=NULL) { res[0][52]=a04; }
+  if (res[0]!=NULL) { res[0][53]=a04; }
   a14=(a11*a14);
   a20=TRICEPT_FMA(a17,a07,a14);
   a20=TRICEPT_FMA(a12,a15,a20);
-  if (res[0]!=0) res[0][54]=a20;
-  if (res[0]!=0) res[0][55]=a05;
-  if (res[0]!=0) res[0][56]=a04;
-  if (res[0]!=0) res[0][57]=a04;
-  if (res[0]!=0) res[0][58]=a04;
-  if (res[0]!=0) res[0][59]=a04;
+  if (res[0]!=NULL) { res[0][54]=a20; }
+  if (res[0]!=NULL) { res[0][55]=a05; }
+  if (res[0]!=NULL) { res[0][56]=a04; }
+  if (res[0]!=NULL) { res[0][57]=a04; }
+  if (res[0]!=NULL) { res[0][58]=a04; }
+  if (res[0]!=NULL) { res[0][59]=a04; }
   a05=TRICEPT_R(2.0000000000000001e-01);
-  a20=arg[0]? arg[0][2] : 0;
+  a20=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a15=(a05+a20);
   a00=TRICEPT_FMA(-a13,a15,a00);
   a14=(a12*a15);
   a00=TRICEPT_FMA(a11,a14,a00);
-  a21=arg[1]? arg[1][2] : 0;
+  a21=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a22=(a10*a21);
   a22=(-a22);
   a00=TRICEPT_FMA(TRICEPT_R(2.),a22,a00);
   a22=(a15*a06);
   a23=(a00*a22);
   a23=(-a23);
-  if (res[0]!=0) res[0][60]=a23;
+  if (res[0]!=NULL) { res[0][60]=a23; }
   a23=(a17*a15);
   a03=(a23-a03);
   a24=(a10*a15);
@@ -256,68 +255,68 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a25=(a12*a21);
   a03=TRICEPT_FMA(TRICEPT_R(2.),a25,a03);
   a25=(a03*a15);
-  if (res[0]!=0) res[0][61]=a25;
+  if (res[0]!=NULL) { res[0][61]=a25; }
   a25=(a12*a14);
   a24=TRICEPT_FMA(a10,a24,a25);
   a08=(a08-a24);
-  a24=arg[2]? arg[2][2] : 0;
+  a24=(arg[2]!=NULL) ? arg[2][2] : TRICEPT_R(0.0);
   a08=(a08+a24);
-  if (res[0]!=0) res[0][62]=a08;
-  if (res[0]!=0) res[0][63]=a04;
-  if (res[0]!=0) res[0][64]=a04;
-  if (res[0]!=0) res[0][65]=a04;
+  if (res[0]!=NULL) { res[0][62]=a08; }
+  if (res[0]!=NULL) { res[0][63]=a04; }
+  if (res[0]!=NULL) { res[0][64]=a04; }
+  if (res[0]!=NULL) { res[0][65]=a04; }
   a26=(a10*a22);
   a27=(a12*a26);
   a24=TRICEPT_FMA(a00,a07,-a27);
   a24=TRICEPT_FMA(-a18,a22,a24);
-  if (res[0]!=0) res[0][66]=a24;
+  if (res[0]!=NULL) { res[0][66]=a24; }
   a24=(a11*a15);
   a27=TRICEPT_FMA(a11,a24,a08);
   a27=(a27+a25);
   a27=(-a27);
-  if (res[0]!=0) res[0][67]=a27;
+  if (res[0]!=NULL) { res[0][67]=a27; }
   a27=TRICEPT_FMA(a11,a10,-a17);
-  if (res[0]!=0) res[0][68]=a27;
-  if (res[0]!=0) res[0][69]=a04;
-  if (res[0]!=0) res[0][70]=a04;
-  if (res[0]!=0) res[0][71]=a04;
+  if (res[0]!=NULL) { res[0][68]=a27; }
+  if (res[0]!=NULL) { res[0][69]=a04; }
+  if (res[0]!=NULL) { res[0][70]=a04; }
+  if (res[0]!=NULL) { res[0][71]=a04; }
   a27=(a03*a07);
   a26=TRICEPT_FMA(a10,a26,-a27);
   a27=(a11*a22);
   a26=TRICEPT_FMA(a11,a27,a26);
   a26=TRICEPT_FMA(a08,a06,a26);
-  if (res[0]!=0) res[0][72]=a26;
+  if (res[0]!=NULL) { res[0][72]=a26; }
   a26=(a18*a15);
   a14=TRICEPT_FMA(a10,a14,-a26);
-  if (res[0]!=0) res[0][73]=a14;
-  if (res[0]!=0) res[0][74]=a09;
-  if (res[0]!=0) res[0][75]=a04;
-  if (res[0]!=0) res[0][76]=a04;
-  if (res[0]!=0) res[0][77]=a04;
+  if (res[0]!=NULL) { res[0][73]=a14; }
+  if (res[0]!=NULL) { res[0][74]=a09; }
+  if (res[0]!=NULL) { res[0][75]=a04; }
+  if (res[0]!=NULL) { res[0][76]=a04; }
+  if (res[0]!=NULL) { res[0][77]=a04; }
   a27=(a12*a27);
   a09=TRICEPT_FMA(a13,a22,-a27);
   a09=TRICEPT_FMA(-a00,a06,a09);
-  if (res[0]!=0) res[0][78]=a09;
+  if (res[0]!=NULL) { res[0][78]=a09; }
   a24=TRICEPT_FMA(a10,a24,a23);
   a24=(a24+a03);
-  if (res[0]!=0) res[0][79]=a24;
+  if (res[0]!=NULL) { res[0][79]=a24; }
   a19=TRICEPT_FMA(a12,a12,a19);
   a24=(-a19);
-  if (res[0]!=0) res[0][80]=a24;
-  if (res[0]!=0) res[0][81]=a04;
-  if (res[0]!=0) res[0][82]=a04;
-  if (res[0]!=0) res[0][83]=a04;
-  a24=arg[0]? arg[0][3] : 0;
+  if (res[0]!=NULL) { res[0][80]=a24; }
+  if (res[0]!=NULL) { res[0][81]=a04; }
+  if (res[0]!=NULL) { res[0][82]=a04; }
+  if (res[0]!=NULL) { res[0][83]=a04; }
+  a24=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a23=tricept_c0[3];
   a24=tricept_s0[3];
   a27=(a24*a03);
   a09=TRICEPT_FMA(a23,a00,-a27);
-  a14=arg[2]? arg[2][3] : 0;
+  a14=(arg[2]!=NULL) ? arg[2][3] : TRICEPT_R(0.0);
   a14=(a18+a14);
   a26=(a23*a22);
   a25=(a14*a26);
   a27=TRICEPT_FMA(a09,a07,-a25);
-  a25=arg[1]? arg[1][3] : 0;
+  a25=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a28=(a11+a25);
   a29=(a24*a22);
   a30=(a28*a29);
@@ -331,7 +330,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a27=TRICEPT_FMA(-a30,a32,a27);
   a33=(a24*a06);
   a27=TRICEPT_FMA(a08,a33,a27);
-  if (res[0]!=0) res[0][84]=a27;
+  if (res[0]!=NULL) { res[0][84]=a27; }
   a27=(a24*a15);
   a35=(a23*a15);
   a36=(a28*a35);
@@ -342,16 +341,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a34=TRICEPT_FMA(a30,a36,a34);
   a34=TRICEPT_FMA(a08,a23,a34);
   a34=(-a34);
-  if (res[0]!=0) res[0][85]=a34;
+  if (res[0]!=NULL) { res[0][85]=a34; }
   a34=(a28*a31);
   a38=(a24*a13);
   a37=TRICEPT_FMA(a23,a17,-a38);
   a37=TRICEPT_FMA(-a31,a25,a37);
   a38=(a34-a37);
-  if (res[0]!=0) res[0][86]=a38;
-  if (res[0]!=0) res[0][87]=a09;
-  if (res[0]!=0) res[0][88]=a04;
-  if (res[0]!=0) res[0][89]=a04;
+  if (res[0]!=NULL) { res[0][86]=a38; }
+  if (res[0]!=NULL) { res[0][87]=a09; }
+  if (res[0]!=NULL) { res[0][88]=a04; }
+  if (res[0]!=NULL) { res[0][89]=a04; }
   a38=(a28*a26);
   a40=(a24*a00);
   a39=TRICEPT_FMA(a23,a03,a40);
@@ -361,101 +360,101 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=TRICEPT_FMA(a31,a32,a38);
   a32=(a23*a06);
   a38=TRICEPT_FMA(a08,a32,a38);
-  if (res[0]!=0) res[0][90]=a38;
+  if (res[0]!=NULL) { res[0][90]=a38; }
   a38=(a28*a27);
   a40=(a14*a35);
   a38=TRICEPT_FMA(a28,a38,-a40);
   a38=TRICEPT_FMA(a31,a36,a38);
   a38=TRICEPT_FMA(a08,a24,a38);
-  if (res[0]!=0) res[0][91]=a38;
+  if (res[0]!=NULL) { res[0][91]=a38; }
   a36=(a24*a17);
   a38=TRICEPT_FMA(a23,a13,a36);
   a38=TRICEPT_FMA(a30,a25,a38);
   a25=(a28*a30);
   a36=(a38+a25);
-  if (res[0]!=0) res[0][92]=a36;
+  if (res[0]!=NULL) { res[0][92]=a36; }
   a36=(-a39);
-  if (res[0]!=0) res[0][93]=a36;
-  if (res[0]!=0) res[0][94]=a04;
-  if (res[0]!=0) res[0][95]=a04;
+  if (res[0]!=NULL) { res[0][93]=a36; }
+  if (res[0]!=NULL) { res[0][94]=a04; }
+  if (res[0]!=NULL) { res[0][95]=a04; }
   a41=(a28*a33);
   a40=TRICEPT_FMA(a30,a07,a41);
   a41=(a31*a40);
   a36=TRICEPT_FMA(a38,a32,-a41);
-  if (res[0]!=0) res[0][96]=a36;
+  if (res[0]!=NULL) { res[0][96]=a36; }
   a36=(a28*a23);
   a42=(a38*a24);
   a41=TRICEPT_FMA(a31,a36,a42);
-  if (res[0]!=0) res[0][97]=a41;
-  if (res[0]!=0) res[0][98]=a04;
+  if (res[0]!=NULL) { res[0][97]=a41; }
+  if (res[0]!=NULL) { res[0][98]=a04; }
   a41=(a31*a30);
   a41=(-a41);
-  if (res[0]!=0) res[0][99]=a41;
-  if (res[0]!=0) res[0][100]=a04;
-  if (res[0]!=0) res[0][101]=a04;
+  if (res[0]!=NULL) { res[0][99]=a41; }
+  if (res[0]!=NULL) { res[0][100]=a04; }
+  if (res[0]!=NULL) { res[0][101]=a04; }
   a42=(a28*a32);
   a41=TRICEPT_FMA(a31,a07,-a42);
   a44=(a38*a33);
   a43=TRICEPT_FMA(a30,a40,a44);
   a42=TRICEPT_FMA(a31,a41,-a43);
   a42=TRICEPT_FMA(a37,a32,a42);
-  if (res[0]!=0) res[0][102]=a42;
+  if (res[0]!=NULL) { res[0][102]=a42; }
   a43=(a38*a23);
   a42=TRICEPT_FMA(a30,a36,a43);
   a43=(a28*a24);
   a42=TRICEPT_FMA(-a31,a43,a42);
   a42=TRICEPT_FMA(a37,a24,a42);
-  if (res[0]!=0) res[0][103]=a42;
-  if (res[0]!=0) res[0][104]=a04;
+  if (res[0]!=NULL) { res[0][103]=a42; }
+  if (res[0]!=NULL) { res[0][104]=a04; }
   a44=casadi_sq(a30);
   a42=TRICEPT_FMA(a31,a31,-a44);
-  if (res[0]!=0) res[0][105]=a42;
-  if (res[0]!=0) res[0][106]=a04;
-  if (res[0]!=0) res[0][107]=a04;
+  if (res[0]!=NULL) { res[0][105]=a42; }
+  if (res[0]!=NULL) { res[0][106]=a04; }
+  if (res[0]!=NULL) { res[0][107]=a04; }
   a40=(a28*a40);
   a42=TRICEPT_FMA(a38,a07,-a40);
   a44=(a30*a32);
   a40=TRICEPT_FMA(a31,a33,a44);
   a42=TRICEPT_FMA(a31,a40,a42);
   a42=TRICEPT_FMA(a14,a32,a42);
-  if (res[0]!=0) res[0][108]=a42;
+  if (res[0]!=NULL) { res[0][108]=a42; }
   a44=(a31*a23);
   a42=TRICEPT_FMA(a30,a24,-a44);
   a44=(a31*a42);
   a36=TRICEPT_FMA(a28,a36,a44);
   a36=TRICEPT_FMA(a14,a24,a36);
-  if (res[0]!=0) res[0][109]=a36;
-  if (res[0]!=0) res[0][110]=a04;
+  if (res[0]!=NULL) { res[0][109]=a36; }
+  if (res[0]!=NULL) { res[0][110]=a04; }
   a25=(a38-a25);
-  if (res[0]!=0) res[0][111]=a25;
-  if (res[0]!=0) res[0][112]=a04;
-  if (res[0]!=0) res[0][113]=a04;
+  if (res[0]!=NULL) { res[0][111]=a25; }
+  if (res[0]!=NULL) { res[0][112]=a04; }
+  if (res[0]!=NULL) { res[0][113]=a04; }
   a36=(a14*a33);
   a25=TRICEPT_FMA(a37,a07,-a36);
   a25=TRICEPT_FMA(a28,a41,a25);
   a25=TRICEPT_FMA(a30,a40,a25);
-  if (res[0]!=0) res[0][114]=a25;
+  if (res[0]!=NULL) { res[0][114]=a25; }
   a43=(a28*a43);
   a25=TRICEPT_FMA(a14,a23,-a43);
   a25=TRICEPT_FMA(a30,a42,a25);
-  if (res[0]!=0) res[0][115]=a25;
-  if (res[0]!=0) res[0][116]=a04;
+  if (res[0]!=NULL) { res[0][115]=a25; }
+  if (res[0]!=NULL) { res[0][116]=a04; }
   a34=(a37+a34);
-  if (res[0]!=0) res[0][117]=a34;
-  if (res[0]!=0) res[0][118]=a04;
-  if (res[0]!=0) res[0][119]=a04;
+  if (res[0]!=NULL) { res[0][117]=a34; }
+  if (res[0]!=NULL) { res[0][118]=a04; }
+  if (res[0]!=NULL) { res[0][119]=a04; }
   a40=(a28*a40);
   a34=TRICEPT_FMA(a14,a07,a40);
-  if (res[0]!=0) res[0][120]=a34;
+  if (res[0]!=NULL) { res[0][120]=a34; }
   a42=(a28*a42);
-  if (res[0]!=0) res[0][121]=a42;
-  if (res[0]!=0) res[0][122]=a04;
-  if (res[0]!=0) res[0][123]=a14;
-  if (res[0]!=0) res[0][124]=a04;
-  if (res[0]!=0) res[0][125]=a04;
-  a42=arg[2]? arg[2][4] : 0;
+  if (res[0]!=NULL) { res[0][121]=a42; }
+  if (res[0]!=NULL) { res[0][122]=a04; }
+  if (res[0]!=NULL) { res[0][123]=a14; }
+  if (res[0]!=NULL) { res[0][124]=a04; }
+  if (res[0]!=NULL) { res[0][125]=a04; }
+  a42=(arg[2]!=NULL) ? arg[2][4] : TRICEPT_R(0.0);
   a37=(a37+a42);
-  a42=arg[0]? arg[0][4] : 0;
+  a42=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a34=tricept_s0[4];
   a40=(a34*a29);
   a42=tricept_c0[4];
@@ -463,7 +462,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a43=TRICEPT_FMA(a34,a38,a41);
   a36=(a34*a28);
   a41=TRICEPT_FMA(a42,a31,-a36);
-  a36=arg[1]? arg[1][4] : 0;
+  a36=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a43=TRICEPT_FMA(a41,a36,a43);
   a44=(a43*a26);
   a25=TRICEPT_FMA(a37,a40,-a44);
@@ -483,7 +482,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a46=(a34*a32);
   a45=TRICEPT_FMA(a42,a07,a46);
   a25=TRICEPT_FMA(a09,a45,a25);
-  if (res[0]!=0) res[0][126]=a25;
+  if (res[0]!=NULL) { res[0][126]=a25; }
   a25=(a34*a35);
   a35=(a42*a35);
   a47=(a31*a35);
@@ -497,7 +496,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a47=TRICEPT_FMA(-a44,a23,a47);
   a48=(a34*a24);
   a47=TRICEPT_FMA(a09,a48,a47);
-  if (res[0]!=0) res[0][127]=a47;
+  if (res[0]!=NULL) { res[0][127]=a47; }
   a49=(a31*a34);
   a47=TRICEPT_FMA(a41,a42,a49);
   a49=(a31*a47);
@@ -506,12 +505,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a52=(a30*a34);
   a53=(a30*a52);
   a51=(a51+a53);
-  if (res[0]!=0) res[0][128]=a51;
+  if (res[0]!=NULL) { res[0][128]=a51; }
   a51=(a09*a42);
-  if (res[0]!=0) res[0][129]=a51;
+  if (res[0]!=NULL) { res[0][129]=a51; }
   a51=(-a44);
-  if (res[0]!=0) res[0][130]=a51;
-  if (res[0]!=0) res[0][131]=a04;
+  if (res[0]!=NULL) { res[0][130]=a51; }
+  if (res[0]!=NULL) { res[0][131]=a04; }
   a14=(a34*a14);
   a38=TRICEPT_FMA(a42,a38,-a14);
   a38=TRICEPT_FMA(-a31,a36,a38);
@@ -527,7 +526,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=(a34*a07);
   a32=TRICEPT_FMA(a42,a32,-a28);
   a36=TRICEPT_FMA(-a09,a32,a36);
-  if (res[0]!=0) res[0][132]=a36;
+  if (res[0]!=NULL) { res[0][132]=a36; }
   a14=(a30*a25);
   a28=TRICEPT_FMA(a31,a27,a14);
   a28=(a30*a28);
@@ -537,7 +536,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=TRICEPT_FMA(a39,a23,a36);
   a24=(a42*a24);
   a36=TRICEPT_FMA(-a09,a24,a36);
-  if (res[0]!=0) res[0][133]=a36;
+  if (res[0]!=NULL) { res[0][133]=a36; }
   a36=(a30*a42);
   a46=(a30*a36);
   a28=(a41*a47);
@@ -545,112 +544,112 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a51=(a37*a34);
   a14=(a14+a51);
   a14=(-a14);
-  if (res[0]!=0) res[0][134]=a14;
+  if (res[0]!=NULL) { res[0][134]=a14; }
   a14=(a09*a34);
-  if (res[0]!=0) res[0][135]=a14;
-  if (res[0]!=0) res[0][136]=a39;
-  if (res[0]!=0) res[0][137]=a04;
+  if (res[0]!=NULL) { res[0][135]=a14; }
+  if (res[0]!=NULL) { res[0][136]=a39; }
+  if (res[0]!=NULL) { res[0][137]=a04; }
   a55=(a30*a45);
   a54=TRICEPT_FMA(a31,a33,a55);
   a55=(a41*a54);
   a14=TRICEPT_FMA(a38,a32,-a55);
-  if (res[0]!=0) res[0][138]=a14;
+  if (res[0]!=NULL) { res[0][138]=a14; }
   a55=(a30*a48);
   a14=TRICEPT_FMA(a31,a23,-a55);
   a56=(a38*a24);
   a55=TRICEPT_FMA(a41,a14,a56);
-  if (res[0]!=0) res[0][139]=a55;
-  if (res[0]!=0) res[0][140]=a04;
+  if (res[0]!=NULL) { res[0][139]=a55; }
+  if (res[0]!=NULL) { res[0][140]=a04; }
   a56=(a38*a34);
   a55=TRICEPT_FMA(a41,a36,a56);
   a55=(-a55);
-  if (res[0]!=0) res[0][141]=a55;
+  if (res[0]!=NULL) { res[0][141]=a55; }
   a55=(a41*a31);
-  if (res[0]!=0) res[0][142]=a55;
-  if (res[0]!=0) res[0][143]=a04;
+  if (res[0]!=NULL) { res[0][142]=a55; }
+  if (res[0]!=NULL) { res[0][143]=a04; }
   a56=(a31*a32);
   a55=TRICEPT_FMA(a41,a45,-a56);
   a58=(a30*a54);
   a57=TRICEPT_FMA(a38,a33,a58);
   a56=TRICEPT_FMA(a41,a55,-a57);
   a56=TRICEPT_FMA(a37,a32,a56);
-  if (res[0]!=0) res[0][144]=a56;
+  if (res[0]!=NULL) { res[0][144]=a56; }
   a57=(a30*a14);
   a56=TRICEPT_FMA(a38,a23,a57);
   a58=(a31*a24);
   a57=TRICEPT_FMA(a41,a48,-a58);
   a56=TRICEPT_FMA(a41,a57,a56);
   a56=TRICEPT_FMA(a37,a24,a56);
-  if (res[0]!=0) res[0][145]=a56;
-  if (res[0]!=0) res[0][146]=a04;
+  if (res[0]!=NULL) { res[0][145]=a56; }
+  if (res[0]!=NULL) { res[0][146]=a04; }
   a28=(a28-a46);
   a28=(a28-a51);
-  if (res[0]!=0) res[0][147]=a28;
+  if (res[0]!=NULL) { res[0][147]=a28; }
   a28=TRICEPT_FMA(a30,a31,a38);
-  if (res[0]!=0) res[0][148]=a28;
-  if (res[0]!=0) res[0][149]=a04;
+  if (res[0]!=NULL) { res[0][148]=a28; }
+  if (res[0]!=NULL) { res[0][149]=a04; }
   a51=(a37*a33);
   a28=TRICEPT_FMA(a30,a55,-a51);
-  if (res[0]!=0) res[0][150]=a28;
+  if (res[0]!=NULL) { res[0][150]=a28; }
   a51=(a30*a57);
   a28=TRICEPT_FMA(a37,a23,a51);
-  if (res[0]!=0) res[0][151]=a28;
-  if (res[0]!=0) res[0][152]=a04;
+  if (res[0]!=NULL) { res[0][151]=a28; }
+  if (res[0]!=NULL) { res[0][152]=a04; }
   a47=(a30*a47);
-  if (res[0]!=0) res[0][153]=a47;
-  if (res[0]!=0) res[0][154]=a37;
-  if (res[0]!=0) res[0][155]=a04;
+  if (res[0]!=NULL) { res[0][153]=a47; }
+  if (res[0]!=NULL) { res[0][154]=a37; }
+  if (res[0]!=NULL) { res[0][155]=a04; }
   a54=(a31*a54);
   a47=TRICEPT_FMA(a38,a45,-a54);
   a28=(a30*a32);
   a54=TRICEPT_FMA(a41,a33,a28);
   a47=TRICEPT_FMA(a41,a54,a47);
   a47=TRICEPT_FMA(a43,a32,a47);
-  if (res[0]!=0) res[0][156]=a47;
+  if (res[0]!=NULL) { res[0][156]=a47; }
   a47=(a38*a48);
   a14=TRICEPT_FMA(a31,a14,a47);
   a28=(a41*a23);
   a47=TRICEPT_FMA(a30,a24,-a28);
   a14=TRICEPT_FMA(a41,a47,a14);
   a14=TRICEPT_FMA(a43,a24,a14);
-  if (res[0]!=0) res[0][157]=a14;
-  if (res[0]!=0) res[0][158]=a04;
+  if (res[0]!=NULL) { res[0][157]=a14; }
+  if (res[0]!=NULL) { res[0][158]=a04; }
   a36=(a31*a36);
   a14=TRICEPT_FMA(a38,a42,-a36);
   a14=TRICEPT_FMA(-a41,a52,a14);
   a14=TRICEPT_FMA(-a43,a34,a14);
-  if (res[0]!=0) res[0][159]=a14;
+  if (res[0]!=NULL) { res[0][159]=a14; }
   a52=casadi_sq(a41);
   a14=TRICEPT_FMA(a31,a31,-a52);
-  if (res[0]!=0) res[0][160]=a14;
-  if (res[0]!=0) res[0][161]=a04;
+  if (res[0]!=NULL) { res[0][160]=a14; }
+  if (res[0]!=NULL) { res[0][161]=a04; }
   a52=(a43*a33);
   a14=TRICEPT_FMA(a37,a45,-a52);
   a14=TRICEPT_FMA(a31,a55,a14);
   a14=TRICEPT_FMA(a30,a54,a14);
-  if (res[0]!=0) res[0][162]=a14;
+  if (res[0]!=NULL) { res[0][162]=a14; }
   a54=(a37*a48);
   a14=TRICEPT_FMA(a43,a23,a54);
   a14=TRICEPT_FMA(a31,a57,a14);
   a14=TRICEPT_FMA(a30,a47,a14);
-  if (res[0]!=0) res[0][163]=a14;
-  if (res[0]!=0) res[0][164]=a04;
+  if (res[0]!=NULL) { res[0][163]=a14; }
+  if (res[0]!=NULL) { res[0][164]=a04; }
   a50=(a50+a49);
   a50=(a50-a53);
-  if (res[0]!=0) res[0][165]=a50;
+  if (res[0]!=NULL) { res[0][165]=a50; }
   a50=TRICEPT_FMA(-a30,a41,a43);
-  if (res[0]!=0) res[0][166]=a50;
-  if (res[0]!=0) res[0][167]=a04;
-  a50=arg[0]? arg[0][5] : 0;
+  if (res[0]!=NULL) { res[0][166]=a50; }
+  if (res[0]!=NULL) { res[0][167]=a04; }
+  a50=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a53=tricept_c0[5];
   a50=tricept_s0[5];
   a14=(a50*a38);
   a49=TRICEPT_FMA(a53,a37,-a14);
   a47=(a50*a30);
   a14=TRICEPT_FMA(a53,a41,a47);
-  a47=arg[1]? arg[1][5] : 0;
+  a47=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a49=TRICEPT_FMA(-a14,a47,a49);
-  a54=arg[2]? arg[2][5] : 0;
+  a54=(arg[2]!=NULL) ? arg[2][5] : TRICEPT_R(0.0);
   a43=(a43+a54);
   a55=(a53*a26);
   a54=TRICEPT_FMA(a50,a29,-a55);
@@ -673,7 +672,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a52=(a50*a32);
   a55=TRICEPT_FMA(a53,a33,a52);
   a57=TRICEPT_FMA(a44,a55,a57);
-  if (res[0]!=0) res[0][168]=a57;
+  if (res[0]!=NULL) { res[0][168]=a57; }
   a36=(a50*a27);
   a52=TRICEPT_FMA(a53,a35,-a36);
   a36=(a31*a52);
@@ -690,7 +689,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=(a50*a24);
   a35=TRICEPT_FMA(a53,a23,-a28);
   a57=TRICEPT_FMA(-a44,a35,a57);
-  if (res[0]!=0) res[0][169]=a57;
+  if (res[0]!=NULL) { res[0][169]=a57; }
   a57=(a50*a34);
   a28=(a43*a57);
   a51=(a49*a42);
@@ -704,14 +703,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a59=TRICEPT_FMA(a14,a57,a60);
   a60=(a30*a59);
   a46=(a46+a60);
-  if (res[0]!=0) res[0][170]=a46;
+  if (res[0]!=NULL) { res[0][170]=a46; }
   a61=(a44*a57);
   a46=TRICEPT_FMA(a29,a42,-a61);
-  if (res[0]!=0) res[0][171]=a46;
+  if (res[0]!=NULL) { res[0][171]=a46; }
   a46=(a44*a53);
   a46=(-a46);
-  if (res[0]!=0) res[0][172]=a46;
-  if (res[0]!=0) res[0][173]=a29;
+  if (res[0]!=NULL) { res[0][172]=a46; }
+  if (res[0]!=NULL) { res[0][173]=a29; }
   a37=(a50*a37);
   a38=TRICEPT_FMA(a53,a38,a37);
   a38=TRICEPT_FMA(a30,a47,a38);
@@ -727,7 +726,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a33=(a50*a33);
   a32=TRICEPT_FMA(a53,a32,-a33);
   a26=TRICEPT_FMA(a44,a32,a26);
-  if (res[0]!=0) res[0][174]=a26;
+  if (res[0]!=NULL) { res[0][174]=a26; }
   a26=(a38*a25);
   a27=(a31*a27);
   a25=TRICEPT_FMA(a30,a25,a27);
@@ -738,7 +737,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a24=(a53*a24);
   a23=TRICEPT_FMA(a50,a23,a24);
   a26=TRICEPT_FMA(a44,a23,a26);
-  if (res[0]!=0) res[0][175]=a26;
+  if (res[0]!=NULL) { res[0][175]=a26; }
   a26=(a38*a42);
   a24=(a30*a42);
   a36=(a31*a57);
@@ -748,127 +747,127 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a52=(a52+a25);
   a27=(a14*a59);
   a52=(a52-a27);
-  if (res[0]!=0) res[0][176]=a52;
+  if (res[0]!=NULL) { res[0][176]=a52; }
   a33=(a44*a34);
   a52=TRICEPT_FMA(a39,a42,a33);
   a52=(-a52);
-  if (res[0]!=0) res[0][177]=a52;
+  if (res[0]!=NULL) { res[0][177]=a52; }
   a44=(a44*a50);
-  if (res[0]!=0) res[0][178]=a44;
+  if (res[0]!=NULL) { res[0][178]=a44; }
   a39=(-a39);
-  if (res[0]!=0) res[0][179]=a39;
+  if (res[0]!=NULL) { res[0][179]=a39; }
   a52=(a31*a55);
   a44=TRICEPT_FMA(a30,a45,a52);
   a52=(a14*a44);
   a39=TRICEPT_FMA(a38,a32,-a52);
-  if (res[0]!=0) res[0][180]=a39;
+  if (res[0]!=NULL) { res[0][180]=a39; }
   a52=(a30*a48);
   a39=TRICEPT_FMA(a31,a35,-a52);
   a33=(a38*a23);
   a52=TRICEPT_FMA(a14,a39,a33);
-  if (res[0]!=0) res[0][181]=a52;
-  if (res[0]!=0) res[0][182]=a04;
+  if (res[0]!=NULL) { res[0][181]=a52; }
+  if (res[0]!=NULL) { res[0][182]=a04; }
   a36=(a36-a24);
   a52=(a38*a34);
   a24=TRICEPT_FMA(a14,a36,-a52);
-  if (res[0]!=0) res[0][183]=a24;
+  if (res[0]!=NULL) { res[0][183]=a24; }
   a24=(a31*a53);
   a33=(a38*a50);
   a52=TRICEPT_FMA(a14,a24,a33);
-  if (res[0]!=0) res[0][184]=a52;
+  if (res[0]!=NULL) { res[0][184]=a52; }
   a52=(a14*a30);
   a52=(-a52);
-  if (res[0]!=0) res[0][185]=a52;
+  if (res[0]!=NULL) { res[0][185]=a52; }
   a33=(a31*a32);
   a52=TRICEPT_FMA(a14,a45,-a33);
   a41=(a38*a55);
   a09=TRICEPT_FMA(a30,a44,a41);
   a33=TRICEPT_FMA(a14,a52,-a09);
   a33=TRICEPT_FMA(a49,a32,a33);
-  if (res[0]!=0) res[0][186]=a33;
+  if (res[0]!=NULL) { res[0][186]=a33; }
   a09=(a38*a35);
   a33=TRICEPT_FMA(a30,a39,a09);
   a41=(a31*a23);
   a09=TRICEPT_FMA(a14,a48,-a41);
   a33=TRICEPT_FMA(a14,a09,a33);
   a33=TRICEPT_FMA(a49,a23,a33);
-  if (res[0]!=0) res[0][187]=a33;
-  if (res[0]!=0) res[0][188]=a04;
+  if (res[0]!=NULL) { res[0][187]=a33; }
+  if (res[0]!=NULL) { res[0][188]=a04; }
   a57=(a38*a57);
   a33=TRICEPT_FMA(a30,a36,a57);
   a33=TRICEPT_FMA(a14,a56,a33);
   a33=TRICEPT_FMA(-a49,a34,a33);
-  if (res[0]!=0) res[0][189]=a33;
+  if (res[0]!=NULL) { res[0][189]=a33; }
   a34=(a38*a53);
   a33=TRICEPT_FMA(a30,a24,a34);
   a34=(a31*a50);
   a33=TRICEPT_FMA(-a14,a34,a33);
   a33=TRICEPT_FMA(a49,a50,a33);
-  if (res[0]!=0) res[0][190]=a33;
+  if (res[0]!=NULL) { res[0][190]=a33; }
   a56=casadi_sq(a30);
   a33=TRICEPT_FMA(a14,a14,-a56);
-  if (res[0]!=0) res[0][191]=a33;
+  if (res[0]!=NULL) { res[0][191]=a33; }
   a44=(a31*a44);
   a33=TRICEPT_FMA(a38,a45,-a44);
   a56=(a30*a32);
   a44=TRICEPT_FMA(a14,a55,a56);
   a33=TRICEPT_FMA(a14,a44,a33);
   a33=TRICEPT_FMA(a43,a32,a33);
-  if (res[0]!=0) res[0][192]=a33;
+  if (res[0]!=NULL) { res[0][192]=a33; }
   a39=(a31*a39);
   a33=TRICEPT_FMA(a38,a48,a39);
   a32=(a14*a35);
   a39=TRICEPT_FMA(a30,a23,-a32);
   a33=TRICEPT_FMA(a14,a39,a33);
   a33=TRICEPT_FMA(a43,a23,a33);
-  if (res[0]!=0) res[0][193]=a33;
-  if (res[0]!=0) res[0][194]=a04;
+  if (res[0]!=NULL) { res[0][193]=a33; }
+  if (res[0]!=NULL) { res[0][194]=a04; }
   a26=TRICEPT_FMA(a31,a36,a26);
   a26=(a26-a27);
   a26=(a26-a25);
-  if (res[0]!=0) res[0][195]=a26;
+  if (res[0]!=NULL) { res[0][195]=a26; }
   a25=(a14*a53);
   a26=TRICEPT_FMA(a30,a50,-a25);
   a25=(a14*a26);
   a24=TRICEPT_FMA(a31,a24,a25);
   a24=TRICEPT_FMA(a43,a50,a24);
-  if (res[0]!=0) res[0][196]=a24;
+  if (res[0]!=NULL) { res[0][196]=a24; }
   a38=TRICEPT_FMA(-a31,a30,a38);
-  if (res[0]!=0) res[0][197]=a38;
+  if (res[0]!=NULL) { res[0][197]=a38; }
   a55=(a43*a55);
   a38=TRICEPT_FMA(a49,a45,-a55);
   a38=TRICEPT_FMA(a31,a52,a38);
   a38=TRICEPT_FMA(a30,a44,a38);
-  if (res[0]!=0) res[0][198]=a38;
+  if (res[0]!=NULL) { res[0][198]=a38; }
   a35=(a43*a35);
   a38=TRICEPT_FMA(a49,a48,a35);
   a38=TRICEPT_FMA(a31,a09,a38);
   a38=TRICEPT_FMA(a30,a39,a38);
-  if (res[0]!=0) res[0][199]=a38;
-  if (res[0]!=0) res[0][200]=a04;
+  if (res[0]!=NULL) { res[0][199]=a38; }
+  if (res[0]!=NULL) { res[0][200]=a04; }
   a51=(a51+a28);
   a51=(a51+a58);
   a51=(a51-a60);
-  if (res[0]!=0) res[0][201]=a51;
+  if (res[0]!=NULL) { res[0][201]=a51; }
   a34=(a31*a34);
   a53=TRICEPT_FMA(a43,a53,-a34);
   a53=TRICEPT_FMA(a30,a26,a53);
-  if (res[0]!=0) res[0][202]=a53;
+  if (res[0]!=NULL) { res[0][202]=a53; }
   a49=TRICEPT_FMA(a31,a14,a49);
-  if (res[0]!=0) res[0][203]=a49;
+  if (res[0]!=NULL) { res[0][203]=a49; }
   a44=(a31*a44);
   a45=TRICEPT_FMA(a43,a45,a44);
-  if (res[0]!=0) res[0][204]=a45;
+  if (res[0]!=NULL) { res[0][204]=a45; }
   a39=(a31*a39);
   a48=TRICEPT_FMA(a43,a48,a39);
-  if (res[0]!=0) res[0][205]=a48;
-  if (res[0]!=0) res[0][206]=a04;
+  if (res[0]!=NULL) { res[0][205]=a48; }
+  if (res[0]!=NULL) { res[0][206]=a04; }
   a59=(a31*a59);
   a42=TRICEPT_FMA(a43,a42,-a59);
-  if (res[0]!=0) res[0][207]=a42;
+  if (res[0]!=NULL) { res[0][207]=a42; }
   a31=(a31*a26);
-  if (res[0]!=0) res[0][208]=a31;
-  if (res[0]!=0) res[0][209]=a43;
+  if (res[0]!=NULL) { res[0][208]=a31; }
+  if (res[0]!=NULL) { res[0][209]=a43; }
   a43=TRICEPT_R(8.6602540378443904e-01);
   a31=(a43*a02);
   a26=-TRICEPT_R(2.0000000000000001e-01);
@@ -1269,7 +1268,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a90=TRICEPT_FMA(-a74,a20,a90);
   a74=TRICEPT_FMA(-a02,a24,a90);
   a37=TRICEPT_FMA(a74,a98,a37);
-  if (res[0]!=0) res[0][210]=a37;
+  if (res[0]!=NULL) { res[0][210]=a37; }
   a15=(a15+a26);
   a42=(a42*a15);
   a37=TRICEPT_FMA(a05,a59,-a42);
@@ -1307,7 +1306,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a20*a60);
   a37=TRICEPT_FMA(a03,a15,a37);
   a37=TRICEPT_FMA(a74,a60,a37);
-  if (res[0]!=0) res[0][211]=a37;
+  if (res[0]!=NULL) { res[0][211]=a37; }
   a37=(a34*a35);
   a56=(a56*a59);
   a16=TRICEPT_FMA(a16,a37,-a56);
@@ -1329,17 +1328,17 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a20=(a20*a96);
   a16=TRICEPT_FMA(a03,a20,a16);
   a16=TRICEPT_FMA(a74,a96,a16);
-  if (res[0]!=0) res[0][212]=a16;
-  if (res[0]!=0) res[0][213]=a04;
-  if (res[0]!=0) res[0][214]=a04;
-  if (res[0]!=0) res[0][215]=a04;
+  if (res[0]!=NULL) { res[0][212]=a16; }
+  if (res[0]!=NULL) { res[0][213]=a04; }
+  if (res[0]!=NULL) { res[0][214]=a04; }
+  if (res[0]!=NULL) { res[0][215]=a04; }
   a96=(a47*a71);
   a74=TRICEPT_FMA(a09,a73,a96);
   a74=TRICEPT_FMA(a80,a17,a74);
   a74=TRICEPT_FMA(a87,a61,a74);
   a16=TRICEPT_FMA(a91,a11,-a74);
   a16=TRICEPT_FMA(-a95,a97,a16);
-  if (res[0]!=0) res[0][216]=a16;
+  if (res[0]!=NULL) { res[0][216]=a16; }
   a74=(a47*a14);
   a16=TRICEPT_FMA(a09,a42,a74);
   a16=TRICEPT_FMA(a80,a45,a16);
@@ -1347,17 +1346,17 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=TRICEPT_FMA(a91,a44,a16);
   a16=TRICEPT_FMA(a95,a15,a16);
   a16=(-a16);
-  if (res[0]!=0) res[0][217]=a16;
+  if (res[0]!=NULL) { res[0][217]=a16; }
   a47=(a47*a34);
   a09=TRICEPT_FMA(a09,a37,a47);
   a09=TRICEPT_FMA(a80,a84,a09);
   a09=TRICEPT_FMA(a87,a30,a09);
   a91=TRICEPT_FMA(a91,a36,-a09);
   a91=TRICEPT_FMA(-a95,a20,a91);
-  if (res[0]!=0) res[0][218]=a91;
-  if (res[0]!=0) res[0][219]=a04;
-  if (res[0]!=0) res[0][220]=a04;
-  if (res[0]!=0) res[0][221]=a04;
+  if (res[0]!=NULL) { res[0][218]=a91; }
+  if (res[0]!=NULL) { res[0][219]=a04; }
+  if (res[0]!=NULL) { res[0][220]=a04; }
+  if (res[0]!=NULL) { res[0][221]=a04; }
   a09=(a38*a73);
   a87=(a41*a09);
   a95=TRICEPT_FMA(a28,a71,-a87);
@@ -1373,7 +1372,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a74=(a02*a97);
   a16=TRICEPT_FMA(a79,a47,a74);
   a91=TRICEPT_FMA(-a24,a16,a91);
-  if (res[0]!=0) res[0][222]=a91;
+  if (res[0]!=NULL) { res[0][222]=a91; }
   a96=(a38*a42);
   a03=(a41*a96);
   a74=TRICEPT_FMA(a28,a14,-a03);
@@ -1389,7 +1388,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a50=(a79*a10);
   a89=TRICEPT_FMA(a02,a15,-a50);
   a91=TRICEPT_FMA(-a24,a89,a91);
-  if (res[0]!=0) res[0][223]=a91;
+  if (res[0]!=NULL) { res[0][223]=a91; }
   a38=(a38*a37);
   a54=(a41*a38);
   a50=TRICEPT_FMA(a28,a34,-a54);
@@ -1405,10 +1404,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a63=(a02*a20);
   a88=TRICEPT_FMA(a79,a39,a63);
   a91=TRICEPT_FMA(-a24,a88,a91);
-  if (res[0]!=0) res[0][224]=a91;
-  if (res[0]!=0) res[0][225]=a04;
-  if (res[0]!=0) res[0][226]=a04;
-  if (res[0]!=0) res[0][227]=a04;
+  if (res[0]!=NULL) { res[0][224]=a91; }
+  if (res[0]!=NULL) { res[0][225]=a04; }
+  if (res[0]!=NULL) { res[0][226]=a04; }
+  if (res[0]!=NULL) { res[0][227]=a04; }
   a29=(a25*a09);
   a83=TRICEPT_FMA(a28,a73,-a29);
   a29=(a25*a83);
@@ -1427,7 +1426,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a91=TRICEPT_FMA(-a24,a29,a91);
   a91=TRICEPT_FMA(a79,a16,a91);
   a91=TRICEPT_FMA(-a13,a97,a91);
-  if (res[0]!=0) res[0][228]=a91;
+  if (res[0]!=NULL) { res[0][228]=a91; }
   a68=(a25*a96);
   a58=TRICEPT_FMA(a28,a42,-a68);
   a68=(a25*a58);
@@ -1446,7 +1445,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a91=TRICEPT_FMA(-a24,a68,a91);
   a91=TRICEPT_FMA(a79,a89,a91);
   a91=TRICEPT_FMA(-a13,a15,a91);
-  if (res[0]!=0) res[0][229]=a91;
+  if (res[0]!=NULL) { res[0][229]=a91; }
   a27=(a25*a38);
   a67=TRICEPT_FMA(a28,a37,-a27);
   a27=(a25*a67);
@@ -1465,34 +1464,34 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a91=TRICEPT_FMA(-a24,a27,a91);
   a91=TRICEPT_FMA(a79,a88,a91);
   a91=TRICEPT_FMA(-a13,a20,a91);
-  if (res[0]!=0) res[0][230]=a91;
-  if (res[0]!=0) res[0][231]=a04;
-  if (res[0]!=0) res[0][232]=a04;
-  if (res[0]!=0) res[0][233]=a04;
+  if (res[0]!=NULL) { res[0][230]=a91; }
+  if (res[0]!=NULL) { res[0][231]=a04; }
+  if (res[0]!=NULL) { res[0][232]=a04; }
+  if (res[0]!=NULL) { res[0][233]=a04; }
   a35=(a77*a71);
   a91=TRICEPT_FMA(a41,a83,a35);
   a91=TRICEPT_FMA(a86,a63,a91);
   a91=TRICEPT_FMA(a92,a61,a91);
   a91=TRICEPT_FMA(a79,a29,a91);
   a91=TRICEPT_FMA(a90,a97,a91);
-  if (res[0]!=0) res[0][234]=a91;
+  if (res[0]!=NULL) { res[0][234]=a91; }
   a35=(a77*a14);
   a91=TRICEPT_FMA(a41,a58,a35);
   a91=TRICEPT_FMA(a86,a65,a91);
   a91=TRICEPT_FMA(a92,a05,a91);
   a91=TRICEPT_FMA(a79,a68,a91);
   a91=TRICEPT_FMA(a90,a15,a91);
-  if (res[0]!=0) res[0][235]=a91;
+  if (res[0]!=NULL) { res[0][235]=a91; }
   a35=(a77*a34);
   a91=TRICEPT_FMA(a41,a67,a35);
   a91=TRICEPT_FMA(a86,a40,a91);
   a91=TRICEPT_FMA(a92,a30,a91);
   a91=TRICEPT_FMA(a79,a27,a91);
   a91=TRICEPT_FMA(a90,a20,a91);
-  if (res[0]!=0) res[0][236]=a91;
-  if (res[0]!=0) res[0][237]=a04;
-  if (res[0]!=0) res[0][238]=a04;
-  if (res[0]!=0) res[0][239]=a04;
+  if (res[0]!=NULL) { res[0][236]=a91; }
+  if (res[0]!=NULL) { res[0][237]=a04; }
+  if (res[0]!=NULL) { res[0][238]=a04; }
+  if (res[0]!=NULL) { res[0][239]=a04; }
   a32=(a32*a52);
   a76=TRICEPT_FMA(a76,a43,-a32);
   a52=(a78*a09);
@@ -1517,7 +1516,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_FMA(a79,a11,a55);
   a95=TRICEPT_FMA(-a24,a11,a95);
   a95=TRICEPT_FMA(a02,a16,a95);
-  if (res[0]!=0) res[0][240]=a95;
+  if (res[0]!=NULL) { res[0][240]=a95; }
   a16=(a78*a96);
   a95=TRICEPT_FMA(a76,a42,a16);
   a42=(a41*a42);
@@ -1536,7 +1535,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=TRICEPT_FMA(a24,a15,-a44);
   a74=TRICEPT_FMA(-a24,a03,a74);
   a74=TRICEPT_FMA(a02,a89,a74);
-  if (res[0]!=0) res[0][241]=a74;
+  if (res[0]!=NULL) { res[0][241]=a74; }
   a78=(a78*a38);
   a74=TRICEPT_FMA(a76,a37,a78);
   a37=(a41*a37);
@@ -1555,10 +1554,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=TRICEPT_FMA(a79,a36,a13);
   a50=TRICEPT_FMA(-a24,a36,a50);
   a50=TRICEPT_FMA(a02,a88,a50);
-  if (res[0]!=0) res[0][242]=a50;
-  if (res[0]!=0) res[0][243]=a04;
-  if (res[0]!=0) res[0][244]=a04;
-  if (res[0]!=0) res[0][245]=a04;
+  if (res[0]!=NULL) { res[0][242]=a50; }
+  if (res[0]!=NULL) { res[0][243]=a04; }
+  if (res[0]!=NULL) { res[0][244]=a04; }
+  if (res[0]!=NULL) { res[0][245]=a04; }
   a50=(a77*a09);
   a83=TRICEPT_FMA(a28,a83,a50);
   a83=TRICEPT_FMA(a41,a52,a83);
@@ -1571,7 +1570,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a83=TRICEPT_FMA(-a90,a47,a83);
   a83=TRICEPT_FMA(a79,a11,a83);
   a83=TRICEPT_FMA(a62,a97,a83);
-  if (res[0]!=0) res[0][246]=a83;
+  if (res[0]!=NULL) { res[0][246]=a83; }
   a83=(a77*a96);
   a58=TRICEPT_FMA(a28,a58,a83);
   a58=TRICEPT_FMA(a41,a16,a58);
@@ -1584,7 +1583,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a58=TRICEPT_FMA(a90,a10,a58);
   a58=TRICEPT_FMA(a79,a03,a58);
   a58=TRICEPT_FMA(a62,a15,a58);
-  if (res[0]!=0) res[0][247]=a58;
+  if (res[0]!=NULL) { res[0][247]=a58; }
   a77=(a77*a38);
   a67=TRICEPT_FMA(a28,a67,a77);
   a67=TRICEPT_FMA(a41,a78,a67);
@@ -1597,34 +1596,34 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a67=TRICEPT_FMA(-a90,a39,a67);
   a67=TRICEPT_FMA(a79,a36,a67);
   a67=TRICEPT_FMA(a62,a20,a67);
-  if (res[0]!=0) res[0][248]=a67;
-  if (res[0]!=0) res[0][249]=a04;
-  if (res[0]!=0) res[0][250]=a04;
-  if (res[0]!=0) res[0][251]=a04;
+  if (res[0]!=NULL) { res[0][248]=a67; }
+  if (res[0]!=NULL) { res[0][249]=a04; }
+  if (res[0]!=NULL) { res[0][250]=a04; }
+  if (res[0]!=NULL) { res[0][251]=a04; }
   a52=(a28*a52);
   a09=TRICEPT_FMA(a76,a09,a52);
   a09=TRICEPT_FMA(a70,a80,a09);
   a09=TRICEPT_FMA(a48,a23,a09);
   a09=TRICEPT_FMA(-a62,a47,a09);
   a09=TRICEPT_FMA(a02,a11,a09);
-  if (res[0]!=0) res[0][252]=a09;
+  if (res[0]!=NULL) { res[0][252]=a09; }
   a16=(a28*a16);
   a96=TRICEPT_FMA(a76,a96,a16);
   a96=TRICEPT_FMA(a70,a33,a96);
   a96=TRICEPT_FMA(a48,a95,a96);
   a96=TRICEPT_FMA(a62,a10,a96);
   a96=TRICEPT_FMA(a02,a03,a96);
-  if (res[0]!=0) res[0][253]=a96;
+  if (res[0]!=NULL) { res[0][253]=a96; }
   a28=(a28*a78);
   a76=TRICEPT_FMA(a76,a38,a28);
   a76=TRICEPT_FMA(a70,a31,a76);
   a76=TRICEPT_FMA(a48,a93,a76);
   a76=TRICEPT_FMA(-a62,a39,a76);
   a76=TRICEPT_FMA(a02,a36,a76);
-  if (res[0]!=0) res[0][254]=a76;
-  if (res[0]!=0) res[0][255]=a04;
-  if (res[0]!=0) res[0][256]=a04;
-  if (res[0]!=0) res[0][257]=a04;
+  if (res[0]!=NULL) { res[0][254]=a76; }
+  if (res[0]!=NULL) { res[0][255]=a04; }
+  if (res[0]!=NULL) { res[0][256]=a04; }
+  if (res[0]!=NULL) { res[0][257]=a04; }
   return 0;
 }
 
@@ -1651,56 +1650,63 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_base_regressor_n_in(void) { return 3;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_base_regressor_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_base_regressor_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_base_regressor_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    case 2: return "y";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    case 2: r = "y"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_base_regressor_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "Y_b";
-    default: return 0;
+    case 0: r = "Y_b"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_base_regressor_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_base_regressor_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_base_regressor_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 3; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_base_regressor_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*3; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_cardan_sines_ ## ID
@@ -43,7 +43,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_cardan_sines_casadi_version(int* major, int* minor, int* patch) {
@@ -62,14 +62,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15;
   casadi_real a16, a17;
-  a00=arg[0]? arg[0][0] : 0;
+  a00=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a16=TRICEPT_SIN(a00);
   a01=TRICEPT_COS(a00);
-  a02=arg[0]? arg[0][1] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a17=TRICEPT_SIN(a02);
   a03=TRICEPT_COS(a02);
   a04=(a01*a03);
-  a05=arg[0]? arg[0][2] : 0;
+  a05=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a04=(a04*a05);
   a06=TRICEPT_R(1.7999999999999999e-01);
   a00=a16;
@@ -90,7 +90,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=casadi_sq(a06);
   a07=TRICEPT_FMA(a07,a07,a06);
   a07=TRICEPT_SQRT(a07);
-  if (res[0]!=0) res[0][0]=a07;
+  if (res[0]!=NULL) { res[0][0]=a07; }
   a07=-TRICEPT_R(8.6602540378443904e-01);
   a06=-TRICEPT_R(8.9999999999999997e-02);
   a09=(a06*a00);
@@ -123,7 +123,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=TRICEPT_FMA(a15,a05,-a07);
   a02=TRICEPT_FMA(a05,a05,a02);
   a02=TRICEPT_SQRT(a02);
-  if (res[0]!=0) res[0][1]=a02;
+  if (res[0]!=NULL) { res[0][1]=a02; }
   a02=TRICEPT_R(8.6602540378443904e-01);
   a05=TRICEPT_R(1.5588457268100001e-01);
   a09=TRICEPT_FMA(-a05,a11,a09);
@@ -149,7 +149,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=TRICEPT_FMA(a15,a05,-a02);
   a01=TRICEPT_FMA(a15,a15,a01);
   a01=TRICEPT_SQRT(a01);
-  if (res[0]!=0) res[0][2]=a01;
+  if (res[0]!=NULL) { res[0][2]=a01; }
   return 0;
 }
 
@@ -176,52 +176,59 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_cardan_sines_n_in(void) { return 1;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_cardan_sines_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_cardan_sines_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_cardan_sines_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x_p";
-    default: return 0;
+    case 0: r = "x_p"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_cardan_sines_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "sigma";
-    default: return 0;
+    case 0: r = "sigma"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_cardan_sines_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_cardan_sines_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_cardan_sines_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 1; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_cardan_sines_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = (casadi_int)sizeof(const casadi_real*); }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_cldk_inverse_rate_ ## ID
@@ -45,16 +45,9 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
-casadi_real casadi_fabs(casadi_real x) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x>0 ? x : -x;
-#else
-  return TRICEPT_FABS(x);
-#endif
-}
+static casadi_real casadi_fabs(casadi_real x) { return TRICEPT_FABS(x); }
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_cldk_inverse_rate_casadi_version(int* major, int* minor, int* patch) {
@@ -76,10 +69,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37;
   casadi_real a38, a39;
-  a00=arg[0]? arg[0][1] : 0;
+  a00=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a38=TRICEPT_COS(a00);
   a01=TRICEPT_SIN(a00);
-  a02=arg[0]? arg[0][2] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a03=(a01*a02);
   a04=-TRICEPT_R(1.5588457268100001e-01);
   a00=a38;
@@ -89,7 +82,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(TRICEPT_R(2.)*a05);
   a07=(a02*a00);
   a08=TRICEPT_FMA(-a04,a01,a07);
-  a09=arg[0]? arg[0][0] : 0;
+  a09=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a39=TRICEPT_COS(a09);
   a10=TRICEPT_SIN(a09);
   a11=(a10*a01);
@@ -157,9 +150,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(a06/a23);
   a30=(a27*a06);
   a11=TRICEPT_FMA(a08,a28,-a30);
-  a30=arg[2]? arg[2][0] : 0;
-  a31=arg[3]? arg[3][0] : 0;
-  a32=arg[1]? arg[1][0] : 0;
+  a30=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
+  a31=(arg[3]!=NULL) ? arg[3][0] : TRICEPT_R(0.0);
+  a32=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a34=TRICEPT_R(1.7999999999999999e-01);
   a35=(a34*a09);
   a16=(a35-a16);
@@ -187,16 +180,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=(a03/a33);
   a25=(a03*a28);
   a19=TRICEPT_FMA(a27,a37,-a25);
-  a25=arg[2]? arg[2][1] : 0;
-  a20=arg[1]? arg[1][1] : 0;
+  a25=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
+  a20=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a20=(a20-a05);
   a25=TRICEPT_FMA(a31,a20,a25);
   a05=(a19*a25);
   a36=TRICEPT_FMA(a11,a30,a05);
   a07=(a08*a37);
   a05=TRICEPT_FMA(a03,a06,-a07);
-  a07=arg[2]? arg[2][2] : 0;
-  a15=arg[1]? arg[1][2] : 0;
+  a07=(arg[2]!=NULL) ? arg[2][2] : TRICEPT_R(0.0);
+  a15=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a15=(a15-a26);
   a07=TRICEPT_FMA(a31,a15,a07);
   a36=TRICEPT_FMA(a05,a07,a36);
@@ -229,7 +222,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a17/a22);
   a33=TRICEPT_FMA(a17,a05,a33);
   a36=(a36/a33);
-  if (res[0]!=0) res[0][0]=a36;
+  if (res[0]!=NULL) { res[0][0]=a36; }
   a22=(a28*a18);
   a36=TRICEPT_FMA(a06,a17,-a22);
   a14=(a37*a17);
@@ -240,7 +233,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=TRICEPT_FMA(a37,a18,-a31);
   a22=TRICEPT_FMA(a14,a07,a22);
   a22=(a22/a33);
-  if (res[0]!=0) res[0][1]=a22;
+  if (res[0]!=NULL) { res[0][1]=a22; }
   a31=(a17*a08);
   a22=TRICEPT_FMA(a18,a27,-a31);
   a12=(a21*a27);
@@ -251,10 +244,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a25=TRICEPT_FMA(a21,a08,-a12);
   a30=TRICEPT_FMA(a25,a07,a30);
   a30=(a30/a33);
-  if (res[0]!=0) res[0][2]=a30;
-  if (res[1]!=0) res[1][0]=a32;
-  if (res[1]!=0) res[1][1]=a20;
-  if (res[1]!=0) res[1][2]=a15;
+  if (res[0]!=NULL) { res[0][2]=a30; }
+  if (res[1]!=NULL) { res[1][0]=a32; }
+  if (res[1]!=NULL) { res[1][1]=a20; }
+  if (res[1]!=NULL) { res[1][2]=a15; }
   a15=TRICEPT_R(0.);
   a37=casadi_fabs(a37);
   a06=casadi_fabs(a06);
@@ -271,15 +264,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=(a21+a18);
   a17=casadi_fabs(a17);
   a21=(a21+a17);
-  a17=(a03<=a21);
-  a21=(a17?a21:0);
-  a17=(!a17);
-  a17=(a17?a03:0);
+  a17=((a03<=a21) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a21=((a17!=TRICEPT_R(0.0)) ? a21 : TRICEPT_R(0.0));
+  a17=((a17==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a17!=TRICEPT_R(0.0)) ? a03 : TRICEPT_R(0.0));
   a21=(a21+a17);
-  a17=(a37<=a21);
-  a21=(a17?a21:0);
-  a17=(!a17);
-  a17=(a17?a37:0);
+  a17=((a37<=a21) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a21=((a17!=TRICEPT_R(0.0)) ? a21 : TRICEPT_R(0.0));
+  a17=((a17==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a17!=TRICEPT_R(0.0)) ? a37 : TRICEPT_R(0.0));
   a21=(a21+a17);
   a05=casadi_fabs(a05);
   a14=casadi_fabs(a14);
@@ -296,22 +289,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=(a11+a36);
   a22=casadi_fabs(a22);
   a11=(a11+a22);
-  a22=(a19<=a11);
-  a11=(a22?a11:0);
-  a22=(!a22);
-  a22=(a22?a19:0);
+  a22=((a19<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a22!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a22=((a22==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a22=((a22!=TRICEPT_R(0.0)) ? a19 : TRICEPT_R(0.0));
   a11=(a11+a22);
-  a22=(a05<=a11);
-  a11=(a22?a11:0);
-  a22=(!a22);
-  a22=(a22?a05:0);
+  a22=((a05<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a22!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a22=((a22==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a22=((a22!=TRICEPT_R(0.0)) ? a05 : TRICEPT_R(0.0));
   a11=(a11+a22);
   a21=(a21*a11);
-  a15=(a15<a21);
+  a15=((a15<a21) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
   a33=casadi_fabs(a33);
   a33=(a33/a21);
-  a15=(a15?a33:0);
-  if (res[2]!=0) res[2][0]=a15;
+  a15=((a15!=TRICEPT_R(0.0)) ? a33 : TRICEPT_R(0.0));
+  if (res[2]!=NULL) { res[2][0]=a15; }
   return 0;
 }
 
@@ -338,62 +331,69 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_cldk_inverse_rate_n_in(void) { return 4;
 CASADI_SYMBOL_EXPORT casadi_int tricept_cldk_inverse_rate_n_out(void) { return 3;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_cldk_inverse_rate_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_cldk_inverse_rate_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x_p";
-    case 1: return "q_pd";
-    case 2: return "qdot_pd";
-    case 3: return "gain";
-    default: return 0;
+    case 0: r = "x_p"; break;
+    case 1: r = "q_pd"; break;
+    case 2: r = "qdot_pd"; break;
+    case 3: r = "gain"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_cldk_inverse_rate_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "xdot_p";
-    case 1: return "e";
-    case 2: return "rcond";
-    default: return 0;
+    case 0: r = "xdot_p"; break;
+    case 1: r = "e"; break;
+    case 2: r = "rcond"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_cldk_inverse_rate_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s0;
-    case 3: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s0; break;
+    case 3: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_cldk_inverse_rate_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_cldk_inverse_rate_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4;
-  if (sz_res) *sz_res = 3;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 4; }
+  if (sz_res!=NULL) { *sz_res = 3; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_cldk_inverse_rate_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*4; }
+  if (sz_res!=NULL) { *sz_res = ((casadi_int)sizeof(casadi_real*))*3; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

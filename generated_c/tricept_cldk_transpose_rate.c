@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_cldk_transpose_rate_ ## ID
@@ -44,7 +44,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_cldk_transpose_rate_casadi_version(int* major, int* minor, int* patch) {
@@ -65,14 +65,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32;
   casadi_real a33, a34;
-  a00=arg[0]? arg[0][0] : 0;
+  a00=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a33=TRICEPT_SIN(a00);
   a01=TRICEPT_COS(a00);
-  a02=arg[0]? arg[0][1] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a34=TRICEPT_SIN(a02);
   a03=TRICEPT_COS(a02);
   a04=(a01*a03);
-  a05=arg[0]? arg[0][2] : 0;
+  a05=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a06=(a04*a05);
   a07=TRICEPT_R(1.7999999999999999e-01);
   a00=a33;
@@ -102,8 +102,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=TRICEPT_SQRT(a17);
   a09=(TRICEPT_R(2.)*a17);
   a12=(a12/a09);
-  a07=arg[2]? arg[2][0] : 0;
-  a18=arg[1]? arg[1][0] : 0;
+  a07=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
+  a18=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a18=(a18-a17);
   a17=(a07*a18);
   a19=-TRICEPT_R(1.5588457268100001e-01);
@@ -137,7 +137,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a31=TRICEPT_SQRT(a31);
   a28=(TRICEPT_R(2.)*a31);
   a27=(a27/a28);
-  a21=arg[1]? arg[1][1] : 0;
+  a21=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a21=(a21-a31);
   a31=(a07*a21);
   a27=(a27*a31);
@@ -165,11 +165,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_SQRT(a11);
   a06=(TRICEPT_R(2.)*a11);
   a26=(a26/a06);
-  a32=arg[1]? arg[1][2] : 0;
+  a32=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a32=(a32-a11);
   a07=(a07*a32);
   a12=TRICEPT_FMA(a26,a07,a12);
-  if (res[0]!=0) res[0][0]=a12;
+  if (res[0]!=NULL) { res[0][0]=a12; }
   a08=(TRICEPT_R(2.)*a08);
   a03=(a05*a03);
   a20=(a05*a20);
@@ -197,7 +197,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=TRICEPT_FMA(-a22,a05,a03);
   a03=(a03/a06);
   a12=TRICEPT_FMA(a03,a07,a12);
-  if (res[0]!=0) res[0][1]=a12;
+  if (res[0]!=NULL) { res[0][1]=a12; }
   a15=(a15*a13);
   a08=TRICEPT_FMA(a08,a02,-a15);
   a08=TRICEPT_FMA(a10,a04,a08);
@@ -213,10 +213,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=TRICEPT_FMA(a22,a04,a23);
   a23=(a23/a06);
   a08=TRICEPT_FMA(a23,a07,a08);
-  if (res[0]!=0) res[0][2]=a08;
-  if (res[1]!=0) res[1][0]=a18;
-  if (res[1]!=0) res[1][1]=a21;
-  if (res[1]!=0) res[1][2]=a32;
+  if (res[0]!=NULL) { res[0][2]=a08; }
+  if (res[1]!=NULL) { res[1][0]=a18; }
+  if (res[1]!=NULL) { res[1][1]=a21; }
+  if (res[1]!=NULL) { res[1][2]=a32; }
   return 0;
 }
 
@@ -243,58 +243,65 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_cldk_transpose_rate_n_in(void) { return 
 CASADI_SYMBOL_EXPORT casadi_int tricept_cldk_transpose_rate_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_cldk_transpose_rate_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_cldk_transpose_rate_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x_p";
-    case 1: return "q_pd";
-    case 2: return "gain";
-    default: return 0;
+    case 0: r = "x_p"; break;
+    case 1: r = "q_pd"; break;
+    case 2: r = "gain"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_cldk_transpose_rate_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "xdot_p";
-    case 1: return "e";
-    default: return 0;
+    case 0: r = "xdot_p"; break;
+    case 1: r = "e"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_cldk_transpose_rate_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_cldk_transpose_rate_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_cldk_transpose_rate_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3;
-  if (sz_res) *sz_res = 2;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 3; }
+  if (sz_res!=NULL) { *sz_res = 2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_cldk_transpose_rate_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*3; }
+  if (sz_res!=NULL) { *sz_res = ((casadi_int)sizeof(casadi_real*))*2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_coriolis_ ## ID
@@ -28,6 +28,7 @@
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -44,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_coriolis_casadi_version(int* major, int* minor, int* patch) {
@@ -62,53 +63,51 @@ static const casadi_int casadi_s1[3] = {6, 6, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_coriolis:(x[6],xdot[6])->(C[6x6]) */
@@ -122,18 +121,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
   casadi_real a72, a73, a74, a75, a76, a77;
   casadi_real tricept_s0[4], tricept_c0[4];
-  static const casadi_real tricept_zero[4] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+1 : tricept_zero, 4, 13, tricept_s0, tricept_c0);
+  static const casadi_real tricept_zero[4] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? &arg[0][1] : tricept_zero, 4, 13U, tricept_s0, tricept_c0);
   a00=TRICEPT_R(5.0000000000000000e-01);
-  a01=arg[0]? arg[0][1] : 0;
+  a01=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a02=tricept_c0[0];
-  a03=arg[0]? arg[0][3] : 0;
+  a03=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a04=tricept_c0[2];
-  a05=arg[0]? arg[0][4] : 0;
+  a05=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a06=tricept_s0[3];
   a07=TRICEPT_R(1.0000000000000000e-02);
   a05=tricept_c0[3];
-  a08=arg[1]? arg[1][4] : 0;
+  a08=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a09=(a05*a08);
   a10=(a07*a09);
   a12=(a07*a06);
@@ -152,7 +151,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=TRICEPT_R(2.5000000000000001e-02);
   a20=(a20+a21);
   a03=tricept_s0[2];
-  a21=arg[1]? arg[1][3] : 0;
+  a21=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a22=(a03*a21);
   a23=(a20*a22);
   a16=TRICEPT_FMA(a04,a11,-a23);
@@ -170,9 +169,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a30=(a28*a05);
   a31=-TRICEPT_R(1.5650000000000000e+01);
   a31=(a30+a31);
-  a32=arg[1]? arg[1][2] : 0;
+  a32=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a34=TRICEPT_R(2.0000000000000001e-01);
-  a35=arg[0]? arg[0][2] : 0;
+  a35=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a34=(a34+a35);
   a35=(a28*a14);
   a36=(a34*a35);
@@ -194,7 +193,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=TRICEPT_R(9.2631000000004970e+00);
   a40=(a40+a36);
   a01=tricept_s0[0];
-  a36=arg[1]? arg[1][1] : 0;
+  a36=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a41=(a01*a36);
   a42=(a40*a41);
   a23=TRICEPT_FMA(a02,a23,-a42);
@@ -266,7 +265,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a64=TRICEPT_FMA(a01,a58,a14);
   a23=(a23+a64);
   a23=(a00*a23);
-  if (res[0]!=0) res[0][0]=a23;
+  if (res[0]!=NULL) { res[0][0]=a23; }
   a23=(a24*a26);
   a16=TRICEPT_FMA(a03,a16,a23);
   a64=(a29*a22);
@@ -291,7 +290,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a53=(a01*a53);
   a67=TRICEPT_FMA(a66,a51,a53);
   a16=(a16+a67);
-  a67=arg[1]? arg[1][0] : 0;
+  a67=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a40=(a40*a01);
   a50=TRICEPT_FMA(a50,a02,-a40);
   a52=(a52*a01);
@@ -313,14 +312,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=(a29+a57);
   a52=(a09*a01);
   a50=TRICEPT_FMA(a08,a52,a50);
-  a40=arg[1]? arg[1][5] : 0;
+  a40=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a70=(a04*a12);
   a71=(a70*a01);
   a53=TRICEPT_FMA(a42,a02,-a71);
   a50=TRICEPT_FMA(a40,a53,a50);
   a71=(a16-a50);
   a71=(a00*a71);
-  if (res[0]!=0) res[0][1]=a71;
+  if (res[0]!=NULL) { res[0][1]=a71; }
   a71=(a65*a41);
   a46=TRICEPT_FMA(a02,a46,-a71);
   a71=TRICEPT_R(118.);
@@ -339,7 +338,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a71=TRICEPT_FMA(-a08,a73,a71);
   a74=(a46-a71);
   a74=(a00*a74);
-  if (res[0]!=0) res[0][2]=a74;
+  if (res[0]!=NULL) { res[0][2]=a74; }
   a74=(a25*a04);
   a75=TRICEPT_FMA(a03,a74,a23);
   a23=(a20*a03);
@@ -376,7 +375,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a75=TRICEPT_FMA(-a40,a47,a75);
   a14=(a58-a75);
   a14=(a00*a14);
-  if (res[0]!=0) res[0][3]=a14;
+  if (res[0]!=NULL) { res[0][3]=a14; }
   a77=(a03*a35);
   a14=TRICEPT_FMA(a30,a26,-a77);
   a14=(a34*a14);
@@ -428,7 +427,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a27+a59);
   a05=(a00*a05);
   a05=(-a05);
-  if (res[0]!=0) res[0][4]=a05;
+  if (res[0]!=NULL) { res[0][4]=a05; }
   a43=(a12*a22);
   a05=TRICEPT_FMA(a04,a10,-a43);
   a70=(a70*a41);
@@ -437,10 +436,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a51=TRICEPT_FMA(a42,a51,-a01);
   a02=(a02+a51);
   a02=(a00*a02);
-  if (res[0]!=0) res[0][5]=a02;
+  if (res[0]!=NULL) { res[0][5]=a02; }
   a16=(a16+a50);
   a16=(a00*a16);
-  if (res[0]!=0) res[0][6]=a16;
+  if (res[0]!=NULL) { res[0][6]=a16; }
   a11=(a03*a11);
   a16=TRICEPT_FMA(a20,a26,a11);
   a11=(a03*a20);
@@ -454,7 +453,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a16+a33);
   a16=(a16+a37);
   a16=(a00*a16);
-  if (res[0]!=0) res[0][7]=a16;
+  if (res[0]!=NULL) { res[0][7]=a16; }
   a66=(a67*a66);
   a16=(a55+a66);
   a72=(a67*a72);
@@ -464,7 +463,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a16+a31);
   a16=(a00*a16);
   a16=(-a16);
-  if (res[0]!=0) res[0][8]=a16;
+  if (res[0]!=NULL) { res[0][8]=a16; }
   a54=(a03*a54);
   a16=TRICEPT_FMA(a60,a26,a54);
   a69=(a69+a68);
@@ -489,7 +488,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=TRICEPT_FMA(a40,a60,a38);
   a69=(a69-a38);
   a69=(a00*a69);
-  if (res[0]!=0) res[0][9]=a69;
+  if (res[0]!=NULL) { res[0][9]=a69; }
   a04=(a04*a35);
   a22=TRICEPT_FMA(a30,a22,a04);
   a34=(a34*a22);
@@ -510,22 +509,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=TRICEPT_FMA(a40,a42,a15);
   a25=(a25-a15);
   a25=(a00*a25);
-  if (res[0]!=0) res[0][10]=a25;
+  if (res[0]!=NULL) { res[0][10]=a25; }
   a03=(a03*a10);
   a26=TRICEPT_FMA(a12,a26,a03);
   a53=(a67*a53);
   a03=(a26+a53);
   a03=(a00*a03);
-  if (res[0]!=0) res[0][11]=a03;
+  if (res[0]!=NULL) { res[0][11]=a03; }
   a46=(a46+a71);
   a46=(a00*a46);
-  if (res[0]!=0) res[0][12]=a46;
+  if (res[0]!=NULL) { res[0][12]=a46; }
   a31=(a31-a55);
   a31=(a31+a66);
   a31=(a00*a31);
-  if (res[0]!=0) res[0][13]=a31;
+  if (res[0]!=NULL) { res[0][13]=a31; }
   a31=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][14]=a31;
+  if (res[0]!=NULL) { res[0][14]=a31; }
   a65=(a36*a65);
   a49=TRICEPT_FMA(a67,a49,a65);
   a76=(a36*a76);
@@ -533,7 +532,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a76=(a49+a23);
   a76=(a00*a76);
   a76=(-a76);
-  if (res[0]!=0) res[0][15]=a76;
+  if (res[0]!=NULL) { res[0][15]=a76; }
   a61=(a36*a61);
   a73=(a67*a73);
   a76=(a61-a73);
@@ -542,20 +541,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a73=TRICEPT_FMA(-a08,a30,a73);
   a65=(a65-a73);
   a65=(a00*a65);
-  if (res[0]!=0) res[0][16]=a65;
-  if (res[0]!=0) res[0][17]=a31;
+  if (res[0]!=NULL) { res[0][16]=a65; }
+  if (res[0]!=NULL) { res[0][17]=a31; }
   a58=(a58+a75);
   a58=(a00*a58);
-  if (res[0]!=0) res[0][18]=a58;
+  if (res[0]!=NULL) { res[0][18]=a58; }
   a16=(a16+a38);
   a16=(a16-a63);
   a16=(a00*a16);
-  if (res[0]!=0) res[0][19]=a16;
+  if (res[0]!=NULL) { res[0][19]=a16; }
   a23=(a23+a49);
   a23=(a00*a23);
-  if (res[0]!=0) res[0][20]=a23;
+  if (res[0]!=NULL) { res[0][20]=a23; }
   a13=(a00*a13);
-  if (res[0]!=0) res[0][21]=a13;
+  if (res[0]!=NULL) { res[0][21]=a13; }
   a24=(a67*a24);
   a29=TRICEPT_FMA(a36,a29,a24);
   a64=(a36*a64);
@@ -565,44 +564,44 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a40=(a29+a18);
   a40=(a00*a40);
   a40=(-a40);
-  if (res[0]!=0) res[0][22]=a40;
+  if (res[0]!=NULL) { res[0][22]=a40; }
   a47=(a67*a47);
   a60=TRICEPT_FMA(a36,a60,-a47);
   a47=(a60-a07);
   a47=(a00*a47);
-  if (res[0]!=0) res[0][23]=a47;
+  if (res[0]!=NULL) { res[0][23]=a47; }
   a59=(a59-a27);
   a59=(a00*a59);
-  if (res[0]!=0) res[0][24]=a59;
+  if (res[0]!=NULL) { res[0][24]=a59; }
   a69=(a69+a15);
   a69=(a69-a52);
   a69=(a00*a69);
-  if (res[0]!=0) res[0][25]=a69;
+  if (res[0]!=NULL) { res[0][25]=a69; }
   a73=(a73-a28);
   a73=(a73-a76);
   a73=(a00*a73);
-  if (res[0]!=0) res[0][26]=a73;
+  if (res[0]!=NULL) { res[0][26]=a73; }
   a18=(a18+a29);
   a18=(a00*a18);
-  if (res[0]!=0) res[0][27]=a18;
-  if (res[0]!=0) res[0][28]=a31;
+  if (res[0]!=NULL) { res[0][27]=a18; }
+  if (res[0]!=NULL) { res[0][28]=a31; }
   a36=(a36*a42);
   a67=TRICEPT_FMA(a67,a62,a36);
   a67=TRICEPT_FMA(-a21,a12,a67);
   a67=(a00*a67);
-  if (res[0]!=0) res[0][29]=a67;
-  if (res[0]!=0) res[0][30]=a02;
+  if (res[0]!=NULL) { res[0][29]=a67; }
+  if (res[0]!=NULL) { res[0][30]=a02; }
   a26=(a26-a53);
   a26=(a00*a26);
-  if (res[0]!=0) res[0][31]=a26;
-  if (res[0]!=0) res[0][32]=a31;
+  if (res[0]!=NULL) { res[0][31]=a26; }
+  if (res[0]!=NULL) { res[0][32]=a31; }
   a07=(a07+a60);
   a00=(a00*a07);
   a00=(-a00);
-  if (res[0]!=0) res[0][33]=a00;
+  if (res[0]!=NULL) { res[0][33]=a00; }
   a67=(-a67);
-  if (res[0]!=0) res[0][34]=a67;
-  if (res[0]!=0) res[0][35]=a31;
+  if (res[0]!=NULL) { res[0][34]=a67; }
+  if (res[0]!=NULL) { res[0][35]=a31; }
   return 0;
 }
 
@@ -629,54 +628,61 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_coriolis_n_in(void) { return 2;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_coriolis_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_coriolis_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_coriolis_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_coriolis_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "C";
-    default: return 0;
+    case 0: r = "C"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_coriolis_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_coriolis_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_coriolis_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_coriolis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

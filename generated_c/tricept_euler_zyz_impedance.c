@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_euler_zyz_impedance_ ## ID
@@ -27,6 +27,7 @@
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -59,53 +60,51 @@ static const casadi_int casadi_s1[3] = {3, 3, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_euler_zyz_impedance:(phi[3],phidot[3])->(R[3x3],T[3x3],T_dot_phidot[3]) */
@@ -113,77 +112,77 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   casadi_real tricept_x0[4], tricept_s0[4], tricept_c0[4];
-  tricept_x0[0]=arg[0]? arg[0][0] : 0;
-  tricept_x0[1]=arg[0]? arg[0][1] : 0;
-  tricept_x0[2]=arg[0]? arg[0][2] : 0;
-  tricept_x0[3]=0;
-  casadi_sincos_in(tricept_x0, 4, 7, tricept_s0, tricept_c0);
-  a0=arg[0]? arg[0][0] : 0;
+  tricept_x0[0]=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
+  tricept_x0[1]=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
+  tricept_x0[2]=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
+  tricept_x0[3]=TRICEPT_R(0.0);
+  casadi_sincos_in(tricept_x0, 4, 7U, tricept_s0, tricept_c0);
+  a0=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a1=tricept_c0[0];
-  a2=arg[0]? arg[0][1] : 0;
+  a2=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a3=tricept_c0[1];
   a4=(a1*a3);
-  a5=arg[0]? arg[0][2] : 0;
+  a5=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a6=tricept_c0[2];
   a0=tricept_s0[0];
   a5=tricept_s0[2];
   a8=(a0*a5);
   a7=TRICEPT_FMA(a4,a6,-a8);
-  if (res[0]!=0) res[0][0]=a7;
+  if (res[0]!=NULL) { res[0][0]=a7; }
   a7=(a0*a3);
   a9=(a1*a5);
   a8=TRICEPT_FMA(a7,a6,a9);
-  if (res[0]!=0) res[0][1]=a8;
+  if (res[0]!=NULL) { res[0][1]=a8; }
   a2=tricept_s0[1];
   a8=(a2*a6);
   a8=(-a8);
-  if (res[0]!=0) res[0][2]=a8;
+  if (res[0]!=NULL) { res[0][2]=a8; }
   a8=(a0*a6);
   a4=TRICEPT_FMA(a4,a5,a8);
   a4=(-a4);
-  if (res[0]!=0) res[0][3]=a4;
+  if (res[0]!=NULL) { res[0][3]=a4; }
   a7=(a7*a5);
   a6=TRICEPT_FMA(a1,a6,-a7);
-  if (res[0]!=0) res[0][4]=a6;
+  if (res[0]!=NULL) { res[0][4]=a6; }
   a5=(a2*a5);
-  if (res[0]!=0) res[0][5]=a5;
+  if (res[0]!=NULL) { res[0][5]=a5; }
   a5=(a1*a2);
-  if (res[0]!=0) res[0][6]=a5;
+  if (res[0]!=NULL) { res[0][6]=a5; }
   a6=(a0*a2);
-  if (res[0]!=0) res[0][7]=a6;
-  if (res[0]!=0) res[0][8]=a3;
+  if (res[0]!=NULL) { res[0][7]=a6; }
+  if (res[0]!=NULL) { res[0][8]=a3; }
   a7=TRICEPT_R(0.);
-  if (res[1]!=0) res[1][0]=a7;
-  if (res[1]!=0) res[1][1]=a7;
+  if (res[1]!=NULL) { res[1][0]=a7; }
+  if (res[1]!=NULL) { res[1][1]=a7; }
   a4=TRICEPT_R(1.);
-  if (res[1]!=0) res[1][2]=a4;
+  if (res[1]!=NULL) { res[1][2]=a4; }
   a4=(-a0);
-  if (res[1]!=0) res[1][3]=a4;
-  if (res[1]!=0) res[1][4]=a1;
-  if (res[1]!=0) res[1][5]=a7;
-  if (res[1]!=0) res[1][6]=a5;
-  if (res[1]!=0) res[1][7]=a6;
-  if (res[1]!=0) res[1][8]=a3;
-  a6=arg[1]? arg[1][2] : 0;
-  a5=arg[1]? arg[1][1] : 0;
+  if (res[1]!=NULL) { res[1][3]=a4; }
+  if (res[1]!=NULL) { res[1][4]=a1; }
+  if (res[1]!=NULL) { res[1][5]=a7; }
+  if (res[1]!=NULL) { res[1][6]=a5; }
+  if (res[1]!=NULL) { res[1][7]=a6; }
+  if (res[1]!=NULL) { res[1][8]=a3; }
+  a6=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
+  a5=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a3=(a3*a5);
-  a4=arg[1]? arg[1][0] : 0;
+  a4=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a8=(a0*a4);
   a9=(a2*a8);
   a7=TRICEPT_FMA(a1,a3,-a9);
   a1=(a1*a4);
   a4=(a5*a1);
   a7=TRICEPT_FMA(a6,a7,-a4);
-  if (res[2]!=0) res[2][0]=a7;
+  if (res[2]!=NULL) { res[2][0]=a7; }
   a0=(a0*a3);
   a1=TRICEPT_FMA(a2,a1,a0);
   a8=(a5*a8);
   a1=TRICEPT_FMA(a6,a1,-a8);
-  if (res[2]!=0) res[2][1]=a1;
+  if (res[2]!=NULL) { res[2][1]=a1; }
   a2=(a2*a5);
   a6=(a6*a2);
   a6=(-a6);
-  if (res[2]!=0) res[2][2]=a6;
+  if (res[2]!=NULL) { res[2][2]=a6; }
   return 0;
 }
 
@@ -210,58 +209,65 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_euler_zyz_impedance_n_in(void) { return 
 CASADI_SYMBOL_EXPORT casadi_int tricept_euler_zyz_impedance_n_out(void) { return 3;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_euler_zyz_impedance_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_euler_zyz_impedance_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "phi";
-    case 1: return "phidot";
-    default: return 0;
+    case 0: r = "phi"; break;
+    case 1: r = "phidot"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_euler_zyz_impedance_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "R";
-    case 1: return "T";
-    case 2: return "T_dot_phidot";
-    default: return 0;
+    case 0: r = "R"; break;
+    case 1: r = "T"; break;
+    case 2: r = "T_dot_phidot"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_euler_zyz_impedance_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_euler_zyz_impedance_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    case 1: return casadi_s1;
-    case 2: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    case 1: r = casadi_s1; break;
+    case 2: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_euler_zyz_impedance_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 3;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 3; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_euler_zyz_impedance_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 3*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = ((casadi_int)sizeof(casadi_real*))*3; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

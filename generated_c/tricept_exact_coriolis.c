@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_exact_coriolis_ ## ID
@@ -28,6 +28,7 @@
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -44,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_exact_coriolis_casadi_version(int* major, int* minor, int* patch) {
@@ -62,53 +63,51 @@ static const casadi_int casadi_s1[3] = {6, 6, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_exact_coriolis:(x[6],xdot[6])->(C[6x6]) */
@@ -149,18 +148,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a384, a385, a386, a387, a388, a389, a390, a391, a392, a393, a394, a395;
   casadi_real a396, a397, a398, a399, a400, a401;
   casadi_real tricept_s0[5], tricept_c0[5];
-  static const casadi_real tricept_zero[5] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 5, 27, tricept_s0, tricept_c0);
+  static const casadi_real tricept_zero[5] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 5, 27U, tricept_s0, tricept_c0);
   a000=TRICEPT_R(5.0000000000000000e-01);
-  a001=arg[0]? arg[0][1] : 0;
+  a001=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a002=tricept_c0[1];
-  a003=arg[0]? arg[0][3] : 0;
+  a003=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a004=tricept_c0[3];
-  a005=arg[0]? arg[0][4] : 0;
+  a005=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a006=tricept_s0[4];
   a007=TRICEPT_R(1.0000000000000000e-02);
   a005=tricept_c0[4];
-  a008=arg[1]? arg[1][4] : 0;
+  a008=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a009=(a005*a008);
   a010=(a007*a009);
   a012=(a007*a006);
@@ -179,7 +178,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a021=TRICEPT_R(2.5000000000000001e-02);
   a020=(a020+a021);
   a003=tricept_s0[3];
-  a021=arg[1]? arg[1][3] : 0;
+  a021=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a022=(a003*a021);
   a023=(a020*a022);
   a016=TRICEPT_FMA(a004,a011,-a023);
@@ -197,9 +196,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a030=(a028*a005);
   a031=-TRICEPT_R(1.3250000000000000e+01);
   a031=(a030+a031);
-  a032=arg[1]? arg[1][2] : 0;
+  a032=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a034=TRICEPT_R(2.0000000000000001e-01);
-  a035=arg[0]? arg[0][2] : 0;
+  a035=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a034=(a034+a035);
   a036=(a028*a014);
   a037=(a034*a036);
@@ -221,7 +220,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a037=TRICEPT_R(8.9774999999999991e+00);
   a041=(a041+a037);
   a001=tricept_s0[1];
-  a037=arg[1]? arg[1][1] : 0;
+  a037=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a042=(a001*a037);
   a043=(a041*a042);
   a023=TRICEPT_FMA(a002,a023,-a043);
@@ -293,7 +292,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a065=TRICEPT_FMA(a001,a059,a014);
   a023=(a023+a065);
   a065=TRICEPT_R(1.7999999999999999e-01);
-  a014=arg[0]? arg[0][0] : 0;
+  a014=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a066=tricept_s0[0];
   a067=(a065*a066);
   a014=tricept_c0[0];
@@ -320,7 +319,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a082=(a002*a066);
   a083=(a035*a082);
   a074=(a074-a083);
-  a084=arg[1]? arg[1][0] : 0;
+  a084=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a086=(a014*a001);
   a087=(a035*a086);
   a088=(a087*a037);
@@ -1609,7 +1608,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a387=(a387+a068);
   a148=(a148+a387);
   a023=TRICEPT_FMA(a000,a023,a148);
-  if (res[0]!=0) res[0][0]=a023;
+  if (res[0]!=NULL) { res[0][0]=a023; }
   a023=(a024*a026);
   a016=TRICEPT_FMA(a003,a016,a023);
   a148=(a029*a022);
@@ -1655,7 +1654,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a009=(a029+a058);
   a053=(a009*a001);
   a051=TRICEPT_FMA(a008,a053,a051);
-  a041=arg[1]? arg[1][5] : 0;
+  a041=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a054=(a004*a012);
   a401=(a054*a001);
   a180=TRICEPT_FMA(a043,a002,-a401);
@@ -2210,7 +2209,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a083=(a083+a337);
   a085=(a085+a083);
   a401=TRICEPT_FMA(a000,a401,a085);
-  if (res[0]!=0) res[0][1]=a401;
+  if (res[0]!=NULL) { res[0][1]=a401; }
   a401=(a068*a042);
   a047=TRICEPT_FMA(a002,a047,-a401);
   a401=TRICEPT_R(94.);
@@ -2282,7 +2281,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a346=(a346+a354);
   a167=(a167+a346);
   a337=TRICEPT_FMA(a000,a337,a167);
-  if (res[0]!=0) res[0][2]=a337;
+  if (res[0]!=NULL) { res[0][2]=a337; }
   a337=(a025*a004);
   a167=TRICEPT_FMA(a003,a337,a023);
   a023=(a020*a003);
@@ -2319,7 +2318,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a167=TRICEPT_FMA(-a041,a048,a167);
   a387=(a059-a167);
   a387=(a000*a387);
-  if (res[0]!=0) res[0][3]=a387;
+  if (res[0]!=NULL) { res[0][3]=a387; }
   a354=(a003*a036);
   a387=TRICEPT_FMA(a030,a026,-a354);
   a387=(a034*a387);
@@ -2371,7 +2370,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a005=(a027+a060);
   a005=(a000*a005);
   a005=(-a005);
-  if (res[0]!=0) res[0][4]=a005;
+  if (res[0]!=NULL) { res[0][4]=a005; }
   a044=(a012*a022);
   a005=TRICEPT_FMA(a004,a010,-a044);
   a054=(a054*a042);
@@ -2380,7 +2379,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a054=TRICEPT_FMA(a043,a052,-a044);
   a005=(a005+a054);
   a005=(a000*a005);
-  if (res[0]!=0) res[0][5]=a005;
+  if (res[0]!=NULL) { res[0][5]=a005; }
   a016=(a016+a051);
   a077=(a077*a127);
   a051=TRICEPT_FMA(a081,a129,a077);
@@ -2556,7 +2555,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a379=(a379+a320);
   a162=(a162+a379);
   a016=TRICEPT_FMA(a000,a016,a162);
-  if (res[0]!=0) res[0][6]=a016;
+  if (res[0]!=NULL) { res[0][6]=a016; }
   a011=(a003*a011);
   a016=TRICEPT_FMA(a020,a026,a011);
   a011=(a003*a020);
@@ -2662,7 +2661,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=(a072+a369);
   a127=(a127+a072);
   a016=TRICEPT_FMA(a000,a016,a127);
-  if (res[0]!=0) res[0][7]=a016;
+  if (res[0]!=NULL) { res[0][7]=a016; }
   a051=(a075*a051);
   a107=TRICEPT_FMA(a001,a107,a051);
   a107=TRICEPT_FMA(a078,a125,a107);
@@ -2712,7 +2711,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a031=TRICEPT_FMA(a008,a062,a031);
   a124=(a124+a031);
   a093=TRICEPT_FMA(-a000,a124,a093);
-  if (res[0]!=0) res[0][8]=a093;
+  if (res[0]!=NULL) { res[0][8]=a093; }
   a055=(a003*a055);
   a093=TRICEPT_FMA(a061,a026,a055);
   a400=(a400+a399);
@@ -2737,7 +2736,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a039=TRICEPT_FMA(a041,a061,a039);
   a400=(a400-a039);
   a400=(a000*a400);
-  if (res[0]!=0) res[0][9]=a400;
+  if (res[0]!=NULL) { res[0][9]=a400; }
   a004=(a004*a036);
   a022=TRICEPT_FMA(a030,a022,a004);
   a034=(a034*a022);
@@ -2758,13 +2757,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a015=TRICEPT_FMA(a041,a043,a015);
   a025=(a025-a015);
   a025=(a000*a025);
-  if (res[0]!=0) res[0][10]=a025;
+  if (res[0]!=NULL) { res[0][10]=a025; }
   a003=(a003*a010);
   a026=TRICEPT_FMA(a012,a026,a003);
   a180=(a084*a180);
   a003=(a026+a180);
   a003=(a000*a003);
-  if (res[0]!=0) res[0][11]=a003;
+  if (res[0]!=NULL) { res[0][11]=a003; }
   a047=(a047+a401);
   a172=(a172*a075);
   a161=TRICEPT_FMA(a161,a001,-a172);
@@ -2790,7 +2789,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a376=(a376+a183);
   a161=(a161+a376);
   a047=TRICEPT_FMA(a000,a047,a161);
-  if (res[0]!=0) res[0][12]=a047;
+  if (res[0]!=NULL) { res[0][12]=a047; }
   a031=(a031-a056);
   a031=(a031+a082);
   a155=(a155*a075);
@@ -2817,7 +2816,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a340=(a340+a371);
   a102=(a102+a340);
   a031=TRICEPT_FMA(a000,a031,a102);
-  if (res[0]!=0) res[0][13]=a031;
+  if (res[0]!=NULL) { res[0][13]=a031; }
   a159=(a159*a075);
   a107=TRICEPT_FMA(a107,a001,-a159);
   a107=TRICEPT_FMA(a092,a078,a107);
@@ -2841,7 +2840,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a166=TRICEPT_FMA(-a392,a114,a166);
   a331=(a331+a166);
   a107=(a107+a331);
-  if (res[0]!=0) res[0][14]=a107;
+  if (res[0]!=NULL) { res[0][14]=a107; }
   a068=(a037*a068);
   a050=TRICEPT_FMA(a084,a050,a068);
   a346=(a037*a346);
@@ -2849,7 +2848,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a346=(a050+a023);
   a346=(a000*a346);
   a346=(-a346);
-  if (res[0]!=0) res[0][15]=a346;
+  if (res[0]!=NULL) { res[0][15]=a346; }
   a062=(a037*a062);
   a083=(a084*a083);
   a346=(a062-a083);
@@ -2858,21 +2857,21 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a083=TRICEPT_FMA(-a008,a030,a083);
   a068=(a068-a083);
   a068=(a000*a068);
-  if (res[0]!=0) res[0][16]=a068;
+  if (res[0]!=NULL) { res[0][16]=a068; }
   a068=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][17]=a068;
+  if (res[0]!=NULL) { res[0][17]=a068; }
   a059=(a059+a167);
   a059=(a000*a059);
-  if (res[0]!=0) res[0][18]=a059;
+  if (res[0]!=NULL) { res[0][18]=a059; }
   a093=(a093+a039);
   a093=(a093-a064);
   a093=(a000*a093);
-  if (res[0]!=0) res[0][19]=a093;
+  if (res[0]!=NULL) { res[0][19]=a093; }
   a023=(a023+a050);
   a023=(a000*a023);
-  if (res[0]!=0) res[0][20]=a023;
+  if (res[0]!=NULL) { res[0][20]=a023; }
   a013=(a000*a013);
-  if (res[0]!=0) res[0][21]=a013;
+  if (res[0]!=NULL) { res[0][21]=a013; }
   a024=(a084*a024);
   a029=TRICEPT_FMA(a037,a029,a024);
   a148=(a037*a148);
@@ -2882,44 +2881,44 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a041=(a029+a018);
   a041=(a000*a041);
   a041=(-a041);
-  if (res[0]!=0) res[0][22]=a041;
+  if (res[0]!=NULL) { res[0][22]=a041; }
   a048=(a084*a048);
   a061=TRICEPT_FMA(a037,a061,-a048);
   a048=(a061-a007);
   a048=(a000*a048);
-  if (res[0]!=0) res[0][23]=a048;
+  if (res[0]!=NULL) { res[0][23]=a048; }
   a060=(a060-a027);
   a060=(a000*a060);
-  if (res[0]!=0) res[0][24]=a060;
+  if (res[0]!=NULL) { res[0][24]=a060; }
   a400=(a400+a015);
   a400=(a400-a053);
   a400=(a000*a400);
-  if (res[0]!=0) res[0][25]=a400;
+  if (res[0]!=NULL) { res[0][25]=a400; }
   a083=(a083-a028);
   a083=(a083-a346);
   a083=(a000*a083);
-  if (res[0]!=0) res[0][26]=a083;
+  if (res[0]!=NULL) { res[0][26]=a083; }
   a018=(a018+a029);
   a018=(a000*a018);
-  if (res[0]!=0) res[0][27]=a018;
-  if (res[0]!=0) res[0][28]=a068;
+  if (res[0]!=NULL) { res[0][27]=a018; }
+  if (res[0]!=NULL) { res[0][28]=a068; }
   a037=(a037*a043);
   a084=TRICEPT_FMA(a084,a063,a037);
   a084=TRICEPT_FMA(-a021,a012,a084);
   a084=(a000*a084);
-  if (res[0]!=0) res[0][29]=a084;
-  if (res[0]!=0) res[0][30]=a005;
+  if (res[0]!=NULL) { res[0][29]=a084; }
+  if (res[0]!=NULL) { res[0][30]=a005; }
   a026=(a026-a180);
   a026=(a000*a026);
-  if (res[0]!=0) res[0][31]=a026;
-  if (res[0]!=0) res[0][32]=a068;
+  if (res[0]!=NULL) { res[0][31]=a026; }
+  if (res[0]!=NULL) { res[0][32]=a068; }
   a007=(a007+a061);
   a000=(a000*a007);
   a000=(-a000);
-  if (res[0]!=0) res[0][33]=a000;
+  if (res[0]!=NULL) { res[0][33]=a000; }
   a084=(-a084);
-  if (res[0]!=0) res[0][34]=a084;
-  if (res[0]!=0) res[0][35]=a068;
+  if (res[0]!=NULL) { res[0][34]=a084; }
+  if (res[0]!=NULL) { res[0][35]=a068; }
   return 0;
 }
 
@@ -2946,54 +2945,61 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_exact_coriolis_n_in(void) { return 2;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_exact_coriolis_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_exact_coriolis_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_coriolis_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_coriolis_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "C";
-    default: return 0;
+    case 0: r = "C"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_coriolis_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_coriolis_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_coriolis_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_coriolis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

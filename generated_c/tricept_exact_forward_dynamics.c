@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_exact_forward_dynamics_ ## ID
@@ -27,6 +27,7 @@
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -43,7 +44,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_exact_forward_dynamics_casadi_version(int* major, int* minor, int* patch) {
@@ -60,53 +61,51 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_exact_forward_dynamics:(x[6],xdot[6],gamma[6])->(xddot[6]) */
@@ -125,15 +124,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
   casadi_real a132, a133, a134, a135, a136, a137, a138, a139;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
-  a000=arg[2]? arg[2][0] : 0;
-  a001=arg[0]? arg[0][1] : 0;
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
+  a000=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
+  a001=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a002=tricept_c0[1];
   a003=TRICEPT_R(1.7999999999999999e-01);
   a001=tricept_s0[1];
   a004=TRICEPT_R(4.5000000000000001e-01);
-  a005=arg[0]? arg[0][0] : 0;
+  a005=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a006=tricept_c0[0];
   a007=TRICEPT_FMA(-a004,a006,a003);
   a005=tricept_s0[0];
@@ -143,7 +142,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a010=TRICEPT_FMA(a009,a009,a011);
   a011=-TRICEPT_R(2.0000000000000001e-01);
   a012=(a005*a002);
-  a014=arg[0]? arg[0][2] : 0;
+  a014=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a015=TRICEPT_R(2.0000000000000001e-01);
   a016=(a014+a015);
   a013=TRICEPT_FMA(a004,a012,a016);
@@ -171,7 +170,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a020=(a020*a018);
   a025=(a020*a007);
   a024=TRICEPT_FMA(a019,a013,a025);
-  a025=arg[1]? arg[1][0] : 0;
+  a025=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a026=(a001*a025);
   a025=(a002*a025);
   a015=(a015+a014);
@@ -180,8 +179,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a030=(a029*a006);
   a031=(a001*a030);
   a028=TRICEPT_FMA(a026,a027,-a031);
-  a032=arg[1]? arg[1][1] : 0;
-  a033=arg[1]? arg[1][2] : 0;
+  a032=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
+  a033=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a034=(a032*a033);
   a028=TRICEPT_FMA(TRICEPT_R(2.),a034,a028);
   a034=(a025*a032);
@@ -627,13 +626,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a013=(a013+a047);
   a047=-TRICEPT_R(1.3250000000000000e+01);
   a013=TRICEPT_FMA(-a047,a029,a013);
-  a048=arg[0]? arg[0][3] : 0;
+  a048=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a077=tricept_c0[3];
   a045=TRICEPT_R(2.5000000000000001e-02);
   a048=tricept_s0[3];
   a055=(a048*a025);
   a080=TRICEPT_FMA(a077,a032,-a055);
-  a055=arg[1]? arg[1][3] : 0;
+  a055=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a078=(a077*a040);
   a084=TRICEPT_FMA(a080,a055,-a078);
   a082=TRICEPT_R(6.5000000000000002e-02);
@@ -641,7 +640,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a054=(a082*a051);
   a044=(a080*a054);
   a078=TRICEPT_FMA(a045,a084,a044);
-  a044=arg[0]? arg[0][4] : 0;
+  a044=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a049=tricept_c0[4];
   a033=TRICEPT_R(1.3980000000000001e-01);
   a044=tricept_s0[4];
@@ -651,7 +650,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a057=TRICEPT_FMA(a077,a025,a083);
   a072=(a049*a051);
   a083=TRICEPT_FMA(a044,a057,a072);
-  a072=arg[1]? arg[1][4] : 0;
+  a072=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a087=TRICEPT_FMA(-a083,a072,a087);
   a050=TRICEPT_R(1.5980000000000000e-01);
   a052=(a080+a072);
@@ -662,7 +661,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a042=(a048*a028);
   a061=TRICEPT_FMA(a077,a029,-a042);
   a070=TRICEPT_FMA(-a046,a061,a070);
-  a061=arg[0]? arg[0][5] : 0;
+  a061=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a042=tricept_c0[5];
   a061=tricept_s0[5];
   a089=(a044*a051);
@@ -670,7 +669,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a089=(a061*a088);
   a068=TRICEPT_FMA(a042,a052,-a089);
   a089=TRICEPT_R(1.0000000000000000e-02);
-  a094=arg[1]? arg[1][5] : 0;
+  a094=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a094=(a083+a094);
   a094=(a089*a094);
   a068=(a068*a094);
@@ -1137,7 +1136,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a019=(a019+a126);
   a045=(a045+a019);
   a045=(a045/a058);
-  a019=arg[2]? arg[2][1] : 0;
+  a019=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
   a126=TRICEPT_R(1.8000000000000000e+00);
   a126=(a126*a031);
   a029=TRICEPT_FMA(a026,a029,-a126);
@@ -1295,7 +1294,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a021=(a021/a058);
   a136=TRICEPT_FMA(-a021,a045,a136);
   a136=(a136/a073);
-  a003=arg[2]? arg[2][2] : 0;
+  a003=(arg[2]!=NULL) ? arg[2][2] : TRICEPT_R(0.0);
   a032=(a032*a040);
   a025=TRICEPT_FMA(a025,a047,a032);
   a030=TRICEPT_FMA(a061,a030,-a025);
@@ -1334,7 +1333,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a090=(a065*a136);
   a042=TRICEPT_FMA(a013,a021,a090);
   a042=(a042/a061);
-  a090=arg[2]? arg[2][3] : 0;
+  a090=(arg[2]!=NULL) ? arg[2][3] : TRICEPT_R(0.0);
   a090=(a090-a034);
   a023=(a065*a019);
   a034=TRICEPT_FMA(a013,a000,a023);
@@ -1361,7 +1360,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a001=TRICEPT_FMA(a023,a042,a001);
   a086=(a086-a001);
   a086=(a086/a033);
-  a001=arg[2]? arg[2][5] : 0;
+  a001=(arg[2]!=NULL) ? arg[2][5] : TRICEPT_R(0.0);
   a001=(a001-a084);
   a135=(a081*a019);
   a084=TRICEPT_FMA(a034,a000,a135);
@@ -1394,7 +1393,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a050=(a050-a048);
   a050=TRICEPT_SQRT(a050);
   a070=(a070/a050);
-  a048=arg[2]? arg[2][4] : 0;
+  a048=(arg[2]!=NULL) ? arg[2][4] : TRICEPT_R(0.0);
   a048=(a048-a057);
   a080=(a002*a000);
   a057=TRICEPT_FMA(a029,a019,-a080);
@@ -1437,12 +1436,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a045=TRICEPT_FMA(a034,a001,a045);
   a000=(a000-a045);
   a000=(a000/a058);
-  if (res[0]!=0) res[0][0]=a000;
-  if (res[0]!=0) res[0][1]=a019;
-  if (res[0]!=0) res[0][2]=a003;
-  if (res[0]!=0) res[0][3]=a090;
-  if (res[0]!=0) res[0][4]=a048;
-  if (res[0]!=0) res[0][5]=a001;
+  if (res[0]!=NULL) { res[0][0]=a000; }
+  if (res[0]!=NULL) { res[0][1]=a019; }
+  if (res[0]!=NULL) { res[0][2]=a003; }
+  if (res[0]!=NULL) { res[0][3]=a090; }
+  if (res[0]!=NULL) { res[0][4]=a048; }
+  if (res[0]!=NULL) { res[0][5]=a001; }
   return 0;
 }
 
@@ -1469,56 +1468,63 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_exact_forward_dynamics_n_in(void) { retu
 CASADI_SYMBOL_EXPORT casadi_int tricept_exact_forward_dynamics_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_exact_forward_dynamics_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_forward_dynamics_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    case 2: return "gamma";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    case 2: r = "gamma"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_forward_dynamics_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "xddot";
-    default: return 0;
+    case 0: r = "xddot"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_forward_dynamics_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_forward_dynamics_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 3; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*3; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

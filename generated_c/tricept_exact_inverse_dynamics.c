@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_exact_inverse_dynamics_ ## ID
@@ -27,6 +27,7 @@
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -43,7 +44,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_exact_inverse_dynamics_casadi_version(int* major, int* minor, int* patch) {
@@ -60,53 +61,51 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_exact_inverse_dynamics:(x[6],xdot[6],y[6])->(gamma[6]) */
@@ -121,18 +120,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83;
   casadi_real a84, a85, a86, a87, a88, a89, a90, a91;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
   a00=TRICEPT_R(2.5000000000000000e-01);
-  a01=arg[2]? arg[2][0] : 0;
+  a01=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
   a00=(a00*a01);
-  a02=arg[0]? arg[0][1] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a03=tricept_c0[1];
   a04=TRICEPT_R(8.9774999999999991e+00);
   a02=tricept_s0[1];
-  a06=arg[1]? arg[1][0] : 0;
+  a06=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a07=(a02*a06);
-  a08=arg[1]? arg[1][1] : 0;
+  a08=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a09=(a07*a08);
   a05=TRICEPT_FMA(a03,a01,-a09);
   a10=TRICEPT_R(9.1775000000000002e+00);
@@ -140,7 +139,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a07*a11);
   a09=TRICEPT_FMA(a04,a05,-a12);
   a12=TRICEPT_R(1.7658000000000001e+01);
-  a13=arg[0]? arg[0][0] : 0;
+  a13=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a14=tricept_s0[0];
   a09=TRICEPT_FMA(-a12,a14,a09);
   a12=TRICEPT_R(1.7999999999999999e-01);
@@ -153,7 +152,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a19=TRICEPT_FMA(a18,a18,a20);
   a20=-TRICEPT_R(2.0000000000000001e-01);
   a21=(a14*a03);
-  a22=arg[0]? arg[0][2] : 0;
+  a22=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a23=TRICEPT_R(2.0000000000000001e-01);
   a24=(a22+a23);
   a15=TRICEPT_FMA(a15,a21,a24);
@@ -181,7 +180,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=(a28*a26);
   a33=(a28*a16);
   a32=TRICEPT_FMA(a27,a15,a33);
-  a33=arg[2]? arg[2][1] : 0;
+  a33=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
   a23=(a23+a22);
   a34=TRICEPT_R(9.8100000000000005e+00);
   a35=(a34*a13);
@@ -190,7 +189,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(a03*a06);
   a37=(a06*a23);
   a22=TRICEPT_FMA(a07,a37,a22);
-  a38=arg[1]? arg[1][2] : 0;
+  a38=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a39=(a08*a38);
   a22=TRICEPT_FMA(TRICEPT_R(2.),a39,a22);
   a39=(a20*a33);
@@ -222,7 +221,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a45=(a08*a45);
   a37=TRICEPT_FMA(a06,a37,a45);
   a35=TRICEPT_FMA(a03,a35,-a37);
-  a37=arg[2]? arg[2][2] : 0;
+  a37=(arg[2]!=NULL) ? arg[2][2] : TRICEPT_R(0.0);
   a35=(a35+a37);
   a37=TRICEPT_FMA(a12,a05,a35);
   a37=TRICEPT_FMA(a07,a41,a37);
@@ -646,7 +645,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a15+a59);
   a59=-TRICEPT_R(1.3250000000000000e+01);
   a15=TRICEPT_FMA(-a59,a34,a15);
-  a40=arg[0]? arg[0][3] : 0;
+  a40=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a28=tricept_c0[3];
   a49=TRICEPT_R(2.5000000000000001e-02);
   a40=tricept_s0[3];
@@ -654,18 +653,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a81=TRICEPT_FMA(a28,a05,a13);
   a39=(a40*a06);
   a13=TRICEPT_FMA(a28,a08,-a39);
-  a39=arg[1]? arg[1][3] : 0;
+  a39=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a81=TRICEPT_FMA(a13,a39,a81);
   a74=TRICEPT_R(6.5000000000000002e-02);
   a37=(a07+a39);
   a55=(a74*a37);
   a26=(a13*a55);
   a80=TRICEPT_FMA(a49,a81,a26);
-  a26=arg[0]? arg[0][4] : 0;
+  a26=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a48=tricept_c0[4];
   a43=TRICEPT_R(1.3980000000000001e-01);
   a26=tricept_s0[4];
-  a38=arg[2]? arg[2][3] : 0;
+  a38=(arg[2]!=NULL) ? arg[2][3] : TRICEPT_R(0.0);
   a01=(a01+a38);
   a38=(a26*a01);
   a21=TRICEPT_FMA(a48,a81,-a38);
@@ -673,7 +672,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=TRICEPT_FMA(a28,a06,a61);
   a62=(a48*a37);
   a61=TRICEPT_FMA(a26,a38,a62);
-  a62=arg[1]? arg[1][4] : 0;
+  a62=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a21=TRICEPT_FMA(-a61,a62,a21);
   a83=TRICEPT_R(1.5980000000000000e-01);
   a17=(a13+a62);
@@ -684,7 +683,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=(a40*a22);
   a56=TRICEPT_FMA(a28,a34,-a14);
   a79=TRICEPT_FMA(-a54,a56,a79);
-  a56=arg[0]? arg[0][5] : 0;
+  a56=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a14=tricept_c0[5];
   a56=tricept_s0[5];
   a46=(a26*a37);
@@ -692,7 +691,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a46=(a56*a63);
   a50=TRICEPT_FMA(a14,a17,-a46);
   a46=TRICEPT_R(1.0000000000000000e-02);
-  a78=arg[1]? arg[1][5] : 0;
+  a78=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a78=(a61+a78);
   a78=(a46*a78);
   a50=(a50*a78);
@@ -708,7 +707,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a78=(a48*a01);
   a81=TRICEPT_FMA(a26,a81,a78);
   a81=TRICEPT_FMA(a63,a62,a81);
-  a62=arg[2]? arg[2][5] : 0;
+  a62=(arg[2]!=NULL) ? arg[2][5] : TRICEPT_R(0.0);
   a81=(a81+a62);
   a46=(a46*a81);
   a58=(a58+a46);
@@ -721,7 +720,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a81=(a40*a05);
   a55=TRICEPT_FMA(a28,a33,-a81);
   a55=TRICEPT_FMA(-a38,a39,a55);
-  a38=arg[2]? arg[2][4] : 0;
+  a38=(arg[2]!=NULL) ? arg[2][4] : TRICEPT_R(0.0);
   a55=(a55+a38);
   a43=(a61*a43);
   a83=TRICEPT_FMA(a83,a55,a43);
@@ -788,7 +787,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=(a11+a77);
   a03=TRICEPT_FMA(a02,a11,a03);
   a00=(a00+a03);
-  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=NULL) { res[0][0]=a00; }
   a04=(a07*a04);
   a10=TRICEPT_FMA(a10,a33,a04);
   a04=TRICEPT_R(1.8000000000000000e+00);
@@ -815,7 +814,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=TRICEPT_FMA(a28,a69,-a40);
   a22=(a22+a28);
   a10=TRICEPT_FMA(a23,a22,a10);
-  if (res[0]!=0) res[0][1]=a10;
+  if (res[0]!=NULL) { res[0][1]=a10; }
   a08=(a08*a05);
   a06=TRICEPT_FMA(a06,a59,a08);
   a15=TRICEPT_FMA(a15,a35,-a06);
@@ -825,10 +824,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a48=(a48*a63);
   a26=TRICEPT_FMA(a26,a55,a48);
   a15=(a15-a26);
-  if (res[0]!=0) res[0][2]=a15;
-  if (res[0]!=0) res[0][3]=a74;
-  if (res[0]!=0) res[0][4]=a83;
-  if (res[0]!=0) res[0][5]=a46;
+  if (res[0]!=NULL) { res[0][2]=a15; }
+  if (res[0]!=NULL) { res[0][3]=a74; }
+  if (res[0]!=NULL) { res[0][4]=a83; }
+  if (res[0]!=NULL) { res[0][5]=a46; }
   return 0;
 }
 
@@ -855,56 +854,63 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_exact_inverse_dynamics_n_in(void) { retu
 CASADI_SYMBOL_EXPORT casadi_int tricept_exact_inverse_dynamics_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_exact_inverse_dynamics_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_inverse_dynamics_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    case 2: return "y";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    case 2: r = "y"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_inverse_dynamics_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "gamma";
-    default: return 0;
+    case 0: r = "gamma"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_inverse_dynamics_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_inverse_dynamics_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_inverse_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 3; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_inverse_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*3; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

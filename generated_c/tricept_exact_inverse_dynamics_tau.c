@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_exact_inverse_dynamics_tau_ ## ID
@@ -27,6 +27,7 @@
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -43,7 +44,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_exact_inverse_dynamics_tau_casadi_version(int* major, int* minor, int* patch) {
@@ -60,53 +61,51 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_exact_inverse_dynamics_tau:(x[6],xdot[6],y[6],gamma_ext[6])->(gamma[6],tau[6]) */
@@ -122,18 +121,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93, a94, a95;
   casadi_real a96, a97, a98;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
   a00=TRICEPT_R(2.5000000000000000e-01);
-  a01=arg[2]? arg[2][0] : 0;
+  a01=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
   a00=(a00*a01);
-  a02=arg[0]? arg[0][1] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a03=tricept_c0[1];
   a04=TRICEPT_R(8.9774999999999991e+00);
   a02=tricept_s0[1];
-  a06=arg[1]? arg[1][0] : 0;
+  a06=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a07=(a02*a06);
-  a08=arg[1]? arg[1][1] : 0;
+  a08=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a09=(a07*a08);
   a05=TRICEPT_FMA(a03,a01,-a09);
   a10=TRICEPT_R(9.1775000000000002e+00);
@@ -141,7 +140,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a07*a11);
   a09=TRICEPT_FMA(a04,a05,-a12);
   a12=TRICEPT_R(1.7658000000000001e+01);
-  a13=arg[0]? arg[0][0] : 0;
+  a13=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a14=tricept_s0[0];
   a09=TRICEPT_FMA(-a12,a14,a09);
   a12=TRICEPT_R(1.7999999999999999e-01);
@@ -154,7 +153,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a19=TRICEPT_FMA(a18,a18,a20);
   a20=-TRICEPT_R(2.0000000000000001e-01);
   a21=(a14*a03);
-  a23=arg[0]? arg[0][2] : 0;
+  a23=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a24=TRICEPT_R(2.0000000000000001e-01);
   a25=(a23+a24);
   a22=TRICEPT_FMA(a15,a21,a25);
@@ -182,7 +181,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a29=(a29*a27);
   a34=(a29*a16);
   a33=TRICEPT_FMA(a28,a22,a34);
-  a34=arg[2]? arg[2][1] : 0;
+  a34=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
   a24=(a24+a23);
   a36=TRICEPT_R(9.8100000000000005e+00);
   a37=(a36*a13);
@@ -191,7 +190,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(a03*a06);
   a39=(a06*a24);
   a35=TRICEPT_FMA(a07,a39,a35);
-  a40=arg[1]? arg[1][2] : 0;
+  a40=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a41=(a08*a40);
   a35=TRICEPT_FMA(TRICEPT_R(2.),a41,a35);
   a41=(a20*a34);
@@ -223,7 +222,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a47=(a08*a47);
   a39=TRICEPT_FMA(a06,a39,a47);
   a37=TRICEPT_FMA(a03,a37,-a39);
-  a39=arg[2]? arg[2][2] : 0;
+  a39=(arg[2]!=NULL) ? arg[2][2] : TRICEPT_R(0.0);
   a37=(a37+a39);
   a39=TRICEPT_FMA(a12,a05,a37);
   a39=TRICEPT_FMA(a07,a43,a39);
@@ -647,7 +646,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=(a22+a53);
   a53=-TRICEPT_R(1.3250000000000000e+01);
   a22=TRICEPT_FMA(-a53,a36,a22);
-  a54=arg[0]? arg[0][3] : 0;
+  a54=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a88=tricept_c0[3];
   a51=TRICEPT_R(2.5000000000000001e-02);
   a54=tricept_s0[3];
@@ -655,18 +654,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a75=TRICEPT_FMA(a88,a05,a61);
   a41=(a54*a06);
   a61=TRICEPT_FMA(a88,a08,-a41);
-  a41=arg[1]? arg[1][3] : 0;
+  a41=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a75=TRICEPT_FMA(a61,a41,a75);
   a81=TRICEPT_R(6.5000000000000002e-02);
   a39=(a07+a41);
   a57=(a81*a39);
   a60=(a61*a57);
   a87=TRICEPT_FMA(a51,a75,a60);
-  a60=arg[0]? arg[0][4] : 0;
+  a60=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a50=tricept_c0[4];
   a45=TRICEPT_R(1.3980000000000001e-01);
   a60=tricept_s0[4];
-  a40=arg[2]? arg[2][3] : 0;
+  a40=(arg[2]!=NULL) ? arg[2][3] : TRICEPT_R(0.0);
   a01=(a01+a40);
   a40=(a60*a01);
   a55=TRICEPT_FMA(a50,a75,-a40);
@@ -674,7 +673,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a40=TRICEPT_FMA(a88,a06,a63);
   a65=(a50*a39);
   a63=TRICEPT_FMA(a60,a40,a65);
-  a65=arg[1]? arg[1][4] : 0;
+  a65=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a55=TRICEPT_FMA(-a63,a65,a55);
   a90=TRICEPT_R(1.5980000000000000e-01);
   a85=(a61+a65);
@@ -685,7 +684,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a64=(a54*a35);
   a58=TRICEPT_FMA(a88,a36,-a64);
   a86=TRICEPT_FMA(-a56,a58,a86);
-  a58=arg[0]? arg[0][5] : 0;
+  a58=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a64=tricept_c0[5];
   a58=tricept_s0[5];
   a48=(a60*a39);
@@ -693,7 +692,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a48=(a58*a67);
   a52=TRICEPT_FMA(a64,a85,-a48);
   a48=TRICEPT_R(1.0000000000000000e-02);
-  a83=arg[1]? arg[1][5] : 0;
+  a83=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a83=(a63+a83);
   a83=(a48*a83);
   a52=(a52*a83);
@@ -709,7 +708,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a83=(a50*a01);
   a75=TRICEPT_FMA(a60,a75,a83);
   a75=TRICEPT_FMA(a67,a65,a75);
-  a65=arg[2]? arg[2][5] : 0;
+  a65=(arg[2]!=NULL) ? arg[2][5] : TRICEPT_R(0.0);
   a75=(a75+a65);
   a48=(a48*a75);
   a73=(a73+a48);
@@ -722,7 +721,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a75=(a54*a05);
   a57=TRICEPT_FMA(a88,a34,-a75);
   a57=TRICEPT_FMA(-a40,a41,a57);
-  a40=arg[2]? arg[2][4] : 0;
+  a40=(arg[2]!=NULL) ? arg[2][4] : TRICEPT_R(0.0);
   a57=(a57+a40);
   a45=(a63*a45);
   a90=TRICEPT_FMA(a90,a57,a45);
@@ -789,9 +788,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=(a02*a11);
   a09=TRICEPT_FMA(a03,a09,a11);
   a00=(a00+a09);
-  a09=arg[3]? arg[3][0] : 0;
+  a09=(arg[3]!=NULL) ? arg[3][0] : TRICEPT_R(0.0);
   a00=(a00+a09);
-  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=NULL) { res[0][0]=a00; }
   a04=(a07*a04);
   a10=TRICEPT_FMA(a10,a34,a04);
   a04=TRICEPT_R(1.8000000000000000e+00);
@@ -818,9 +817,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a88=TRICEPT_FMA(a88,a74,-a54);
   a35=(a35+a88);
   a10=TRICEPT_FMA(a24,a35,a10);
-  a24=arg[3]? arg[3][1] : 0;
+  a24=(arg[3]!=NULL) ? arg[3][1] : TRICEPT_R(0.0);
   a10=(a10+a24);
-  if (res[0]!=0) res[0][1]=a10;
+  if (res[0]!=NULL) { res[0][1]=a10; }
   a08=(a08*a05);
   a06=TRICEPT_FMA(a06,a53,a08);
   a22=TRICEPT_FMA(a22,a37,-a06);
@@ -830,18 +829,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a50=(a50*a67);
   a60=TRICEPT_FMA(a60,a57,a50);
   a22=(a22-a60);
-  a60=arg[3]? arg[3][2] : 0;
+  a60=(arg[3]!=NULL) ? arg[3][2] : TRICEPT_R(0.0);
   a22=(a22+a60);
-  if (res[0]!=0) res[0][2]=a22;
-  a60=arg[3]? arg[3][3] : 0;
+  if (res[0]!=NULL) { res[0][2]=a22; }
+  a60=(arg[3]!=NULL) ? arg[3][3] : TRICEPT_R(0.0);
   a81=(a81+a60);
-  if (res[0]!=0) res[0][3]=a81;
-  a60=arg[3]? arg[3][4] : 0;
+  if (res[0]!=NULL) { res[0][3]=a81; }
+  a60=(arg[3]!=NULL) ? arg[3][4] : TRICEPT_R(0.0);
   a90=(a90+a60);
-  if (res[0]!=0) res[0][4]=a90;
-  a60=arg[3]? arg[3][5] : 0;
+  if (res[0]!=NULL) { res[0][4]=a90; }
+  a60=(arg[3]!=NULL) ? arg[3][5] : TRICEPT_R(0.0);
   a48=(a48+a60);
-  if (res[0]!=0) res[0][5]=a48;
+  if (res[0]!=NULL) { res[0][5]=a48; }
   a60=(a02*a23);
   a50=TRICEPT_FMA(a70,a03,a60);
   a50=(a50-a69);
@@ -965,7 +964,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=TRICEPT_FMA(a60,a69,-a53);
   a66=TRICEPT_FMA(a42,a14,a66);
   a17=(a17/a66);
-  if (res[1]!=0) res[1][0]=a17;
+  if (res[1]!=NULL) { res[1][0]=a17; }
   a17=(a02*a42);
   a31=TRICEPT_FMA(a31,a23,-a17);
   a31=(a31*a10);
@@ -974,7 +973,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a42=TRICEPT_FMA(a42,a60,-a59);
   a68=TRICEPT_FMA(a42,a22,a68);
   a68=(a68/a66);
-  if (res[1]!=0) res[1][1]=a68;
+  if (res[1]!=NULL) { res[1][1]=a68; }
   a69=(a69*a23);
   a02=TRICEPT_FMA(a02,a06,-a69);
   a02=(a02*a10);
@@ -983,10 +982,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=TRICEPT_FMA(a23,a57,-a06);
   a14=TRICEPT_FMA(a23,a22,a14);
   a14=(a14/a66);
-  if (res[1]!=0) res[1][2]=a14;
-  if (res[1]!=0) res[1][3]=a81;
-  if (res[1]!=0) res[1][4]=a90;
-  if (res[1]!=0) res[1][5]=a48;
+  if (res[1]!=NULL) { res[1][2]=a14; }
+  if (res[1]!=NULL) { res[1][3]=a81; }
+  if (res[1]!=NULL) { res[1][4]=a90; }
+  if (res[1]!=NULL) { res[1][5]=a48; }
   return 0;
 }
 
@@ -1013,60 +1012,67 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_exact_inverse_dynamics_tau_n_in(void) { 
 CASADI_SYMBOL_EXPORT casadi_int tricept_exact_inverse_dynamics_tau_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_exact_inverse_dynamics_tau_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_inverse_dynamics_tau_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    case 2: return "y";
-    case 3: return "gamma_ext";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    case 2: r = "y"; break;
+    case 3: r = "gamma_ext"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_inverse_dynamics_tau_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "gamma";
-    case 1: return "tau";
-    default: return 0;
+    case 0: r = "gamma"; break;
+    case 1: r = "tau"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_inverse_dynamics_tau_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s0;
-    case 3: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s0; break;
+    case 3: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_inverse_dynamics_tau_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_inverse_dynamics_tau_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4;
-  if (sz_res) *sz_res = 2;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 4; }
+  if (sz_res!=NULL) { *sz_res = 2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_inverse_dynamics_tau_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*4; }
+  if (sz_res!=NULL) { *sz_res = ((casadi_int)sizeof(casadi_real*))*2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_exact_mass_matrix_ ## ID
@@ -28,6 +28,7 @@
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -44,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_exact_mass_matrix_casadi_version(int* major, int* minor, int* patch) {
@@ -62,53 +63,51 @@ static const casadi_int casadi_s1[3] = {6, 6, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_exact_mass_matrix:(x[6])->(B[6x6]) */
@@ -125,14 +124,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
   casadi_real a108, a109, a110, a111, a112, a113, a114, a115;
   casadi_real tricept_s0[5], tricept_c0[5];
-  static const casadi_real tricept_zero[5] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 5, 27, tricept_s0, tricept_c0);
-  a000=arg[0]? arg[0][1] : 0;
+  static const casadi_real tricept_zero[5] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 5, 27U, tricept_s0, tricept_c0);
+  a000=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a001=tricept_c0[1];
-  a002=arg[0]? arg[0][3] : 0;
+  a002=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a003=tricept_c0[3];
   a004=TRICEPT_R(1.3980000000000001e-01);
-  a005=arg[0]? arg[0][4] : 0;
+  a005=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a006=tricept_c0[4];
   a007=(a004*a006);
   a009=TRICEPT_R(1.0000000000000000e-02);
@@ -149,7 +148,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a015=(a014*a002);
   a012=TRICEPT_FMA(a011,a003,a015);
   a015=TRICEPT_R(2.0000000000000001e-01);
-  a016=arg[0]? arg[0][2] : 0;
+  a016=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a015=(a015+a016);
   a017=TRICEPT_R(1.0600000000000001e+00);
   a018=(a017*a006);
@@ -191,7 +190,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a006=TRICEPT_R(2.5000000000000000e-01);
   a012=(a012+a006);
   a006=TRICEPT_R(1.7999999999999999e-01);
-  a005=arg[0]? arg[0][0] : 0;
+  a005=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a027=tricept_s0[0];
   a028=(a006*a027);
   a005=tricept_c0[0];
@@ -451,7 +450,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a107=TRICEPT_FMA(a102,a055,a114);
   a049=(a049+a107);
   a012=(a012+a049);
-  if (res[0]!=0) res[0][0]=a012;
+  if (res[0]!=NULL) { res[0][0]=a012; }
   a012=(a014*a003);
   a011=TRICEPT_FMA(a011,a002,-a012);
   a012=(a002*a017);
@@ -536,7 +535,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a035=TRICEPT_FMA(a047,a055,a110);
   a005=(a005+a035);
   a005=(a011+a005);
-  if (res[0]!=0) res[0][1]=a005;
+  if (res[0]!=NULL) { res[0][1]=a005; }
   a005=(a001*a012);
   a033=(a000*a033);
   a040=TRICEPT_FMA(a034,a040,-a033);
@@ -565,17 +564,17 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a082=TRICEPT_FMA(a027,a055,a113);
   a041=(a041+a082);
   a041=(a005+a041);
-  if (res[0]!=0) res[0][2]=a041;
-  if (res[0]!=0) res[0][3]=a007;
+  if (res[0]!=NULL) { res[0][2]=a041; }
+  if (res[0]!=NULL) { res[0][3]=a007; }
   a041=(a002*a018);
   a014=TRICEPT_FMA(a015,a041,a014);
   a014=(a001*a014);
   a014=(-a014);
-  if (res[0]!=0) res[0][4]=a014;
+  if (res[0]!=NULL) { res[0][4]=a014; }
   a041=(a003*a010);
   a001=(a001*a041);
   a001=TRICEPT_FMA(a000,a023,a001);
-  if (res[0]!=0) res[0][5]=a001;
+  if (res[0]!=NULL) { res[0][5]=a001; }
   a036=(a036*a051);
   a041=(a046*a044);
   a052=(a052*a041);
@@ -627,7 +626,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a055=TRICEPT_FMA(-a112,a089,a055);
   a006=(a006+a055);
   a011=(a011+a006);
-  if (res[0]!=0) res[0][6]=a011;
+  if (res[0]!=NULL) { res[0][6]=a011; }
   a008=(a002*a008);
   a011=(a013*a003);
   a006=(a011*a003);
@@ -673,7 +672,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a097=TRICEPT_FMA(-a108,a089,a097);
   a041=(a041+a097);
   a008=(a008+a041);
-  if (res[0]!=0) res[0][7]=a008;
+  if (res[0]!=NULL) { res[0][7]=a008; }
   a036=(a034*a036);
   a039=TRICEPT_FMA(a000,a039,a036);
   a039=TRICEPT_FMA(-a037,a028,a039);
@@ -695,15 +694,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a079=TRICEPT_FMA(-a111,a089,a079);
   a107=(a107+a079);
   a107=(a107-a026);
-  if (res[0]!=0) res[0][8]=a107;
+  if (res[0]!=NULL) { res[0][8]=a107; }
   a012=(a015*a012);
   a025=TRICEPT_FMA(a002,a025,-a012);
-  if (res[0]!=0) res[0][9]=a025;
+  if (res[0]!=NULL) { res[0][9]=a025; }
   a003=(a003*a018);
   a011=TRICEPT_FMA(a015,a003,a011);
-  if (res[0]!=0) res[0][10]=a011;
+  if (res[0]!=NULL) { res[0][10]=a011; }
   a002=(a002*a010);
-  if (res[0]!=0) res[0][11]=a002;
+  if (res[0]!=NULL) { res[0][11]=a002; }
   a043=(a043*a034);
   a030=TRICEPT_FMA(a030,a000,-a043);
   a030=TRICEPT_FMA(a050,a037,a030);
@@ -716,7 +715,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a062=TRICEPT_FMA(a112,a037,a062);
   a030=(a030+a062);
   a005=(a005+a030);
-  if (res[0]!=0) res[0][12]=a005;
+  if (res[0]!=NULL) { res[0][12]=a005; }
   a092=(a092*a034);
   a044=TRICEPT_FMA(a044,a000,-a092);
   a044=TRICEPT_FMA(-a054,a037,a044);
@@ -729,7 +728,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=TRICEPT_FMA(a108,a037,a072);
   a044=(a044+a072);
   a044=(a044-a026);
-  if (res[0]!=0) res[0][13]=a044;
+  if (res[0]!=NULL) { res[0][13]=a044; }
   a061=(a061*a034);
   a039=TRICEPT_FMA(a039,a000,-a061);
   a039=TRICEPT_FMA(a040,a037,a039);
@@ -742,30 +741,30 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a059=TRICEPT_FMA(a111,a037,a059);
   a039=(a039+a059);
   a021=(a021+a039);
-  if (res[0]!=0) res[0][14]=a021;
+  if (res[0]!=NULL) { res[0][14]=a021; }
   a021=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][15]=a021;
+  if (res[0]!=NULL) { res[0][15]=a021; }
   a017=(-a017);
-  if (res[0]!=0) res[0][16]=a017;
-  if (res[0]!=0) res[0][17]=a021;
-  if (res[0]!=0) res[0][18]=a007;
-  if (res[0]!=0) res[0][19]=a025;
-  if (res[0]!=0) res[0][20]=a021;
-  if (res[0]!=0) res[0][21]=a004;
-  if (res[0]!=0) res[0][22]=a021;
-  if (res[0]!=0) res[0][23]=a023;
-  if (res[0]!=0) res[0][24]=a014;
-  if (res[0]!=0) res[0][25]=a011;
-  if (res[0]!=0) res[0][26]=a017;
-  if (res[0]!=0) res[0][27]=a021;
-  if (res[0]!=0) res[0][28]=a013;
-  if (res[0]!=0) res[0][29]=a021;
-  if (res[0]!=0) res[0][30]=a001;
-  if (res[0]!=0) res[0][31]=a002;
-  if (res[0]!=0) res[0][32]=a021;
-  if (res[0]!=0) res[0][33]=a023;
-  if (res[0]!=0) res[0][34]=a021;
-  if (res[0]!=0) res[0][35]=a009;
+  if (res[0]!=NULL) { res[0][16]=a017; }
+  if (res[0]!=NULL) { res[0][17]=a021; }
+  if (res[0]!=NULL) { res[0][18]=a007; }
+  if (res[0]!=NULL) { res[0][19]=a025; }
+  if (res[0]!=NULL) { res[0][20]=a021; }
+  if (res[0]!=NULL) { res[0][21]=a004; }
+  if (res[0]!=NULL) { res[0][22]=a021; }
+  if (res[0]!=NULL) { res[0][23]=a023; }
+  if (res[0]!=NULL) { res[0][24]=a014; }
+  if (res[0]!=NULL) { res[0][25]=a011; }
+  if (res[0]!=NULL) { res[0][26]=a017; }
+  if (res[0]!=NULL) { res[0][27]=a021; }
+  if (res[0]!=NULL) { res[0][28]=a013; }
+  if (res[0]!=NULL) { res[0][29]=a021; }
+  if (res[0]!=NULL) { res[0][30]=a001; }
+  if (res[0]!=NULL) { res[0][31]=a002; }
+  if (res[0]!=NULL) { res[0][32]=a021; }
+  if (res[0]!=NULL) { res[0][33]=a023; }
+  if (res[0]!=NULL) { res[0][34]=a021; }
+  if (res[0]!=NULL) { res[0][35]=a009; }
   return 0;
 }
 
@@ -792,52 +791,59 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_exact_mass_matrix_n_in(void) { return 1;
 CASADI_SYMBOL_EXPORT casadi_int tricept_exact_mass_matrix_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_exact_mass_matrix_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_mass_matrix_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    default: return 0;
+    case 0: r = "x"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_exact_mass_matrix_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "B";
-    default: return 0;
+    case 0: r = "B"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_mass_matrix_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_exact_mass_matrix_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 1; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_exact_mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = (casadi_int)sizeof(const casadi_real*); }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

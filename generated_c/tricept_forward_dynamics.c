@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_forward_dynamics_ ## ID
@@ -27,6 +27,7 @@
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -43,7 +44,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_forward_dynamics_casadi_version(int* major, int* minor, int* patch) {
@@ -60,53 +61,51 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_forward_dynamics:(x[6],xdot[6],gamma[6])->(xddot[6]) */
@@ -117,21 +116,21 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
-  a00=arg[2]? arg[2][0] : 0;
-  a01=arg[0]? arg[0][1] : 0;
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
+  a00=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
+  a01=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a02=tricept_c0[1];
-  a03=arg[0]? arg[0][3] : 0;
+  a03=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a04=tricept_c0[3];
   a05=TRICEPT_R(2.5000000000000001e-02);
-  a06=arg[1]? arg[1][1] : 0;
+  a06=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a03=tricept_s0[3];
-  a08=arg[1]? arg[1][0] : 0;
+  a08=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a09=(a02*a08);
   a10=(a03*a09);
   a07=TRICEPT_FMA(a04,a06,-a10);
-  a10=arg[1]? arg[1][3] : 0;
+  a10=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a01=tricept_s0[1];
   a08=(a01*a08);
   a12=(a08*a06);
@@ -142,7 +141,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a14*a15);
   a17=(a07*a16);
   a13=TRICEPT_FMA(a05,a11,a17);
-  a17=arg[0]? arg[0][4] : 0;
+  a17=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a18=tricept_c0[4];
   a19=TRICEPT_R(1.3980000000000001e-01);
   a17=tricept_s0[4];
@@ -153,7 +152,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=TRICEPT_FMA(a04,a09,a23);
   a24=(a18*a15);
   a23=TRICEPT_FMA(a17,a22,a24);
-  a24=arg[1]? arg[1][4] : 0;
+  a24=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a20=TRICEPT_FMA(-a23,a24,a20);
   a26=TRICEPT_R(1.5980000000000000e-01);
   a27=(a07+a24);
@@ -162,16 +161,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a25=TRICEPT_FMA(a19,a20,-a29);
   a29=TRICEPT_R(1.0600000000000001e+00);
   a30=TRICEPT_R(9.8100000000000005e+00);
-  a31=arg[0]? arg[0][0] : 0;
+  a31=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a32=tricept_s0[0];
   a34=TRICEPT_R(2.0000000000000001e-01);
-  a35=arg[0]? arg[0][2] : 0;
+  a35=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a34=(a34+a35);
   a35=(a12*a34);
   a33=TRICEPT_FMA(a30,a32,a35);
   a35=(a06*a34);
   a33=TRICEPT_FMA(a08,a35,a33);
-  a36=arg[1]? arg[1][2] : 0;
+  a36=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a37=(a09*a36);
   a37=(-a37);
   a33=TRICEPT_FMA(TRICEPT_R(2.),a37,a33);
@@ -185,7 +184,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a36=(a03*a39);
   a37=TRICEPT_FMA(a04,a33,-a36);
   a25=TRICEPT_FMA(-a29,a37,a25);
-  a37=arg[0]? arg[0][5] : 0;
+  a37=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a36=tricept_c0[5];
   a37=tricept_s0[5];
   a42=(a17*a15);
@@ -193,7 +192,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a42=(a37*a41);
   a40=TRICEPT_FMA(a36,a27,-a42);
   a42=TRICEPT_R(1.0000000000000000e-02);
-  a43=arg[1]? arg[1][5] : 0;
+  a43=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a43=(a23+a43);
   a43=(a42*a43);
   a40=(a40*a43);
@@ -328,7 +327,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a35=(a01*a35);
   a05=TRICEPT_FMA(a02,a05,a35);
   a05=(a05/a25);
-  a35=arg[2]? arg[2][1] : 0;
+  a35=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
   a47=TRICEPT_R(1.8000000000000000e+00);
   a47=(a47*a31);
   a33=TRICEPT_FMA(a08,a33,-a47);
@@ -361,7 +360,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a44=(a44/a25);
   a10=TRICEPT_FMA(-a44,a05,a10);
   a10=(a10/a43);
-  a40=arg[2]? arg[2][3] : 0;
+  a40=(arg[2]!=NULL) ? arg[2][3] : TRICEPT_R(0.0);
   a40=(a40-a21);
   a38=(a10*a35);
   a21=TRICEPT_FMA(a44,a00,a38);
@@ -376,7 +375,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a27=(a45-a27);
   a27=TRICEPT_SQRT(a27);
   a38=(a38/a27);
-  a20=arg[2]? arg[2][2] : 0;
+  a20=(arg[2]!=NULL) ? arg[2][2] : TRICEPT_R(0.0);
   a06=(a06*a12);
   a09=TRICEPT_FMA(a09,a37,a06);
   a45=TRICEPT_FMA(a45,a30,-a09);
@@ -411,7 +410,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=TRICEPT_FMA(a45,a38,a01);
   a36=(a36-a01);
   a36=(a36/a19);
-  a01=arg[2]? arg[2][5] : 0;
+  a01=(arg[2]!=NULL) ? arg[2][5] : TRICEPT_R(0.0);
   a01=(a01-a11);
   a17=(a28*a35);
   a11=TRICEPT_FMA(a21,a00,a17);
@@ -444,7 +443,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a26=(a26-a03);
   a26=TRICEPT_SQRT(a26);
   a07=(a07/a26);
-  a03=arg[2]? arg[2][4] : 0;
+  a03=(arg[2]!=NULL) ? arg[2][4] : TRICEPT_R(0.0);
   a03=(a03-a22);
   a24=(a02*a00);
   a22=TRICEPT_FMA(a33,a35,-a24);
@@ -487,12 +486,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=TRICEPT_FMA(a21,a01,a05);
   a00=(a00-a05);
   a00=(a00/a25);
-  if (res[0]!=0) res[0][0]=a00;
-  if (res[0]!=0) res[0][1]=a35;
-  if (res[0]!=0) res[0][2]=a20;
-  if (res[0]!=0) res[0][3]=a40;
-  if (res[0]!=0) res[0][4]=a03;
-  if (res[0]!=0) res[0][5]=a01;
+  if (res[0]!=NULL) { res[0][0]=a00; }
+  if (res[0]!=NULL) { res[0][1]=a35; }
+  if (res[0]!=NULL) { res[0][2]=a20; }
+  if (res[0]!=NULL) { res[0][3]=a40; }
+  if (res[0]!=NULL) { res[0][4]=a03; }
+  if (res[0]!=NULL) { res[0][5]=a01; }
   return 0;
 }
 
@@ -519,56 +518,63 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_forward_dynamics_n_in(void) { return 3;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_forward_dynamics_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_forward_dynamics_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_forward_dynamics_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    case 2: return "gamma";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    case 2: r = "gamma"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_forward_dynamics_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "xddot";
-    default: return 0;
+    case 0: r = "xddot"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_forward_dynamics_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_forward_dynamics_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_forward_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 3; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_forward_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*3; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_gravity_ ## ID
@@ -26,6 +26,7 @@
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_s0 CASADI_PREFIX(s0)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -57,53 +58,51 @@ static const casadi_int casadi_s0[3] = {6, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_gravity:(x[6])->(g[6]) */
@@ -112,17 +111,17 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
   casadi_real tricept_s0[5], tricept_c0[5];
-  static const casadi_real tricept_zero[5] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 5, 27, tricept_s0, tricept_c0);
-  a00=arg[0]? arg[0][1] : 0;
+  static const casadi_real tricept_zero[5] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 5, 27U, tricept_s0, tricept_c0);
+  a00=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a01=tricept_s0[1];
-  a02=arg[0]? arg[0][4] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a03=tricept_s0[4];
   a04=TRICEPT_R(1.0600000000000001e+00);
-  a05=arg[0]? arg[0][3] : 0;
+  a05=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a06=tricept_s0[3];
   a07=TRICEPT_R(9.8100000000000005e+00);
-  a08=arg[0]? arg[0][0] : 0;
+  a08=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a09=tricept_c0[0];
   a09=(a07*a09);
   a10=(a01*a09);
@@ -149,14 +148,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=TRICEPT_FMA(a14,a08,a15);
   a13=TRICEPT_FMA(a13,a08,a14);
   a14=TRICEPT_R(2.0000000000000001e-01);
-  a15=arg[0]? arg[0][2] : 0;
+  a15=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a14=(a14+a15);
   a15=TRICEPT_R(5.7879000000000008e+02);
   a15=(a15*a08);
   a13=TRICEPT_FMA(a14,a15,a13);
   a00=(a00*a13);
   a01=TRICEPT_FMA(a01,a12,-a00);
-  if (res[0]!=0) res[0][0]=a01;
+  if (res[0]!=NULL) { res[0][0]=a01; }
   a06=(a06*a11);
   a05=TRICEPT_FMA(a05,a04,-a06);
   a06=-TRICEPT_R(1.5650000000000000e+01);
@@ -166,13 +165,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=TRICEPT_R(59.);
   a10=(a06*a10);
   a05=TRICEPT_FMA(-a14,a10,a05);
-  if (res[0]!=0) res[0][1]=a05;
+  if (res[0]!=NULL) { res[0][1]=a05; }
   a06=(a06*a09);
-  if (res[0]!=0) res[0][2]=a06;
-  if (res[0]!=0) res[0][3]=a12;
-  if (res[0]!=0) res[0][4]=a04;
+  if (res[0]!=NULL) { res[0][2]=a06; }
+  if (res[0]!=NULL) { res[0][3]=a12; }
+  if (res[0]!=NULL) { res[0][4]=a04; }
   a04=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][5]=a04;
+  if (res[0]!=NULL) { res[0][5]=a04; }
   return 0;
 }
 
@@ -199,52 +198,59 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_gravity_n_in(void) { return 1;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_gravity_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_gravity_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_gravity_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    default: return 0;
+    case 0: r = "x"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_gravity_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "g";
-    default: return 0;
+    case 0: r = "g"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_gravity_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_gravity_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_gravity_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 1; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_gravity_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = (casadi_int)sizeof(const casadi_real*); }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_gravity_param_ ## ID
@@ -28,6 +28,7 @@
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -44,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_gravity_param_casadi_version(int* major, int* minor, int* patch) {
@@ -62,53 +63,51 @@ static const casadi_int casadi_s1[3] = {43, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_gravity_param:(x[6],pi_b[43])->(g[6]) */
@@ -121,23 +120,23 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59;
   casadi_real a60, a61, a62, a63, a64;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
-  a00=arg[1]? arg[1][0] : 0;
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
+  a00=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a01=TRICEPT_R(9.8100000000000005e+00);
-  a02=arg[0]? arg[0][0] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a03=tricept_c0[0];
   a04=(a01*a03);
-  a05=arg[1]? arg[1][1] : 0;
+  a05=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a02=tricept_s0[0];
   a01=(a01*a02);
   a05=(a05*a01);
   a00=TRICEPT_FMA(a00,a04,-a05);
-  a05=arg[0]? arg[0][1] : 0;
+  a05=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a06=tricept_c0[1];
-  a07=arg[1]? arg[1][12] : 0;
+  a07=(arg[1]!=NULL) ? arg[1][12] : TRICEPT_R(0.0);
   a08=(a06*a04);
-  a10=arg[1]? arg[1][13] : 0;
+  a10=(arg[1]!=NULL) ? arg[1][13] : TRICEPT_R(0.0);
   a11=(a10*a01);
   a09=TRICEPT_FMA(a07,a08,-a11);
   a11=TRICEPT_R(1.7999999999999999e-01);
@@ -150,7 +149,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=TRICEPT_FMA(a15,a15,a17);
   a17=-TRICEPT_R(2.0000000000000001e-01);
   a18=(a02*a06);
-  a19=arg[0]? arg[0][2] : 0;
+  a19=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a20=TRICEPT_R(2.0000000000000001e-01);
   a21=(a19+a20);
   a12=TRICEPT_FMA(a12,a18,a21);
@@ -174,7 +173,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a24=(a24*a23);
   a28=(a24*a15);
   a27=TRICEPT_FMA(a16,a13,a28);
-  a28=arg[1]? arg[1][35] : 0;
+  a28=(arg[1]!=NULL) ? arg[1][35] : TRICEPT_R(0.0);
   a25=(a25*a23);
   a30=(a16*a12);
   a29=TRICEPT_FMA(a25,a15,-a30);
@@ -195,13 +194,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a32=TRICEPT_FMA(a27,a13,a32);
   a34=(a30+a32);
   a34=(a34*a22);
-  a36=arg[1]? arg[1][36] : 0;
+  a36=(arg[1]!=NULL) ? arg[1][36] : TRICEPT_R(0.0);
   a32=(a36*a32);
   a30=TRICEPT_FMA(a28,a30,-a32);
   a30=(a30*a22);
   a35=TRICEPT_FMA(a28,a34,a30);
-  a30=arg[1]? arg[1][39] : 0;
-  a37=arg[1]? arg[1][38] : 0;
+  a30=(arg[1]!=NULL) ? arg[1][39] : TRICEPT_R(0.0);
+  a37=(arg[1]!=NULL) ? arg[1][38] : TRICEPT_R(0.0);
   a39=(a16*a04);
   a38=TRICEPT_FMA(a24,a01,-a39);
   a38=TRICEPT_FMA(-a25,a08,a38);
@@ -214,7 +213,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a26=(a40*a26);
   a41=(a37*a26);
   a32=TRICEPT_FMA(a30,a34,-a41);
-  a41=arg[1]? arg[1][41] : 0;
+  a41=(arg[1]!=NULL) ? arg[1][41] : TRICEPT_R(0.0);
   a12=(a05*a12);
   a15=TRICEPT_FMA(a06,a15,-a12);
   a40=(a40*a15);
@@ -225,13 +224,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=(a38*a22);
   a32=TRICEPT_FMA(a28,a26,a38);
   a15=(a15*a23);
-  a38=arg[1]? arg[1][40] : 0;
+  a38=(arg[1]!=NULL) ? arg[1][40] : TRICEPT_R(0.0);
   a39=(a38*a26);
   a23=TRICEPT_FMA(a41,a34,-a39);
-  a39=arg[1]? arg[1][42] : 0;
+  a39=(arg[1]!=NULL) ? arg[1][42] : TRICEPT_R(0.0);
   a23=TRICEPT_FMA(a39,a40,a23);
   a15=(a15*a23);
-  a23=arg[1]? arg[1][37] : 0;
+  a23=(arg[1]!=NULL) ? arg[1][37] : TRICEPT_R(0.0);
   a26=(a23*a26);
   a34=TRICEPT_FMA(a37,a34,-a26);
   a34=TRICEPT_FMA(a38,a40,a34);
@@ -429,14 +428,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a53=TRICEPT_FMA(a24,a46,-a12);
   a25=(a25+a53);
   a09=(a09+a25);
-  a25=arg[0]? arg[0][3] : 0;
+  a25=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a53=tricept_c0[3];
-  a12=arg[1]? arg[1][15] : 0;
-  a45=arg[0]? arg[0][4] : 0;
+  a12=(arg[1]!=NULL) ? arg[1][15] : TRICEPT_R(0.0);
+  a45=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a37=tricept_c0[4];
-  a38=arg[0]? arg[0][5] : 0;
+  a38=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a13=tricept_c0[5];
-  a23=arg[1]? arg[1][29] : 0;
+  a23=(arg[1]!=NULL) ? arg[1][29] : TRICEPT_R(0.0);
   a45=tricept_s0[4];
   a25=tricept_s0[3];
   a59=(a53*a04);
@@ -445,15 +444,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a59=TRICEPT_FMA(a45,a14,a41);
   a41=(a23*a59);
   a38=tricept_s0[5];
-  a18=arg[1]? arg[1][28] : 0;
+  a18=(arg[1]!=NULL) ? arg[1][28] : TRICEPT_R(0.0);
   a28=(a18*a59);
   a36=(a38*a28);
   a39=TRICEPT_FMA(a13,a41,a36);
-  a36=arg[1]? arg[1][22] : 0;
+  a36=(arg[1]!=NULL) ? arg[1][22] : TRICEPT_R(0.0);
   a63=(a53*a01);
   a02=TRICEPT_FMA(a25,a04,a63);
   a39=TRICEPT_FMA(-a36,a02,a39);
-  a48=arg[1]? arg[1][21] : 0;
+  a48=(arg[1]!=NULL) ? arg[1][21] : TRICEPT_R(0.0);
   a52=(a45*a08);
   a26=TRICEPT_FMA(a37,a14,-a52);
   a52=(a38*a26);
@@ -471,23 +470,23 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=(a13*a28);
   a38=TRICEPT_FMA(a38,a41,-a13);
   a36=(a36+a38);
-  a38=arg[1]? arg[1][14] : 0;
+  a38=(arg[1]!=NULL) ? arg[1][14] : TRICEPT_R(0.0);
   a13=TRICEPT_FMA(-a38,a08,a36);
   a28=(a25*a13);
   a63=TRICEPT_FMA(a53,a47,-a28);
   a09=(a09+a63);
-  a63=arg[1]? arg[1][4] : 0;
+  a63=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a09=TRICEPT_FMA(-a63,a01,a09);
   a20=(a20+a19);
-  a19=arg[1]? arg[1][10] : 0;
+  a19=(arg[1]!=NULL) ? arg[1][10] : TRICEPT_R(0.0);
   a29=(a29+a56);
   a29=(a29+a60);
   a28=TRICEPT_FMA(a19,a01,a29);
   a09=TRICEPT_FMA(-a20,a28,a09);
   a06=(a06*a09);
-  a09=arg[1]? arg[1][3] : 0;
+  a09=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a28=(a09*a01);
-  a29=arg[1]? arg[1][11] : 0;
+  a29=(arg[1]!=NULL) ? arg[1][11] : TRICEPT_R(0.0);
   a07=(a07*a04);
   a01=TRICEPT_FMA(a29,a01,a07);
   a44=(a44*a57);
@@ -512,7 +511,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=(a28+a01);
   a06=TRICEPT_FMA(a05,a28,a06);
   a00=(a00+a06);
-  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=NULL) { res[0][0]=a00; }
   a42=(a42*a55);
   a06=TRICEPT_FMA(a17,a58,-a42);
   a00=TRICEPT_FMA(a17,a31,a06);
@@ -532,14 +531,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a31=(a31+a54);
   a31=TRICEPT_FMA(-a19,a04,a31);
   a00=TRICEPT_FMA(a20,a31,a00);
-  if (res[0]!=0) res[0][1]=a00;
+  if (res[0]!=NULL) { res[0][1]=a00; }
   a27=(a27+a55);
   a27=(a27+a46);
   a19=TRICEPT_FMA(a19,a08,a27);
-  if (res[0]!=0) res[0][2]=a19;
-  if (res[0]!=0) res[0][3]=a38;
-  if (res[0]!=0) res[0][4]=a36;
-  if (res[0]!=0) res[0][5]=a18;
+  if (res[0]!=NULL) { res[0][2]=a19; }
+  if (res[0]!=NULL) { res[0][3]=a38; }
+  if (res[0]!=NULL) { res[0][4]=a36; }
+  if (res[0]!=NULL) { res[0][5]=a18; }
   return 0;
 }
 
@@ -566,54 +565,61 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_gravity_param_n_in(void) { return 2;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_gravity_param_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_gravity_param_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_gravity_param_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "pi_b";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "pi_b"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_gravity_param_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "g";
-    default: return 0;
+    case 0: r = "g"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_gravity_param_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_gravity_param_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_gravity_param_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_gravity_param_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

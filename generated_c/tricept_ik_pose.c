@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_ik_pose_ ## ID
@@ -45,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_ik_pose_casadi_version(int* major, int* minor, int* patch) {
@@ -66,31 +66,31 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
   casadi_real a20, a21;
-  a00=arg[0]? arg[0][1] : 0;
+  a00=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a01=TRICEPT_R(1.4999999999999999e-01);
-  a02=arg[1]? arg[1][7] : 0;
+  a02=(arg[1]!=NULL) ? arg[1][7] : TRICEPT_R(0.0);
   a00=TRICEPT_FMA(-a01,a02,a00);
   a03=(-a00);
-  a04=arg[0]? arg[0][2] : 0;
-  a05=arg[1]? arg[1][8] : 0;
+  a04=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
+  a05=(arg[1]!=NULL) ? arg[1][8] : TRICEPT_R(0.0);
   a04=TRICEPT_FMA(-a01,a05,a04);
   a03=TRICEPT_ATAN2(a03,a04);
-  if (res[0]!=0) res[0][0]=a03;
-  a06=arg[0]? arg[0][0] : 0;
-  a07=arg[1]? arg[1][6] : 0;
+  if (res[0]!=NULL) { res[0][0]=a03; }
+  a06=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
+  a07=(arg[1]!=NULL) ? arg[1][6] : TRICEPT_R(0.0);
   a06=TRICEPT_FMA(-a01,a07,a06);
   a00=casadi_sq(a00);
   a04=casadi_sq(a04);
   a01=(a00+a04);
   a01=TRICEPT_SQRT(a01);
   a01=TRICEPT_ATAN2(a06,a01);
-  if (res[0]!=0) res[0][1]=a01;
+  if (res[0]!=NULL) { res[0][1]=a01; }
   a06=TRICEPT_FMA(a06,a06,a00);
   a06=(a06+a04);
   a06=TRICEPT_SQRT(a06);
   a04=TRICEPT_R(2.0000000000000001e-01);
   a06=(a06-a04);
-  if (res[0]!=0) res[0][2]=a06;
+  if (res[0]!=NULL) { res[0][2]=a06; }
   a04=TRICEPT_R(1.0000000000000001e-09);
   a20=TRICEPT_SIN(a01);
   a00=TRICEPT_COS(a01);
@@ -108,31 +108,31 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=casadi_sq(a13);
   a12=TRICEPT_FMA(a08,a08,a14);
   a12=TRICEPT_SQRT(a12);
-  a04=(a04<a12);
+  a04=((a04<a12) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
   a13=TRICEPT_ATAN2(a13,a08);
-  a04=(a04?a13:0);
-  if (res[0]!=0) res[0][3]=a04;
+  a04=((a04!=TRICEPT_R(0.0)) ? a13 : TRICEPT_R(0.0));
+  if (res[0]!=NULL) { res[0][3]=a04; }
   a13=(a09*a00);
   a02=(a13*a02);
   a07=TRICEPT_FMA(a01,a07,-a02);
   a02=(a03*a00);
   a07=TRICEPT_FMA(a02,a05,a07);
   a12=TRICEPT_ATAN2(a12,a07);
-  if (res[0]!=0) res[0][4]=a12;
+  if (res[0]!=NULL) { res[0][4]=a12; }
   a05=TRICEPT_R(0.);
-  a05=(a05<=a07);
-  a07=arg[1]? arg[1][1] : 0;
-  a14=arg[1]? arg[1][2] : 0;
+  a05=((a05<=a07) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a07=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
+  a14=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a15=(a09*a14);
   a08=TRICEPT_FMA(a03,a07,a15);
-  a15=arg[1]? arg[1][3] : 0;
-  a16=arg[1]? arg[1][4] : 0;
+  a15=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
+  a16=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a17=(a10*a16);
   a15=TRICEPT_FMA(a00,a15,a17);
-  a17=arg[1]? arg[1][5] : 0;
+  a17=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a15=TRICEPT_FMA(-a11,a17,a15);
   a18=(a08-a15);
-  a19=arg[1]? arg[1][0] : 0;
+  a19=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a07=(a10*a07);
   a19=TRICEPT_FMA(a00,a19,a07);
   a19=TRICEPT_FMA(-a11,a14,a19);
@@ -141,19 +141,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a19+a16);
   a18=TRICEPT_ATAN2(a18,a17);
   a18=(a18-a04);
-  a18=(a05?a18:0);
-  a05=(!a05);
+  a18=((a05!=TRICEPT_R(0.0)) ? a18 : TRICEPT_R(0.0));
+  a05=((a05==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
   a08=(a08+a15);
   a08=(-a08);
   a16=(a16-a19);
   a08=TRICEPT_ATAN2(a08,a16);
   a08=(a04-a08);
-  a05=(a05?a08:0);
+  a05=((a05!=TRICEPT_R(0.0)) ? a08 : TRICEPT_R(0.0));
   a18=(a18+a05);
   a05=TRICEPT_SIN(a18);
   a18=TRICEPT_COS(a18);
   a05=TRICEPT_ATAN2(a05,a18);
-  if (res[0]!=0) res[0][5]=a05;
+  if (res[0]!=NULL) { res[0][5]=a05; }
   a01=(a01*a06);
   a08=TRICEPT_R(1.7999999999999999e-01);
   a13=(a13*a06);
@@ -166,7 +166,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=TRICEPT_FMA(a08,a09,a02);
   a18=TRICEPT_FMA(a08,a08,a18);
   a18=TRICEPT_SQRT(a18);
-  if (res[1]!=0) res[1][0]=a18;
+  if (res[1]!=NULL) { res[1][0]=a18; }
   a18=-TRICEPT_R(1.5588457268100001e-01);
   a08=TRICEPT_FMA(a18,a00,a01);
   a06=-TRICEPT_R(3.8971143170299999e-01);
@@ -184,7 +184,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a18=(a02+a18);
   a08=TRICEPT_FMA(a18,a18,a08);
   a08=TRICEPT_SQRT(a08);
-  if (res[1]!=0) res[1][1]=a08;
+  if (res[1]!=NULL) { res[1][1]=a08; }
   a08=TRICEPT_R(1.5588457268100001e-01);
   a01=TRICEPT_FMA(a08,a00,a01);
   a00=TRICEPT_R(3.8971143170299999e-01);
@@ -198,10 +198,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=(a02+a16);
   a01=TRICEPT_FMA(a02,a02,a01);
   a01=TRICEPT_SQRT(a01);
-  if (res[1]!=0) res[1][2]=a01;
-  if (res[1]!=0) res[1][3]=a04;
-  if (res[1]!=0) res[1][4]=a12;
-  if (res[1]!=0) res[1][5]=a05;
+  if (res[1]!=NULL) { res[1][2]=a01; }
+  if (res[1]!=NULL) { res[1][3]=a04; }
+  if (res[1]!=NULL) { res[1][4]=a12; }
+  if (res[1]!=NULL) { res[1][5]=a05; }
   return 0;
 }
 
@@ -228,56 +228,63 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_ik_pose_n_in(void) { return 2;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_ik_pose_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_ik_pose_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_ik_pose_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "p_e";
-    case 1: return "R_e";
-    default: return 0;
+    case 0: r = "p_e"; break;
+    case 1: r = "R_e"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_ik_pose_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "q";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "q"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_ik_pose_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_ik_pose_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s2;
-    case 1: return casadi_s2;
-    default: return 0;
+    case 0: r = casadi_s2; break;
+    case 1: r = casadi_s2; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_ik_pose_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 2;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_ik_pose_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = ((casadi_int)sizeof(casadi_real*))*2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_inverse_dynamics_param_ ## ID
@@ -28,6 +28,7 @@
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -44,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_inverse_dynamics_param_casadi_version(int* major, int* minor, int* patch) {
@@ -62,53 +63,51 @@ static const casadi_int casadi_s1[3] = {43, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_inverse_dynamics_param:(x[6],xdot[6],y[6],pi_b[43])->(gamma[6]) */
@@ -125,67 +124,67 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a096, a097, a098, a099, a100, a101, a102, a103, a104, a105, a106, a107;
   casadi_real a108, a109, a110, a111, a112, a113;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
-  a000=arg[3]? arg[3][2] : 0;
-  a001=arg[2]? arg[2][0] : 0;
-  a002=arg[3]? arg[3][0] : 0;
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
+  a000=(arg[3]!=NULL) ? arg[3][2] : TRICEPT_R(0.0);
+  a001=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
+  a002=(arg[3]!=NULL) ? arg[3][0] : TRICEPT_R(0.0);
   a003=TRICEPT_R(9.8100000000000005e+00);
-  a004=arg[0]? arg[0][0] : 0;
+  a004=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a005=tricept_c0[0];
   a006=(a003*a005);
-  a007=arg[3]? arg[3][1] : 0;
+  a007=(arg[3]!=NULL) ? arg[3][1] : TRICEPT_R(0.0);
   a004=tricept_s0[0];
   a003=(a003*a004);
   a007=(a007*a003);
   a002=TRICEPT_FMA(a002,a006,-a007);
   a000=TRICEPT_FMA(a000,a001,a002);
-  a002=arg[0]? arg[0][1] : 0;
+  a002=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a007=tricept_c0[1];
-  a008=arg[3]? arg[3][5] : 0;
+  a008=(arg[3]!=NULL) ? arg[3][5] : TRICEPT_R(0.0);
   a002=tricept_s0[1];
-  a010=arg[1]? arg[1][0] : 0;
+  a010=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a011=(a002*a010);
-  a012=arg[1]? arg[1][1] : 0;
+  a012=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a013=(a011*a012);
   a009=TRICEPT_FMA(a007,a001,-a013);
-  a014=arg[3]? arg[3][6] : 0;
-  a015=arg[2]? arg[2][1] : 0;
+  a014=(arg[3]!=NULL) ? arg[3][6] : TRICEPT_R(0.0);
+  a015=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
   a016=(a014*a015);
   a013=TRICEPT_FMA(a008,a009,a016);
-  a016=arg[3]? arg[3][8] : 0;
+  a016=(arg[3]!=NULL) ? arg[3][8] : TRICEPT_R(0.0);
   a010=(a007*a010);
   a017=(a010*a012);
   a001=TRICEPT_FMA(a002,a001,a017);
   a013=TRICEPT_FMA(a016,a001,a013);
-  a018=arg[3]? arg[3][9] : 0;
+  a018=(arg[3]!=NULL) ? arg[3][9] : TRICEPT_R(0.0);
   a019=(a018*a012);
   a017=TRICEPT_FMA(a016,a010,a019);
-  a021=arg[3]? arg[3][7] : 0;
+  a021=(arg[3]!=NULL) ? arg[3][7] : TRICEPT_R(0.0);
   a022=(a021*a012);
   a020=TRICEPT_FMA(a014,a010,a022);
   a020=TRICEPT_FMA(a018,a011,a020);
   a022=(a011*a020);
   a019=TRICEPT_FMA(a012,a017,-a022);
   a013=(a013+a019);
-  a019=arg[3]? arg[3][4] : 0;
+  a019=(arg[3]!=NULL) ? arg[3][4] : TRICEPT_R(0.0);
   a013=TRICEPT_FMA(-a019,a003,a013);
-  a022=arg[3]? arg[3][12] : 0;
+  a022=(arg[3]!=NULL) ? arg[3][12] : TRICEPT_R(0.0);
   a023=(a007*a006);
   a024=TRICEPT_R(2.0000000000000001e-01);
-  a025=arg[0]? arg[0][2] : 0;
+  a025=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a026=(a024+a025);
   a027=(a010*a026);
   a029=(a012*a026);
   a030=(a012*a029);
   a028=TRICEPT_FMA(a010,a027,a030);
   a028=(a023-a028);
-  a030=arg[2]? arg[2][2] : 0;
+  a030=(arg[2]!=NULL) ? arg[2][2] : TRICEPT_R(0.0);
   a028=(a028+a030);
-  a031=arg[3]? arg[3][13] : 0;
+  a031=(arg[3]!=NULL) ? arg[3][13] : TRICEPT_R(0.0);
   a032=TRICEPT_FMA(-a009,a026,a003);
   a032=TRICEPT_FMA(a011,a029,a032);
-  a029=arg[1]? arg[1][2] : 0;
+  a029=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a033=(a010*a029);
   a033=(-a033);
   a032=TRICEPT_FMA(TRICEPT_R(2.),a033,a032);
@@ -222,7 +221,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a042=(a042*a041);
   a046=(a042*a037);
   a045=TRICEPT_FMA(a038,a035,a046);
-  a046=arg[3]? arg[3][35] : 0;
+  a046=(arg[3]!=NULL) ? arg[3][35] : TRICEPT_R(0.0);
   a047=(a012*a025);
   a048=(a039*a012);
   a049=TRICEPT_FMA(-a033,a011,a048);
@@ -294,13 +293,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a073=(a057*a041);
   a049=(a073*a050);
   a053=TRICEPT_FMA(-a049,a050,a056);
-  a074=arg[3]? arg[3][36] : 0;
+  a074=(arg[3]!=NULL) ? arg[3][36] : TRICEPT_R(0.0);
   a070=(a074*a070);
   a063=TRICEPT_FMA(a046,a063,-a070);
   a063=(a063*a024);
   a053=TRICEPT_FMA(a046,a053,a063);
-  a063=arg[3]? arg[3][39] : 0;
-  a075=arg[3]? arg[3][38] : 0;
+  a063=(arg[3]!=NULL) ? arg[3][39] : TRICEPT_R(0.0);
+  a075=(arg[3]!=NULL) ? arg[3][38] : TRICEPT_R(0.0);
   a066=(a042*a066);
   a060=TRICEPT_FMA(a038,a060,a066);
   a060=TRICEPT_FMA(-a043,a068,a060);
@@ -320,18 +319,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a041=TRICEPT_FMA(a066,a044,a054);
   a054=(a075*a041);
   a070=TRICEPT_FMA(a063,a056,-a054);
-  a054=arg[3]? arg[3][41] : 0;
+  a054=(arg[3]!=NULL) ? arg[3][41] : TRICEPT_R(0.0);
   a055=(a055*a044);
   a066=TRICEPT_FMA(a066,a057,-a055);
   a070=TRICEPT_FMA(a054,a066,a070);
-  a044=arg[3]? arg[3][37] : 0;
+  a044=(arg[3]!=NULL) ? arg[3][37] : TRICEPT_R(0.0);
   a057=(a044*a050);
   a055=TRICEPT_FMA(a075,a072,-a057);
-  a057=arg[3]? arg[3][40] : 0;
+  a057=(arg[3]!=NULL) ? arg[3][40] : TRICEPT_R(0.0);
   a055=TRICEPT_FMA(a057,a049,a055);
   a078=(a057*a050);
   a077=TRICEPT_FMA(a054,a072,-a078);
-  a078=arg[3]? arg[3][42] : 0;
+  a078=(arg[3]!=NULL) ? arg[3][42] : TRICEPT_R(0.0);
   a077=TRICEPT_FMA(a078,a049,a077);
   a079=(a050*a077);
   a076=TRICEPT_FMA(a049,a055,a079);
@@ -698,17 +697,17 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a081=TRICEPT_FMA(a035,a098,-a024);
   a034=(a034+a081);
   a030=(a030+a034);
-  a034=arg[0]? arg[0][3] : 0;
+  a034=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a081=tricept_c0[3];
-  a024=arg[3]? arg[3][16] : 0;
+  a024=(arg[3]!=NULL) ? arg[3][16] : TRICEPT_R(0.0);
   a034=tricept_s0[3];
   a082=(a034*a015);
   a056=TRICEPT_FMA(a081,a009,a082);
   a005=(a034*a010);
   a082=TRICEPT_FMA(a081,a012,-a005);
-  a005=arg[1]? arg[1][3] : 0;
+  a005=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a056=TRICEPT_FMA(a082,a005,a056);
-  a095=arg[3]? arg[3][17] : 0;
+  a095=(arg[3]!=NULL) ? arg[3][17] : TRICEPT_R(0.0);
   a075=(a034*a009);
   a066=TRICEPT_FMA(a081,a015,-a075);
   a060=(a034*a012);
@@ -716,14 +715,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a066=TRICEPT_FMA(-a075,a005,a066);
   a060=(a095*a066);
   a073=TRICEPT_FMA(a024,a056,a060);
-  a060=arg[3]? arg[3][18] : 0;
-  a029=arg[2]? arg[2][3] : 0;
+  a060=(arg[3]!=NULL) ? arg[3][18] : TRICEPT_R(0.0);
+  a029=(arg[2]!=NULL) ? arg[2][3] : TRICEPT_R(0.0);
   a029=(a001+a029);
   a073=TRICEPT_FMA(a060,a029,a073);
-  a057=arg[3]? arg[3][19] : 0;
+  a057=(arg[3]!=NULL) ? arg[3][19] : TRICEPT_R(0.0);
   a069=(a057*a082);
   a063=TRICEPT_FMA(a060,a075,a069);
-  a069=arg[3]? arg[3][20] : 0;
+  a069=(arg[3]!=NULL) ? arg[3][20] : TRICEPT_R(0.0);
   a005=(a011+a005);
   a063=TRICEPT_FMA(a069,a005,a063);
   a051=(a057*a005);
@@ -731,24 +730,24 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a051=(a005*a040);
   a044=TRICEPT_FMA(a082,a063,-a051);
   a073=(a073+a044);
-  a044=arg[3]? arg[3][15] : 0;
+  a044=(arg[3]!=NULL) ? arg[3][15] : TRICEPT_R(0.0);
   a073=TRICEPT_FMA(a044,a028,a073);
-  a051=arg[0]? arg[0][4] : 0;
+  a051=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a027=tricept_c0[4];
-  a054=arg[3]? arg[3][23] : 0;
+  a054=(arg[3]!=NULL) ? arg[3][23] : TRICEPT_R(0.0);
   a051=tricept_s0[4];
   a078=(a051*a029);
   a086=TRICEPT_FMA(a027,a056,-a078);
   a074=(a027*a005);
   a078=TRICEPT_FMA(a051,a075,a074);
-  a074=arg[1]? arg[1][4] : 0;
+  a074=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a086=TRICEPT_FMA(-a078,a074,a086);
-  a036=arg[3]? arg[3][24] : 0;
-  a047=arg[2]? arg[2][4] : 0;
+  a036=(arg[3]!=NULL) ? arg[3][24] : TRICEPT_R(0.0);
+  a047=(arg[2]!=NULL) ? arg[2][4] : TRICEPT_R(0.0);
   a047=(a066+a047);
   a071=(a036*a047);
   a004=TRICEPT_FMA(a054,a086,a071);
-  a071=arg[3]? arg[3][26] : 0;
+  a071=(arg[3]!=NULL) ? arg[3][26] : TRICEPT_R(0.0);
   a090=(a027*a029);
   a096=TRICEPT_FMA(a051,a056,a090);
   a061=(a051*a005);
@@ -756,31 +755,31 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a096=TRICEPT_FMA(a090,a074,a096);
   a004=TRICEPT_FMA(a071,a096,a004);
   a074=(a082+a074);
-  a065=arg[3]? arg[3][27] : 0;
+  a065=(arg[3]!=NULL) ? arg[3][27] : TRICEPT_R(0.0);
   a052=(a065*a074);
   a061=TRICEPT_FMA(a071,a090,a052);
-  a089=arg[3]? arg[3][25] : 0;
+  a089=(arg[3]!=NULL) ? arg[3][25] : TRICEPT_R(0.0);
   a042=(a089*a074);
   a041=TRICEPT_FMA(a036,a090,a042);
   a041=TRICEPT_FMA(a065,a078,a041);
   a042=(a078*a041);
   a052=TRICEPT_FMA(a074,a061,-a042);
   a004=(a004+a052);
-  a052=arg[3]? arg[3][22] : 0;
+  a052=(arg[3]!=NULL) ? arg[3][22] : TRICEPT_R(0.0);
   a087=(a034*a059);
   a042=TRICEPT_FMA(a081,a032,-a087);
   a004=TRICEPT_FMA(-a052,a042,a004);
-  a087=arg[0]? arg[0][5] : 0;
+  a087=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a097=tricept_c0[5];
-  a094=arg[3]? arg[3][30] : 0;
+  a094=(arg[3]!=NULL) ? arg[3][30] : TRICEPT_R(0.0);
   a087=tricept_s0[5];
   a091=(a087*a047);
   a080=TRICEPT_FMA(a097,a086,a091);
   a083=(a087*a090);
   a091=TRICEPT_FMA(a097,a074,-a083);
-  a083=arg[1]? arg[1][5] : 0;
+  a083=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a080=TRICEPT_FMA(a091,a083,a080);
-  a100=arg[3]? arg[3][31] : 0;
+  a100=(arg[3]!=NULL) ? arg[3][31] : TRICEPT_R(0.0);
   a101=(a087*a086);
   a072=TRICEPT_FMA(a097,a047,-a101);
   a102=(a087*a074);
@@ -788,14 +787,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a072=TRICEPT_FMA(-a101,a083,a072);
   a102=(a100*a072);
   a088=TRICEPT_FMA(a094,a080,a102);
-  a102=arg[3]? arg[3][32] : 0;
-  a103=arg[2]? arg[2][5] : 0;
+  a102=(arg[3]!=NULL) ? arg[3][32] : TRICEPT_R(0.0);
+  a103=(arg[2]!=NULL) ? arg[2][5] : TRICEPT_R(0.0);
   a103=(a096+a103);
   a088=TRICEPT_FMA(a102,a103,a088);
-  a105=arg[3]? arg[3][33] : 0;
+  a105=(arg[3]!=NULL) ? arg[3][33] : TRICEPT_R(0.0);
   a106=(a105*a091);
   a104=TRICEPT_FMA(a102,a101,a106);
-  a106=arg[3]? arg[3][34] : 0;
+  a106=(arg[3]!=NULL) ? arg[3][34] : TRICEPT_R(0.0);
   a083=(a078+a083);
   a104=TRICEPT_FMA(a106,a083,a104);
   a109=(a105*a083);
@@ -803,7 +802,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a109=(a083*a108);
   a107=TRICEPT_FMA(a091,a104,-a109);
   a088=(a088+a107);
-  a107=arg[3]? arg[3][29] : 0;
+  a107=(arg[3]!=NULL) ? arg[3][29] : TRICEPT_R(0.0);
   a110=(a034*a032);
   a109=TRICEPT_FMA(a081,a059,a110);
   a111=(a027*a028);
@@ -817,7 +816,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a104=(a101*a104);
   a100=TRICEPT_FMA(a083,a094,-a104);
   a112=(a112+a100);
-  a100=arg[3]? arg[3][28] : 0;
+  a100=(arg[3]!=NULL) ? arg[3][28] : TRICEPT_R(0.0);
   a112=TRICEPT_FMA(-a100,a110,a112);
   a104=(a087*a112);
   a111=TRICEPT_FMA(a097,a088,-a104);
@@ -830,7 +829,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a071=(a074*a054);
   a041=TRICEPT_FMA(a090,a041,-a071);
   a104=(a104+a041);
-  a041=arg[3]? arg[3][21] : 0;
+  a041=(arg[3]!=NULL) ? arg[3][21] : TRICEPT_R(0.0);
   a104=TRICEPT_FMA(a041,a042,a104);
   a105=(a105*a072);
   a102=TRICEPT_FMA(a102,a080,a105);
@@ -859,7 +858,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a063=(a075*a063);
   a095=TRICEPT_FMA(a005,a024,-a063);
   a108=(a108+a095);
-  a095=arg[3]? arg[3][14] : 0;
+  a095=(arg[3]!=NULL) ? arg[3][14] : TRICEPT_R(0.0);
   a108=TRICEPT_FMA(-a095,a028,a108);
   a089=(a089*a047);
   a036=TRICEPT_FMA(a036,a086,a089);
@@ -878,8 +877,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a111=TRICEPT_FMA(a081,a073,-a088);
   a030=(a030+a111);
   a013=(a013+a030);
-  a030=arg[3]? arg[3][10] : 0;
-  a088=arg[3]? arg[3][11] : 0;
+  a030=(arg[3]!=NULL) ? arg[3][10] : TRICEPT_R(0.0);
+  a088=(arg[3]!=NULL) ? arg[3][11] : TRICEPT_R(0.0);
   a094=(a009*a031);
   a112=TRICEPT_FMA(a001,a088,-a094);
   a111=TRICEPT_FMA(a030,a032,a112);
@@ -957,7 +956,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a016=(a012*a008);
   a020=TRICEPT_FMA(a010,a020,-a016);
   a013=(a013+a020);
-  a020=arg[3]? arg[3][3] : 0;
+  a020=(arg[3]!=NULL) ? arg[3][3] : TRICEPT_R(0.0);
   a013=TRICEPT_FMA(a020,a003,a013);
   a003=(a022*a059);
   a032=TRICEPT_FMA(a088,a032,-a003);
@@ -993,7 +992,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a013=(a013+a032);
   a007=TRICEPT_FMA(a002,a013,a007);
   a000=(a000+a007);
-  if (res[0]!=0) res[0][0]=a000;
+  if (res[0]!=NULL) { res[0][0]=a000; }
   a021=(a021*a015);
   a014=TRICEPT_FMA(a014,a009,a021);
   a014=TRICEPT_FMA(a018,a001,a014);
@@ -1031,7 +1030,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a081=TRICEPT_FMA(a081,a094,-a034);
   a059=(a059+a081);
   a014=TRICEPT_FMA(a026,a059,a014);
-  if (res[0]!=0) res[0][1]=a014;
+  if (res[0]!=NULL) { res[0][1]=a014; }
   a015=(a015*a088);
   a009=TRICEPT_FMA(a009,a022,-a015);
   a030=TRICEPT_FMA(a030,a028,a009);
@@ -1050,10 +1049,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a027=TRICEPT_FMA(a027,a063,-a051);
   a056=(a056+a027);
   a030=(a030+a056);
-  if (res[0]!=0) res[0][2]=a030;
-  if (res[0]!=0) res[0][3]=a060;
-  if (res[0]!=0) res[0][4]=a036;
-  if (res[0]!=0) res[0][5]=a102;
+  if (res[0]!=NULL) { res[0][2]=a030; }
+  if (res[0]!=NULL) { res[0][3]=a060; }
+  if (res[0]!=NULL) { res[0][4]=a036; }
+  if (res[0]!=NULL) { res[0][5]=a102; }
   return 0;
 }
 
@@ -1080,58 +1079,65 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_inverse_dynamics_param_n_in(void) { retu
 CASADI_SYMBOL_EXPORT casadi_int tricept_inverse_dynamics_param_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_inverse_dynamics_param_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_inverse_dynamics_param_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    case 2: return "y";
-    case 3: return "pi_b";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    case 2: r = "y"; break;
+    case 3: r = "pi_b"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_inverse_dynamics_param_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "gamma";
-    default: return 0;
+    case 0: r = "gamma"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_inverse_dynamics_param_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s0;
-    case 3: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s0; break;
+    case 3: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_inverse_dynamics_param_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_inverse_dynamics_param_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 4; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_inverse_dynamics_param_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*4; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_jac_p_ ## ID
@@ -44,7 +44,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_jac_p_casadi_version(int* major, int* minor, int* patch) {
@@ -65,10 +65,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32;
   casadi_real a33, a34;
-  a00=arg[0]? arg[0][1] : 0;
+  a00=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a33=TRICEPT_COS(a00);
   a01=TRICEPT_SIN(a00);
-  a02=arg[0]? arg[0][2] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a03=(a01*a02);
   a04=-TRICEPT_R(1.5588457268100001e-01);
   a00=a33;
@@ -78,7 +78,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=(TRICEPT_R(2.)*a05);
   a07=(a02*a00);
   a08=TRICEPT_FMA(-a04,a01,a07);
-  a09=arg[0]? arg[0][0] : 0;
+  a09=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a34=TRICEPT_COS(a09);
   a10=TRICEPT_SIN(a09);
   a11=(a10*a01);
@@ -202,35 +202,35 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=TRICEPT_FMA(a03,a06,-a28);
   a21=TRICEPT_FMA(a17,a12,a21);
   a22=(a22/a21);
-  if (res[0]!=0) res[0][0]=a22;
+  if (res[0]!=NULL) { res[0][0]=a22; }
   a28=(a27*a18);
   a22=TRICEPT_FMA(a06,a17,-a28);
   a22=(a22/a21);
-  if (res[0]!=0) res[0][1]=a22;
+  if (res[0]!=NULL) { res[0][1]=a22; }
   a28=(a17*a08);
   a22=TRICEPT_FMA(a18,a26,-a28);
   a22=(a22/a21);
-  if (res[0]!=0) res[0][2]=a22;
+  if (res[0]!=NULL) { res[0][2]=a22; }
   a19=(a19/a21);
-  if (res[0]!=0) res[0][3]=a19;
+  if (res[0]!=NULL) { res[0][3]=a19; }
   a19=(a01*a17);
   a27=TRICEPT_FMA(a27,a32,-a19);
   a27=(a27/a21);
-  if (res[0]!=0) res[0][4]=a27;
+  if (res[0]!=NULL) { res[0][4]=a27; }
   a26=(a32*a26);
   a17=TRICEPT_FMA(a17,a03,-a26);
   a17=(a17/a21);
-  if (res[0]!=0) res[0][5]=a17;
+  if (res[0]!=NULL) { res[0][5]=a17; }
   a12=(a12/a21);
-  if (res[0]!=0) res[0][6]=a12;
+  if (res[0]!=NULL) { res[0][6]=a12; }
   a06=(a06*a32);
   a01=TRICEPT_FMA(a01,a18,-a06);
   a01=(a01/a21);
-  if (res[0]!=0) res[0][7]=a01;
+  if (res[0]!=NULL) { res[0][7]=a01; }
   a18=(a18*a03);
   a32=TRICEPT_FMA(a32,a08,-a18);
   a32=(a32/a21);
-  if (res[0]!=0) res[0][8]=a32;
+  if (res[0]!=NULL) { res[0][8]=a32; }
   return 0;
 }
 
@@ -257,52 +257,59 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_jac_p_n_in(void) { return 1;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_jac_p_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_jac_p_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_jac_p_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x_p";
-    default: return 0;
+    case 0: r = "x_p"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_jac_p_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "jac_p";
-    default: return 0;
+    case 0: r = "jac_p"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_jac_p_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_jac_p_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_jac_p_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 1; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_jac_p_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = (casadi_int)sizeof(const casadi_real*); }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_jac_p_inv_ ## ID
@@ -44,7 +44,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_jac_p_inv_casadi_version(int* major, int* minor, int* patch) {
@@ -65,14 +65,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27;
   casadi_real a28, a29;
-  a00=arg[0]? arg[0][0] : 0;
+  a00=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a28=TRICEPT_SIN(a00);
   a01=TRICEPT_COS(a00);
-  a02=arg[0]? arg[0][1] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a29=TRICEPT_SIN(a02);
   a03=TRICEPT_COS(a02);
   a04=(a01*a03);
-  a05=arg[0]? arg[0][2] : 0;
+  a05=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a06=(a04*a05);
   a07=TRICEPT_R(1.7999999999999999e-01);
   a00=a28;
@@ -102,7 +102,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=TRICEPT_SQRT(a17);
   a17=(TRICEPT_R(2.)*a17);
   a12=(a12/a17);
-  if (res[0]!=0) res[0][0]=a12;
+  if (res[0]!=NULL) { res[0][0]=a12; }
   a12=-TRICEPT_R(1.5588457268100001e-01);
   a09=(a00*a02);
   a18=-TRICEPT_R(8.9999999999999997e-02);
@@ -134,7 +134,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a27=TRICEPT_SQRT(a27);
   a27=(TRICEPT_R(2.)*a27);
   a23=(a23/a27);
-  if (res[0]!=0) res[0][1]=a23;
+  if (res[0]!=NULL) { res[0][1]=a23; }
   a23=TRICEPT_R(1.5588457268100001e-01);
   a24=TRICEPT_FMA(a23,a09,a19);
   a24=(a24-a14);
@@ -158,7 +158,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_SQRT(a11);
   a11=(TRICEPT_R(2.)*a11);
   a22=(a22/a11);
-  if (res[0]!=0) res[0][2]=a22;
+  if (res[0]!=NULL) { res[0][2]=a22; }
   a08=(TRICEPT_R(2.)*a08);
   a03=(a05*a03);
   a09=(a05*a09);
@@ -167,7 +167,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=(a05*a01);
   a22=TRICEPT_FMA(-a10,a05,a22);
   a22=(a22/a17);
-  if (res[0]!=0) res[0][3]=a22;
+  if (res[0]!=NULL) { res[0][3]=a22; }
   a26=(TRICEPT_R(2.)*a26);
   a22=TRICEPT_FMA(-a12,a02,a03);
   a01=TRICEPT_FMA(a12,a13,a09);
@@ -176,7 +176,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=TRICEPT_FMA(a12,a04,a05);
   a22=TRICEPT_FMA(-a25,a12,a22);
   a22=(a22/a27);
-  if (res[0]!=0) res[0][4]=a22;
+  if (res[0]!=NULL) { res[0][4]=a22; }
   a19=(TRICEPT_R(2.)*a19);
   a03=TRICEPT_FMA(-a23,a02,a03);
   a22=TRICEPT_FMA(a23,a13,a09);
@@ -185,22 +185,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=TRICEPT_FMA(a23,a04,a05);
   a03=TRICEPT_FMA(-a18,a05,a03);
   a03=(a03/a11);
-  if (res[0]!=0) res[0][5]=a03;
+  if (res[0]!=NULL) { res[0][5]=a03; }
   a15=(a15*a13);
   a08=TRICEPT_FMA(a08,a02,-a15);
   a08=TRICEPT_FMA(a10,a04,a08);
   a08=(a08/a17);
-  if (res[0]!=0) res[0][6]=a08;
+  if (res[0]!=NULL) { res[0][6]=a08; }
   a21=(a21*a13);
   a26=TRICEPT_FMA(a26,a02,-a21);
   a26=TRICEPT_FMA(a25,a04,a26);
   a26=(a26/a27);
-  if (res[0]!=0) res[0][7]=a26;
+  if (res[0]!=NULL) { res[0][7]=a26; }
   a20=(a20*a13);
   a19=TRICEPT_FMA(a19,a02,-a20);
   a19=TRICEPT_FMA(a18,a04,a19);
   a19=(a19/a11);
-  if (res[0]!=0) res[0][8]=a19;
+  if (res[0]!=NULL) { res[0][8]=a19; }
   return 0;
 }
 
@@ -227,52 +227,59 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_jac_p_inv_n_in(void) { return 1;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_jac_p_inv_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_jac_p_inv_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_jac_p_inv_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x_p";
-    default: return 0;
+    case 0: r = "x_p"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_jac_p_inv_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "jac_p_inv";
-    default: return 0;
+    case 0: r = "jac_p_inv"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_jac_p_inv_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_jac_p_inv_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_jac_p_inv_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 1; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_jac_p_inv_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = (casadi_int)sizeof(const casadi_real*); }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

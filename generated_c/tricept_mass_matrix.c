@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_mass_matrix_ ## ID
@@ -28,6 +28,7 @@
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -44,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_mass_matrix_casadi_version(int* major, int* minor, int* patch) {
@@ -62,53 +63,51 @@ static const casadi_int casadi_s1[3] = {6, 6, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_mass_matrix:(x[6])->(B[6x6]) */
@@ -118,14 +117,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26;
   casadi_real tricept_s0[4], tricept_c0[4];
-  static const casadi_real tricept_zero[4] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+1 : tricept_zero, 4, 13, tricept_s0, tricept_c0);
-  a00=arg[0]? arg[0][1] : 0;
+  static const casadi_real tricept_zero[4] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? &arg[0][1] : tricept_zero, 4, 13U, tricept_s0, tricept_c0);
+  a00=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a01=tricept_c0[0];
-  a02=arg[0]? arg[0][3] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a03=tricept_c0[2];
   a04=TRICEPT_R(1.3980000000000001e-01);
-  a05=arg[0]? arg[0][4] : 0;
+  a05=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a06=tricept_c0[3];
   a07=(a04*a06);
   a09=TRICEPT_R(1.0000000000000000e-02);
@@ -142,7 +141,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a14*a02);
   a12=TRICEPT_FMA(a11,a03,a15);
   a15=TRICEPT_R(2.0000000000000001e-01);
-  a16=arg[0]? arg[0][2] : 0;
+  a16=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a15=(a15+a16);
   a16=TRICEPT_R(1.0600000000000001e+00);
   a17=(a16*a06);
@@ -183,7 +182,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=TRICEPT_FMA(a12,a01,a06);
   a06=TRICEPT_R(6.3879999999950376e-01);
   a12=(a12+a06);
-  if (res[0]!=0) res[0][0]=a12;
+  if (res[0]!=NULL) { res[0][0]=a12; }
   a12=(a14*a03);
   a11=TRICEPT_FMA(a11,a02,-a12);
   a12=(a02*a16);
@@ -191,20 +190,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=TRICEPT_FMA(a23,a02,-a06);
   a23=(a00*a23);
   a11=TRICEPT_FMA(a01,a11,a23);
-  if (res[0]!=0) res[0][1]=a11;
+  if (res[0]!=NULL) { res[0][1]=a11; }
   a23=(a01*a12);
-  if (res[0]!=0) res[0][2]=a23;
-  if (res[0]!=0) res[0][3]=a07;
+  if (res[0]!=NULL) { res[0][2]=a23; }
+  if (res[0]!=NULL) { res[0][3]=a07; }
   a06=(a02*a17);
   a14=TRICEPT_FMA(a15,a06,a14);
   a14=(a01*a14);
   a14=(-a14);
-  if (res[0]!=0) res[0][4]=a14;
+  if (res[0]!=NULL) { res[0][4]=a14; }
   a06=(a03*a10);
   a00=(a00*a22);
   a01=TRICEPT_FMA(a01,a06,a00);
-  if (res[0]!=0) res[0][5]=a01;
-  if (res[0]!=0) res[0][6]=a11;
+  if (res[0]!=NULL) { res[0][5]=a01; }
+  if (res[0]!=NULL) { res[0][6]=a11; }
   a08=(a02*a08);
   a11=(a13*a03);
   a00=(a11*a03);
@@ -214,43 +213,43 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=(a08+a21);
   a21=TRICEPT_R(9.8518999999995032e+00);
   a08=(a08+a21);
-  if (res[0]!=0) res[0][7]=a08;
+  if (res[0]!=NULL) { res[0][7]=a08; }
   a25=(-a25);
-  if (res[0]!=0) res[0][8]=a25;
+  if (res[0]!=NULL) { res[0][8]=a25; }
   a12=(a15*a12);
   a24=TRICEPT_FMA(a02,a24,-a12);
-  if (res[0]!=0) res[0][9]=a24;
+  if (res[0]!=NULL) { res[0][9]=a24; }
   a03=(a03*a17);
   a11=TRICEPT_FMA(a15,a03,a11);
-  if (res[0]!=0) res[0][10]=a11;
+  if (res[0]!=NULL) { res[0][10]=a11; }
   a02=(a02*a10);
-  if (res[0]!=0) res[0][11]=a02;
-  if (res[0]!=0) res[0][12]=a23;
-  if (res[0]!=0) res[0][13]=a25;
-  if (res[0]!=0) res[0][14]=a20;
+  if (res[0]!=NULL) { res[0][11]=a02; }
+  if (res[0]!=NULL) { res[0][12]=a23; }
+  if (res[0]!=NULL) { res[0][13]=a25; }
+  if (res[0]!=NULL) { res[0][14]=a20; }
   a20=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][15]=a20;
+  if (res[0]!=NULL) { res[0][15]=a20; }
   a16=(-a16);
-  if (res[0]!=0) res[0][16]=a16;
-  if (res[0]!=0) res[0][17]=a20;
-  if (res[0]!=0) res[0][18]=a07;
-  if (res[0]!=0) res[0][19]=a24;
-  if (res[0]!=0) res[0][20]=a20;
-  if (res[0]!=0) res[0][21]=a04;
-  if (res[0]!=0) res[0][22]=a20;
-  if (res[0]!=0) res[0][23]=a22;
-  if (res[0]!=0) res[0][24]=a14;
-  if (res[0]!=0) res[0][25]=a11;
-  if (res[0]!=0) res[0][26]=a16;
-  if (res[0]!=0) res[0][27]=a20;
-  if (res[0]!=0) res[0][28]=a13;
-  if (res[0]!=0) res[0][29]=a20;
-  if (res[0]!=0) res[0][30]=a01;
-  if (res[0]!=0) res[0][31]=a02;
-  if (res[0]!=0) res[0][32]=a20;
-  if (res[0]!=0) res[0][33]=a22;
-  if (res[0]!=0) res[0][34]=a20;
-  if (res[0]!=0) res[0][35]=a09;
+  if (res[0]!=NULL) { res[0][16]=a16; }
+  if (res[0]!=NULL) { res[0][17]=a20; }
+  if (res[0]!=NULL) { res[0][18]=a07; }
+  if (res[0]!=NULL) { res[0][19]=a24; }
+  if (res[0]!=NULL) { res[0][20]=a20; }
+  if (res[0]!=NULL) { res[0][21]=a04; }
+  if (res[0]!=NULL) { res[0][22]=a20; }
+  if (res[0]!=NULL) { res[0][23]=a22; }
+  if (res[0]!=NULL) { res[0][24]=a14; }
+  if (res[0]!=NULL) { res[0][25]=a11; }
+  if (res[0]!=NULL) { res[0][26]=a16; }
+  if (res[0]!=NULL) { res[0][27]=a20; }
+  if (res[0]!=NULL) { res[0][28]=a13; }
+  if (res[0]!=NULL) { res[0][29]=a20; }
+  if (res[0]!=NULL) { res[0][30]=a01; }
+  if (res[0]!=NULL) { res[0][31]=a02; }
+  if (res[0]!=NULL) { res[0][32]=a20; }
+  if (res[0]!=NULL) { res[0][33]=a22; }
+  if (res[0]!=NULL) { res[0][34]=a20; }
+  if (res[0]!=NULL) { res[0][35]=a09; }
   return 0;
 }
 
@@ -277,52 +276,59 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_mass_matrix_n_in(void) { return 1;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_mass_matrix_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_mass_matrix_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_mass_matrix_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    default: return 0;
+    case 0: r = "x"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_mass_matrix_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "B";
-    default: return 0;
+    case 0: r = "B"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_mass_matrix_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_mass_matrix_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_mass_matrix_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 1; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_mass_matrix_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = (casadi_int)sizeof(const casadi_real*); }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_mass_matrix_param_ ## ID
@@ -29,6 +29,7 @@
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -45,7 +46,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_mass_matrix_param_casadi_version(int* major, int* minor, int* patch) {
@@ -64,53 +65,51 @@ static const casadi_int casadi_s2[3] = {6, 6, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_mass_matrix_param:(x[6],pi_b[43])->(B[6x6]) */
@@ -129,58 +128,58 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a120, a121, a122, a123, a124, a125, a126, a127, a128, a129, a130, a131;
   casadi_real a132, a133, a134, a135, a136, a137, a138, a139, a140, a141;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
-  a000=arg[0]? arg[0][1] : 0;
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
+  a000=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a001=tricept_c0[1];
-  a002=arg[0]? arg[0][3] : 0;
+  a002=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a003=tricept_c0[3];
-  a004=arg[0]? arg[0][4] : 0;
+  a004=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a005=tricept_c0[4];
-  a006=arg[0]? arg[0][5] : 0;
+  a006=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a007=tricept_c0[5];
-  a008=arg[1]? arg[1][30] : 0;
+  a008=(arg[1]!=NULL) ? arg[1][30] : TRICEPT_R(0.0);
   a006=tricept_s0[5];
-  a010=arg[1]? arg[1][31] : 0;
+  a010=(arg[1]!=NULL) ? arg[1][31] : TRICEPT_R(0.0);
   a011=(a006*a010);
   a009=TRICEPT_FMA(a007,a008,-a011);
   a010=(a007*a010);
   a013=(a010*a006);
   a012=TRICEPT_FMA(a009,a007,-a013);
-  a013=arg[1]? arg[1][23] : 0;
+  a013=(arg[1]!=NULL) ? arg[1][23] : TRICEPT_R(0.0);
   a012=(a012+a013);
   a004=tricept_s0[4];
-  a014=arg[1]? arg[1][32] : 0;
-  a016=arg[1]? arg[1][33] : 0;
+  a014=(arg[1]!=NULL) ? arg[1][32] : TRICEPT_R(0.0);
+  a016=(arg[1]!=NULL) ? arg[1][33] : TRICEPT_R(0.0);
   a017=(a016*a006);
   a015=TRICEPT_FMA(a014,a007,-a017);
-  a017=arg[1]? arg[1][26] : 0;
+  a017=(arg[1]!=NULL) ? arg[1][26] : TRICEPT_R(0.0);
   a015=(a015+a017);
   a018=(a004*a015);
   a013=TRICEPT_FMA(a005,a012,a018);
   a020=(a006*a016);
   a019=TRICEPT_FMA(a007,a014,-a020);
   a017=(a019+a017);
-  a021=arg[1]? arg[1][34] : 0;
+  a021=(arg[1]!=NULL) ? arg[1][34] : TRICEPT_R(0.0);
   a022=(a004*a021);
   a020=TRICEPT_FMA(a005,a017,a022);
   a023=(a020*a004);
   a018=TRICEPT_FMA(a013,a005,a023);
-  a023=arg[1]? arg[1][16] : 0;
+  a023=(arg[1]!=NULL) ? arg[1][16] : TRICEPT_R(0.0);
   a018=(a018+a023);
   a002=tricept_s0[3];
   a008=TRICEPT_FMA(a006,a008,a010);
   a025=(a011*a006);
   a024=TRICEPT_FMA(a008,a007,-a025);
-  a025=arg[1]? arg[1][24] : 0;
+  a025=(arg[1]!=NULL) ? arg[1][24] : TRICEPT_R(0.0);
   a024=(a024+a025);
   a028=(a007*a016);
   a027=TRICEPT_FMA(a006,a014,a028);
-  a028=arg[1]? arg[1][27] : 0;
+  a028=(arg[1]!=NULL) ? arg[1][27] : TRICEPT_R(0.0);
   a029=(a027+a028);
   a030=(a029*a004);
   a026=TRICEPT_FMA(a024,a005,a030);
-  a030=arg[1]? arg[1][17] : 0;
+  a030=(arg[1]!=NULL) ? arg[1][17] : TRICEPT_R(0.0);
   a026=(a026+a030);
   a031=(a002*a026);
   a023=TRICEPT_FMA(a003,a018,-a031);
@@ -195,35 +194,35 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a030=(a025+a030);
   a011=(a011*a007);
   a008=TRICEPT_FMA(a008,a006,a011);
-  a011=arg[1]? arg[1][25] : 0;
+  a011=(arg[1]!=NULL) ? arg[1][25] : TRICEPT_R(0.0);
   a008=(a008+a011);
   a011=(a002*a008);
   a028=TRICEPT_FMA(a003,a030,-a011);
   a016=(a028*a002);
   a031=TRICEPT_FMA(a023,a003,-a016);
   a016=TRICEPT_R(2.0000000000000001e-01);
-  a010=arg[0]? arg[0][2] : 0;
+  a010=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a016=(a016+a010);
-  a032=arg[1]? arg[1][22] : 0;
-  a034=arg[1]? arg[1][28] : 0;
-  a036=arg[1]? arg[1][29] : 0;
+  a032=(arg[1]!=NULL) ? arg[1][22] : TRICEPT_R(0.0);
+  a034=(arg[1]!=NULL) ? arg[1][28] : TRICEPT_R(0.0);
+  a036=(arg[1]!=NULL) ? arg[1][29] : TRICEPT_R(0.0);
   a037=(a006*a036);
   a035=TRICEPT_FMA(a007,a034,-a037);
-  a037=arg[1]? arg[1][21] : 0;
+  a037=(arg[1]!=NULL) ? arg[1][21] : TRICEPT_R(0.0);
   a037=(a035+a037);
   a038=(a004*a037);
   a033=TRICEPT_FMA(a005,a032,-a038);
-  a038=arg[1]? arg[1][13] : 0;
+  a038=(arg[1]!=NULL) ? arg[1][13] : TRICEPT_R(0.0);
   a038=(a033+a038);
   a039=(a016*a038);
   a031=(a031+a039);
   a038=(a038*a016);
   a031=(a031+a038);
-  a040=arg[1]? arg[1][10] : 0;
+  a040=(arg[1]!=NULL) ? arg[1][10] : TRICEPT_R(0.0);
   a041=casadi_sq(a016);
   a041=(a040*a041);
   a031=(a031+a041);
-  a042=arg[1]? arg[1][5] : 0;
+  a042=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a031=(a031+a042);
   a000=tricept_s0[1];
   a012=(a004*a012);
@@ -232,30 +231,30 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a017=TRICEPT_FMA(-a004,a017,a042);
   a043=(a017*a004);
   a012=TRICEPT_FMA(a015,a005,a043);
-  a043=arg[1]? arg[1][18] : 0;
+  a043=(arg[1]!=NULL) ? arg[1][18] : TRICEPT_R(0.0);
   a012=(a012+a043);
   a009=(a004*a009);
   a014=TRICEPT_FMA(a005,a014,-a009);
-  a009=arg[1]? arg[1][19] : 0;
+  a009=(arg[1]!=NULL) ? arg[1][19] : TRICEPT_R(0.0);
   a045=(a014+a009);
   a046=(a045*a002);
   a044=TRICEPT_FMA(a012,a003,-a046);
   a037=(a005*a037);
   a032=(a004*a032);
   a046=(a037+a032);
-  a047=arg[1]? arg[1][14] : 0;
+  a047=(arg[1]!=NULL) ? arg[1][14] : TRICEPT_R(0.0);
   a046=(a046+a047);
   a006=(a006*a034);
   a007=(a007*a036);
   a036=(a006+a007);
-  a034=arg[1]? arg[1][15] : 0;
+  a034=(arg[1]!=NULL) ? arg[1][15] : TRICEPT_R(0.0);
   a036=(a036+a034);
   a034=(a002*a036);
   a047=TRICEPT_FMA(a003,a046,-a034);
-  a034=arg[1]? arg[1][11] : 0;
+  a034=(arg[1]!=NULL) ? arg[1][11] : TRICEPT_R(0.0);
   a034=(a047+a034);
   a044=TRICEPT_FMA(-a034,a016,a044);
-  a048=arg[1]? arg[1][8] : 0;
+  a048=(arg[1]!=NULL) ? arg[1][8] : TRICEPT_R(0.0);
   a044=(a044+a048);
   a044=(a000*a044);
   a031=TRICEPT_FMA(a001,a031,a044);
@@ -271,23 +270,23 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a009=(a009+a048);
   a015=(a015*a004);
   a017=TRICEPT_FMA(a017,a005,-a015);
-  a015=arg[1]? arg[1][20] : 0;
+  a015=(arg[1]!=NULL) ? arg[1][20] : TRICEPT_R(0.0);
   a017=(a017+a015);
   a015=(a000*a017);
   a009=TRICEPT_FMA(a001,a009,a015);
   a009=(a009*a000);
   a031=TRICEPT_FMA(a031,a001,a009);
-  a009=arg[1]? arg[1][2] : 0;
+  a009=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a031=(a031+a009);
   a009=TRICEPT_R(1.7999999999999999e-01);
-  a048=arg[0]? arg[0][0] : 0;
+  a048=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a024=tricept_s0[0];
   a013=(a009*a024);
   a048=tricept_c0[0];
   a044=(a001*a048);
   a044=(a010*a044);
   a049=(a013+a044);
-  a050=arg[1]? arg[1][35] : 0;
+  a050=(arg[1]!=NULL) ? arg[1][35] : TRICEPT_R(0.0);
   a050=(TRICEPT_R(2.)*a050);
   a051=(a000*a010);
   a009=(a009*a048);
@@ -313,26 +312,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a062=TRICEPT_SQRT(a062);
   a063=(a013/a062);
   a064=(a063/a052);
-  a065=arg[1]? arg[1][37] : 0;
+  a065=(arg[1]!=NULL) ? arg[1][37] : TRICEPT_R(0.0);
   a066=(a055/a062);
   a067=(a066/a052);
-  a069=arg[1]? arg[1][38] : 0;
+  a069=(arg[1]!=NULL) ? arg[1][38] : TRICEPT_R(0.0);
   a070=(a051/a052);
   a071=(a063*a070);
   a071=(a071/a052);
   a072=(a069*a071);
   a068=TRICEPT_FMA(a065,a067,-a072);
-  a072=arg[1]? arg[1][40] : 0;
+  a072=(arg[1]!=NULL) ? arg[1][40] : TRICEPT_R(0.0);
   a062=(a070/a062);
   a073=(a062*a066);
   a073=(a073/a052);
   a068=TRICEPT_FMA(a072,a073,a068);
   a075=(a066*a070);
   a075=(a075/a052);
-  a077=arg[1]? arg[1][39] : 0;
+  a077=(arg[1]!=NULL) ? arg[1][39] : TRICEPT_R(0.0);
   a078=(a077*a071);
   a076=TRICEPT_FMA(a069,a067,-a078);
-  a078=arg[1]? arg[1][41] : 0;
+  a078=(arg[1]!=NULL) ? arg[1][41] : TRICEPT_R(0.0);
   a076=TRICEPT_FMA(a078,a073,a076);
   a079=(a075*a076);
   a074=TRICEPT_FMA(a064,a068,a079);
@@ -340,7 +339,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a062=(a062/a052);
   a080=(a078*a071);
   a079=TRICEPT_FMA(a072,a067,-a080);
-  a080=arg[1]? arg[1][42] : 0;
+  a080=(arg[1]!=NULL) ? arg[1][42] : TRICEPT_R(0.0);
   a079=TRICEPT_FMA(a080,a073,a079);
   a074=TRICEPT_FMA(a062,a079,a074);
   a059=TRICEPT_FMA(a058,a059,a074);
@@ -574,20 +573,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a133=TRICEPT_FMA(a054,a085,a140);
   a068=(a068+a133);
   a031=(a031+a068);
-  if (res[0]!=0) res[0][0]=a031;
+  if (res[0]!=NULL) { res[0][0]=a031; }
   a028=(a028*a003);
   a023=TRICEPT_FMA(a023,a002,a028);
-  a028=arg[1]? arg[1][6] : 0;
+  a028=(arg[1]!=NULL) ? arg[1][6] : TRICEPT_R(0.0);
   a023=(a023+a028);
   a045=(a045*a003);
   a012=TRICEPT_FMA(a012,a002,a045);
   a046=(a002*a046);
   a036=(a003*a036);
   a045=(a046+a036);
-  a028=arg[1]? arg[1][12] : 0;
+  a028=(arg[1]!=NULL) ? arg[1][12] : TRICEPT_R(0.0);
   a045=(a045+a028);
   a012=TRICEPT_FMA(-a045,a016,a012);
-  a028=arg[1]? arg[1][9] : 0;
+  a028=(arg[1]!=NULL) ? arg[1][9] : TRICEPT_R(0.0);
   a012=(a012+a028);
   a012=(a000*a012);
   a023=TRICEPT_FMA(a001,a023,a012);
@@ -668,7 +667,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a044=TRICEPT_FMA(a127,a085,a136);
   a048=(a048+a044);
   a048=(a023+a048);
-  if (res[0]!=0) res[0][1]=a048;
+  if (res[0]!=NULL) { res[0][1]=a048; }
   a045=(a001*a045);
   a059=(a053*a059);
   a076=TRICEPT_FMA(a000,a076,a059);
@@ -697,16 +696,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a024=TRICEPT_FMA(a130,a085,a139);
   a060=(a060+a024);
   a060=(a045+a060);
-  if (res[0]!=0) res[0][2]=a060;
+  if (res[0]!=NULL) { res[0][2]=a060; }
   a043=TRICEPT_FMA(-a016,a047,a043);
   a043=TRICEPT_FMA(a001,a043,a015);
-  if (res[0]!=0) res[0][3]=a043;
+  if (res[0]!=NULL) { res[0][3]=a043; }
   a015=TRICEPT_FMA(a003,a025,-a011);
   a011=(a002*a033);
   a015=TRICEPT_FMA(-a016,a011,a015);
   a011=(a000*a014);
   a015=TRICEPT_FMA(a001,a015,a011);
-  if (res[0]!=0) res[0][4]=a015;
+  if (res[0]!=NULL) { res[0][4]=a015; }
   a011=TRICEPT_FMA(a005,a019,a022);
   a047=(a002*a027);
   a022=TRICEPT_FMA(a003,a011,-a047);
@@ -718,7 +717,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a042=TRICEPT_FMA(-a004,a019,a042);
   a019=(a000*a042);
   a001=TRICEPT_FMA(a001,a022,a019);
-  if (res[0]!=0) res[0][5]=a001;
+  if (res[0]!=NULL) { res[0][5]=a001; }
   a055=(a055*a070);
   a019=(a069*a063);
   a022=(a077*a063);
@@ -788,7 +787,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a088=TRICEPT_FMA(-a138,a115,a088);
   a009=(a009+a088);
   a023=(a023+a009);
-  if (res[0]!=0) res[0][6]=a023;
+  if (res[0]!=NULL) { res[0][6]=a023; }
   a026=(a003*a026);
   a018=TRICEPT_FMA(a002,a018,a026);
   a026=(a003*a008);
@@ -798,7 +797,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a018=(a018+a039);
   a018=(a018+a038);
   a018=(a018+a041);
-  a041=arg[1]? arg[1][7] : 0;
+  a041=(arg[1]!=NULL) ? arg[1][7] : TRICEPT_R(0.0);
   a018=(a018+a041);
   a070=TRICEPT_FMA(-a070,a070,a082);
   a063=(a063*a022);
@@ -834,7 +833,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a123=TRICEPT_FMA(-a134,a115,a123);
   a022=(a022+a123);
   a018=(a018+a022);
-  if (res[0]!=0) res[0][7]=a018;
+  if (res[0]!=NULL) { res[0][7]=a018; }
   a055=(a053*a055);
   a058=TRICEPT_FMA(a000,a058,a055);
   a058=TRICEPT_FMA(a056,a067,a058);
@@ -856,22 +855,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a091=TRICEPT_FMA(-a137,a115,a091);
   a012=(a012+a091);
   a012=(a012-a034);
-  if (res[0]!=0) res[0][8]=a012;
+  if (res[0]!=NULL) { res[0][8]=a012; }
   a029=(a003*a029);
   a020=TRICEPT_FMA(a002,a020,a029);
   a036=(a036+a046);
   a020=TRICEPT_FMA(-a016,a036,a020);
-  if (res[0]!=0) res[0][9]=a020;
+  if (res[0]!=NULL) { res[0][9]=a020; }
   a025=TRICEPT_FMA(a002,a025,a026);
   a033=(a003*a033);
   a025=TRICEPT_FMA(a016,a033,a025);
-  if (res[0]!=0) res[0][10]=a025;
+  if (res[0]!=NULL) { res[0][10]=a025; }
   a033=(a003*a027);
   a011=TRICEPT_FMA(a002,a011,a033);
   a002=(a002*a035);
   a003=TRICEPT_FMA(a003,a005,a002);
   a011=TRICEPT_FMA(-a016,a003,a011);
-  if (res[0]!=0) res[0][11]=a011;
+  if (res[0]!=NULL) { res[0][11]=a011; }
   a086=(a086*a053);
   a049=TRICEPT_FMA(a049,a000,-a086);
   a049=TRICEPT_FMA(a074,a056,a049);
@@ -884,7 +883,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a085=TRICEPT_FMA(a138,a056,a085);
   a049=(a049+a085);
   a045=(a045+a049);
-  if (res[0]!=0) res[0][12]=a045;
+  if (res[0]!=NULL) { res[0][12]=a045; }
   a066=(a066*a053);
   a063=TRICEPT_FMA(a063,a000,-a066);
   a063=TRICEPT_FMA(a052,a056,a063);
@@ -897,7 +896,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a098=TRICEPT_FMA(a134,a056,a098);
   a063=(a063+a098);
   a063=(a063-a034);
-  if (res[0]!=0) res[0][13]=a063;
+  if (res[0]!=NULL) { res[0][13]=a063; }
   a083=(a083*a053);
   a058=TRICEPT_FMA(a058,a000,-a083);
   a058=TRICEPT_FMA(a076,a056,a058);
@@ -910,32 +909,32 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a050=TRICEPT_FMA(a137,a056,a050);
   a058=(a058+a050);
   a040=(a040+a058);
-  if (res[0]!=0) res[0][14]=a040;
+  if (res[0]!=NULL) { res[0][14]=a040; }
   a040=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][15]=a040;
+  if (res[0]!=NULL) { res[0][15]=a040; }
   a032=(a032+a037);
   a032=(-a032);
-  if (res[0]!=0) res[0][16]=a032;
+  if (res[0]!=NULL) { res[0][16]=a032; }
   a004=(a004*a007);
-  if (res[0]!=0) res[0][17]=a004;
-  if (res[0]!=0) res[0][18]=a043;
-  if (res[0]!=0) res[0][19]=a020;
-  if (res[0]!=0) res[0][20]=a040;
-  if (res[0]!=0) res[0][21]=a017;
-  if (res[0]!=0) res[0][22]=a014;
-  if (res[0]!=0) res[0][23]=a042;
-  if (res[0]!=0) res[0][24]=a015;
-  if (res[0]!=0) res[0][25]=a025;
-  if (res[0]!=0) res[0][26]=a032;
-  if (res[0]!=0) res[0][27]=a014;
-  if (res[0]!=0) res[0][28]=a008;
-  if (res[0]!=0) res[0][29]=a027;
-  if (res[0]!=0) res[0][30]=a001;
-  if (res[0]!=0) res[0][31]=a011;
-  if (res[0]!=0) res[0][32]=a004;
-  if (res[0]!=0) res[0][33]=a042;
-  if (res[0]!=0) res[0][34]=a027;
-  if (res[0]!=0) res[0][35]=a021;
+  if (res[0]!=NULL) { res[0][17]=a004; }
+  if (res[0]!=NULL) { res[0][18]=a043; }
+  if (res[0]!=NULL) { res[0][19]=a020; }
+  if (res[0]!=NULL) { res[0][20]=a040; }
+  if (res[0]!=NULL) { res[0][21]=a017; }
+  if (res[0]!=NULL) { res[0][22]=a014; }
+  if (res[0]!=NULL) { res[0][23]=a042; }
+  if (res[0]!=NULL) { res[0][24]=a015; }
+  if (res[0]!=NULL) { res[0][25]=a025; }
+  if (res[0]!=NULL) { res[0][26]=a032; }
+  if (res[0]!=NULL) { res[0][27]=a014; }
+  if (res[0]!=NULL) { res[0][28]=a008; }
+  if (res[0]!=NULL) { res[0][29]=a027; }
+  if (res[0]!=NULL) { res[0][30]=a001; }
+  if (res[0]!=NULL) { res[0][31]=a011; }
+  if (res[0]!=NULL) { res[0][32]=a004; }
+  if (res[0]!=NULL) { res[0][33]=a042; }
+  if (res[0]!=NULL) { res[0][34]=a027; }
+  if (res[0]!=NULL) { res[0][35]=a021; }
   return 0;
 }
 
@@ -962,54 +961,61 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_mass_matrix_param_n_in(void) { return 2;
 CASADI_SYMBOL_EXPORT casadi_int tricept_mass_matrix_param_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_mass_matrix_param_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_mass_matrix_param_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "pi_b";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "pi_b"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_mass_matrix_param_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "B";
-    default: return 0;
+    case 0: r = "B"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_mass_matrix_param_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_mass_matrix_param_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s2;
-    default: return 0;
+    case 0: r = casadi_s2; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_mass_matrix_param_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_mass_matrix_param_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_passive_cosines_ ## ID
@@ -43,7 +43,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_passive_cosines_casadi_version(int* major, int* minor, int* patch) {
@@ -64,14 +64,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27;
   casadi_real a28, a29;
   a00=-TRICEPT_R(3.0274081157686150e-01);
-  a01=arg[0]? arg[0][0] : 0;
+  a01=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a28=TRICEPT_SIN(a01);
   a02=TRICEPT_COS(a01);
   a03=TRICEPT_R(1.7999999999999999e-01);
   a04=TRICEPT_R(4.5000000000000001e-01);
   a03=TRICEPT_FMA(-a04,a02,a03);
   a01=a28;
-  a06=arg[0]? arg[0][1] : 0;
+  a06=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a29=TRICEPT_COS(a06);
   a07=TRICEPT_SIN(a06);
   a08=(a01*a07);
@@ -80,7 +80,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=TRICEPT_FMA(a02,a03,-a10);
   a06=a29;
   a10=(a01*a06);
-  a11=arg[0]? arg[0][2] : 0;
+  a11=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a04=TRICEPT_FMA(a04,a10,a11);
   a05=TRICEPT_FMA(-a10,a04,a05);
   a12=TRICEPT_R(9.5307292533456389e-01);
@@ -96,7 +96,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a09=TRICEPT_FMA(a04,a04,a09);
   a09=TRICEPT_SQRT(a09);
   a05=(a05/a09);
-  if (res[0]!=0) res[0][0]=a05;
+  if (res[0]!=NULL) { res[0][0]=a05; }
   a05=TRICEPT_R(2.6218123358809059e-01);
   a14=-TRICEPT_R(1.5588457268100001e-01);
   a16=-TRICEPT_R(3.8971143170299999e-01);
@@ -127,7 +127,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a18=TRICEPT_FMA(a16,a16,a18);
   a18=TRICEPT_SQRT(a18);
   a17=(a17/a18);
-  if (res[0]!=0) res[0][1]=a17;
+  if (res[0]!=NULL) { res[0][1]=a17; }
   a17=-TRICEPT_R(2.6218123358809059e-01);
   a25=TRICEPT_R(1.5588457268100001e-01);
   a26=TRICEPT_R(3.8971143170299999e-01);
@@ -148,20 +148,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a01=TRICEPT_FMA(a11,a11,a01);
   a01=TRICEPT_SQRT(a01);
   a06=(a06/a01);
-  if (res[0]!=0) res[0][2]=a06;
+  if (res[0]!=NULL) { res[0][2]=a06; }
   a12=(a12*a04);
   a00=TRICEPT_FMA(a00,a03,a12);
   a00=(a00/a09);
-  if (res[1]!=0) res[1][0]=a00;
+  if (res[1]!=NULL) { res[1][0]=a00; }
   a21=(a21*a23);
   a05=TRICEPT_FMA(a05,a14,a21);
   a05=TRICEPT_FMA(a22,a16,a05);
   a05=(a05/a18);
-  if (res[1]!=0) res[1][1]=a05;
+  if (res[1]!=NULL) { res[1][1]=a05; }
   a17=TRICEPT_FMA(a17,a25,a21);
   a17=TRICEPT_FMA(a22,a11,a17);
   a17=(a17/a01);
-  if (res[1]!=0) res[1][2]=a17;
+  if (res[1]!=NULL) { res[1][2]=a17; }
   return 0;
 }
 
@@ -188,54 +188,61 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_passive_cosines_n_in(void) { return 1;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_passive_cosines_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_passive_cosines_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_passive_cosines_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x_p";
-    default: return 0;
+    case 0: r = "x_p"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_passive_cosines_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "cos_cardan";
-    case 1: return "cos_spherical";
-    default: return 0;
+    case 0: r = "cos_cardan"; break;
+    case 1: r = "cos_spherical"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_passive_cosines_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_passive_cosines_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_passive_cosines_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 2;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 1; }
+  if (sz_res!=NULL) { *sz_res = 2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_passive_cosines_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = (casadi_int)sizeof(const casadi_real*); }
+  if (sz_res!=NULL) { *sz_res = ((casadi_int)sizeof(casadi_real*))*2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

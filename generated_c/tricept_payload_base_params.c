@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_payload_base_params_ ## ID
@@ -46,7 +46,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_payload_base_params_casadi_version(int* major, int* minor, int* patch) {
@@ -67,78 +67,78 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
   a0=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][0]=a0;
-  if (res[0]!=0) res[0][1]=a0;
-  if (res[0]!=0) res[0][2]=a0;
-  if (res[0]!=0) res[0][3]=a0;
-  if (res[0]!=0) res[0][4]=a0;
-  if (res[0]!=0) res[0][5]=a0;
-  if (res[0]!=0) res[0][6]=a0;
-  if (res[0]!=0) res[0][7]=a0;
-  if (res[0]!=0) res[0][8]=a0;
-  if (res[0]!=0) res[0][9]=a0;
-  a1=arg[0]? arg[0][0] : 0;
-  if (res[0]!=0) res[0][10]=a1;
-  if (res[0]!=0) res[0][11]=a0;
-  if (res[0]!=0) res[0][12]=a0;
-  if (res[0]!=0) res[0][13]=a0;
-  if (res[0]!=0) res[0][14]=a0;
-  if (res[0]!=0) res[0][15]=a0;
-  if (res[0]!=0) res[0][16]=a0;
-  if (res[0]!=0) res[0][17]=a0;
-  if (res[0]!=0) res[0][18]=a0;
-  if (res[0]!=0) res[0][19]=a0;
-  if (res[0]!=0) res[0][20]=a0;
-  if (res[0]!=0) res[0][21]=a0;
-  a2=arg[1]? arg[1][2] : 0;
+  if (res[0]!=NULL) { res[0][0]=a0; }
+  if (res[0]!=NULL) { res[0][1]=a0; }
+  if (res[0]!=NULL) { res[0][2]=a0; }
+  if (res[0]!=NULL) { res[0][3]=a0; }
+  if (res[0]!=NULL) { res[0][4]=a0; }
+  if (res[0]!=NULL) { res[0][5]=a0; }
+  if (res[0]!=NULL) { res[0][6]=a0; }
+  if (res[0]!=NULL) { res[0][7]=a0; }
+  if (res[0]!=NULL) { res[0][8]=a0; }
+  if (res[0]!=NULL) { res[0][9]=a0; }
+  a1=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
+  if (res[0]!=NULL) { res[0][10]=a1; }
+  if (res[0]!=NULL) { res[0][11]=a0; }
+  if (res[0]!=NULL) { res[0][12]=a0; }
+  if (res[0]!=NULL) { res[0][13]=a0; }
+  if (res[0]!=NULL) { res[0][14]=a0; }
+  if (res[0]!=NULL) { res[0][15]=a0; }
+  if (res[0]!=NULL) { res[0][16]=a0; }
+  if (res[0]!=NULL) { res[0][17]=a0; }
+  if (res[0]!=NULL) { res[0][18]=a0; }
+  if (res[0]!=NULL) { res[0][19]=a0; }
+  if (res[0]!=NULL) { res[0][20]=a0; }
+  if (res[0]!=NULL) { res[0][21]=a0; }
+  a2=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a3=(a1*a2);
-  if (res[0]!=0) res[0][22]=a3;
-  a3=arg[2]? arg[2][1] : 0;
-  a4=arg[1]? arg[1][0] : 0;
+  if (res[0]!=NULL) { res[0][22]=a3; }
+  a3=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
+  a4=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a5=casadi_sq(a4);
-  a6=arg[1]? arg[1][1] : 0;
+  a6=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a7=casadi_sq(a6);
   a8=(a5+a7);
   a9=TRICEPT_FMA(a2,a2,a8);
   a7=(a9-a7);
   a3=TRICEPT_FMA(a1,a7,a3);
-  if (res[0]!=0) res[0][23]=a3;
-  if (res[0]!=0) res[0][24]=a0;
-  if (res[0]!=0) res[0][25]=a3;
-  if (res[0]!=0) res[0][26]=a0;
-  if (res[0]!=0) res[0][27]=a0;
+  if (res[0]!=NULL) { res[0][23]=a3; }
+  if (res[0]!=NULL) { res[0][24]=a0; }
+  if (res[0]!=NULL) { res[0][25]=a3; }
+  if (res[0]!=NULL) { res[0][26]=a0; }
+  if (res[0]!=NULL) { res[0][27]=a0; }
   a7=(a1*a4);
-  if (res[0]!=0) res[0][28]=a7;
+  if (res[0]!=NULL) { res[0][28]=a7; }
   a7=(a1*a6);
-  if (res[0]!=0) res[0][29]=a7;
-  a7=arg[2]? arg[2][0] : 0;
+  if (res[0]!=NULL) { res[0][29]=a7; }
+  a7=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
   a9=(a9-a5);
   a7=TRICEPT_FMA(a1,a9,a7);
   a7=(a7-a3);
-  if (res[0]!=0) res[0][30]=a7;
-  a7=arg[2]? arg[2][3] : 0;
+  if (res[0]!=NULL) { res[0][30]=a7; }
+  a7=(arg[2]!=NULL) ? arg[2][3] : TRICEPT_R(0.0);
   a3=(a4*a6);
   a7=TRICEPT_FMA(-a1,a3,a7);
-  if (res[0]!=0) res[0][31]=a7;
-  a7=arg[2]? arg[2][4] : 0;
+  if (res[0]!=NULL) { res[0][31]=a7; }
+  a7=(arg[2]!=NULL) ? arg[2][4] : TRICEPT_R(0.0);
   a4=(a4*a2);
   a7=TRICEPT_FMA(-a1,a4,a7);
-  if (res[0]!=0) res[0][32]=a7;
-  a7=arg[2]? arg[2][5] : 0;
+  if (res[0]!=NULL) { res[0][32]=a7; }
+  a7=(arg[2]!=NULL) ? arg[2][5] : TRICEPT_R(0.0);
   a6=(a6*a2);
   a7=TRICEPT_FMA(-a1,a6,a7);
-  if (res[0]!=0) res[0][33]=a7;
-  a7=arg[2]? arg[2][2] : 0;
+  if (res[0]!=NULL) { res[0][33]=a7; }
+  a7=(arg[2]!=NULL) ? arg[2][2] : TRICEPT_R(0.0);
   a7=TRICEPT_FMA(a1,a8,a7);
-  if (res[0]!=0) res[0][34]=a7;
-  if (res[0]!=0) res[0][35]=a0;
-  if (res[0]!=0) res[0][36]=a0;
-  if (res[0]!=0) res[0][37]=a0;
-  if (res[0]!=0) res[0][38]=a0;
-  if (res[0]!=0) res[0][39]=a0;
-  if (res[0]!=0) res[0][40]=a0;
-  if (res[0]!=0) res[0][41]=a0;
-  if (res[0]!=0) res[0][42]=a0;
+  if (res[0]!=NULL) { res[0][34]=a7; }
+  if (res[0]!=NULL) { res[0][35]=a0; }
+  if (res[0]!=NULL) { res[0][36]=a0; }
+  if (res[0]!=NULL) { res[0][37]=a0; }
+  if (res[0]!=NULL) { res[0][38]=a0; }
+  if (res[0]!=NULL) { res[0][39]=a0; }
+  if (res[0]!=NULL) { res[0][40]=a0; }
+  if (res[0]!=NULL) { res[0][41]=a0; }
+  if (res[0]!=NULL) { res[0][42]=a0; }
   return 0;
 }
 
@@ -165,56 +165,63 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_payload_base_params_n_in(void) { return 
 CASADI_SYMBOL_EXPORT casadi_int tricept_payload_base_params_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_payload_base_params_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_payload_base_params_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "mass";
-    case 1: return "com";
-    case 2: return "inertia";
-    default: return 0;
+    case 0: r = "mass"; break;
+    case 1: r = "com"; break;
+    case 2: r = "inertia"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_payload_base_params_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "delta_pi_b";
-    default: return 0;
+    case 0: r = "delta_pi_b"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_payload_base_params_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s1;
-    case 2: return casadi_s2;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s1; break;
+    case 2: r = casadi_s2; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_payload_base_params_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s3;
-    default: return 0;
+    case 0: r = casadi_s3; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_payload_base_params_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 3; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_payload_base_params_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*3; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

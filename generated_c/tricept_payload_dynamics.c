@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_payload_dynamics_ ## ID
@@ -28,6 +28,7 @@
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -44,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_payload_dynamics_casadi_version(int* major, int* minor, int* patch) {
@@ -62,53 +63,51 @@ static const casadi_int casadi_s1[3] = {6, 6, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_payload_dynamics:(x[6],xdot[6])->(B_3[6x6],h_3[6]) */
@@ -119,14 +118,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
   casadi_real a36;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
-  a00=arg[0]? arg[0][1] : 0;
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
+  a00=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a01=tricept_c0[1];
-  a02=arg[0]? arg[0][3] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a03=tricept_c0[3];
   a04=TRICEPT_R(8.0000000000000002e-02);
-  a05=arg[0]? arg[0][4] : 0;
+  a05=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a06=tricept_c0[4];
   a07=(a04*a06);
   a09=TRICEPT_R(1.0000000000000000e-02);
@@ -140,7 +139,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=(a13*a02);
   a12=TRICEPT_FMA(a11,a03,a14);
   a14=TRICEPT_R(2.0000000000000001e-01);
-  a15=arg[0]? arg[0][2] : 0;
+  a15=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a14=(a14+a15);
   a15=TRICEPT_R(5.0000000000000000e-01);
   a16=(a15*a06);
@@ -173,7 +172,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a07=TRICEPT_FMA(a01,a07,a27);
   a27=(a07*a00);
   a12=TRICEPT_FMA(a12,a01,a27);
-  if (res[0]!=0) res[0][0]=a12;
+  if (res[0]!=NULL) { res[0][0]=a12; }
   a12=(a13*a03);
   a11=TRICEPT_FMA(a11,a02,-a12);
   a12=(a02*a25);
@@ -181,20 +180,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=TRICEPT_FMA(a22,a02,-a27);
   a22=(a00*a22);
   a11=TRICEPT_FMA(a01,a11,a22);
-  if (res[0]!=0) res[0][1]=a11;
+  if (res[0]!=NULL) { res[0][1]=a11; }
   a22=(a01*a12);
-  if (res[0]!=0) res[0][2]=a22;
-  if (res[0]!=0) res[0][3]=a07;
+  if (res[0]!=NULL) { res[0][2]=a22; }
+  if (res[0]!=NULL) { res[0][3]=a07; }
   a27=(a02*a16);
   a13=TRICEPT_FMA(a14,a27,a13);
   a13=(a01*a13);
   a13=(-a13);
-  if (res[0]!=0) res[0][4]=a13;
+  if (res[0]!=NULL) { res[0][4]=a13; }
   a27=(a03*a10);
   a28=(a00*a21);
   a27=TRICEPT_FMA(a01,a27,a28);
-  if (res[0]!=0) res[0][5]=a27;
-  if (res[0]!=0) res[0][6]=a11;
+  if (res[0]!=NULL) { res[0][5]=a27; }
+  if (res[0]!=NULL) { res[0][6]=a11; }
   a08=(a02*a08);
   a11=(a04*a03);
   a28=(a11*a03);
@@ -202,49 +201,49 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=(a08+a17);
   a08=(a08+a18);
   a08=(a08+a20);
-  if (res[0]!=0) res[0][7]=a08;
+  if (res[0]!=NULL) { res[0][7]=a08; }
   a26=(-a26);
-  if (res[0]!=0) res[0][8]=a26;
+  if (res[0]!=NULL) { res[0][8]=a26; }
   a12=(a14*a12);
   a24=TRICEPT_FMA(a02,a24,-a12);
-  if (res[0]!=0) res[0][9]=a24;
+  if (res[0]!=NULL) { res[0][9]=a24; }
   a16=(a03*a16);
   a11=TRICEPT_FMA(a14,a16,a11);
-  if (res[0]!=0) res[0][10]=a11;
+  if (res[0]!=NULL) { res[0][10]=a11; }
   a10=(a02*a10);
-  if (res[0]!=0) res[0][11]=a10;
-  if (res[0]!=0) res[0][12]=a22;
-  if (res[0]!=0) res[0][13]=a26;
-  if (res[0]!=0) res[0][14]=a19;
+  if (res[0]!=NULL) { res[0][11]=a10; }
+  if (res[0]!=NULL) { res[0][12]=a22; }
+  if (res[0]!=NULL) { res[0][13]=a26; }
+  if (res[0]!=NULL) { res[0][14]=a19; }
   a26=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][15]=a26;
+  if (res[0]!=NULL) { res[0][15]=a26; }
   a25=(-a25);
-  if (res[0]!=0) res[0][16]=a25;
-  if (res[0]!=0) res[0][17]=a26;
-  if (res[0]!=0) res[0][18]=a07;
-  if (res[0]!=0) res[0][19]=a24;
-  if (res[0]!=0) res[0][20]=a26;
-  if (res[0]!=0) res[0][21]=a23;
-  if (res[0]!=0) res[0][22]=a26;
-  if (res[0]!=0) res[0][23]=a21;
-  if (res[0]!=0) res[0][24]=a13;
-  if (res[0]!=0) res[0][25]=a11;
-  if (res[0]!=0) res[0][26]=a25;
-  if (res[0]!=0) res[0][27]=a26;
-  if (res[0]!=0) res[0][28]=a04;
-  if (res[0]!=0) res[0][29]=a26;
-  if (res[0]!=0) res[0][30]=a27;
-  if (res[0]!=0) res[0][31]=a10;
-  if (res[0]!=0) res[0][32]=a26;
-  if (res[0]!=0) res[0][33]=a21;
-  if (res[0]!=0) res[0][34]=a26;
-  if (res[0]!=0) res[0][35]=a09;
-  a26=arg[1]? arg[1][1] : 0;
-  a10=arg[1]? arg[1][0] : 0;
+  if (res[0]!=NULL) { res[0][16]=a25; }
+  if (res[0]!=NULL) { res[0][17]=a26; }
+  if (res[0]!=NULL) { res[0][18]=a07; }
+  if (res[0]!=NULL) { res[0][19]=a24; }
+  if (res[0]!=NULL) { res[0][20]=a26; }
+  if (res[0]!=NULL) { res[0][21]=a23; }
+  if (res[0]!=NULL) { res[0][22]=a26; }
+  if (res[0]!=NULL) { res[0][23]=a21; }
+  if (res[0]!=NULL) { res[0][24]=a13; }
+  if (res[0]!=NULL) { res[0][25]=a11; }
+  if (res[0]!=NULL) { res[0][26]=a25; }
+  if (res[0]!=NULL) { res[0][27]=a26; }
+  if (res[0]!=NULL) { res[0][28]=a04; }
+  if (res[0]!=NULL) { res[0][29]=a26; }
+  if (res[0]!=NULL) { res[0][30]=a27; }
+  if (res[0]!=NULL) { res[0][31]=a10; }
+  if (res[0]!=NULL) { res[0][32]=a26; }
+  if (res[0]!=NULL) { res[0][33]=a21; }
+  if (res[0]!=NULL) { res[0][34]=a26; }
+  if (res[0]!=NULL) { res[0][35]=a09; }
+  a26=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
+  a10=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a27=(a01*a10);
   a25=(a02*a27);
   a21=TRICEPT_FMA(a03,a26,-a25);
-  a25=arg[1]? arg[1][3] : 0;
+  a25=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a10=(a00*a10);
   a13=(a10*a26);
   a23=(a03*a13);
@@ -257,20 +256,20 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a10+a25);
   a12=(a06*a16);
   a22=TRICEPT_FMA(a05,a07,a12);
-  a12=arg[1]? arg[1][4] : 0;
+  a12=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a23=TRICEPT_FMA(-a22,a12,a23);
   a21=(a21+a12);
   a20=(a04*a21);
   a18=(a22*a20);
   a08=TRICEPT_FMA(a04,a23,-a18);
   a18=TRICEPT_R(9.8100000000000005e+00);
-  a17=arg[0]? arg[0][0] : 0;
+  a17=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a28=tricept_s0[0];
   a29=(a13*a14);
   a28=TRICEPT_FMA(a18,a28,a29);
   a29=(a26*a14);
   a28=TRICEPT_FMA(a10,a29,a28);
-  a30=arg[1]? arg[1][2] : 0;
+  a30=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a31=(a27*a30);
   a31=(-a31);
   a28=TRICEPT_FMA(TRICEPT_R(2.),a31,a28);
@@ -284,14 +283,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a30=(a02*a10);
   a31=TRICEPT_FMA(a03,a28,-a30);
   a08=TRICEPT_FMA(-a15,a31,a08);
-  a31=arg[0]? arg[0][5] : 0;
+  a31=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a30=tricept_c0[5];
   a31=tricept_s0[5];
   a16=(a05*a16);
   a33=TRICEPT_FMA(a06,a07,-a16);
   a16=(a31*a33);
   a17=TRICEPT_FMA(a30,a21,-a16);
-  a16=arg[1]? arg[1][5] : 0;
+  a16=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a16=(a22+a16);
   a16=(a09*a16);
   a17=(a17*a16);
@@ -346,21 +345,21 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a20=TRICEPT_FMA(a06,a20,-a08);
   a00=(a00*a20);
   a01=TRICEPT_FMA(a01,a11,a00);
-  if (res[1]!=0) res[1][0]=a01;
+  if (res[1]!=NULL) { res[1][0]=a01; }
   a01=(a03*a04);
   a34=TRICEPT_FMA(a02,a34,a01);
   a02=(a02*a22);
   a03=TRICEPT_FMA(a03,a30,-a02);
   a10=TRICEPT_FMA(a19,a10,a03);
   a34=TRICEPT_FMA(a14,a10,a34);
-  if (res[1]!=0) res[1][1]=a34;
+  if (res[1]!=NULL) { res[1][1]=a34; }
   a06=(a06*a33);
   a05=TRICEPT_FMA(a05,a13,a06);
   a19=TRICEPT_FMA(a19,a18,-a05);
-  if (res[1]!=0) res[1][2]=a19;
-  if (res[1]!=0) res[1][3]=a20;
-  if (res[1]!=0) res[1][4]=a04;
-  if (res[1]!=0) res[1][5]=a09;
+  if (res[1]!=NULL) { res[1][2]=a19; }
+  if (res[1]!=NULL) { res[1][3]=a20; }
+  if (res[1]!=NULL) { res[1][4]=a04; }
+  if (res[1]!=NULL) { res[1][5]=a09; }
   return 0;
 }
 
@@ -387,56 +386,63 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_payload_dynamics_n_in(void) { return 2;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_payload_dynamics_n_out(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_payload_dynamics_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_payload_dynamics_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_payload_dynamics_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "B_3";
-    case 1: return "h_3";
-    default: return 0;
+    case 0: r = "B_3"; break;
+    case 1: r = "h_3"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_payload_dynamics_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_payload_dynamics_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_payload_dynamics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 2;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_payload_dynamics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = ((casadi_int)sizeof(casadi_real*))*2; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

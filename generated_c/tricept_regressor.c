@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_regressor_ ## ID
@@ -28,6 +28,7 @@
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -44,7 +45,7 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_regressor_casadi_version(int* major, int* minor, int* patch) {
@@ -62,53 +63,51 @@ static const casadi_int casadi_s1[3] = {6, 76, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_regressor:(x[6],xdot[6],y[6])->(Y[6x76]) */
@@ -124,146 +123,146 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a84, a85, a86, a87, a88, a89, a90, a91, a92, a93, a94, a95;
   casadi_real a96, a97, a98;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
   a00=TRICEPT_R(0.);
-  if (res[0]!=0) res[0][0]=a00;
-  if (res[0]!=0) res[0][1]=a00;
-  if (res[0]!=0) res[0][2]=a00;
-  if (res[0]!=0) res[0][3]=a00;
-  if (res[0]!=0) res[0][4]=a00;
-  if (res[0]!=0) res[0][5]=a00;
-  if (res[0]!=0) res[0][6]=a00;
-  if (res[0]!=0) res[0][7]=a00;
-  if (res[0]!=0) res[0][8]=a00;
-  if (res[0]!=0) res[0][9]=a00;
-  if (res[0]!=0) res[0][10]=a00;
-  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=NULL) { res[0][0]=a00; }
+  if (res[0]!=NULL) { res[0][1]=a00; }
+  if (res[0]!=NULL) { res[0][2]=a00; }
+  if (res[0]!=NULL) { res[0][3]=a00; }
+  if (res[0]!=NULL) { res[0][4]=a00; }
+  if (res[0]!=NULL) { res[0][5]=a00; }
+  if (res[0]!=NULL) { res[0][6]=a00; }
+  if (res[0]!=NULL) { res[0][7]=a00; }
+  if (res[0]!=NULL) { res[0][8]=a00; }
+  if (res[0]!=NULL) { res[0][9]=a00; }
+  if (res[0]!=NULL) { res[0][10]=a00; }
+  if (res[0]!=NULL) { res[0][11]=a00; }
   a01=TRICEPT_R(9.8100000000000005e+00);
-  a02=arg[0]? arg[0][0] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a03=tricept_c0[0];
   a04=(a01*a03);
-  if (res[0]!=0) res[0][12]=a04;
-  if (res[0]!=0) res[0][13]=a00;
-  if (res[0]!=0) res[0][14]=a00;
-  if (res[0]!=0) res[0][15]=a00;
-  if (res[0]!=0) res[0][16]=a00;
-  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=NULL) { res[0][12]=a04; }
+  if (res[0]!=NULL) { res[0][13]=a00; }
+  if (res[0]!=NULL) { res[0][14]=a00; }
+  if (res[0]!=NULL) { res[0][15]=a00; }
+  if (res[0]!=NULL) { res[0][16]=a00; }
+  if (res[0]!=NULL) { res[0][17]=a00; }
   a02=tricept_s0[0];
   a01=(a01*a02);
   a05=(-a01);
-  if (res[0]!=0) res[0][18]=a05;
-  if (res[0]!=0) res[0][19]=a00;
-  if (res[0]!=0) res[0][20]=a00;
-  if (res[0]!=0) res[0][21]=a00;
-  if (res[0]!=0) res[0][22]=a00;
-  if (res[0]!=0) res[0][23]=a00;
-  a05=arg[2]? arg[2][0] : 0;
-  if (res[0]!=0) res[0][24]=a05;
-  if (res[0]!=0) res[0][25]=a00;
-  if (res[0]!=0) res[0][26]=a00;
-  if (res[0]!=0) res[0][27]=a00;
-  if (res[0]!=0) res[0][28]=a00;
-  if (res[0]!=0) res[0][29]=a00;
-  if (res[0]!=0) res[0][30]=a00;
-  if (res[0]!=0) res[0][31]=a00;
-  if (res[0]!=0) res[0][32]=a00;
-  if (res[0]!=0) res[0][33]=a00;
-  if (res[0]!=0) res[0][34]=a00;
-  if (res[0]!=0) res[0][35]=a00;
-  if (res[0]!=0) res[0][36]=a00;
-  if (res[0]!=0) res[0][37]=a00;
-  if (res[0]!=0) res[0][38]=a00;
-  if (res[0]!=0) res[0][39]=a00;
-  if (res[0]!=0) res[0][40]=a00;
-  if (res[0]!=0) res[0][41]=a00;
-  if (res[0]!=0) res[0][42]=a00;
-  if (res[0]!=0) res[0][43]=a00;
-  if (res[0]!=0) res[0][44]=a00;
-  if (res[0]!=0) res[0][45]=a00;
-  if (res[0]!=0) res[0][46]=a00;
-  if (res[0]!=0) res[0][47]=a00;
-  if (res[0]!=0) res[0][48]=a00;
-  if (res[0]!=0) res[0][49]=a00;
-  if (res[0]!=0) res[0][50]=a00;
-  if (res[0]!=0) res[0][51]=a00;
-  if (res[0]!=0) res[0][52]=a00;
-  if (res[0]!=0) res[0][53]=a00;
-  if (res[0]!=0) res[0][54]=a00;
-  if (res[0]!=0) res[0][55]=a00;
-  if (res[0]!=0) res[0][56]=a00;
-  if (res[0]!=0) res[0][57]=a00;
-  if (res[0]!=0) res[0][58]=a00;
-  if (res[0]!=0) res[0][59]=a00;
-  if (res[0]!=0) res[0][60]=a00;
-  if (res[0]!=0) res[0][61]=a00;
-  if (res[0]!=0) res[0][62]=a00;
-  if (res[0]!=0) res[0][63]=a00;
-  if (res[0]!=0) res[0][64]=a00;
-  if (res[0]!=0) res[0][65]=a00;
-  a06=arg[0]? arg[0][1] : 0;
+  if (res[0]!=NULL) { res[0][18]=a05; }
+  if (res[0]!=NULL) { res[0][19]=a00; }
+  if (res[0]!=NULL) { res[0][20]=a00; }
+  if (res[0]!=NULL) { res[0][21]=a00; }
+  if (res[0]!=NULL) { res[0][22]=a00; }
+  if (res[0]!=NULL) { res[0][23]=a00; }
+  a05=(arg[2]!=NULL) ? arg[2][0] : TRICEPT_R(0.0);
+  if (res[0]!=NULL) { res[0][24]=a05; }
+  if (res[0]!=NULL) { res[0][25]=a00; }
+  if (res[0]!=NULL) { res[0][26]=a00; }
+  if (res[0]!=NULL) { res[0][27]=a00; }
+  if (res[0]!=NULL) { res[0][28]=a00; }
+  if (res[0]!=NULL) { res[0][29]=a00; }
+  if (res[0]!=NULL) { res[0][30]=a00; }
+  if (res[0]!=NULL) { res[0][31]=a00; }
+  if (res[0]!=NULL) { res[0][32]=a00; }
+  if (res[0]!=NULL) { res[0][33]=a00; }
+  if (res[0]!=NULL) { res[0][34]=a00; }
+  if (res[0]!=NULL) { res[0][35]=a00; }
+  if (res[0]!=NULL) { res[0][36]=a00; }
+  if (res[0]!=NULL) { res[0][37]=a00; }
+  if (res[0]!=NULL) { res[0][38]=a00; }
+  if (res[0]!=NULL) { res[0][39]=a00; }
+  if (res[0]!=NULL) { res[0][40]=a00; }
+  if (res[0]!=NULL) { res[0][41]=a00; }
+  if (res[0]!=NULL) { res[0][42]=a00; }
+  if (res[0]!=NULL) { res[0][43]=a00; }
+  if (res[0]!=NULL) { res[0][44]=a00; }
+  if (res[0]!=NULL) { res[0][45]=a00; }
+  if (res[0]!=NULL) { res[0][46]=a00; }
+  if (res[0]!=NULL) { res[0][47]=a00; }
+  if (res[0]!=NULL) { res[0][48]=a00; }
+  if (res[0]!=NULL) { res[0][49]=a00; }
+  if (res[0]!=NULL) { res[0][50]=a00; }
+  if (res[0]!=NULL) { res[0][51]=a00; }
+  if (res[0]!=NULL) { res[0][52]=a00; }
+  if (res[0]!=NULL) { res[0][53]=a00; }
+  if (res[0]!=NULL) { res[0][54]=a00; }
+  if (res[0]!=NULL) { res[0][55]=a00; }
+  if (res[0]!=NULL) { res[0][56]=a00; }
+  if (res[0]!=NULL) { res[0][57]=a00; }
+  if (res[0]!=NULL) { res[0][58]=a00; }
+  if (res[0]!=NULL) { res[0][59]=a00; }
+  if (res[0]!=NULL) { res[0][60]=a00; }
+  if (res[0]!=NULL) { res[0][61]=a00; }
+  if (res[0]!=NULL) { res[0][62]=a00; }
+  if (res[0]!=NULL) { res[0][63]=a00; }
+  if (res[0]!=NULL) { res[0][64]=a00; }
+  if (res[0]!=NULL) { res[0][65]=a00; }
+  a06=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a07=tricept_s0[1];
   a08=(a01*a07);
-  if (res[0]!=0) res[0][66]=a08;
+  if (res[0]!=NULL) { res[0][66]=a08; }
   a06=tricept_c0[1];
   a08=(a06*a04);
   a09=(-a08);
-  if (res[0]!=0) res[0][67]=a09;
-  if (res[0]!=0) res[0][68]=a00;
-  if (res[0]!=0) res[0][69]=a00;
-  if (res[0]!=0) res[0][70]=a00;
-  if (res[0]!=0) res[0][71]=a00;
-  if (res[0]!=0) res[0][72]=a04;
-  if (res[0]!=0) res[0][73]=a00;
-  if (res[0]!=0) res[0][74]=a00;
-  if (res[0]!=0) res[0][75]=a00;
-  if (res[0]!=0) res[0][76]=a00;
-  if (res[0]!=0) res[0][77]=a00;
+  if (res[0]!=NULL) { res[0][67]=a09; }
+  if (res[0]!=NULL) { res[0][68]=a00; }
+  if (res[0]!=NULL) { res[0][69]=a00; }
+  if (res[0]!=NULL) { res[0][70]=a00; }
+  if (res[0]!=NULL) { res[0][71]=a00; }
+  if (res[0]!=NULL) { res[0][72]=a04; }
+  if (res[0]!=NULL) { res[0][73]=a00; }
+  if (res[0]!=NULL) { res[0][74]=a00; }
+  if (res[0]!=NULL) { res[0][75]=a00; }
+  if (res[0]!=NULL) { res[0][76]=a00; }
+  if (res[0]!=NULL) { res[0][77]=a00; }
   a09=(a01*a06);
   a09=(-a09);
-  if (res[0]!=0) res[0][78]=a09;
+  if (res[0]!=NULL) { res[0][78]=a09; }
   a04=(a07*a04);
   a09=(-a04);
-  if (res[0]!=0) res[0][79]=a09;
-  if (res[0]!=0) res[0][80]=a00;
-  if (res[0]!=0) res[0][81]=a00;
-  if (res[0]!=0) res[0][82]=a00;
-  if (res[0]!=0) res[0][83]=a00;
+  if (res[0]!=NULL) { res[0][79]=a09; }
+  if (res[0]!=NULL) { res[0][80]=a00; }
+  if (res[0]!=NULL) { res[0][81]=a00; }
+  if (res[0]!=NULL) { res[0][82]=a00; }
+  if (res[0]!=NULL) { res[0][83]=a00; }
   a09=(a06*a05);
-  a10=arg[1]? arg[1][0] : 0;
+  a10=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a11=(a07*a10);
-  a12=arg[1]? arg[1][1] : 0;
+  a12=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a13=TRICEPT_FMA(-a11,a12,a09);
   a10=(a06*a10);
   a15=(a12*a07);
   a16=(a10*a15);
   a14=TRICEPT_FMA(a13,a06,-a16);
-  if (res[0]!=0) res[0][84]=a14;
+  if (res[0]!=NULL) { res[0][84]=a14; }
   a16=(a10*a11);
-  if (res[0]!=0) res[0][85]=a16;
-  if (res[0]!=0) res[0][86]=a00;
-  if (res[0]!=0) res[0][87]=a00;
-  if (res[0]!=0) res[0][88]=a00;
-  if (res[0]!=0) res[0][89]=a00;
+  if (res[0]!=NULL) { res[0][85]=a16; }
+  if (res[0]!=NULL) { res[0][86]=a00; }
+  if (res[0]!=NULL) { res[0][87]=a00; }
+  if (res[0]!=NULL) { res[0][88]=a00; }
+  if (res[0]!=NULL) { res[0][89]=a00; }
   a18=(a11*a06);
   a17=TRICEPT_FMA(a10,a07,-a18);
   a19=(a12*a15);
   a18=TRICEPT_FMA(a10,a17,-a19);
-  a19=arg[2]? arg[2][1] : 0;
+  a19=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
   a18=TRICEPT_FMA(a19,a06,a18);
-  if (res[0]!=0) res[0][90]=a18;
-  if (res[0]!=0) res[0][91]=a09;
-  if (res[0]!=0) res[0][92]=a00;
-  if (res[0]!=0) res[0][93]=a00;
-  if (res[0]!=0) res[0][94]=a00;
-  if (res[0]!=0) res[0][95]=a00;
+  if (res[0]!=NULL) { res[0][90]=a18; }
+  if (res[0]!=NULL) { res[0][91]=a09; }
+  if (res[0]!=NULL) { res[0][92]=a00; }
+  if (res[0]!=NULL) { res[0][93]=a00; }
+  if (res[0]!=NULL) { res[0][94]=a00; }
+  if (res[0]!=NULL) { res[0][95]=a00; }
   a20=(a12*a17);
-  if (res[0]!=0) res[0][96]=a20;
-  if (res[0]!=0) res[0][97]=a19;
-  if (res[0]!=0) res[0][98]=a00;
-  if (res[0]!=0) res[0][99]=a00;
-  if (res[0]!=0) res[0][100]=a00;
-  if (res[0]!=0) res[0][101]=a00;
+  if (res[0]!=NULL) { res[0][96]=a20; }
+  if (res[0]!=NULL) { res[0][97]=a19; }
+  if (res[0]!=NULL) { res[0][98]=a00; }
+  if (res[0]!=NULL) { res[0][99]=a00; }
+  if (res[0]!=NULL) { res[0][100]=a00; }
+  if (res[0]!=NULL) { res[0][101]=a00; }
   a15=(a11*a15);
   a21=TRICEPT_FMA(a13,a07,-a15);
   a15=(a12*a06);
@@ -271,42 +270,42 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=(a07*a05);
   a23=TRICEPT_FMA(a10,a12,a22);
   a21=TRICEPT_FMA(a23,a06,a21);
-  if (res[0]!=0) res[0][102]=a21;
+  if (res[0]!=NULL) { res[0][102]=a21; }
   a24=casadi_sq(a11);
   a25=casadi_sq(a10);
   a26=(a24-a25);
-  if (res[0]!=0) res[0][103]=a26;
-  if (res[0]!=0) res[0][104]=a00;
-  if (res[0]!=0) res[0][105]=a00;
-  if (res[0]!=0) res[0][106]=a00;
-  if (res[0]!=0) res[0][107]=a00;
+  if (res[0]!=NULL) { res[0][103]=a26; }
+  if (res[0]!=NULL) { res[0][104]=a00; }
+  if (res[0]!=NULL) { res[0][105]=a00; }
+  if (res[0]!=NULL) { res[0][106]=a00; }
+  if (res[0]!=NULL) { res[0][107]=a00; }
   a17=(a11*a17);
   a27=TRICEPT_FMA(a19,a07,a17);
   a27=TRICEPT_FMA(a12,a15,a27);
-  if (res[0]!=0) res[0][108]=a27;
-  if (res[0]!=0) res[0][109]=a22;
-  if (res[0]!=0) res[0][110]=a00;
-  if (res[0]!=0) res[0][111]=a00;
-  if (res[0]!=0) res[0][112]=a00;
-  if (res[0]!=0) res[0][113]=a00;
+  if (res[0]!=NULL) { res[0][108]=a27; }
+  if (res[0]!=NULL) { res[0][109]=a22; }
+  if (res[0]!=NULL) { res[0][110]=a00; }
+  if (res[0]!=NULL) { res[0][111]=a00; }
+  if (res[0]!=NULL) { res[0][112]=a00; }
+  if (res[0]!=NULL) { res[0][113]=a00; }
   a15=(a05-a14);
-  if (res[0]!=0) res[0][114]=a15;
+  if (res[0]!=NULL) { res[0][114]=a15; }
   a17=(-a16);
-  if (res[0]!=0) res[0][115]=a17;
-  if (res[0]!=0) res[0][116]=a00;
-  if (res[0]!=0) res[0][117]=a00;
-  if (res[0]!=0) res[0][118]=a00;
-  if (res[0]!=0) res[0][119]=a00;
+  if (res[0]!=NULL) { res[0][115]=a17; }
+  if (res[0]!=NULL) { res[0][116]=a00; }
+  if (res[0]!=NULL) { res[0][117]=a00; }
+  if (res[0]!=NULL) { res[0][118]=a00; }
+  if (res[0]!=NULL) { res[0][119]=a00; }
   a28=TRICEPT_R(4.0000000000000001e-02);
   a30=(a28*a20);
   a29=TRICEPT_FMA(a28,a14,a30);
   a30=TRICEPT_R(2.0000000000000001e-01);
-  a31=arg[0]? arg[0][2] : 0;
+  a31=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a32=(a30+a31);
   a01=TRICEPT_FMA(-a13,a32,a01);
   a33=(a12*a32);
   a01=TRICEPT_FMA(a11,a33,a01);
-  a34=arg[1]? arg[1][2] : 0;
+  a34=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a35=(a10*a34);
   a35=(-a35);
   a01=TRICEPT_FMA(TRICEPT_R(2.),a35,a01);
@@ -319,7 +318,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=TRICEPT_FMA(a13,a35,-a40);
   a38=TRICEPT_FMA(-a01,a06,a38);
   a29=TRICEPT_FMA(a37,a38,a29);
-  if (res[0]!=0) res[0][120]=a29;
+  if (res[0]!=NULL) { res[0][120]=a29; }
   a29=(a28*a16);
   a29=TRICEPT_FMA(a28,a19,a29);
   a28=(a19*a32);
@@ -334,115 +333,115 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a43=TRICEPT_FMA(a10,a42,a28);
   a43=(a43+a04);
   a29=TRICEPT_FMA(a37,a43,a29);
-  if (res[0]!=0) res[0][121]=a29;
+  if (res[0]!=NULL) { res[0][121]=a29; }
   a29=(a12*a33);
   a40=TRICEPT_FMA(a10,a40,a29);
   a08=(a08-a40);
-  a40=arg[2]? arg[2][2] : 0;
+  a40=(arg[2]!=NULL) ? arg[2][2] : TRICEPT_R(0.0);
   a08=(a08+a40);
   a25=TRICEPT_FMA(a12,a12,a25);
   a40=TRICEPT_FMA(-a37,a25,a08);
-  if (res[0]!=0) res[0][122]=a40;
-  if (res[0]!=0) res[0][123]=a00;
-  if (res[0]!=0) res[0][124]=a00;
-  if (res[0]!=0) res[0][125]=a00;
+  if (res[0]!=NULL) { res[0][122]=a40; }
+  if (res[0]!=NULL) { res[0][123]=a00; }
+  if (res[0]!=NULL) { res[0][124]=a00; }
+  if (res[0]!=NULL) { res[0][125]=a00; }
   a44=(a10*a35);
   a45=(a12*a44);
   a28=TRICEPT_FMA(a01,a07,-a45);
   a28=TRICEPT_FMA(-a23,a35,a28);
   a40=TRICEPT_FMA(a30,a21,a28);
-  if (res[0]!=0) res[0][126]=a40;
+  if (res[0]!=NULL) { res[0][126]=a40; }
   a42=TRICEPT_FMA(a11,a42,a08);
   a42=(a42+a29);
   a40=TRICEPT_FMA(a30,a26,-a42);
-  if (res[0]!=0) res[0][127]=a40;
+  if (res[0]!=NULL) { res[0][127]=a40; }
   a40=TRICEPT_FMA(a11,a10,-a19);
-  if (res[0]!=0) res[0][128]=a40;
-  if (res[0]!=0) res[0][129]=a00;
-  if (res[0]!=0) res[0][130]=a00;
-  if (res[0]!=0) res[0][131]=a00;
+  if (res[0]!=NULL) { res[0][128]=a40; }
+  if (res[0]!=NULL) { res[0][129]=a00; }
+  if (res[0]!=NULL) { res[0][130]=a00; }
+  if (res[0]!=NULL) { res[0][131]=a00; }
   a42=(a04*a07);
   a44=TRICEPT_FMA(a10,a44,-a42);
   a44=TRICEPT_FMA(a11,a39,a44);
   a44=TRICEPT_FMA(a08,a06,a44);
   a40=TRICEPT_FMA(a30,a27,a44);
-  if (res[0]!=0) res[0][132]=a40;
+  if (res[0]!=NULL) { res[0][132]=a40; }
   a44=(a23*a32);
   a33=TRICEPT_FMA(a10,a33,-a44);
   a40=TRICEPT_FMA(a30,a22,a33);
-  if (res[0]!=0) res[0][133]=a40;
-  if (res[0]!=0) res[0][134]=a09;
-  if (res[0]!=0) res[0][135]=a00;
-  if (res[0]!=0) res[0][136]=a00;
-  if (res[0]!=0) res[0][137]=a00;
+  if (res[0]!=NULL) { res[0][133]=a40; }
+  if (res[0]!=NULL) { res[0][134]=a09; }
+  if (res[0]!=NULL) { res[0][135]=a00; }
+  if (res[0]!=NULL) { res[0][136]=a00; }
+  if (res[0]!=NULL) { res[0][137]=a00; }
   a40=-TRICEPT_R(4.0000000000000002e-01);
   a44=(a40*a20);
   a33=TRICEPT_FMA(a40,a14,a44);
   a33=(a33+a38);
-  if (res[0]!=0) res[0][138]=a33;
+  if (res[0]!=NULL) { res[0][138]=a33; }
   a33=(a40*a16);
   a33=TRICEPT_FMA(a40,a19,a33);
   a33=(a33+a43);
-  if (res[0]!=0) res[0][139]=a33;
+  if (res[0]!=NULL) { res[0][139]=a33; }
   a33=(-a25);
-  if (res[0]!=0) res[0][140]=a33;
-  if (res[0]!=0) res[0][141]=a00;
-  if (res[0]!=0) res[0][142]=a00;
-  if (res[0]!=0) res[0][143]=a00;
-  if (res[0]!=0) res[0][144]=a14;
-  if (res[0]!=0) res[0][145]=a16;
-  if (res[0]!=0) res[0][146]=a00;
-  if (res[0]!=0) res[0][147]=a00;
-  if (res[0]!=0) res[0][148]=a00;
-  if (res[0]!=0) res[0][149]=a00;
-  if (res[0]!=0) res[0][150]=a18;
-  if (res[0]!=0) res[0][151]=a09;
-  if (res[0]!=0) res[0][152]=a00;
-  if (res[0]!=0) res[0][153]=a00;
-  if (res[0]!=0) res[0][154]=a00;
-  if (res[0]!=0) res[0][155]=a00;
-  if (res[0]!=0) res[0][156]=a20;
-  if (res[0]!=0) res[0][157]=a19;
-  if (res[0]!=0) res[0][158]=a00;
-  if (res[0]!=0) res[0][159]=a00;
-  if (res[0]!=0) res[0][160]=a00;
-  if (res[0]!=0) res[0][161]=a00;
-  if (res[0]!=0) res[0][162]=a21;
-  if (res[0]!=0) res[0][163]=a26;
-  if (res[0]!=0) res[0][164]=a00;
-  if (res[0]!=0) res[0][165]=a00;
-  if (res[0]!=0) res[0][166]=a00;
-  if (res[0]!=0) res[0][167]=a00;
-  if (res[0]!=0) res[0][168]=a27;
-  if (res[0]!=0) res[0][169]=a22;
-  if (res[0]!=0) res[0][170]=a00;
-  if (res[0]!=0) res[0][171]=a00;
-  if (res[0]!=0) res[0][172]=a00;
-  if (res[0]!=0) res[0][173]=a00;
-  if (res[0]!=0) res[0][174]=a15;
-  if (res[0]!=0) res[0][175]=a17;
-  if (res[0]!=0) res[0][176]=a00;
-  if (res[0]!=0) res[0][177]=a00;
-  if (res[0]!=0) res[0][178]=a00;
-  if (res[0]!=0) res[0][179]=a00;
+  if (res[0]!=NULL) { res[0][140]=a33; }
+  if (res[0]!=NULL) { res[0][141]=a00; }
+  if (res[0]!=NULL) { res[0][142]=a00; }
+  if (res[0]!=NULL) { res[0][143]=a00; }
+  if (res[0]!=NULL) { res[0][144]=a14; }
+  if (res[0]!=NULL) { res[0][145]=a16; }
+  if (res[0]!=NULL) { res[0][146]=a00; }
+  if (res[0]!=NULL) { res[0][147]=a00; }
+  if (res[0]!=NULL) { res[0][148]=a00; }
+  if (res[0]!=NULL) { res[0][149]=a00; }
+  if (res[0]!=NULL) { res[0][150]=a18; }
+  if (res[0]!=NULL) { res[0][151]=a09; }
+  if (res[0]!=NULL) { res[0][152]=a00; }
+  if (res[0]!=NULL) { res[0][153]=a00; }
+  if (res[0]!=NULL) { res[0][154]=a00; }
+  if (res[0]!=NULL) { res[0][155]=a00; }
+  if (res[0]!=NULL) { res[0][156]=a20; }
+  if (res[0]!=NULL) { res[0][157]=a19; }
+  if (res[0]!=NULL) { res[0][158]=a00; }
+  if (res[0]!=NULL) { res[0][159]=a00; }
+  if (res[0]!=NULL) { res[0][160]=a00; }
+  if (res[0]!=NULL) { res[0][161]=a00; }
+  if (res[0]!=NULL) { res[0][162]=a21; }
+  if (res[0]!=NULL) { res[0][163]=a26; }
+  if (res[0]!=NULL) { res[0][164]=a00; }
+  if (res[0]!=NULL) { res[0][165]=a00; }
+  if (res[0]!=NULL) { res[0][166]=a00; }
+  if (res[0]!=NULL) { res[0][167]=a00; }
+  if (res[0]!=NULL) { res[0][168]=a27; }
+  if (res[0]!=NULL) { res[0][169]=a22; }
+  if (res[0]!=NULL) { res[0][170]=a00; }
+  if (res[0]!=NULL) { res[0][171]=a00; }
+  if (res[0]!=NULL) { res[0][172]=a00; }
+  if (res[0]!=NULL) { res[0][173]=a00; }
+  if (res[0]!=NULL) { res[0][174]=a15; }
+  if (res[0]!=NULL) { res[0][175]=a17; }
+  if (res[0]!=NULL) { res[0][176]=a00; }
+  if (res[0]!=NULL) { res[0][177]=a00; }
+  if (res[0]!=NULL) { res[0][178]=a00; }
+  if (res[0]!=NULL) { res[0][179]=a00; }
   a17=(-a36);
-  if (res[0]!=0) res[0][180]=a17;
-  if (res[0]!=0) res[0][181]=a41;
-  if (res[0]!=0) res[0][182]=a08;
-  if (res[0]!=0) res[0][183]=a00;
-  if (res[0]!=0) res[0][184]=a00;
-  if (res[0]!=0) res[0][185]=a00;
-  a15=arg[0]? arg[0][3] : 0;
+  if (res[0]!=NULL) { res[0][180]=a17; }
+  if (res[0]!=NULL) { res[0][181]=a41; }
+  if (res[0]!=NULL) { res[0][182]=a08; }
+  if (res[0]!=NULL) { res[0][183]=a00; }
+  if (res[0]!=NULL) { res[0][184]=a00; }
+  if (res[0]!=NULL) { res[0][185]=a00; }
+  a15=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a22=tricept_c0[3];
   a15=tricept_s0[3];
   a26=(a15*a04);
   a27=TRICEPT_FMA(a22,a01,-a26);
-  a21=arg[2]? arg[2][3] : 0;
+  a21=(arg[2]!=NULL) ? arg[2][3] : TRICEPT_R(0.0);
   a21=(a23+a21);
   a09=(a22*a35);
   a18=(a21*a09);
   a26=TRICEPT_FMA(a27,a07,-a18);
-  a18=arg[1]? arg[1][3] : 0;
+  a18=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a40=(a11+a18);
   a44=(a15*a35);
   a39=(a40*a44);
@@ -456,7 +455,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a26=TRICEPT_FMA(-a39,a29,a26);
   a28=(a15*a06);
   a26=TRICEPT_FMA(a08,a28,a26);
-  if (res[0]!=0) res[0][186]=a26;
+  if (res[0]!=NULL) { res[0][186]=a26; }
   a26=(a15*a32);
   a46=(a22*a32);
   a47=(a40*a46);
@@ -467,16 +466,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a45=TRICEPT_FMA(a39,a47,a45);
   a45=TRICEPT_FMA(a08,a22,a45);
   a45=(-a45);
-  if (res[0]!=0) res[0][187]=a45;
+  if (res[0]!=NULL) { res[0][187]=a45; }
   a45=(a40*a42);
   a49=(a15*a13);
   a48=TRICEPT_FMA(a22,a19,-a49);
   a48=TRICEPT_FMA(-a42,a18,a48);
   a49=(a45-a48);
-  if (res[0]!=0) res[0][188]=a49;
-  if (res[0]!=0) res[0][189]=a27;
-  if (res[0]!=0) res[0][190]=a00;
-  if (res[0]!=0) res[0][191]=a00;
+  if (res[0]!=NULL) { res[0][188]=a49; }
+  if (res[0]!=NULL) { res[0][189]=a27; }
+  if (res[0]!=NULL) { res[0][190]=a00; }
+  if (res[0]!=NULL) { res[0][191]=a00; }
   a49=(a40*a09);
   a51=(a15*a01);
   a50=TRICEPT_FMA(a22,a04,a51);
@@ -486,123 +485,123 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a49=TRICEPT_FMA(a42,a29,a49);
   a29=(a22*a06);
   a49=TRICEPT_FMA(a08,a29,a49);
-  if (res[0]!=0) res[0][192]=a49;
+  if (res[0]!=NULL) { res[0][192]=a49; }
   a51=(a40*a26);
   a52=(a21*a46);
   a51=TRICEPT_FMA(a40,a51,-a52);
   a51=TRICEPT_FMA(a42,a47,a51);
   a51=TRICEPT_FMA(a08,a15,a51);
-  if (res[0]!=0) res[0][193]=a51;
+  if (res[0]!=NULL) { res[0][193]=a51; }
   a52=(a15*a19);
   a47=TRICEPT_FMA(a22,a13,a52);
   a47=TRICEPT_FMA(a39,a18,a47);
   a18=(a40*a39);
   a52=(a47+a18);
-  if (res[0]!=0) res[0][194]=a52;
+  if (res[0]!=NULL) { res[0][194]=a52; }
   a53=(-a50);
-  if (res[0]!=0) res[0][195]=a53;
-  if (res[0]!=0) res[0][196]=a00;
-  if (res[0]!=0) res[0][197]=a00;
-  if (res[0]!=0) res[0][198]=a38;
-  if (res[0]!=0) res[0][199]=a43;
-  if (res[0]!=0) res[0][200]=a33;
-  if (res[0]!=0) res[0][201]=a00;
-  if (res[0]!=0) res[0][202]=a00;
-  if (res[0]!=0) res[0][203]=a00;
+  if (res[0]!=NULL) { res[0][195]=a53; }
+  if (res[0]!=NULL) { res[0][196]=a00; }
+  if (res[0]!=NULL) { res[0][197]=a00; }
+  if (res[0]!=NULL) { res[0][198]=a38; }
+  if (res[0]!=NULL) { res[0][199]=a43; }
+  if (res[0]!=NULL) { res[0][200]=a33; }
+  if (res[0]!=NULL) { res[0][201]=a00; }
+  if (res[0]!=NULL) { res[0][202]=a00; }
+  if (res[0]!=NULL) { res[0][203]=a00; }
   a55=(a40*a28);
   a54=TRICEPT_FMA(a39,a07,a55);
   a55=(a42*a54);
   a33=TRICEPT_FMA(a47,a29,-a55);
-  if (res[0]!=0) res[0][204]=a33;
+  if (res[0]!=NULL) { res[0][204]=a33; }
   a55=(a40*a22);
   a57=(a47*a15);
   a56=TRICEPT_FMA(a42,a55,a57);
-  if (res[0]!=0) res[0][205]=a56;
-  if (res[0]!=0) res[0][206]=a00;
+  if (res[0]!=NULL) { res[0][205]=a56; }
+  if (res[0]!=NULL) { res[0][206]=a00; }
   a57=(a42*a39);
   a58=(-a57);
-  if (res[0]!=0) res[0][207]=a58;
-  if (res[0]!=0) res[0][208]=a00;
-  if (res[0]!=0) res[0][209]=a00;
+  if (res[0]!=NULL) { res[0][207]=a58; }
+  if (res[0]!=NULL) { res[0][208]=a00; }
+  if (res[0]!=NULL) { res[0][209]=a00; }
   a59=(a40*a29);
   a58=TRICEPT_FMA(a42,a07,-a59);
   a61=(a47*a28);
   a60=TRICEPT_FMA(a39,a54,a61);
   a59=TRICEPT_FMA(a42,a58,-a60);
   a59=TRICEPT_FMA(a48,a29,a59);
-  if (res[0]!=0) res[0][210]=a59;
+  if (res[0]!=NULL) { res[0][210]=a59; }
   a60=(a47*a22);
   a59=TRICEPT_FMA(a39,a55,a60);
   a60=(a40*a15);
   a59=TRICEPT_FMA(-a42,a60,a59);
   a59=TRICEPT_FMA(a48,a15,a59);
-  if (res[0]!=0) res[0][211]=a59;
-  if (res[0]!=0) res[0][212]=a00;
+  if (res[0]!=NULL) { res[0][211]=a59; }
+  if (res[0]!=NULL) { res[0][212]=a00; }
   a61=casadi_sq(a39);
   a59=TRICEPT_FMA(a42,a42,-a61);
-  if (res[0]!=0) res[0][213]=a59;
-  if (res[0]!=0) res[0][214]=a00;
-  if (res[0]!=0) res[0][215]=a00;
+  if (res[0]!=NULL) { res[0][213]=a59; }
+  if (res[0]!=NULL) { res[0][214]=a00; }
+  if (res[0]!=NULL) { res[0][215]=a00; }
   a59=(a14+a20);
   a59=(a59-a33);
-  if (res[0]!=0) res[0][216]=a59;
+  if (res[0]!=NULL) { res[0][216]=a59; }
   a59=(a16+a19);
   a59=(a59-a56);
-  if (res[0]!=0) res[0][217]=a59;
-  if (res[0]!=0) res[0][218]=a00;
-  if (res[0]!=0) res[0][219]=a57;
-  if (res[0]!=0) res[0][220]=a00;
-  if (res[0]!=0) res[0][221]=a00;
+  if (res[0]!=NULL) { res[0][217]=a59; }
+  if (res[0]!=NULL) { res[0][218]=a00; }
+  if (res[0]!=NULL) { res[0][219]=a57; }
+  if (res[0]!=NULL) { res[0][220]=a00; }
+  if (res[0]!=NULL) { res[0][221]=a00; }
   a54=(a40*a54);
   a59=TRICEPT_FMA(a47,a07,-a54);
   a61=(a39*a29);
   a54=TRICEPT_FMA(a42,a28,a61);
   a59=TRICEPT_FMA(a42,a54,a59);
   a59=TRICEPT_FMA(a21,a29,a59);
-  if (res[0]!=0) res[0][222]=a59;
+  if (res[0]!=NULL) { res[0][222]=a59; }
   a61=(a42*a22);
   a59=TRICEPT_FMA(a39,a15,-a61);
   a61=(a42*a59);
   a55=TRICEPT_FMA(a40,a55,a61);
   a55=TRICEPT_FMA(a21,a15,a55);
-  if (res[0]!=0) res[0][223]=a55;
-  if (res[0]!=0) res[0][224]=a00;
+  if (res[0]!=NULL) { res[0][223]=a55; }
+  if (res[0]!=NULL) { res[0][224]=a00; }
   a18=(a47-a18);
-  if (res[0]!=0) res[0][225]=a18;
-  if (res[0]!=0) res[0][226]=a00;
-  if (res[0]!=0) res[0][227]=a00;
+  if (res[0]!=NULL) { res[0][225]=a18; }
+  if (res[0]!=NULL) { res[0][226]=a00; }
+  if (res[0]!=NULL) { res[0][227]=a00; }
   a55=(a21*a28);
   a18=TRICEPT_FMA(a48,a07,-a55);
   a18=TRICEPT_FMA(a40,a58,a18);
   a18=TRICEPT_FMA(a39,a54,a18);
-  if (res[0]!=0) res[0][228]=a18;
+  if (res[0]!=NULL) { res[0][228]=a18; }
   a60=(a40*a60);
   a18=TRICEPT_FMA(a21,a22,-a60);
   a18=TRICEPT_FMA(a39,a59,a18);
-  if (res[0]!=0) res[0][229]=a18;
-  if (res[0]!=0) res[0][230]=a00;
+  if (res[0]!=NULL) { res[0][229]=a18; }
+  if (res[0]!=NULL) { res[0][230]=a00; }
   a45=(a48+a45);
-  if (res[0]!=0) res[0][231]=a45;
-  if (res[0]!=0) res[0][232]=a00;
-  if (res[0]!=0) res[0][233]=a00;
+  if (res[0]!=NULL) { res[0][231]=a45; }
+  if (res[0]!=NULL) { res[0][232]=a00; }
+  if (res[0]!=NULL) { res[0][233]=a00; }
   a54=(a40*a54);
   a45=TRICEPT_FMA(a21,a07,a54);
-  if (res[0]!=0) res[0][234]=a45;
+  if (res[0]!=NULL) { res[0][234]=a45; }
   a59=(a40*a59);
-  if (res[0]!=0) res[0][235]=a59;
-  if (res[0]!=0) res[0][236]=a00;
-  if (res[0]!=0) res[0][237]=a21;
-  if (res[0]!=0) res[0][238]=a00;
-  if (res[0]!=0) res[0][239]=a00;
-  if (res[0]!=0) res[0][240]=a17;
-  if (res[0]!=0) res[0][241]=a41;
-  if (res[0]!=0) res[0][242]=a08;
-  if (res[0]!=0) res[0][243]=a00;
-  if (res[0]!=0) res[0][244]=a00;
-  if (res[0]!=0) res[0][245]=a00;
-  a54=arg[2]? arg[2][4] : 0;
+  if (res[0]!=NULL) { res[0][235]=a59; }
+  if (res[0]!=NULL) { res[0][236]=a00; }
+  if (res[0]!=NULL) { res[0][237]=a21; }
+  if (res[0]!=NULL) { res[0][238]=a00; }
+  if (res[0]!=NULL) { res[0][239]=a00; }
+  if (res[0]!=NULL) { res[0][240]=a17; }
+  if (res[0]!=NULL) { res[0][241]=a41; }
+  if (res[0]!=NULL) { res[0][242]=a08; }
+  if (res[0]!=NULL) { res[0][243]=a00; }
+  if (res[0]!=NULL) { res[0][244]=a00; }
+  if (res[0]!=NULL) { res[0][245]=a00; }
+  a54=(arg[2]!=NULL) ? arg[2][4] : TRICEPT_R(0.0);
   a48=(a48+a54);
-  a54=arg[0]? arg[0][4] : 0;
+  a54=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a18=tricept_s0[4];
   a60=(a18*a44);
   a54=tricept_c0[4];
@@ -610,7 +609,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a55=TRICEPT_FMA(a18,a47,a61);
   a62=(a18*a40);
   a61=TRICEPT_FMA(a54,a42,-a62);
-  a62=arg[1]? arg[1][4] : 0;
+  a62=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a55=TRICEPT_FMA(a61,a62,a55);
   a63=(a55*a09);
   a58=TRICEPT_FMA(a48,a60,-a63);
@@ -630,7 +629,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a65=(a18*a29);
   a64=TRICEPT_FMA(a54,a07,a65);
   a58=TRICEPT_FMA(a27,a64,a58);
-  if (res[0]!=0) res[0][246]=a58;
+  if (res[0]!=NULL) { res[0][246]=a58; }
   a58=(a18*a46);
   a46=(a54*a46);
   a66=(a42*a46);
@@ -644,7 +643,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a66=TRICEPT_FMA(-a63,a22,a66);
   a67=(a18*a15);
   a66=TRICEPT_FMA(a27,a67,a66);
-  if (res[0]!=0) res[0][247]=a66;
+  if (res[0]!=NULL) { res[0][247]=a66; }
   a68=(a42*a18);
   a66=TRICEPT_FMA(a61,a54,a68);
   a68=(a42*a66);
@@ -653,18 +652,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a71=(a39*a18);
   a72=(a39*a71);
   a70=(a70+a72);
-  if (res[0]!=0) res[0][248]=a70;
+  if (res[0]!=NULL) { res[0][248]=a70; }
   a70=(a27*a54);
-  if (res[0]!=0) res[0][249]=a70;
+  if (res[0]!=NULL) { res[0][249]=a70; }
   a70=(-a63);
-  if (res[0]!=0) res[0][250]=a70;
-  if (res[0]!=0) res[0][251]=a00;
-  if (res[0]!=0) res[0][252]=a49;
-  if (res[0]!=0) res[0][253]=a51;
-  if (res[0]!=0) res[0][254]=a52;
-  if (res[0]!=0) res[0][255]=a53;
-  if (res[0]!=0) res[0][256]=a00;
-  if (res[0]!=0) res[0][257]=a00;
+  if (res[0]!=NULL) { res[0][250]=a70; }
+  if (res[0]!=NULL) { res[0][251]=a00; }
+  if (res[0]!=NULL) { res[0][252]=a49; }
+  if (res[0]!=NULL) { res[0][253]=a51; }
+  if (res[0]!=NULL) { res[0][254]=a52; }
+  if (res[0]!=NULL) { res[0][255]=a53; }
+  if (res[0]!=NULL) { res[0][256]=a00; }
+  if (res[0]!=NULL) { res[0][257]=a00; }
   a53=(a18*a21);
   a47=TRICEPT_FMA(a54,a47,-a53);
   a47=TRICEPT_FMA(-a42,a62,a47);
@@ -680,7 +679,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a40=(a18*a07);
   a29=TRICEPT_FMA(a54,a29,-a40);
   a62=TRICEPT_FMA(-a27,a29,a62);
-  if (res[0]!=0) res[0][258]=a62;
+  if (res[0]!=NULL) { res[0][258]=a62; }
   a52=(a39*a58);
   a53=TRICEPT_FMA(a42,a26,a52);
   a53=(a39*a53);
@@ -690,7 +689,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a40=TRICEPT_FMA(a50,a22,a40);
   a15=(a54*a15);
   a40=TRICEPT_FMA(-a27,a15,a40);
-  if (res[0]!=0) res[0][259]=a40;
+  if (res[0]!=NULL) { res[0][259]=a40; }
   a65=(a39*a54);
   a53=(a39*a65);
   a52=(a61*a66);
@@ -698,131 +697,131 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a49=(a48*a18);
   a51=(a51+a49);
   a51=(-a51);
-  if (res[0]!=0) res[0][260]=a51;
+  if (res[0]!=NULL) { res[0][260]=a51; }
   a70=(a27*a18);
-  if (res[0]!=0) res[0][261]=a70;
-  if (res[0]!=0) res[0][262]=a50;
-  if (res[0]!=0) res[0][263]=a00;
+  if (res[0]!=NULL) { res[0][261]=a70; }
+  if (res[0]!=NULL) { res[0][262]=a50; }
+  if (res[0]!=NULL) { res[0][263]=a00; }
   a75=(a39*a64);
   a74=TRICEPT_FMA(a42,a28,a75);
   a75=(a61*a74);
   a73=TRICEPT_FMA(a47,a29,-a75);
-  if (res[0]!=0) res[0][264]=a73;
+  if (res[0]!=NULL) { res[0][264]=a73; }
   a76=(a39*a67);
   a75=TRICEPT_FMA(a42,a22,-a76);
   a77=(a47*a15);
   a76=TRICEPT_FMA(a61,a75,a77);
-  if (res[0]!=0) res[0][265]=a76;
-  if (res[0]!=0) res[0][266]=a00;
+  if (res[0]!=NULL) { res[0][265]=a76; }
+  if (res[0]!=NULL) { res[0][266]=a00; }
   a78=(a47*a18);
   a77=TRICEPT_FMA(a61,a65,a78);
   a78=(-a77);
-  if (res[0]!=0) res[0][267]=a78;
+  if (res[0]!=NULL) { res[0][267]=a78; }
   a78=(a61*a42);
-  if (res[0]!=0) res[0][268]=a78;
-  if (res[0]!=0) res[0][269]=a00;
+  if (res[0]!=NULL) { res[0][268]=a78; }
+  if (res[0]!=NULL) { res[0][269]=a00; }
   a80=(a42*a29);
   a79=TRICEPT_FMA(a61,a64,-a80);
   a82=(a39*a74);
   a81=TRICEPT_FMA(a47,a28,a82);
   a80=TRICEPT_FMA(a61,a79,-a81);
   a80=TRICEPT_FMA(a48,a29,a80);
-  if (res[0]!=0) res[0][270]=a80;
+  if (res[0]!=NULL) { res[0][270]=a80; }
   a81=(a39*a75);
   a80=TRICEPT_FMA(a47,a22,a81);
   a82=(a42*a15);
   a81=TRICEPT_FMA(a61,a67,-a82);
   a80=TRICEPT_FMA(a61,a81,a80);
   a80=TRICEPT_FMA(a48,a15,a80);
-  if (res[0]!=0) res[0][271]=a80;
-  if (res[0]!=0) res[0][272]=a00;
+  if (res[0]!=NULL) { res[0][271]=a80; }
+  if (res[0]!=NULL) { res[0][272]=a00; }
   a52=(a52-a53);
   a52=(a52-a49);
-  if (res[0]!=0) res[0][273]=a52;
+  if (res[0]!=NULL) { res[0][273]=a52; }
   a52=TRICEPT_FMA(a39,a42,a47);
-  if (res[0]!=0) res[0][274]=a52;
-  if (res[0]!=0) res[0][275]=a00;
+  if (res[0]!=NULL) { res[0][274]=a52; }
+  if (res[0]!=NULL) { res[0][275]=a00; }
   a49=(a48*a28);
   a52=TRICEPT_FMA(a39,a79,-a49);
-  if (res[0]!=0) res[0][276]=a52;
+  if (res[0]!=NULL) { res[0][276]=a52; }
   a53=(a39*a81);
   a49=TRICEPT_FMA(a48,a22,a53);
-  if (res[0]!=0) res[0][277]=a49;
-  if (res[0]!=0) res[0][278]=a00;
+  if (res[0]!=NULL) { res[0][277]=a49; }
+  if (res[0]!=NULL) { res[0][278]=a00; }
   a66=(a39*a66);
-  if (res[0]!=0) res[0][279]=a66;
-  if (res[0]!=0) res[0][280]=a48;
-  if (res[0]!=0) res[0][281]=a00;
+  if (res[0]!=NULL) { res[0][279]=a66; }
+  if (res[0]!=NULL) { res[0][280]=a48; }
+  if (res[0]!=NULL) { res[0][281]=a00; }
   a74=(a42*a74);
   a53=TRICEPT_FMA(a47,a64,-a74);
   a80=(a39*a29);
   a74=TRICEPT_FMA(a61,a28,a80);
   a53=TRICEPT_FMA(a61,a74,a53);
   a53=TRICEPT_FMA(a55,a29,a53);
-  if (res[0]!=0) res[0][282]=a53;
+  if (res[0]!=NULL) { res[0][282]=a53; }
   a53=(a47*a67);
   a75=TRICEPT_FMA(a42,a75,a53);
   a80=(a61*a22);
   a53=TRICEPT_FMA(a39,a15,-a80);
   a75=TRICEPT_FMA(a61,a53,a75);
   a75=TRICEPT_FMA(a55,a15,a75);
-  if (res[0]!=0) res[0][283]=a75;
-  if (res[0]!=0) res[0][284]=a00;
+  if (res[0]!=NULL) { res[0][283]=a75; }
+  if (res[0]!=NULL) { res[0][284]=a00; }
   a65=(a42*a65);
   a75=TRICEPT_FMA(a47,a54,-a65);
   a75=TRICEPT_FMA(-a61,a71,a75);
   a75=TRICEPT_FMA(-a55,a18,a75);
-  if (res[0]!=0) res[0][285]=a75;
+  if (res[0]!=NULL) { res[0][285]=a75; }
   a71=casadi_sq(a61);
   a75=TRICEPT_FMA(a42,a42,-a71);
-  if (res[0]!=0) res[0][286]=a75;
-  if (res[0]!=0) res[0][287]=a00;
+  if (res[0]!=NULL) { res[0][286]=a75; }
+  if (res[0]!=NULL) { res[0][287]=a00; }
   a71=(a55*a28);
   a75=TRICEPT_FMA(a48,a64,-a71);
   a75=TRICEPT_FMA(a42,a79,a75);
   a75=TRICEPT_FMA(a39,a74,a75);
-  if (res[0]!=0) res[0][288]=a75;
+  if (res[0]!=NULL) { res[0][288]=a75; }
   a74=(a48*a67);
   a75=TRICEPT_FMA(a55,a22,a74);
   a75=TRICEPT_FMA(a42,a81,a75);
   a75=TRICEPT_FMA(a39,a53,a75);
-  if (res[0]!=0) res[0][289]=a75;
-  if (res[0]!=0) res[0][290]=a00;
+  if (res[0]!=NULL) { res[0][289]=a75; }
+  if (res[0]!=NULL) { res[0][290]=a00; }
   a69=(a69+a68);
   a69=(a69-a72);
-  if (res[0]!=0) res[0][291]=a69;
+  if (res[0]!=NULL) { res[0][291]=a69; }
   a69=TRICEPT_FMA(-a39,a61,a55);
-  if (res[0]!=0) res[0][292]=a69;
-  if (res[0]!=0) res[0][293]=a00;
+  if (res[0]!=NULL) { res[0][292]=a69; }
+  if (res[0]!=NULL) { res[0][293]=a00; }
   a33=(a33+a45);
   a33=(a33-a73);
-  if (res[0]!=0) res[0][294]=a33;
+  if (res[0]!=NULL) { res[0][294]=a33; }
   a56=(a56+a59);
   a56=(a56-a76);
-  if (res[0]!=0) res[0][295]=a56;
-  if (res[0]!=0) res[0][296]=a00;
+  if (res[0]!=NULL) { res[0][295]=a56; }
+  if (res[0]!=NULL) { res[0][296]=a00; }
   a21=(a21-a57);
   a21=(a21+a77);
-  if (res[0]!=0) res[0][297]=a21;
+  if (res[0]!=NULL) { res[0][297]=a21; }
   a21=(-a78);
-  if (res[0]!=0) res[0][298]=a21;
-  if (res[0]!=0) res[0][299]=a00;
-  if (res[0]!=0) res[0][300]=a17;
-  if (res[0]!=0) res[0][301]=a41;
-  if (res[0]!=0) res[0][302]=a08;
-  if (res[0]!=0) res[0][303]=a00;
-  if (res[0]!=0) res[0][304]=a00;
-  if (res[0]!=0) res[0][305]=a00;
-  a17=arg[0]? arg[0][5] : 0;
+  if (res[0]!=NULL) { res[0][298]=a21; }
+  if (res[0]!=NULL) { res[0][299]=a00; }
+  if (res[0]!=NULL) { res[0][300]=a17; }
+  if (res[0]!=NULL) { res[0][301]=a41; }
+  if (res[0]!=NULL) { res[0][302]=a08; }
+  if (res[0]!=NULL) { res[0][303]=a00; }
+  if (res[0]!=NULL) { res[0][304]=a00; }
+  if (res[0]!=NULL) { res[0][305]=a00; }
+  a17=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a21=tricept_c0[5];
   a17=tricept_s0[5];
   a56=(a17*a47);
   a57=TRICEPT_FMA(a21,a48,-a56);
   a59=(a17*a39);
   a56=TRICEPT_FMA(a21,a61,a59);
-  a59=arg[1]? arg[1][5] : 0;
+  a59=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a57=TRICEPT_FMA(-a56,a59,a57);
-  a45=arg[2]? arg[2][5] : 0;
+  a45=(arg[2]!=NULL) ? arg[2][5] : TRICEPT_R(0.0);
   a55=(a55+a45);
   a69=(a21*a09);
   a45=TRICEPT_FMA(a17,a44,-a69);
@@ -845,7 +844,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a72=(a17*a29);
   a69=TRICEPT_FMA(a21,a28,a72);
   a33=TRICEPT_FMA(a63,a69,a33);
-  if (res[0]!=0) res[0][306]=a33;
+  if (res[0]!=NULL) { res[0][306]=a33; }
   a68=(a17*a26);
   a72=TRICEPT_FMA(a21,a46,-a68);
   a68=(a42*a72);
@@ -862,7 +861,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a75=(a17*a15);
   a46=TRICEPT_FMA(a21,a22,-a75);
   a33=TRICEPT_FMA(-a63,a46,a33);
-  if (res[0]!=0) res[0][307]=a33;
+  if (res[0]!=NULL) { res[0][307]=a33; }
   a33=(a17*a18);
   a75=(a55*a33);
   a53=(a57*a54);
@@ -876,14 +875,14 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a71=TRICEPT_FMA(a56,a33,a65);
   a65=(a39*a71);
   a81=(a81+a65);
-  if (res[0]!=0) res[0][308]=a81;
+  if (res[0]!=NULL) { res[0][308]=a81; }
   a80=(a63*a33);
   a81=TRICEPT_FMA(a44,a54,-a80);
-  if (res[0]!=0) res[0][309]=a81;
+  if (res[0]!=NULL) { res[0][309]=a81; }
   a81=(a63*a21);
   a81=(-a81);
-  if (res[0]!=0) res[0][310]=a81;
-  if (res[0]!=0) res[0][311]=a44;
+  if (res[0]!=NULL) { res[0][310]=a81; }
+  if (res[0]!=NULL) { res[0][311]=a44; }
   a44=(a17*a48);
   a47=TRICEPT_FMA(a21,a47,a44);
   a47=TRICEPT_FMA(a39,a59,a47);
@@ -899,7 +898,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=(a17*a28);
   a29=TRICEPT_FMA(a21,a29,-a28);
   a09=TRICEPT_FMA(a63,a29,a09);
-  if (res[0]!=0) res[0][312]=a09;
+  if (res[0]!=NULL) { res[0][312]=a09; }
   a09=(a47*a58);
   a26=(a42*a26);
   a58=TRICEPT_FMA(a39,a58,a26);
@@ -910,7 +909,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a15=(a21*a15);
   a22=TRICEPT_FMA(a17,a22,a15);
   a09=TRICEPT_FMA(a63,a22,a09);
-  if (res[0]!=0) res[0][313]=a09;
+  if (res[0]!=NULL) { res[0][313]=a09; }
   a09=(a47*a54);
   a15=(a39*a54);
   a68=(a42*a33);
@@ -920,147 +919,147 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a72=(a72+a58);
   a26=(a56*a71);
   a72=(a72-a26);
-  if (res[0]!=0) res[0][314]=a72;
+  if (res[0]!=NULL) { res[0][314]=a72; }
   a28=(a63*a18);
   a72=TRICEPT_FMA(a61,a54,a28);
   a72=(-a72);
-  if (res[0]!=0) res[0][315]=a72;
+  if (res[0]!=NULL) { res[0][315]=a72; }
   a63=(a63*a17);
-  if (res[0]!=0) res[0][316]=a63;
+  if (res[0]!=NULL) { res[0][316]=a63; }
   a61=(-a61);
-  if (res[0]!=0) res[0][317]=a61;
-  if (res[0]!=0) res[0][318]=a62;
-  if (res[0]!=0) res[0][319]=a40;
-  if (res[0]!=0) res[0][320]=a51;
-  if (res[0]!=0) res[0][321]=a70;
-  if (res[0]!=0) res[0][322]=a50;
-  if (res[0]!=0) res[0][323]=a00;
+  if (res[0]!=NULL) { res[0][317]=a61; }
+  if (res[0]!=NULL) { res[0][318]=a62; }
+  if (res[0]!=NULL) { res[0][319]=a40; }
+  if (res[0]!=NULL) { res[0][320]=a51; }
+  if (res[0]!=NULL) { res[0][321]=a70; }
+  if (res[0]!=NULL) { res[0][322]=a50; }
+  if (res[0]!=NULL) { res[0][323]=a00; }
   a51=(a42*a69);
   a70=TRICEPT_FMA(a39,a64,a51);
   a51=(a56*a70);
   a50=TRICEPT_FMA(a47,a29,-a51);
-  if (res[0]!=0) res[0][324]=a50;
+  if (res[0]!=NULL) { res[0][324]=a50; }
   a40=(a39*a67);
   a51=TRICEPT_FMA(a42,a46,-a40);
   a62=(a47*a22);
   a40=TRICEPT_FMA(a56,a51,a62);
-  if (res[0]!=0) res[0][325]=a40;
-  if (res[0]!=0) res[0][326]=a00;
+  if (res[0]!=NULL) { res[0][325]=a40; }
+  if (res[0]!=NULL) { res[0][326]=a00; }
   a68=(a68-a15);
   a62=(a47*a18);
   a15=TRICEPT_FMA(a56,a68,-a62);
-  if (res[0]!=0) res[0][327]=a15;
+  if (res[0]!=NULL) { res[0][327]=a15; }
   a62=(a42*a21);
   a63=(a47*a17);
   a61=TRICEPT_FMA(a56,a62,a63);
-  if (res[0]!=0) res[0][328]=a61;
+  if (res[0]!=NULL) { res[0][328]=a61; }
   a63=(a56*a39);
   a72=(-a63);
-  if (res[0]!=0) res[0][329]=a72;
+  if (res[0]!=NULL) { res[0][329]=a72; }
   a28=(a42*a29);
   a72=TRICEPT_FMA(a56,a64,-a28);
   a59=(a47*a69);
   a27=TRICEPT_FMA(a39,a70,a59);
   a28=TRICEPT_FMA(a56,a72,-a27);
   a28=TRICEPT_FMA(a57,a29,a28);
-  if (res[0]!=0) res[0][330]=a28;
+  if (res[0]!=NULL) { res[0][330]=a28; }
   a27=(a47*a46);
   a28=TRICEPT_FMA(a39,a51,a27);
   a59=(a42*a22);
   a27=TRICEPT_FMA(a56,a67,-a59);
   a28=TRICEPT_FMA(a56,a27,a28);
   a28=TRICEPT_FMA(a57,a22,a28);
-  if (res[0]!=0) res[0][331]=a28;
-  if (res[0]!=0) res[0][332]=a00;
+  if (res[0]!=NULL) { res[0][331]=a28; }
+  if (res[0]!=NULL) { res[0][332]=a00; }
   a33=(a47*a33);
   a28=TRICEPT_FMA(a39,a68,a33);
   a28=TRICEPT_FMA(a56,a74,a28);
   a28=TRICEPT_FMA(-a57,a18,a28);
-  if (res[0]!=0) res[0][333]=a28;
+  if (res[0]!=NULL) { res[0][333]=a28; }
   a18=(a47*a21);
   a28=TRICEPT_FMA(a39,a62,a18);
   a18=(a42*a17);
   a28=TRICEPT_FMA(-a56,a18,a28);
   a28=TRICEPT_FMA(a57,a17,a28);
-  if (res[0]!=0) res[0][334]=a28;
+  if (res[0]!=NULL) { res[0][334]=a28; }
   a74=casadi_sq(a39);
   a28=TRICEPT_FMA(a56,a56,-a74);
-  if (res[0]!=0) res[0][335]=a28;
+  if (res[0]!=NULL) { res[0][335]=a28; }
   a73=(a73+a52);
   a73=(a73-a50);
-  if (res[0]!=0) res[0][336]=a73;
+  if (res[0]!=NULL) { res[0][336]=a73; }
   a76=(a76+a49);
   a76=(a76-a40);
-  if (res[0]!=0) res[0][337]=a76;
-  if (res[0]!=0) res[0][338]=a00;
+  if (res[0]!=NULL) { res[0][337]=a76; }
+  if (res[0]!=NULL) { res[0][338]=a00; }
   a66=(a66-a77);
   a66=(a66-a15);
-  if (res[0]!=0) res[0][339]=a66;
+  if (res[0]!=NULL) { res[0][339]=a66; }
   a78=(a78+a48);
   a78=(a78-a61);
-  if (res[0]!=0) res[0][340]=a78;
-  if (res[0]!=0) res[0][341]=a63;
+  if (res[0]!=NULL) { res[0][340]=a78; }
+  if (res[0]!=NULL) { res[0][341]=a63; }
   a70=(a42*a70);
   a63=TRICEPT_FMA(a47,a64,-a70);
   a78=(a39*a29);
   a70=TRICEPT_FMA(a56,a69,a78);
   a63=TRICEPT_FMA(a56,a70,a63);
   a63=TRICEPT_FMA(a55,a29,a63);
-  if (res[0]!=0) res[0][342]=a63;
+  if (res[0]!=NULL) { res[0][342]=a63; }
   a51=(a42*a51);
   a63=TRICEPT_FMA(a47,a67,a51);
   a29=(a56*a46);
   a51=TRICEPT_FMA(a39,a22,-a29);
   a63=TRICEPT_FMA(a56,a51,a63);
   a63=TRICEPT_FMA(a55,a22,a63);
-  if (res[0]!=0) res[0][343]=a63;
-  if (res[0]!=0) res[0][344]=a00;
+  if (res[0]!=NULL) { res[0][343]=a63; }
+  if (res[0]!=NULL) { res[0][344]=a00; }
   a09=TRICEPT_FMA(a42,a68,a09);
   a09=(a09-a26);
   a09=(a09-a58);
-  if (res[0]!=0) res[0][345]=a09;
+  if (res[0]!=NULL) { res[0][345]=a09; }
   a58=(a56*a21);
   a09=TRICEPT_FMA(a39,a17,-a58);
   a58=(a56*a09);
   a62=TRICEPT_FMA(a42,a62,a58);
   a62=TRICEPT_FMA(a55,a17,a62);
-  if (res[0]!=0) res[0][346]=a62;
+  if (res[0]!=NULL) { res[0][346]=a62; }
   a47=TRICEPT_FMA(-a42,a39,a47);
-  if (res[0]!=0) res[0][347]=a47;
+  if (res[0]!=NULL) { res[0][347]=a47; }
   a69=(a55*a69);
   a47=TRICEPT_FMA(a57,a64,-a69);
   a47=TRICEPT_FMA(a42,a72,a47);
   a47=TRICEPT_FMA(a39,a70,a47);
-  if (res[0]!=0) res[0][348]=a47;
+  if (res[0]!=NULL) { res[0][348]=a47; }
   a46=(a55*a46);
   a47=TRICEPT_FMA(a57,a67,a46);
   a47=TRICEPT_FMA(a42,a27,a47);
   a47=TRICEPT_FMA(a39,a51,a47);
-  if (res[0]!=0) res[0][349]=a47;
-  if (res[0]!=0) res[0][350]=a00;
+  if (res[0]!=NULL) { res[0][349]=a47; }
+  if (res[0]!=NULL) { res[0][350]=a00; }
   a53=(a53+a75);
   a53=(a53+a79);
   a53=(a53-a65);
-  if (res[0]!=0) res[0][351]=a53;
+  if (res[0]!=NULL) { res[0][351]=a53; }
   a18=(a42*a18);
   a21=TRICEPT_FMA(a55,a21,-a18);
   a21=TRICEPT_FMA(a39,a09,a21);
-  if (res[0]!=0) res[0][352]=a21;
+  if (res[0]!=NULL) { res[0][352]=a21; }
   a57=TRICEPT_FMA(a42,a56,a57);
-  if (res[0]!=0) res[0][353]=a57;
+  if (res[0]!=NULL) { res[0][353]=a57; }
   a70=(a42*a70);
   a64=TRICEPT_FMA(a55,a64,a70);
-  if (res[0]!=0) res[0][354]=a64;
+  if (res[0]!=NULL) { res[0][354]=a64; }
   a51=(a42*a51);
   a67=TRICEPT_FMA(a55,a67,a51);
-  if (res[0]!=0) res[0][355]=a67;
-  if (res[0]!=0) res[0][356]=a00;
+  if (res[0]!=NULL) { res[0][355]=a67; }
+  if (res[0]!=NULL) { res[0][356]=a00; }
   a71=(a42*a71);
   a54=TRICEPT_FMA(a55,a54,-a71);
-  if (res[0]!=0) res[0][357]=a54;
+  if (res[0]!=NULL) { res[0][357]=a54; }
   a42=(a42*a09);
-  if (res[0]!=0) res[0][358]=a42;
-  if (res[0]!=0) res[0][359]=a55;
+  if (res[0]!=NULL) { res[0][358]=a42; }
+  if (res[0]!=NULL) { res[0][359]=a55; }
   a55=TRICEPT_R(9.7199999999875941e-02);
   a55=(a55*a05);
   a05=TRICEPT_R(7.1400000000124059e-02);
@@ -1071,18 +1070,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a55=TRICEPT_FMA(-a20,a36,a55);
   a36=-TRICEPT_R(5.9999999999999998e-01);
   a55=TRICEPT_FMA(a36,a38,a55);
-  if (res[0]!=0) res[0][360]=a55;
+  if (res[0]!=NULL) { res[0][360]=a55; }
   a14=(a14*a19);
   a05=TRICEPT_FMA(a05,a16,a14);
   a05=TRICEPT_FMA(a20,a41,a05);
   a05=TRICEPT_FMA(a36,a43,a05);
-  if (res[0]!=0) res[0][361]=a05;
+  if (res[0]!=NULL) { res[0][361]=a05; }
   a36=(a36*a25);
   a20=TRICEPT_FMA(a20,a08,-a36);
-  if (res[0]!=0) res[0][362]=a20;
-  if (res[0]!=0) res[0][363]=a00;
-  if (res[0]!=0) res[0][364]=a00;
-  if (res[0]!=0) res[0][365]=a00;
+  if (res[0]!=NULL) { res[0][362]=a20; }
+  if (res[0]!=NULL) { res[0][363]=a00; }
+  if (res[0]!=NULL) { res[0][364]=a00; }
+  if (res[0]!=NULL) { res[0][365]=a00; }
   a20=TRICEPT_R(8.6602540378443904e-01);
   a36=(a20*a03);
   a05=TRICEPT_R(3.8971143170299999e-01);
@@ -1482,7 +1481,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a90=TRICEPT_FMA(-a74,a31,a90);
   a74=TRICEPT_FMA(-a03,a53,a90);
   a63=TRICEPT_FMA(a74,a98,a63);
-  if (res[0]!=0) res[0][366]=a63;
+  if (res[0]!=NULL) { res[0][366]=a63; }
   a32=(a32+a37);
   a05=(a05*a32);
   a63=TRICEPT_FMA(a30,a43,-a05);
@@ -1520,7 +1519,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a32=(a31*a51);
   a63=TRICEPT_FMA(a04,a32,a63);
   a63=TRICEPT_FMA(a74,a51,a63);
-  if (res[0]!=0) res[0][367]=a63;
+  if (res[0]!=NULL) { res[0][367]=a63; }
   a63=(a71*a21);
   a69=(a69*a43);
   a24=TRICEPT_FMA(a24,a63,-a69);
@@ -1542,10 +1541,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a31=(a31*a96);
   a24=TRICEPT_FMA(a04,a31,a24);
   a24=TRICEPT_FMA(a74,a96,a24);
-  if (res[0]!=0) res[0][368]=a24;
-  if (res[0]!=0) res[0][369]=a00;
-  if (res[0]!=0) res[0][370]=a00;
-  if (res[0]!=0) res[0][371]=a00;
+  if (res[0]!=NULL) { res[0][368]=a24; }
+  if (res[0]!=NULL) { res[0][369]=a00; }
+  if (res[0]!=NULL) { res[0][370]=a00; }
+  if (res[0]!=NULL) { res[0][371]=a00; }
   a96=(a57*a28);
   a04=(a17*a96);
   a74=TRICEPT_FMA(a70,a50,-a04);
@@ -1561,7 +1560,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a65=(a03*a97);
   a10=TRICEPT_FMA(a44,a89,a65);
   a24=TRICEPT_FMA(-a53,a10,a24);
-  if (res[0]!=0) res[0][372]=a24;
+  if (res[0]!=NULL) { res[0][372]=a24; }
   a88=(a57*a05);
   a48=(a17*a88);
   a68=TRICEPT_FMA(a70,a42,-a48);
@@ -1577,7 +1576,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a64=(a44*a15);
   a22=TRICEPT_FMA(a03,a32,-a64);
   a65=TRICEPT_FMA(-a53,a22,a65);
-  if (res[0]!=0) res[0][373]=a65;
+  if (res[0]!=NULL) { res[0][373]=a65; }
   a57=(a57*a63);
   a26=(a17*a57);
   a40=TRICEPT_FMA(a70,a71,-a26);
@@ -1593,10 +1592,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a75=(a03*a31);
   a76=TRICEPT_FMA(a44,a14,a75);
   a64=TRICEPT_FMA(-a53,a76,a64);
-  if (res[0]!=0) res[0][374]=a64;
-  if (res[0]!=0) res[0][375]=a00;
-  if (res[0]!=0) res[0][376]=a00;
-  if (res[0]!=0) res[0][377]=a00;
+  if (res[0]!=NULL) { res[0][374]=a64; }
+  if (res[0]!=NULL) { res[0][375]=a00; }
+  if (res[0]!=NULL) { res[0][376]=a00; }
+  if (res[0]!=NULL) { res[0][377]=a00; }
   a43=(a79*a96);
   a69=TRICEPT_FMA(a70,a28,-a43);
   a43=(a79*a69);
@@ -1615,7 +1614,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a75=TRICEPT_FMA(-a53,a43,a75);
   a75=TRICEPT_FMA(a44,a10,a75);
   a75=TRICEPT_FMA(-a13,a97,a75);
-  if (res[0]!=0) res[0][378]=a75;
+  if (res[0]!=NULL) { res[0][378]=a75; }
   a38=(a79*a88);
   a85=TRICEPT_FMA(a70,a05,-a38);
   a38=(a79*a85);
@@ -1634,7 +1633,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a51=TRICEPT_FMA(-a53,a38,a51);
   a51=TRICEPT_FMA(a44,a22,a51);
   a51=TRICEPT_FMA(-a13,a32,a51);
-  if (res[0]!=0) res[0][379]=a51;
+  if (res[0]!=NULL) { res[0][379]=a51; }
   a98=(a79*a57);
   a37=TRICEPT_FMA(a70,a63,-a98);
   a98=(a79*a37);
@@ -1653,34 +1652,34 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a52=TRICEPT_FMA(-a53,a98,a52);
   a52=TRICEPT_FMA(a44,a76,a52);
   a52=TRICEPT_FMA(-a13,a31,a52);
-  if (res[0]!=0) res[0][380]=a52;
-  if (res[0]!=0) res[0][381]=a00;
-  if (res[0]!=0) res[0][382]=a00;
-  if (res[0]!=0) res[0][383]=a00;
+  if (res[0]!=NULL) { res[0][380]=a52; }
+  if (res[0]!=NULL) { res[0][381]=a00; }
+  if (res[0]!=NULL) { res[0][382]=a00; }
+  if (res[0]!=NULL) { res[0][383]=a00; }
   a33=(a60*a50);
   a34=TRICEPT_FMA(a17,a69,a33);
   a34=TRICEPT_FMA(a86,a21,a34);
   a34=TRICEPT_FMA(a92,a78,a34);
   a34=TRICEPT_FMA(a44,a43,a34);
   a34=TRICEPT_FMA(a90,a97,a34);
-  if (res[0]!=0) res[0][384]=a34;
+  if (res[0]!=NULL) { res[0][384]=a34; }
   a02=(a60*a42);
   a33=TRICEPT_FMA(a17,a85,a02);
   a33=TRICEPT_FMA(a86,a09,a33);
   a33=TRICEPT_FMA(a92,a30,a33);
   a33=TRICEPT_FMA(a44,a38,a33);
   a33=TRICEPT_FMA(a90,a32,a33);
-  if (res[0]!=0) res[0][385]=a33;
+  if (res[0]!=NULL) { res[0][385]=a33; }
   a35=(a60*a71);
   a02=TRICEPT_FMA(a17,a37,a35);
   a02=TRICEPT_FMA(a86,a62,a02);
   a02=TRICEPT_FMA(a92,a54,a02);
   a02=TRICEPT_FMA(a44,a98,a02);
   a02=TRICEPT_FMA(a90,a31,a02);
-  if (res[0]!=0) res[0][386]=a02;
-  if (res[0]!=0) res[0][387]=a00;
-  if (res[0]!=0) res[0][388]=a00;
-  if (res[0]!=0) res[0][389]=a00;
+  if (res[0]!=NULL) { res[0][386]=a02; }
+  if (res[0]!=NULL) { res[0][387]=a00; }
+  if (res[0]!=NULL) { res[0][388]=a00; }
+  if (res[0]!=NULL) { res[0][389]=a00; }
   a72=(a72*a39);
   a59=TRICEPT_FMA(a59,a20,-a72);
   a39=(a45*a96);
@@ -1705,7 +1704,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a18=TRICEPT_FMA(a44,a11,a94);
   a74=TRICEPT_FMA(-a53,a18,a74);
   a74=TRICEPT_FMA(a03,a10,a74);
-  if (res[0]!=0) res[0][390]=a74;
+  if (res[0]!=NULL) { res[0][390]=a74; }
   a94=(a45*a88);
   a10=TRICEPT_FMA(a59,a05,a94);
   a06=(a17*a05);
@@ -1724,7 +1723,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a48=TRICEPT_FMA(a53,a32,-a06);
   a68=TRICEPT_FMA(-a53,a48,a68);
   a68=TRICEPT_FMA(a03,a22,a68);
-  if (res[0]!=0) res[0][391]=a68;
+  if (res[0]!=NULL) { res[0][391]=a68; }
   a45=(a45*a57);
   a22=TRICEPT_FMA(a59,a63,a45);
   a06=(a17*a63);
@@ -1743,10 +1742,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a13=TRICEPT_FMA(a44,a47,a26);
   a40=TRICEPT_FMA(-a53,a13,a40);
   a40=TRICEPT_FMA(a03,a76,a40);
-  if (res[0]!=0) res[0][392]=a40;
-  if (res[0]!=0) res[0][393]=a00;
-  if (res[0]!=0) res[0][394]=a00;
-  if (res[0]!=0) res[0][395]=a00;
+  if (res[0]!=NULL) { res[0][392]=a40; }
+  if (res[0]!=NULL) { res[0][393]=a00; }
+  if (res[0]!=NULL) { res[0][394]=a00; }
+  if (res[0]!=NULL) { res[0][395]=a00; }
   a76=(a60*a96);
   a69=TRICEPT_FMA(a70,a69,a76);
   a69=TRICEPT_FMA(a17,a39,a69);
@@ -1759,7 +1758,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a69=TRICEPT_FMA(-a90,a89,a69);
   a69=TRICEPT_FMA(a44,a18,a69);
   a69=TRICEPT_FMA(a61,a97,a69);
-  if (res[0]!=0) res[0][396]=a69;
+  if (res[0]!=NULL) { res[0][396]=a69; }
   a43=(a60*a88);
   a85=TRICEPT_FMA(a70,a85,a43);
   a85=TRICEPT_FMA(a17,a94,a85);
@@ -1772,7 +1771,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a85=TRICEPT_FMA(a90,a15,a85);
   a85=TRICEPT_FMA(a44,a48,a85);
   a85=TRICEPT_FMA(a61,a32,a85);
-  if (res[0]!=0) res[0][397]=a85;
+  if (res[0]!=NULL) { res[0][397]=a85; }
   a60=(a60*a57);
   a37=TRICEPT_FMA(a70,a37,a60);
   a37=TRICEPT_FMA(a17,a45,a37);
@@ -1785,47 +1784,47 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a37=TRICEPT_FMA(-a90,a14,a37);
   a37=TRICEPT_FMA(a44,a13,a37);
   a37=TRICEPT_FMA(a61,a31,a37);
-  if (res[0]!=0) res[0][398]=a37;
-  if (res[0]!=0) res[0][399]=a00;
-  if (res[0]!=0) res[0][400]=a00;
-  if (res[0]!=0) res[0][401]=a00;
+  if (res[0]!=NULL) { res[0][398]=a37; }
+  if (res[0]!=NULL) { res[0][399]=a00; }
+  if (res[0]!=NULL) { res[0][400]=a00; }
+  if (res[0]!=NULL) { res[0][401]=a00; }
   a39=(a70*a39);
   a96=TRICEPT_FMA(a59,a96,a39);
   a96=TRICEPT_FMA(a73,a27,a96);
   a96=TRICEPT_FMA(a41,a46,a96);
   a96=TRICEPT_FMA(-a61,a89,a96);
   a96=TRICEPT_FMA(a03,a18,a96);
-  if (res[0]!=0) res[0][402]=a96;
+  if (res[0]!=NULL) { res[0][402]=a96; }
   a94=(a70*a94);
   a88=TRICEPT_FMA(a59,a88,a94);
   a88=TRICEPT_FMA(a73,a83,a88);
   a88=TRICEPT_FMA(a41,a10,a88);
   a88=TRICEPT_FMA(a61,a15,a88);
   a88=TRICEPT_FMA(a03,a48,a88);
-  if (res[0]!=0) res[0][403]=a88;
+  if (res[0]!=NULL) { res[0][403]=a88; }
   a70=(a70*a45);
   a59=TRICEPT_FMA(a59,a57,a70);
   a59=TRICEPT_FMA(a73,a36,a59);
   a59=TRICEPT_FMA(a41,a93,a59);
   a59=TRICEPT_FMA(-a61,a14,a59);
   a59=TRICEPT_FMA(a03,a13,a59);
-  if (res[0]!=0) res[0][404]=a59;
-  if (res[0]!=0) res[0][405]=a00;
-  if (res[0]!=0) res[0][406]=a00;
-  if (res[0]!=0) res[0][407]=a00;
-  if (res[0]!=0) res[0][408]=a00;
-  if (res[0]!=0) res[0][409]=a00;
-  if (res[0]!=0) res[0][410]=a00;
-  if (res[0]!=0) res[0][411]=a00;
-  if (res[0]!=0) res[0][412]=a00;
-  if (res[0]!=0) res[0][413]=a00;
+  if (res[0]!=NULL) { res[0][404]=a59; }
+  if (res[0]!=NULL) { res[0][405]=a00; }
+  if (res[0]!=NULL) { res[0][406]=a00; }
+  if (res[0]!=NULL) { res[0][407]=a00; }
+  if (res[0]!=NULL) { res[0][408]=a00; }
+  if (res[0]!=NULL) { res[0][409]=a00; }
+  if (res[0]!=NULL) { res[0][410]=a00; }
+  if (res[0]!=NULL) { res[0][411]=a00; }
+  if (res[0]!=NULL) { res[0][412]=a00; }
+  if (res[0]!=NULL) { res[0][413]=a00; }
   a50=(a58*a50);
   a28=TRICEPT_FMA(a56,a28,a50);
   a28=TRICEPT_FMA(a81,a19,a28);
   a28=TRICEPT_FMA(a87,a78,a28);
   a11=TRICEPT_FMA(a91,a11,-a28);
   a11=TRICEPT_FMA(-a95,a97,a11);
-  if (res[0]!=0) res[0][414]=a11;
+  if (res[0]!=NULL) { res[0][414]=a11; }
   a42=(a58*a42);
   a05=TRICEPT_FMA(a56,a05,a42);
   a05=TRICEPT_FMA(a81,a16,a05);
@@ -1833,53 +1832,53 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a05=TRICEPT_FMA(a91,a55,a05);
   a05=TRICEPT_FMA(a95,a32,a05);
   a05=(-a05);
-  if (res[0]!=0) res[0][415]=a05;
+  if (res[0]!=NULL) { res[0][415]=a05; }
   a58=(a58*a71);
   a56=TRICEPT_FMA(a56,a63,a58);
   a56=TRICEPT_FMA(a81,a84,a56);
   a56=TRICEPT_FMA(a87,a54,a56);
   a91=TRICEPT_FMA(a91,a47,-a56);
   a91=TRICEPT_FMA(-a95,a31,a91);
-  if (res[0]!=0) res[0][416]=a91;
-  if (res[0]!=0) res[0][417]=a00;
-  if (res[0]!=0) res[0][418]=a00;
-  if (res[0]!=0) res[0][419]=a00;
-  if (res[0]!=0) res[0][420]=a24;
-  if (res[0]!=0) res[0][421]=a65;
-  if (res[0]!=0) res[0][422]=a64;
-  if (res[0]!=0) res[0][423]=a00;
-  if (res[0]!=0) res[0][424]=a00;
-  if (res[0]!=0) res[0][425]=a00;
-  if (res[0]!=0) res[0][426]=a75;
-  if (res[0]!=0) res[0][427]=a51;
-  if (res[0]!=0) res[0][428]=a52;
-  if (res[0]!=0) res[0][429]=a00;
-  if (res[0]!=0) res[0][430]=a00;
-  if (res[0]!=0) res[0][431]=a00;
-  if (res[0]!=0) res[0][432]=a34;
-  if (res[0]!=0) res[0][433]=a33;
-  if (res[0]!=0) res[0][434]=a02;
-  if (res[0]!=0) res[0][435]=a00;
-  if (res[0]!=0) res[0][436]=a00;
-  if (res[0]!=0) res[0][437]=a00;
-  if (res[0]!=0) res[0][438]=a74;
-  if (res[0]!=0) res[0][439]=a68;
-  if (res[0]!=0) res[0][440]=a40;
-  if (res[0]!=0) res[0][441]=a00;
-  if (res[0]!=0) res[0][442]=a00;
-  if (res[0]!=0) res[0][443]=a00;
-  if (res[0]!=0) res[0][444]=a69;
-  if (res[0]!=0) res[0][445]=a85;
-  if (res[0]!=0) res[0][446]=a37;
-  if (res[0]!=0) res[0][447]=a00;
-  if (res[0]!=0) res[0][448]=a00;
-  if (res[0]!=0) res[0][449]=a00;
-  if (res[0]!=0) res[0][450]=a96;
-  if (res[0]!=0) res[0][451]=a88;
-  if (res[0]!=0) res[0][452]=a59;
-  if (res[0]!=0) res[0][453]=a00;
-  if (res[0]!=0) res[0][454]=a00;
-  if (res[0]!=0) res[0][455]=a00;
+  if (res[0]!=NULL) { res[0][416]=a91; }
+  if (res[0]!=NULL) { res[0][417]=a00; }
+  if (res[0]!=NULL) { res[0][418]=a00; }
+  if (res[0]!=NULL) { res[0][419]=a00; }
+  if (res[0]!=NULL) { res[0][420]=a24; }
+  if (res[0]!=NULL) { res[0][421]=a65; }
+  if (res[0]!=NULL) { res[0][422]=a64; }
+  if (res[0]!=NULL) { res[0][423]=a00; }
+  if (res[0]!=NULL) { res[0][424]=a00; }
+  if (res[0]!=NULL) { res[0][425]=a00; }
+  if (res[0]!=NULL) { res[0][426]=a75; }
+  if (res[0]!=NULL) { res[0][427]=a51; }
+  if (res[0]!=NULL) { res[0][428]=a52; }
+  if (res[0]!=NULL) { res[0][429]=a00; }
+  if (res[0]!=NULL) { res[0][430]=a00; }
+  if (res[0]!=NULL) { res[0][431]=a00; }
+  if (res[0]!=NULL) { res[0][432]=a34; }
+  if (res[0]!=NULL) { res[0][433]=a33; }
+  if (res[0]!=NULL) { res[0][434]=a02; }
+  if (res[0]!=NULL) { res[0][435]=a00; }
+  if (res[0]!=NULL) { res[0][436]=a00; }
+  if (res[0]!=NULL) { res[0][437]=a00; }
+  if (res[0]!=NULL) { res[0][438]=a74; }
+  if (res[0]!=NULL) { res[0][439]=a68; }
+  if (res[0]!=NULL) { res[0][440]=a40; }
+  if (res[0]!=NULL) { res[0][441]=a00; }
+  if (res[0]!=NULL) { res[0][442]=a00; }
+  if (res[0]!=NULL) { res[0][443]=a00; }
+  if (res[0]!=NULL) { res[0][444]=a69; }
+  if (res[0]!=NULL) { res[0][445]=a85; }
+  if (res[0]!=NULL) { res[0][446]=a37; }
+  if (res[0]!=NULL) { res[0][447]=a00; }
+  if (res[0]!=NULL) { res[0][448]=a00; }
+  if (res[0]!=NULL) { res[0][449]=a00; }
+  if (res[0]!=NULL) { res[0][450]=a96; }
+  if (res[0]!=NULL) { res[0][451]=a88; }
+  if (res[0]!=NULL) { res[0][452]=a59; }
+  if (res[0]!=NULL) { res[0][453]=a00; }
+  if (res[0]!=NULL) { res[0][454]=a00; }
+  if (res[0]!=NULL) { res[0][455]=a00; }
   return 0;
 }
 
@@ -1906,56 +1905,63 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_regressor_n_in(void) { return 3;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_regressor_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_regressor_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_regressor_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    case 2: return "y";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    case 2: r = "y"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_regressor_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "Y";
-    default: return 0;
+    case 0: r = "Y"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_regressor_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    case 2: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    case 2: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_regressor_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_regressor_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 3; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_regressor_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*3; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

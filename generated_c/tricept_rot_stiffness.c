@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_rot_stiffness_ ## ID
@@ -59,64 +59,64 @@ static const casadi_int casadi_s1[3] = {3, 3, 1};
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
-  a0=arg[0]? arg[0][0] : 0;
-  a1=arg[1]? arg[1][0] : 0;
-  a3=arg[0]? arg[0][3] : 0;
-  a4=arg[1]? arg[1][1] : 0;
+  a0=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
+  a1=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
+  a3=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
+  a4=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a5=(a3*a4);
   a2=TRICEPT_FMA(a0,a1,-a5);
-  a5=arg[0]? arg[0][2] : 0;
-  a6=arg[1]? arg[1][2] : 0;
+  a5=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
+  a6=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a2=TRICEPT_FMA(a5,a6,a2);
   a2=(TRICEPT_R(2.)*a2);
-  if (res[0]!=0) res[0][0]=a2;
+  if (res[0]!=NULL) { res[0][0]=a2; }
   a7=(a0*a4);
   a2=TRICEPT_FMA(a3,a1,a7);
-  a7=arg[0]? arg[0][1] : 0;
+  a7=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a2=TRICEPT_FMA(-a7,a6,a2);
   a2=(TRICEPT_R(2.)*a2);
-  if (res[0]!=0) res[0][1]=a2;
+  if (res[0]!=NULL) { res[0][1]=a2; }
   a1=(a5*a1);
   a4=TRICEPT_FMA(a7,a4,-a1);
   a4=TRICEPT_FMA(a0,a6,a4);
   a4=(TRICEPT_R(2.)*a4);
-  if (res[0]!=0) res[0][2]=a4;
-  a4=arg[1]? arg[1][3] : 0;
-  a1=arg[1]? arg[1][4] : 0;
+  if (res[0]!=NULL) { res[0][2]=a4; }
+  a4=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
+  a1=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a2=(a3*a1);
   a6=TRICEPT_FMA(a0,a4,-a2);
-  a2=arg[1]? arg[1][5] : 0;
+  a2=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a6=TRICEPT_FMA(a5,a2,a6);
   a6=(TRICEPT_R(2.)*a6);
-  if (res[0]!=0) res[0][3]=a6;
+  if (res[0]!=NULL) { res[0][3]=a6; }
   a8=(a0*a1);
   a6=TRICEPT_FMA(a3,a4,a8);
   a6=TRICEPT_FMA(-a7,a2,a6);
   a6=(TRICEPT_R(2.)*a6);
-  if (res[0]!=0) res[0][4]=a6;
+  if (res[0]!=NULL) { res[0][4]=a6; }
   a4=(a5*a4);
   a1=TRICEPT_FMA(a7,a1,-a4);
   a1=TRICEPT_FMA(a0,a2,a1);
   a1=(TRICEPT_R(2.)*a1);
-  if (res[0]!=0) res[0][5]=a1;
-  a1=arg[1]? arg[1][6] : 0;
-  a4=arg[1]? arg[1][7] : 0;
+  if (res[0]!=NULL) { res[0][5]=a1; }
+  a1=(arg[1]!=NULL) ? arg[1][6] : TRICEPT_R(0.0);
+  a4=(arg[1]!=NULL) ? arg[1][7] : TRICEPT_R(0.0);
   a6=(a3*a4);
   a2=TRICEPT_FMA(a0,a1,-a6);
-  a6=arg[1]? arg[1][8] : 0;
+  a6=(arg[1]!=NULL) ? arg[1][8] : TRICEPT_R(0.0);
   a2=TRICEPT_FMA(a5,a6,a2);
   a2=(TRICEPT_R(2.)*a2);
-  if (res[0]!=0) res[0][6]=a2;
+  if (res[0]!=NULL) { res[0][6]=a2; }
   a2=(a0*a4);
   a3=TRICEPT_FMA(a3,a1,a2);
   a3=TRICEPT_FMA(-a7,a6,a3);
   a3=(TRICEPT_R(2.)*a3);
-  if (res[0]!=0) res[0][7]=a3;
+  if (res[0]!=NULL) { res[0][7]=a3; }
   a5=(a5*a1);
   a7=TRICEPT_FMA(a7,a4,-a5);
   a7=TRICEPT_FMA(a0,a6,a7);
   a7=(TRICEPT_R(2.)*a7);
-  if (res[0]!=0) res[0][8]=a7;
+  if (res[0]!=NULL) { res[0][8]=a7; }
   return 0;
 }
 
@@ -143,54 +143,61 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_rot_stiffness_n_in(void) { return 2;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_rot_stiffness_n_out(void) { return 1;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_rot_stiffness_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_rot_stiffness_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "quat";
-    case 1: return "K_o";
-    default: return 0;
+    case 0: r = "quat"; break;
+    case 1: r = "K_o"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_rot_stiffness_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "K_o_prime";
-    default: return 0;
+    case 0: r = "K_o_prime"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_rot_stiffness_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_rot_stiffness_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_rot_stiffness_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 1;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 1; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_rot_stiffness_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = (casadi_int)sizeof(casadi_real*); }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

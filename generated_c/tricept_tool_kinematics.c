@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_tool_kinematics_ ## ID
@@ -32,6 +32,7 @@
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -48,16 +49,9 @@
   #endif
 #endif
 
-casadi_real casadi_fabs(casadi_real x) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x>0 ? x : -x;
-#else
-  return TRICEPT_FABS(x);
-#endif
-}
+static casadi_real casadi_fabs(casadi_real x) { return TRICEPT_FABS(x); }
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_tool_kinematics_casadi_version(int* major, int* minor, int* patch) {
@@ -78,53 +72,51 @@ static const casadi_int casadi_s4[3] = {1, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_tool_kinematics:(x[6],xdot[6])->(p_e[3],R_e[3x3],jac_e[6x6],jac_e_dot_xdot[6],jac_e_inv[6x6],rcond,q_p[3]) */
@@ -138,18 +130,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71;
   casadi_real a72, a73, a74, a75, a76, a77, a78, a79, a80, a81;
   casadi_real tricept_s0[6], tricept_c0[6];
-  static const casadi_real tricept_zero[6] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 6, 59, tricept_s0, tricept_c0);
-  a00=arg[0]? arg[0][1] : 0;
+  static const casadi_real tricept_zero[6] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 6, 59U, tricept_s0, tricept_c0);
+  a00=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a01=tricept_s0[1];
-  a02=arg[0]? arg[0][2] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a03=TRICEPT_R(2.0000000000000001e-01);
   a03=(a02+a03);
   a05=TRICEPT_R(1.4999999999999999e-01);
   a00=tricept_c0[1];
-  a06=arg[0]? arg[0][3] : 0;
+  a06=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a07=tricept_c0[3];
-  a08=arg[0]? arg[0][4] : 0;
+  a08=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a09=tricept_s0[4];
   a10=(a07*a09);
   a08=tricept_c0[4];
@@ -157,8 +149,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_FMA(a00,a10,a12);
   a13=(a05*a11);
   a04=TRICEPT_FMA(a01,a03,a13);
-  if (res[0]!=0) res[0][0]=a04;
-  a04=arg[0]? arg[0][0] : 0;
+  if (res[0]!=NULL) { res[0][0]=a04; }
+  a04=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a14=tricept_s0[0];
   a15=(a14*a01);
   a04=tricept_c0[0];
@@ -171,7 +163,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a16-a19);
   a20=(a05*a16);
   a21=TRICEPT_FMA(-a18,a03,a20);
-  if (res[0]!=0) res[0][1]=a21;
+  if (res[0]!=NULL) { res[0][1]=a21; }
   a21=(a04*a00);
   a24=(a04*a01);
   a25=(a24*a10);
@@ -180,9 +172,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23+a25);
   a26=(a05*a23);
   a22=TRICEPT_FMA(a21,a03,a26);
-  if (res[0]!=0) res[0][2]=a22;
+  if (res[0]!=NULL) { res[0][2]=a22; }
   a22=(a07*a08);
-  a27=arg[0]? arg[0][5] : 0;
+  a27=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a28=tricept_c0[5];
   a27=tricept_s0[5];
   a30=(a06*a27);
@@ -190,39 +182,39 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a31=(a09*a28);
   a32=(a01*a31);
   a30=TRICEPT_FMA(a00,a29,-a32);
-  if (res[1]!=0) res[1][0]=a30;
+  if (res[1]!=NULL) { res[1][0]=a30; }
   a32=(a06*a08);
   a34=(a07*a27);
   a33=TRICEPT_FMA(a32,a28,a34);
   a34=(a04*a33);
   a30=TRICEPT_FMA(a15,a29,a34);
   a30=TRICEPT_FMA(a18,a31,a30);
-  if (res[1]!=0) res[1][1]=a30;
+  if (res[1]!=NULL) { res[1][1]=a30; }
   a29=(a24*a29);
   a33=TRICEPT_FMA(a14,a33,-a29);
   a33=TRICEPT_FMA(-a21,a31,a33);
-  if (res[1]!=0) res[1][2]=a33;
+  if (res[1]!=NULL) { res[1][2]=a33; }
   a33=(a09*a27);
   a30=(a06*a28);
   a29=TRICEPT_FMA(a22,a27,a30);
   a30=(a00*a29);
   a31=TRICEPT_FMA(a01,a33,-a30);
-  if (res[1]!=0) res[1][3]=a31;
+  if (res[1]!=NULL) { res[1][3]=a31; }
   a27=(a32*a27);
   a28=TRICEPT_FMA(a07,a28,-a27);
   a31=(a15*a29);
   a27=TRICEPT_FMA(a04,a28,-a31);
   a27=TRICEPT_FMA(-a18,a33,a27);
-  if (res[1]!=0) res[1][4]=a27;
+  if (res[1]!=NULL) { res[1][4]=a27; }
   a28=(a14*a28);
   a29=TRICEPT_FMA(a24,a29,a28);
   a29=TRICEPT_FMA(a21,a33,a29);
-  if (res[1]!=0) res[1][5]=a29;
-  if (res[1]!=0) res[1][6]=a11;
-  if (res[1]!=0) res[1][7]=a16;
-  if (res[1]!=0) res[1][8]=a23;
+  if (res[1]!=NULL) { res[1][5]=a29; }
+  if (res[1]!=NULL) { res[1][6]=a11; }
+  if (res[1]!=NULL) { res[1][7]=a16; }
+  if (res[1]!=NULL) { res[1][8]=a23; }
   a23=TRICEPT_R(0.);
-  if (res[2]!=0) res[2][0]=a23;
+  if (res[2]!=NULL) { res[2][0]=a23; }
   a16=(a01*a04);
   a29=(a17*a14);
   a11=TRICEPT_FMA(a10,a16,-a29);
@@ -230,7 +222,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_FMA(-a08,a29,a11);
   a33=(a03*a29);
   a11=TRICEPT_FMA(a05,a11,-a33);
-  if (res[2]!=0) res[2][1]=a11;
+  if (res[2]!=NULL) { res[2][1]=a11; }
   a27=(a01*a14);
   a31=(a10*a27);
   a28=TRICEPT_FMA(a17,a04,a31);
@@ -238,102 +230,102 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=TRICEPT_FMA(-a08,a31,a28);
   a30=(a03*a31);
   a28=TRICEPT_FMA(a05,a28,-a30);
-  if (res[2]!=0) res[2][2]=a28;
+  if (res[2]!=NULL) { res[2][2]=a28; }
   a34=TRICEPT_R(1.);
-  if (res[2]!=0) res[2][3]=a34;
-  if (res[2]!=0) res[2][4]=a23;
-  if (res[2]!=0) res[2][5]=a23;
+  if (res[2]!=NULL) { res[2][3]=a34; }
+  if (res[2]!=NULL) { res[2][4]=a23; }
+  if (res[2]!=NULL) { res[2][5]=a23; }
   a35=(a03*a00);
   a37=(a10*a01);
   a36=TRICEPT_FMA(a08,a00,-a37);
   a36=TRICEPT_FMA(a05,a36,a35);
-  if (res[2]!=0) res[2][6]=a36;
+  if (res[2]!=NULL) { res[2][6]=a36; }
   a38=(a08*a15);
   a37=TRICEPT_FMA(a10,a18,a38);
   a38=(a03*a15);
   a37=TRICEPT_FMA(a05,a37,a38);
-  if (res[2]!=0) res[2][7]=a37;
+  if (res[2]!=NULL) { res[2][7]=a37; }
   a39=(a03*a24);
   a41=(a08*a24);
   a40=TRICEPT_FMA(a10,a21,a41);
   a40=TRICEPT_FMA(a05,a40,a39);
   a41=(-a40);
-  if (res[2]!=0) res[2][8]=a41;
-  if (res[2]!=0) res[2][9]=a23;
-  if (res[2]!=0) res[2][10]=a04;
-  if (res[2]!=0) res[2][11]=a14;
-  if (res[2]!=0) res[2][12]=a01;
+  if (res[2]!=NULL) { res[2][8]=a41; }
+  if (res[2]!=NULL) { res[2][9]=a23; }
+  if (res[2]!=NULL) { res[2][10]=a04; }
+  if (res[2]!=NULL) { res[2][11]=a14; }
+  if (res[2]!=NULL) { res[2][12]=a01; }
   a41=(-a18);
-  if (res[2]!=0) res[2][13]=a41;
-  if (res[2]!=0) res[2][14]=a21;
-  if (res[2]!=0) res[2][15]=a23;
-  if (res[2]!=0) res[2][16]=a23;
-  if (res[2]!=0) res[2][17]=a23;
+  if (res[2]!=NULL) { res[2][13]=a41; }
+  if (res[2]!=NULL) { res[2][14]=a21; }
+  if (res[2]!=NULL) { res[2][15]=a23; }
+  if (res[2]!=NULL) { res[2][16]=a23; }
+  if (res[2]!=NULL) { res[2][17]=a23; }
   a42=(a09*a06);
   a43=(a00*a42);
   a43=(a05*a43);
   a44=(-a43);
-  if (res[2]!=0) res[2][18]=a44;
+  if (res[2]!=NULL) { res[2][18]=a44; }
   a44=(a09*a07);
   a46=(a15*a42);
   a45=TRICEPT_FMA(a04,a44,-a46);
   a45=(a05*a45);
-  if (res[2]!=0) res[2][19]=a45;
+  if (res[2]!=NULL) { res[2][19]=a45; }
   a47=(a24*a42);
   a46=TRICEPT_FMA(a14,a44,a47);
   a46=(a05*a46);
-  if (res[2]!=0) res[2][20]=a46;
-  if (res[2]!=0) res[2][21]=a01;
-  if (res[2]!=0) res[2][22]=a41;
-  if (res[2]!=0) res[2][23]=a21;
+  if (res[2]!=NULL) { res[2][20]=a46; }
+  if (res[2]!=NULL) { res[2][21]=a01; }
+  if (res[2]!=NULL) { res[2][22]=a41; }
+  if (res[2]!=NULL) { res[2][23]=a21; }
   a47=(a01*a09);
   a41=TRICEPT_FMA(a00,a22,-a47);
   a41=(a05*a41);
-  if (res[2]!=0) res[2][24]=a41;
+  if (res[2]!=NULL) { res[2][24]=a41; }
   a48=(a04*a32);
   a47=TRICEPT_FMA(a15,a22,a48);
   a47=TRICEPT_FMA(a18,a09,a47);
   a47=(a05*a47);
-  if (res[2]!=0) res[2][25]=a47;
+  if (res[2]!=NULL) { res[2][25]=a47; }
   a49=(a24*a22);
   a48=TRICEPT_FMA(a14,a32,-a49);
   a48=TRICEPT_FMA(-a21,a09,a48);
   a48=(a05*a48);
-  if (res[2]!=0) res[2][26]=a48;
+  if (res[2]!=NULL) { res[2][26]=a48; }
   a49=(a00*a06);
   a50=(-a49);
-  if (res[2]!=0) res[2][27]=a50;
+  if (res[2]!=NULL) { res[2][27]=a50; }
   a51=(a15*a06);
   a50=TRICEPT_FMA(a04,a07,-a51);
-  if (res[2]!=0) res[2][28]=a50;
+  if (res[2]!=NULL) { res[2][28]=a50; }
   a52=(a14*a07);
   a51=TRICEPT_FMA(a24,a06,a52);
-  if (res[2]!=0) res[2][29]=a51;
-  if (res[2]!=0) res[2][30]=a23;
-  if (res[2]!=0) res[2][31]=a23;
-  if (res[2]!=0) res[2][32]=a23;
+  if (res[2]!=NULL) { res[2][29]=a51; }
+  if (res[2]!=NULL) { res[2][30]=a23; }
+  if (res[2]!=NULL) { res[2][31]=a23; }
+  if (res[2]!=NULL) { res[2][32]=a23; }
   a52=(a00*a07);
   a53=TRICEPT_FMA(a52,a09,a12);
-  if (res[2]!=0) res[2][33]=a53;
+  if (res[2]!=NULL) { res[2][33]=a53; }
   a54=(a04*a06);
   a12=TRICEPT_FMA(a15,a07,a54);
   a54=TRICEPT_FMA(a12,a09,-a19);
-  if (res[2]!=0) res[2][34]=a54;
+  if (res[2]!=NULL) { res[2][34]=a54; }
   a55=(a24*a07);
   a19=TRICEPT_FMA(a14,a06,-a55);
   a55=TRICEPT_FMA(a19,a09,a25);
-  if (res[2]!=0) res[2][35]=a55;
-  a25=arg[1]? arg[1][1] : 0;
-  a56=arg[1]? arg[1][2] : 0;
+  if (res[2]!=NULL) { res[2][35]=a55; }
+  a25=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
+  a56=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
   a58=(a01*a25);
   a59=(a03*a58);
   a57=TRICEPT_FMA(a00,a56,-a59);
-  a59=arg[1]? arg[1][4] : 0;
+  a59=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
   a60=(a09*a59);
   a62=(a08*a58);
   a61=TRICEPT_FMA(a00,a60,a62);
   a62=(a08*a59);
-  a64=arg[1]? arg[1][3] : 0;
+  a64=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
   a65=(a06*a64);
   a66=(a09*a65);
   a63=TRICEPT_FMA(a07,a62,-a66);
@@ -361,8 +353,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a70=(a70+a72);
   a70=(a05*a70);
   a57=TRICEPT_FMA(-a59,a70,a57);
-  if (res[3]!=0) res[3][0]=a57;
-  a57=arg[1]? arg[1][0] : 0;
+  if (res[3]!=NULL) { res[3][0]=a57; }
+  a57=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
   a72=(a14*a57);
   a73=(a01*a72);
   a70=TRICEPT_FMA(a04,a67,-a73);
@@ -417,7 +409,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a29=(a29+a80);
   a29=(a05*a29);
   a16=TRICEPT_FMA(a59,a29,a16);
-  if (res[3]!=0) res[3][1]=a16;
+  if (res[3]!=NULL) { res[3][1]=a16; }
   a17=(a17*a72);
   a68=TRICEPT_FMA(a04,a68,-a17);
   a77=(a77+a61);
@@ -459,12 +451,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a32=(a32-a22);
   a05=(a05*a32);
   a57=TRICEPT_FMA(a59,a05,a57);
-  if (res[3]!=0) res[3][2]=a57;
+  if (res[3]!=NULL) { res[3][2]=a57; }
   a32=(a06*a58);
   a05=TRICEPT_FMA(a00,a66,-a32);
   a05=(a59*a05);
   a57=TRICEPT_FMA(a64,a67,-a05);
-  a05=arg[1]? arg[1][5] : 0;
+  a05=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
   a32=(a00*a65);
   a58=TRICEPT_FMA(a07,a58,a32);
   a58=(a09*a58);
@@ -473,7 +465,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a67=TRICEPT_FMA(a08,a67,-a58);
   a52=(a52+a67);
   a57=TRICEPT_FMA(a05,a52,a57);
-  if (res[3]!=0) res[3][3]=a57;
+  if (res[3]!=NULL) { res[3][3]=a57; }
   a52=(a15*a65);
   a57=TRICEPT_FMA(a07,a78,-a52);
   a67=(a06*a72);
@@ -492,7 +484,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a72=(a72+a78);
   a27=TRICEPT_FMA(a59,a72,a27);
   a57=TRICEPT_FMA(a05,a57,-a27);
-  if (res[3]!=0) res[3][4]=a57;
+  if (res[3]!=NULL) { res[3][4]=a57; }
   a64=(a64*a75);
   a25=TRICEPT_FMA(a25,a73,-a64);
   a57=(a24*a66);
@@ -512,7 +504,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=TRICEPT_FMA(a08,a75,a60);
   a09=(a09-a08);
   a25=TRICEPT_FMA(a05,a09,a25);
-  if (res[3]!=0) res[3][5]=a25;
+  if (res[3]!=NULL) { res[3][5]=a25; }
   a05=(a39*a18);
   a25=TRICEPT_FMA(a38,a21,-a05);
   a09=(a35*a21);
@@ -522,15 +514,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a60=(a30*a08);
   a09=TRICEPT_FMA(a33,a05,a60);
   a25=(a25/a09);
-  if (res[4]!=0) res[4][0]=a25;
+  if (res[4]!=NULL) { res[4][0]=a25; }
   a75=(a21*a33);
   a60=TRICEPT_FMA(a18,a30,a75);
   a60=(a60/a09);
-  if (res[4]!=0) res[4][1]=a60;
+  if (res[4]!=NULL) { res[4][1]=a60; }
   a38=(a30*a38);
   a39=TRICEPT_FMA(a33,a39,a38);
   a39=(a39/a09);
-  if (res[4]!=0) res[4][2]=a39;
+  if (res[4]!=NULL) { res[4][2]=a39; }
   a75=(a51*a54);
   a38=TRICEPT_FMA(a50,a55,-a75);
   a62=(a49*a55);
@@ -548,7 +540,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a65=(a07*a60);
   a06=TRICEPT_FMA(a38,a25,a65);
   a65=(-a06);
-  if (res[4]!=0) res[4][3]=a65;
+  if (res[4]!=NULL) { res[4][3]=a65; }
   a70=(a55*a18);
   a65=TRICEPT_FMA(a54,a21,a70);
   a65=(a65/a75);
@@ -563,7 +555,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a64=(a73*a60);
   a70=TRICEPT_FMA(a65,a25,a64);
   a64=(-a70);
-  if (res[4]!=0) res[4][4]=a64;
+  if (res[4]!=NULL) { res[4][4]=a64; }
   a57=(a18*a49);
   a64=TRICEPT_FMA(a01,a50,-a57);
   a64=(a64/a75);
@@ -578,118 +570,118 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a76=(a78*a25);
   a72=TRICEPT_FMA(a57,a60,-a76);
   a76=(-a72);
-  if (res[4]!=0) res[4][5]=a76;
+  if (res[4]!=NULL) { res[4][5]=a76; }
   a05=(a05/a09);
   a76=(-a05);
-  if (res[4]!=0) res[4][6]=a76;
+  if (res[4]!=NULL) { res[4][6]=a76; }
   a76=(a01*a30);
   a76=(a76/a09);
-  if (res[4]!=0) res[4][7]=a76;
+  if (res[4]!=NULL) { res[4][7]=a76; }
   a30=(a30*a35);
   a30=(a30/a09);
   a12=(-a30);
-  if (res[4]!=0) res[4][8]=a12;
+  if (res[4]!=NULL) { res[4][8]=a12; }
   a52=(a38*a05);
   a12=TRICEPT_FMA(a07,a76,-a52);
   a52=(-a12);
-  if (res[4]!=0) res[4][9]=a52;
+  if (res[4]!=NULL) { res[4][9]=a52; }
   a67=(a65*a05);
   a52=TRICEPT_FMA(a73,a76,-a67);
   a67=(-a52);
-  if (res[4]!=0) res[4][10]=a67;
+  if (res[4]!=NULL) { res[4][10]=a67; }
   a58=(a57*a76);
   a67=TRICEPT_FMA(a78,a05,a58);
   a58=(-a67);
-  if (res[4]!=0) res[4][11]=a58;
+  if (res[4]!=NULL) { res[4][11]=a58; }
   a08=(a08/a09);
   a58=(-a08);
-  if (res[4]!=0) res[4][12]=a58;
+  if (res[4]!=NULL) { res[4][12]=a58; }
   a58=(a01*a33);
   a58=(a58/a09);
   a32=(-a58);
-  if (res[4]!=0) res[4][13]=a32;
+  if (res[4]!=NULL) { res[4][13]=a32; }
   a33=(a33*a35);
   a33=(a33/a09);
-  if (res[4]!=0) res[4][14]=a33;
+  if (res[4]!=NULL) { res[4][14]=a33; }
   a07=(a07*a58);
   a35=TRICEPT_FMA(a38,a08,a07);
-  if (res[4]!=0) res[4][15]=a35;
+  if (res[4]!=NULL) { res[4][15]=a35; }
   a73=(a73*a58);
   a07=TRICEPT_FMA(a65,a08,a73);
-  if (res[4]!=0) res[4][16]=a07;
+  if (res[4]!=NULL) { res[4][16]=a07; }
   a57=(a57*a58);
   a73=TRICEPT_FMA(a78,a08,-a57);
   a57=(-a73);
-  if (res[4]!=0) res[4][17]=a57;
+  if (res[4]!=NULL) { res[4][17]=a57; }
   a32=(a05*a26);
   a57=TRICEPT_FMA(a08,a20,-a32);
-  if (res[4]!=0) res[4][18]=a57;
+  if (res[4]!=NULL) { res[4][18]=a57; }
   a22=(a58*a20);
   a32=TRICEPT_FMA(a76,a26,a22);
-  if (res[4]!=0) res[4][19]=a32;
+  if (res[4]!=NULL) { res[4][19]=a32; }
   a71=(a33*a20);
   a22=TRICEPT_FMA(a30,a26,a71);
   a71=(-a22);
-  if (res[4]!=0) res[4][20]=a71;
+  if (res[4]!=NULL) { res[4][20]=a71; }
   a79=(a35*a20);
   a71=TRICEPT_FMA(a12,a26,a79);
   a38=(a38-a71);
-  if (res[4]!=0) res[4][21]=a38;
+  if (res[4]!=NULL) { res[4][21]=a38; }
   a79=(a07*a20);
   a71=TRICEPT_FMA(a52,a26,a79);
   a65=(a65-a71);
-  if (res[4]!=0) res[4][22]=a65;
+  if (res[4]!=NULL) { res[4][22]=a65; }
   a79=(a67*a26);
   a71=TRICEPT_FMA(a73,a20,-a79);
   a71=(a71-a78);
-  if (res[4]!=0) res[4][23]=a71;
+  if (res[4]!=NULL) { res[4][23]=a71; }
   a79=(a08*a13);
   a78=TRICEPT_FMA(a25,a26,a79);
   a79=(-a78);
-  if (res[4]!=0) res[4][24]=a79;
+  if (res[4]!=NULL) { res[4][24]=a79; }
   a44=(a58*a13);
   a79=TRICEPT_FMA(a60,a26,a44);
   a44=(-a79);
-  if (res[4]!=0) res[4][25]=a44;
+  if (res[4]!=NULL) { res[4][25]=a44; }
   a42=(a39*a26);
   a44=TRICEPT_FMA(a33,a13,-a42);
-  if (res[4]!=0) res[4][26]=a44;
+  if (res[4]!=NULL) { res[4][26]=a44; }
   a69=(a35*a13);
   a42=TRICEPT_FMA(a06,a26,a69);
   a42=(a42+a19);
-  if (res[4]!=0) res[4][27]=a42;
+  if (res[4]!=NULL) { res[4][27]=a42; }
   a69=(a07*a13);
   a19=TRICEPT_FMA(a70,a26,a69);
   a19=(a19+a66);
-  if (res[4]!=0) res[4][28]=a19;
+  if (res[4]!=NULL) { res[4][28]=a19; }
   a66=(a73*a13);
   a26=TRICEPT_FMA(a72,a26,-a66);
   a26=(a26-a27);
-  if (res[4]!=0) res[4][29]=a26;
+  if (res[4]!=NULL) { res[4][29]=a26; }
   a66=(a05*a13);
   a27=TRICEPT_FMA(a25,a20,a66);
-  if (res[4]!=0) res[4][30]=a27;
+  if (res[4]!=NULL) { res[4][30]=a27; }
   a69=(a76*a13);
   a66=TRICEPT_FMA(a60,a20,-a69);
-  if (res[4]!=0) res[4][31]=a66;
+  if (res[4]!=NULL) { res[4][31]=a66; }
   a63=(a30*a13);
   a69=TRICEPT_FMA(a39,a20,a63);
-  if (res[4]!=0) res[4][32]=a69;
+  if (res[4]!=NULL) { res[4][32]=a69; }
   a56=(a06*a20);
   a63=TRICEPT_FMA(a12,a13,-a56);
   a63=(a63-a62);
-  if (res[4]!=0) res[4][33]=a63;
+  if (res[4]!=NULL) { res[4][33]=a63; }
   a56=(a70*a20);
   a62=TRICEPT_FMA(a52,a13,-a56);
   a62=(a62-a59);
-  if (res[4]!=0) res[4][34]=a62;
+  if (res[4]!=NULL) { res[4][34]=a62; }
   a20=(a72*a20);
   a13=TRICEPT_FMA(a67,a13,-a20);
   a13=(a13+a64);
-  if (res[4]!=0) res[4][35]=a13;
+  if (res[4]!=NULL) { res[4][35]=a13; }
   a09=(a09*a75);
   a09=casadi_fabs(a09);
-  a23=(a23<a09);
+  a23=((a23<a09) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
   a53=casadi_fabs(a53);
   a54=casadi_fabs(a54);
   a53=(a53+a54);
@@ -732,30 +724,30 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=casadi_fabs(a28);
   a11=(a11+a28);
   a11=(a11+a34);
-  a34=(a36<=a11);
-  a11=(a34?a11:0);
-  a34=(!a34);
-  a34=(a34?a36:0);
+  a34=((a36<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a34=((a34!=TRICEPT_R(0.0)) ? a36 : TRICEPT_R(0.0));
   a11=(a11+a34);
-  a34=(a46<=a11);
-  a11=(a34?a11:0);
-  a34=(!a34);
-  a34=(a34?a46:0);
+  a34=((a46<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a34=((a34!=TRICEPT_R(0.0)) ? a46 : TRICEPT_R(0.0));
   a11=(a11+a34);
-  a34=(a43<=a11);
-  a11=(a34?a11:0);
-  a34=(!a34);
-  a34=(a34?a43:0);
+  a34=((a43<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a34=((a34!=TRICEPT_R(0.0)) ? a43 : TRICEPT_R(0.0));
   a11=(a11+a34);
-  a34=(a41<=a11);
-  a11=(a34?a11:0);
-  a34=(!a34);
-  a34=(a34?a41:0);
+  a34=((a41<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a34=((a34!=TRICEPT_R(0.0)) ? a41 : TRICEPT_R(0.0));
   a11=(a11+a34);
-  a34=(a53<=a11);
-  a11=(a34?a11:0);
-  a34=(!a34);
-  a34=(a34?a53:0);
+  a34=((a53<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a34=((a34!=TRICEPT_R(0.0)) ? a53 : TRICEPT_R(0.0));
   a11=(a11+a34);
   a27=casadi_fabs(a27);
   a66=casadi_fabs(a66);
@@ -823,35 +815,35 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a25=(a25+a70);
   a72=casadi_fabs(a72);
   a25=(a25+a72);
-  a72=(a05<=a25);
-  a25=(a72?a25:0);
-  a72=(!a72);
-  a72=(a72?a05:0);
+  a72=((a05<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a72!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
+  a72=((a72==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a72=((a72!=TRICEPT_R(0.0)) ? a05 : TRICEPT_R(0.0));
   a25=(a25+a72);
-  a72=(a08<=a25);
-  a25=(a72?a25:0);
-  a72=(!a72);
-  a72=(a72?a08:0);
+  a72=((a08<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a72!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
+  a72=((a72==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a72=((a72!=TRICEPT_R(0.0)) ? a08 : TRICEPT_R(0.0));
   a25=(a25+a72);
-  a72=(a57<=a25);
-  a25=(a72?a25:0);
-  a72=(!a72);
-  a72=(a72?a57:0);
+  a72=((a57<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a72!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
+  a72=((a72==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a72=((a72!=TRICEPT_R(0.0)) ? a57 : TRICEPT_R(0.0));
   a25=(a25+a72);
-  a72=(a78<=a25);
-  a25=(a72?a25:0);
-  a72=(!a72);
-  a72=(a72?a78:0);
+  a72=((a78<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a72!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
+  a72=((a72==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a72=((a72!=TRICEPT_R(0.0)) ? a78 : TRICEPT_R(0.0));
   a25=(a25+a72);
-  a72=(a27<=a25);
-  a25=(a72?a25:0);
-  a72=(!a72);
-  a72=(a72?a27:0);
+  a72=((a27<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a72!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
+  a72=((a72==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a72=((a72!=TRICEPT_R(0.0)) ? a27 : TRICEPT_R(0.0));
   a25=(a25+a72);
   a11=(a11*a25);
   a11=(TRICEPT_R(1.)/a11);
-  a23=(a23?a11:0);
-  if (res[5]!=0) res[5][0]=a23;
+  a23=((a23!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  if (res[5]!=NULL) { res[5][0]=a23; }
   a01=(a01*a02);
   a11=TRICEPT_R(1.7999999999999999e-01);
   a18=(a18*a02);
@@ -864,7 +856,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_FMA(a11,a14,a21);
   a23=TRICEPT_FMA(a11,a11,a23);
   a23=TRICEPT_SQRT(a23);
-  if (res[6]!=0) res[6][0]=a23;
+  if (res[6]!=NULL) { res[6][0]=a23; }
   a23=-TRICEPT_R(1.5588457268100001e-01);
   a11=TRICEPT_FMA(a23,a00,a01);
   a02=-TRICEPT_R(3.8971143170299999e-01);
@@ -882,7 +874,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a21+a23);
   a11=TRICEPT_FMA(a23,a23,a11);
   a11=TRICEPT_SQRT(a11);
-  if (res[6]!=0) res[6][1]=a11;
+  if (res[6]!=NULL) { res[6][1]=a11; }
   a11=TRICEPT_R(1.5588457268100001e-01);
   a01=TRICEPT_FMA(a11,a00,a01);
   a00=TRICEPT_R(3.8971143170299999e-01);
@@ -896,7 +888,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=(a21+a25);
   a01=TRICEPT_FMA(a21,a21,a01);
   a01=TRICEPT_SQRT(a01);
-  if (res[6]!=0) res[6][2]=a01;
+  if (res[6]!=NULL) { res[6][2]=a01; }
   return 0;
 }
 
@@ -923,66 +915,73 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_tool_kinematics_n_in(void) { return 2;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_tool_kinematics_n_out(void) { return 7;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_tool_kinematics_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_tool_kinematics_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    case 1: return "xdot";
-    default: return 0;
+    case 0: r = "x"; break;
+    case 1: r = "xdot"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_tool_kinematics_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "p_e";
-    case 1: return "R_e";
-    case 2: return "jac_e";
-    case 3: return "jac_e_dot_xdot";
-    case 4: return "jac_e_inv";
-    case 5: return "rcond";
-    case 6: return "q_p";
-    default: return 0;
+    case 0: r = "p_e"; break;
+    case 1: r = "R_e"; break;
+    case 2: r = "jac_e"; break;
+    case 3: r = "jac_e_dot_xdot"; break;
+    case 4: r = "jac_e_inv"; break;
+    case 5: r = "rcond"; break;
+    case 6: r = "q_p"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_tool_kinematics_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    case 1: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    case 1: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_tool_kinematics_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    case 1: return casadi_s2;
-    case 2: return casadi_s3;
-    case 3: return casadi_s0;
-    case 4: return casadi_s3;
-    case 5: return casadi_s4;
-    case 6: return casadi_s1;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    case 1: r = casadi_s2; break;
+    case 2: r = casadi_s3; break;
+    case 3: r = casadi_s0; break;
+    case 4: r = casadi_s3; break;
+    case 5: r = casadi_s4; break;
+    case 6: r = casadi_s1; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_tool_kinematics_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
-  if (sz_res) *sz_res = 7;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 2; }
+  if (sz_res!=NULL) { *sz_res = 7; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_tool_kinematics_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 7*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = ((casadi_int)sizeof(const casadi_real*))*2; }
+  if (sz_res!=NULL) { *sz_res = ((casadi_int)sizeof(casadi_real*))*7; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

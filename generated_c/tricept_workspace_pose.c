@@ -6,8 +6,8 @@
 
 /* How to prefix internal symbols */
 #ifdef CASADI_CODEGEN_PREFIX
-  #define CASADI_NAMESPACE_CONCAT(NS, ID) _CASADI_NAMESPACE_CONCAT(NS, ID)
-  #define _CASADI_NAMESPACE_CONCAT(NS, ID) NS ## ID
+  #define CASADI_NAMESPACE_CONCAT(NS, ID) CASADI_NAMESPACE_CONCAT_(NS, ID)
+  #define CASADI_NAMESPACE_CONCAT_(NS, ID) NS ## ID
   #define CASADI_PREFIX(ID) CASADI_NAMESPACE_CONCAT(CODEGEN_PREFIX, ID)
 #else
   #define CASADI_PREFIX(ID) tricept_workspace_pose_ ## ID
@@ -30,6 +30,7 @@
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_sq CASADI_PREFIX(sq)
+#define casadi_sincos_in CASADI_PREFIX(sincos_in)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -46,16 +47,9 @@
   #endif
 #endif
 
-casadi_real casadi_sq(casadi_real x) { return x*x;}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
-casadi_real casadi_fabs(casadi_real x) {
-/* Pre-c99 compatibility */
-#if __STDC_VERSION__ < 199901L
-  return x>0 ? x : -x;
-#else
-  return TRICEPT_FABS(x);
-#endif
-}
+static casadi_real casadi_fabs(casadi_real x) { return TRICEPT_FABS(x); }
 
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void tricept_workspace_pose_casadi_version(int* major, int* minor, int* patch) {
@@ -74,53 +68,51 @@ static const casadi_int casadi_s2[3] = {1, 1, 1};
  * double, a branch-free loop the compiler can vectorise, within one ulp of libm's for
  * |x| < 1e2 and libm's own values beyond; for another casadi_real or with TRICEPT_LIBM_TRIG
  * defined, libm's (the TRICEPT_LIBM_TRIG build is bit-identical to CasADi's code). */
-#include <float.h>
-static void casadi_sincos_in(const casadi_real* x, int n, int used, casadi_real* s, casadi_real* c) {
-  int i;
-  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87). */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || FLT_EVAL_METHOD != 0
-  if (1) {
-#else
-  if (sizeof(casadi_real) != sizeof(double)) {
-#endif
-    for (i=0; i<n; ++i) {
-      if (!(used >> i & 1)) continue;
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, casadi_real* s, casadi_real* c) {
+  unsigned int lane;
+  /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
+   * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
-    return;
   }
+#else
+  int i;
   for (i=0; i<n; ++i) {
     casadi_real k, m, r, z, v, w, p, q, hz, t, sr, cr, ss, cc;
     /* k = x 2/pi and m = k - 4 round(k/4), both rounded to nearest by adding 1.5 2^52 */
-    k=(x[i]*TRICEPT_R(6.3661977236758138e-01)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
-    m=k-TRICEPT_R(4.0)*((k*TRICEPT_R(0.25)+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0));
-    r=(((x[i]-k*TRICEPT_R(1.5707963267341256e+00))-k*TRICEPT_R(6.077100506303966e-11))-k*TRICEPT_R(2.0222662487111665e-21))
-      -k*TRICEPT_R(8.4784276603689e-32);
+    k=((x[i]*TRICEPT_R(6.3661977236758138e-01))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0);
+    m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(6755399441055744.0))-TRICEPT_R(6755399441055744.0)));
+    r=(((x[i]-(k*TRICEPT_R(1.5707963267341256e+00)))-(k*TRICEPT_R(6.077100506303966e-11)))-(k*TRICEPT_R(2.0222662487111665e-21)))
+      -(k*TRICEPT_R(8.4784276603689e-32));
     z=r*r;
     v=z*r;
     w=z*z;
     /* the kernels' polynomials in z by Estrin's scheme (shorter dependency chains than Horner's) */
-    p=(-TRICEPT_R(1.6666666666666632e-01)+z*TRICEPT_R(8.33333333332249e-03))+w*((-TRICEPT_R(1.984126982985795e-04)+z*TRICEPT_R(2.7557313707070068e-06))
-      +w*(-TRICEPT_R(2.5050760253406863e-08)+z*TRICEPT_R(1.58969099521155e-10)));
-    sr=r+v*p;
-    q=w*((TRICEPT_R(4.16666666666666e-02)+z*-TRICEPT_R(1.388888888887411e-03))+w*((TRICEPT_R(2.480158728947673e-05)+z*-TRICEPT_R(2.7557314351390663e-07))
-      +w*(TRICEPT_R(2.087572321298175e-09)+z*-TRICEPT_R(1.1359647557788195e-11))));
+    p=(-TRICEPT_R(1.6666666666666632e-01)+(z*TRICEPT_R(8.33333333332249e-03)))+(w*((-TRICEPT_R(1.984126982985795e-04)+(z*TRICEPT_R(2.7557313707070068e-06)))
+      +(w*(-TRICEPT_R(2.5050760253406863e-08)+(z*TRICEPT_R(1.58969099521155e-10))))));
+    sr=r+(v*p);
+    q=w*((TRICEPT_R(4.16666666666666e-02)+(z*-TRICEPT_R(1.388888888887411e-03)))+(w*((TRICEPT_R(2.480158728947673e-05)+(z*-TRICEPT_R(2.7557314351390663e-07)))
+      +(w*(TRICEPT_R(2.087572321298175e-09)+(z*-TRICEPT_R(1.1359647557788195e-11)))))));
     hz=TRICEPT_R(0.5)*z;
     t=TRICEPT_R(1.0)-hz;
     cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
     /* m in -2..2 is k mod 4: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr for 0, 1, 2, 3 */
-    ss=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? cr : sr;
-    cc=(m==TRICEPT_R(1.0) || m==-TRICEPT_R(1.0)) ? sr : cr;
-    s[i]=(m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0) || m==-TRICEPT_R(1.0)) ? -ss : ss;
-    c[i]=(m==TRICEPT_R(1.0) || m==TRICEPT_R(2.0) || m==-TRICEPT_R(2.0)) ? -cc : cc;
+    ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+    cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+    s[i]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+    c[i]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
   }
-  for (i=0; i<n; ++i) {
-    if ((used >> i & 1) && !(TRICEPT_FABS(x[i])<TRICEPT_R(1e2)) && x[i]==x[i]) {
-      s[i]=TRICEPT_SIN(x[i]);
-      c[i]=TRICEPT_COS(x[i]);
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((((used >> lane) & 1U) != 0U) && !(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2))) && (x[lane]==x[lane])) {
+      s[lane]=TRICEPT_SIN(x[lane]);
+      c[lane]=TRICEPT_COS(x[lane]);
     }
   }
+#endif
 }
 
 /* tricept_workspace_pose:(x[6])->(p_e[3],o_w[3],q_p[3],det_jp_inv,rcond_jp,det_je,rcond_je,w_v) */
@@ -132,19 +124,19 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
   casadi_real a48, a49, a50, a51;
   casadi_real tricept_s0[5], tricept_c0[5];
-  static const casadi_real tricept_zero[5] = {0};
-  casadi_sincos_in(arg[0] ? arg[0]+0 : tricept_zero, 5, 27, tricept_s0, tricept_c0);
-  a00=arg[0]? arg[0][1] : 0;
+  static const casadi_real tricept_zero[5] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
+  casadi_sincos_in((arg[0]!=NULL) ? arg[0] : tricept_zero, 5, 27U, tricept_s0, tricept_c0);
+  a00=(arg[0]!=NULL) ? arg[0][1] : TRICEPT_R(0.0);
   a01=tricept_s0[1];
-  a02=arg[0]? arg[0][2] : 0;
+  a02=(arg[0]!=NULL) ? arg[0][2] : TRICEPT_R(0.0);
   a03=TRICEPT_R(2.0000000000000001e-01);
   a03=(a02+a03);
   a04=(a01*a03);
   a05=TRICEPT_R(1.4999999999999999e-01);
   a00=tricept_c0[1];
-  a06=arg[0]? arg[0][3] : 0;
+  a06=(arg[0]!=NULL) ? arg[0][3] : TRICEPT_R(0.0);
   a07=tricept_c0[3];
-  a08=arg[0]? arg[0][4] : 0;
+  a08=(arg[0]!=NULL) ? arg[0][4] : TRICEPT_R(0.0);
   a09=tricept_s0[4];
   a10=(a07*a09);
   a08=tricept_c0[4];
@@ -152,8 +144,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a11=TRICEPT_FMA(a00,a10,a12);
   a11=(a05*a11);
   a13=(a04+a11);
-  if (res[0]!=0) res[0][0]=a13;
-  a13=arg[0]? arg[0][0] : 0;
+  if (res[0]!=NULL) { res[0][0]=a13; }
+  a13=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a14=tricept_s0[0];
   a15=(a14*a01);
   a13=tricept_c0[0];
@@ -167,7 +159,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a05*a16);
   a20=(a18*a03);
   a21=(a16-a20);
-  if (res[0]!=0) res[0][1]=a21;
+  if (res[0]!=NULL) { res[0][1]=a21; }
   a21=(a13*a00);
   a22=(a21*a03);
   a24=(a13*a01);
@@ -177,11 +169,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a23=(a23+a25);
   a23=(a05*a23);
   a26=(a22+a23);
-  if (res[0]!=0) res[0][2]=a26;
-  if (res[1]!=0) res[1][0]=a04;
+  if (res[0]!=NULL) { res[0][2]=a26; }
+  if (res[1]!=NULL) { res[1][0]=a04; }
   a20=(-a20);
-  if (res[1]!=0) res[1][1]=a20;
-  if (res[1]!=0) res[1][2]=a22;
+  if (res[1]!=NULL) { res[1][1]=a20; }
+  if (res[1]!=NULL) { res[1][2]=a22; }
   a22=(a01*a02);
   a04=TRICEPT_R(1.7999999999999999e-01);
   a26=(a04*a13);
@@ -196,7 +188,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a30=(a29+a04);
   a20=TRICEPT_FMA(a30,a30,a20);
   a20=TRICEPT_SQRT(a20);
-  if (res[2]!=0) res[2][0]=a20;
+  if (res[2]!=NULL) { res[2][0]=a20; }
   a31=-TRICEPT_R(1.5588457268100001e-01);
   a32=TRICEPT_FMA(a31,a00,a22);
   a33=-TRICEPT_R(3.8971143170299999e-01);
@@ -214,7 +206,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a38=(a29+a38);
   a33=TRICEPT_FMA(a38,a38,a33);
   a33=TRICEPT_SQRT(a33);
-  if (res[2]!=0) res[2][1]=a33;
+  if (res[2]!=NULL) { res[2][1]=a33; }
   a39=TRICEPT_R(1.5588457268100001e-01);
   a40=TRICEPT_FMA(a39,a00,a22);
   a41=TRICEPT_R(3.8971143170299999e-01);
@@ -228,7 +220,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a29=(a29+a37);
   a41=TRICEPT_FMA(a29,a29,a41);
   a41=TRICEPT_SQRT(a41);
-  if (res[2]!=0) res[2][2]=a41;
+  if (res[2]!=NULL) { res[2][2]=a41; }
   a30=(TRICEPT_R(2.)*a30);
   a37=(a00*a14);
   a27=(a02*a37);
@@ -308,7 +300,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a29=(a45*a33);
   a41=TRICEPT_FMA(a22,a32,-a29);
   a49=TRICEPT_FMA(a42,a41,a49);
-  if (res[3]!=0) res[3][0]=a49;
+  if (res[3]!=NULL) { res[3][0]=a49; }
   a29=TRICEPT_R(0.);
   a36=casadi_fabs(a33);
   a27=casadi_fabs(a32);
@@ -325,15 +317,15 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a39=(a39+a20);
   a20=casadi_fabs(a42);
   a39=(a39+a20);
-  a20=(a27<=a39);
-  a39=(a20?a39:0);
-  a20=(!a20);
-  a20=(a20?a27:0);
+  a20=((a27<=a39) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a39=((a20!=TRICEPT_R(0.0)) ? a39 : TRICEPT_R(0.0));
+  a20=((a20==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a20=((a20!=TRICEPT_R(0.0)) ? a27 : TRICEPT_R(0.0));
   a39=(a39+a20);
-  a20=(a36<=a39);
-  a39=(a20?a39:0);
-  a20=(!a20);
-  a20=(a20?a36:0);
+  a20=((a36<=a39) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a39=((a20!=TRICEPT_R(0.0)) ? a39 : TRICEPT_R(0.0));
+  a20=((a20==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a20=((a20!=TRICEPT_R(0.0)) ? a36 : TRICEPT_R(0.0));
   a39=(a39+a20);
   a41=casadi_fabs(a41);
   a36=(a32*a26);
@@ -362,22 +354,22 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a34=TRICEPT_FMA(a34,a40,-a42);
   a34=casadi_fabs(a34);
   a48=(a48+a34);
-  a34=(a38<=a48);
-  a48=(a34?a48:0);
-  a34=(!a34);
-  a34=(a34?a38:0);
+  a34=((a38<=a48) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a48=((a34!=TRICEPT_R(0.0)) ? a48 : TRICEPT_R(0.0));
+  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a34=((a34!=TRICEPT_R(0.0)) ? a38 : TRICEPT_R(0.0));
   a48=(a48+a34);
-  a34=(a41<=a48);
-  a48=(a34?a48:0);
-  a34=(!a34);
-  a34=(a34?a41:0);
+  a34=((a41<=a48) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a48=((a34!=TRICEPT_R(0.0)) ? a48 : TRICEPT_R(0.0));
+  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a34=((a34!=TRICEPT_R(0.0)) ? a41 : TRICEPT_R(0.0));
   a48=(a48+a34);
   a39=(a39*a48);
-  a48=(a29<a39);
+  a48=((a29<a39) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
   a49=casadi_fabs(a49);
   a49=(a49/a39);
-  a48=(a48?a49:0);
-  if (res[4]!=0) res[4][0]=a48;
+  a48=((a48!=TRICEPT_R(0.0)) ? a49 : TRICEPT_R(0.0));
+  if (res[4]!=NULL) { res[4][0]=a48; }
   a48=(a03*a43);
   a49=(a03*a24);
   a34=(a03*a00);
@@ -412,9 +404,9 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a20=TRICEPT_FMA(a26,a46,a33);
   a19=TRICEPT_FMA(-a21,a20,a19);
   a33=(a41*a19);
-  if (res[5]!=0) res[5][0]=a33;
+  if (res[5]!=NULL) { res[5][0]=a33; }
   a33=casadi_fabs(a33);
-  a33=(a29<a33);
+  a33=((a29<a33) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
   a36=casadi_fabs(a22);
   a27=casadi_fabs(a46);
   a36=(a36+a27);
@@ -498,30 +490,30 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a43=(a43+a17);
   a17=TRICEPT_R(1.);
   a43=(a43+a17);
-  a17=(a04<=a43);
-  a43=(a17?a43:0);
-  a17=(!a17);
-  a17=(a17?a04:0);
+  a17=((a04<=a43) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a43=((a17!=TRICEPT_R(0.0)) ? a43 : TRICEPT_R(0.0));
+  a17=((a17==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a17!=TRICEPT_R(0.0)) ? a04 : TRICEPT_R(0.0));
   a43=(a43+a17);
-  a17=(a06<=a43);
-  a43=(a17?a43:0);
-  a17=(!a17);
-  a17=(a17?a06:0);
+  a17=((a06<=a43) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a43=((a17!=TRICEPT_R(0.0)) ? a43 : TRICEPT_R(0.0));
+  a17=((a17==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a17!=TRICEPT_R(0.0)) ? a06 : TRICEPT_R(0.0));
   a43=(a43+a17);
-  a17=(a28<=a43);
-  a43=(a17?a43:0);
-  a17=(!a17);
-  a17=(a17?a28:0);
+  a17=((a28<=a43) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a43=((a17!=TRICEPT_R(0.0)) ? a43 : TRICEPT_R(0.0));
+  a17=((a17==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a17!=TRICEPT_R(0.0)) ? a28 : TRICEPT_R(0.0));
   a43=(a43+a17);
-  a17=(a35<=a43);
-  a43=(a17?a43:0);
-  a17=(!a17);
-  a17=(a17?a35:0);
+  a17=((a35<=a43) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a43=((a17!=TRICEPT_R(0.0)) ? a43 : TRICEPT_R(0.0));
+  a17=((a17==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a17!=TRICEPT_R(0.0)) ? a35 : TRICEPT_R(0.0));
   a43=(a43+a17);
-  a17=(a36<=a43);
-  a43=(a17?a43:0);
-  a17=(!a17);
-  a17=(a17?a36:0);
+  a17=((a36<=a43) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a43=((a17!=TRICEPT_R(0.0)) ? a43 : TRICEPT_R(0.0));
+  a17=((a17==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a17!=TRICEPT_R(0.0)) ? a36 : TRICEPT_R(0.0));
   a43=(a43+a17);
   a36=(a49*a18);
   a17=TRICEPT_FMA(a03,a21,-a36);
@@ -698,35 +690,35 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=(a17+a10);
   a19=casadi_fabs(a19);
   a17=(a17+a19);
-  a19=(a39<=a17);
-  a17=(a19?a17:0);
-  a19=(!a19);
-  a19=(a19?a39:0);
+  a19=((a39<=a17) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a19!=TRICEPT_R(0.0)) ? a17 : TRICEPT_R(0.0));
+  a19=((a19==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a19=((a19!=TRICEPT_R(0.0)) ? a39 : TRICEPT_R(0.0));
   a17=(a17+a19);
-  a19=(a42<=a17);
-  a17=(a19?a17:0);
-  a19=(!a19);
-  a19=(a19?a42:0);
+  a19=((a42<=a17) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a19!=TRICEPT_R(0.0)) ? a17 : TRICEPT_R(0.0));
+  a19=((a19==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a19=((a19!=TRICEPT_R(0.0)) ? a42 : TRICEPT_R(0.0));
   a17=(a17+a19);
-  a19=(a41<=a17);
-  a17=(a19?a17:0);
-  a19=(!a19);
-  a19=(a19?a41:0);
+  a19=((a41<=a17) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a19!=TRICEPT_R(0.0)) ? a17 : TRICEPT_R(0.0));
+  a19=((a19==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a19=((a19!=TRICEPT_R(0.0)) ? a41 : TRICEPT_R(0.0));
   a17=(a17+a19);
-  a19=(a13<=a17);
-  a17=(a19?a17:0);
-  a19=(!a19);
-  a19=(a19?a13:0);
+  a19=((a13<=a17) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a19!=TRICEPT_R(0.0)) ? a17 : TRICEPT_R(0.0));
+  a19=((a19==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a19=((a19!=TRICEPT_R(0.0)) ? a13 : TRICEPT_R(0.0));
   a17=(a17+a19);
-  a19=(a36<=a17);
-  a17=(a19?a17:0);
-  a19=(!a19);
-  a19=(a19?a36:0);
+  a19=((a36<=a17) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a17=((a19!=TRICEPT_R(0.0)) ? a17 : TRICEPT_R(0.0));
+  a19=((a19==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a19=((a19!=TRICEPT_R(0.0)) ? a36 : TRICEPT_R(0.0));
   a17=(a17+a19);
   a43=(a43*a17);
   a43=(TRICEPT_R(1.)/a43);
-  a33=(a33?a43:0);
-  if (res[6]!=0) res[6][0]=a33;
+  a33=((a33!=TRICEPT_R(0.0)) ? a43 : TRICEPT_R(0.0));
+  if (res[6]!=NULL) { res[6][0]=a33; }
   a43=casadi_sq(a01);
   a33=TRICEPT_FMA(a00,a00,a43);
   a33=TRICEPT_FMA(a27,a27,a33);
@@ -776,10 +768,10 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a43=(a43*a05);
   a47=TRICEPT_FMA(a47,a50,-a43);
   a33=TRICEPT_FMA(a21,a47,a33);
-  a29=(a29<a33);
-  a29=(a29?a33:0);
+  a29=((a29<a33) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a29=((a29!=TRICEPT_R(0.0)) ? a33 : TRICEPT_R(0.0));
   a29=TRICEPT_SQRT(a29);
-  if (res[7]!=0) res[7][0]=a29;
+  if (res[7]!=NULL) { res[7][0]=a29; }
   return 0;
 }
 
@@ -806,66 +798,73 @@ CASADI_SYMBOL_EXPORT casadi_int tricept_workspace_pose_n_in(void) { return 1;}
 CASADI_SYMBOL_EXPORT casadi_int tricept_workspace_pose_n_out(void) { return 8;}
 
 CASADI_SYMBOL_EXPORT casadi_real tricept_workspace_pose_default_in(casadi_int i) {
-  switch (i) {
-    default: return 0;
-  }
+  (void)i;
+  return TRICEPT_R(0.0);
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_workspace_pose_name_in(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "x";
-    default: return 0;
+    case 0: r = "x"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const char* tricept_workspace_pose_name_out(casadi_int i) {
+  const char* r;
   switch (i) {
-    case 0: return "p_e";
-    case 1: return "o_w";
-    case 2: return "q_p";
-    case 3: return "det_jp_inv";
-    case 4: return "rcond_jp";
-    case 5: return "det_je";
-    case 6: return "rcond_je";
-    case 7: return "w_v";
-    default: return 0;
+    case 0: r = "p_e"; break;
+    case 1: r = "o_w"; break;
+    case 2: r = "q_p"; break;
+    case 3: r = "det_jp_inv"; break;
+    case 4: r = "rcond_jp"; break;
+    case 5: r = "det_je"; break;
+    case 6: r = "rcond_je"; break;
+    case 7: r = "w_v"; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_workspace_pose_sparsity_in(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s0;
-    default: return 0;
+    case 0: r = casadi_s0; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* tricept_workspace_pose_sparsity_out(casadi_int i) {
+  const casadi_int* r;
   switch (i) {
-    case 0: return casadi_s1;
-    case 1: return casadi_s1;
-    case 2: return casadi_s1;
-    case 3: return casadi_s2;
-    case 4: return casadi_s2;
-    case 5: return casadi_s2;
-    case 6: return casadi_s2;
-    case 7: return casadi_s2;
-    default: return 0;
+    case 0: r = casadi_s1; break;
+    case 1: r = casadi_s1; break;
+    case 2: r = casadi_s1; break;
+    case 3: r = casadi_s2; break;
+    case 4: r = casadi_s2; break;
+    case 5: r = casadi_s2; break;
+    case 6: r = casadi_s2; break;
+    case 7: r = casadi_s2; break;
+    default: r = NULL; break;
   }
+  return r;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_workspace_pose_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
-  if (sz_res) *sz_res = 8;
-  if (sz_iw) *sz_iw = 0;
-  if (sz_w) *sz_w = 0;
+  if (sz_arg!=NULL) { *sz_arg = 1; }
+  if (sz_res!=NULL) { *sz_res = 8; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 
 CASADI_SYMBOL_EXPORT int tricept_workspace_pose_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
-  if (sz_res) *sz_res = 8*sizeof(casadi_real*);
-  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
-  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  if (sz_arg!=NULL) { *sz_arg = (casadi_int)sizeof(const casadi_real*); }
+  if (sz_res!=NULL) { *sz_res = ((casadi_int)sizeof(casadi_real*))*8; }
+  if (sz_iw!=NULL) { *sz_iw = 0; }
+  if (sz_w!=NULL) { *sz_w = 0; }
   return 0;
 }
 

@@ -21,6 +21,7 @@ set_property(CACHE TRICEPT_REAL PROPERTY STRINGS double float)
 option(TRICEPT_CORE_ONLY "build only the core and the generated code (no simulation, tests or apps): for cross builds" OFF)
 option(TRICEPT_WERROR "treat warnings as errors" ON)
 option(TRICEPT_SANITIZE "build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TRICEPT_FUZZ "build only the libFuzzer targets of fuzz/ (needs clang): everything instrumented with ASan and UBSan" OFF)
 
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)
@@ -48,6 +49,14 @@ if(TRICEPT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(TRICEPT_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "TRICEPT_FUZZ needs clang for libFuzzer (CC=clang), got ${CMAKE_C_COMPILER_ID}")
+  endif()
+  # Coverage for the fuzzer in every object, and any undefined behaviour or bad access a crash.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 file(GLOB TRICEPT_GENERATED_SOURCES CONFIGURE_DEPENDS "${TRICEPT_GENERATED_DIR}/*.c")
 file(GLOB TRICEPT_GENERATED_HEADERS CONFIGURE_DEPENDS "${TRICEPT_GENERATED_DIR}/*.h")
@@ -63,7 +72,8 @@ target_link_libraries(tricept_generated PUBLIC m)
 target_compile_definitions(tricept_generated PUBLIC casadi_real=${TRICEPT_REAL})
 
 # The core: no heap, no global state (checked by the tests' link map and by ASan builds).
-add_library(tricept_core STATIC src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c)
+add_library(tricept_core STATIC src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c
+            src/monitor.c)
 add_library(tricept::core ALIAS tricept_core)
 set_target_properties(tricept_core PROPERTIES EXPORT_NAME core)
 target_include_directories(tricept_core PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>"
@@ -71,11 +81,12 @@ target_include_directories(tricept_core PUBLIC "$<BUILD_INTERFACE:${CMAKE_CURREN
                            PRIVATE src)
 target_link_libraries(tricept_core PUBLIC tricept_generated)
 set(TRICEPT_INSTALL_TARGETS tricept_generated tricept_core)
-set(TRICEPT_CORE_HEADERS include/th_status.h include/th_dk.h include/th_cldk.h include/th_path.h include/th_ctrl.h)
+set(TRICEPT_CORE_HEADERS include/th_status.h include/th_dk.h include/th_cldk.h include/th_path.h include/th_ctrl.h
+    include/th_monitor.h)
 
 if(NOT TRICEPT_CORE_ONLY)
   # Simulation only: plant, environment, closed loop.
-  add_library(tricept_sim STATIC src/plant.c src/sim.c src/workspace.c)
+  add_library(tricept_sim STATIC src/plant.c src/sim.c src/faults.c src/workspace.c)
   add_library(tricept::sim ALIAS tricept_sim)
   set_target_properties(tricept_sim PROPERTIES EXPORT_NAME sim)
   target_include_directories(tricept_sim PRIVATE src)
@@ -108,10 +119,21 @@ if(TRICEPT_CORE_ONLY)
   return()
 endif()
 
+if(TRICEPT_FUZZ)
+  # docs/reliability.md, "Fuzzing": one libFuzzer executable per public entry point fuzzed.
+  foreach(t dk cldk ctrl workspace base_params)
+    add_executable(fuzz_${t} fuzz/fuzz_${t}.c)
+    target_include_directories(fuzz_${t} PRIVATE src)
+    target_link_libraries(fuzz_${t} tricept_sim)
+    target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+  return()
+endif()
+
 if(TRICEPT_REAL STREQUAL "double")
   # One shared library for the command line (ctypes mirrors the structs in double).
   add_library(tricept_harness SHARED src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c
-              src/plant.c src/sim.c src/workspace.c ${TRICEPT_GENERATED_SOURCES})
+              src/monitor.c src/plant.c src/sim.c src/faults.c src/workspace.c ${TRICEPT_GENERATED_SOURCES})
   target_include_directories(tricept_harness PRIVATE include src "${TRICEPT_GENERATED_DIR}")
   target_compile_definitions(tricept_harness PRIVATE casadi_real=double)
   target_link_libraries(tricept_harness PRIVATE m)
@@ -126,7 +148,7 @@ target_include_directories(sim_check PRIVATE src)
 target_link_libraries(sim_check tricept_sim)
 add_test(NAME sim_check COMMAND sim_check)
 
-foreach(t math cldk dk controller contract workspace calibration)
+foreach(t math cldk dk controller contract workspace calibration monitor)
   add_executable(test_${t} tests/test_${t}.c)
   target_include_directories(test_${t} PRIVATE src)
   target_link_libraries(test_${t} tricept_sim)

@@ -9,6 +9,7 @@
 #include "th_cldk.h"
 #include "th_path.h"
 #include "th_ctrl.h"
+#include "th_monitor.h"
 #include "th_sim.h"
 #include "th_workspace.h"
 

@@ -48,9 +48,19 @@ th_status th_payload_base_params(th_real mass, const th_real com[3], const th_re
                                  th_real pi_b[TH_MAX_BASE_PARAMS]);
 
 typedef struct {
-  th_real kp_position[3], kd_position[3], kp_orientation[3], kd_orientation[3]; /* inner loop (15)-(16) */
-  th_real mass[3], damping[3], stiffness[3];                 /* translational impedance (17)-(18) */
-  th_real rot_mass[3], rot_damping[3], rot_stiffness[3];     /* rotational impedance (19)-(21) */
+  /* inner loop (15)-(16) */
+  th_real kp_position[3];
+  th_real kd_position[3];
+  th_real kp_orientation[3];
+  th_real kd_orientation[3];
+  /* translational impedance (17)-(18) */
+  th_real mass[3];
+  th_real damping[3];
+  th_real stiffness[3];
+  /* rotational impedance (19)-(21) */
+  th_real rot_mass[3];
+  th_real rot_damping[3];
+  th_real rot_stiffness[3];
   th_real dt;                                                /* control period, s */
   th_real min_rcond;   /* J_e reciprocal condition (1-norm) below which the policy applies */
   int singular_policy;
@@ -68,10 +78,13 @@ typedef struct {
 
 typedef struct {
   th_ctrl_params par;
-  th_real dp[3], dv[3]; /* p_d - p_c and its rate, base frame */
+  th_real dp[3];        /* p_d - p_c, base frame */
+  th_real dv[3];        /* its rate */
   th_real q_dc[4];      /* quaternion of R_c^T R_d (eta >= 0 is not enforced: it is integrated) */
   th_real dw[3];        /* R_c^T (w_d - w_c), compliant frame */
-  th_real phi[3], phidot[3]; /* the Euler forms' state instead of q_dc and dw: R(phi) = R_c^T R_d */
+  /* the Euler forms' state instead of q_dc and dw: R(phi) = R_c^T R_d */
+  th_real phi[3];
+  th_real phidot[3];
   th_frame_motion c;   /* the compliant frame of the last step */
   long steps;
 } th_ctrl_state;
@@ -79,7 +92,8 @@ typedef struct {
 typedef struct {
   th_real gamma[6];      /* generalized forces */
   th_real y[6];          /* resolved acceleration */
-  th_real p_e[3], quat_e[4];
+  th_real p_e[3];
+  th_real quat_e[4];
   th_real pos_error[3];  /* p_c - p_e */
   th_real ori_error[3];  /* eps of R_e^T R_c, base frame */
   th_real rcond_je;      /* reciprocal condition estimate of J_e */

@@ -11,8 +11,10 @@
  *
  * It computes in double in every build, float ones included: the roots of a degree-28
  * polynomial need it, and a controller calls it once, at start-up (on a single-precision FPU
- * it runs in software). No heap; about 8 KB of stack (gcc -fstack-usage, Cortex-M4F: 3.6 KB in
- * th_dk_solve, 2.8 KB in the root finder, 0.8 KB in the back substitution) and 15 KB of code. */
+ * it runs in software). No heap; at most 3.7 KB of stack for th_dk_all on the Cortex-M4F (the
+ * worst case over its call graph, libm included: tricept bench --target cortex-m4f,
+ * docs/embedding.md "Stack"; th_dk_nearest and th_cldk_init_from_legs, which also hold the
+ * solutions, need 4.7 KB) and about 15 KB of code. */
 #ifndef TH_DK_H
 #define TH_DK_H
 

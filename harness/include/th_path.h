@@ -9,9 +9,12 @@ extern "C" {
 #endif
 
 typedef struct {
-  th_real p[3], v[3], a[3];   /* position, velocity, acceleration */
-  th_real quat[4];            /* orientation */
-  th_real w[3], wdot[3];      /* angular velocity and acceleration, base frame */
+  th_real p[3];    /* position */
+  th_real v[3];    /* velocity */
+  th_real a[3];    /* acceleration */
+  th_real quat[4]; /* orientation */
+  th_real w[3];    /* angular velocity, base frame */
+  th_real wdot[3]; /* angular acceleration, base frame */
 } th_frame_motion;
 
 /* Quintic-in-time straight line from p0 to p1 and slerp from quat0 to quat1 (shorter way),

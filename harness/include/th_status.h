@@ -49,7 +49,8 @@ typedef enum {
   TH_E_DIVERGED = 8,  /* a result came out non-finite; nothing was written */
   TH_E_CAPACITY = 9,  /* an output buffer or a fixed-size table is too small */
   TH_E_AMBIGUOUS = 10, /* two direct-kinematics solutions within limits too close to tell apart */
-  TH_E_UNREACHABLE = 11 /* no direct-kinematics solution within the model's limits for these leg lengths */
+  TH_E_UNREACHABLE = 11, /* no direct-kinematics solution within the model's limits for these leg lengths */
+  TH_E_SENSOR = 12      /* a sensor channel failed for longer than the supervisor's hold budget: stop (th_monitor.h) */
 } th_status;
 
 /* Thresholds whose defaults depend on the precision (docs/harness.md, "Single precision"):

@@ -18,12 +18,15 @@
 
 static int check_positive3(const th_real* v) {
   int i;
-  for (i = 0; i < 3; ++i)
-    if (!(v[i] > 0)) return 0;
+  for (i = 0; i < 3; ++i) {
+    if (!(v[i] > TH_R(0.0))) {
+      return 0;
+    }
+  }
   return 1;
 }
 
-static int check_params(const th_ctrl_params* p) {
+static th_status check_params(const th_ctrl_params* p) {
   const th_real* all[10];
   int i;
   all[0] = p->kp_position;
@@ -36,67 +39,107 @@ static int check_params(const th_ctrl_params* p) {
   all[7] = p->rot_mass;
   all[8] = p->rot_damping;
   all[9] = p->rot_stiffness;
-  for (i = 0; i < 10; ++i)
-    if (!th_all_finite(all[i], 3)) return TH_E_NONFINITE;
-  if (!isfinite(p->dt) || !isfinite(p->min_rcond) || !isfinite(p->damping_factor)) return TH_E_NONFINITE;
-  for (i = 0; i < 10; ++i)
-    if (!check_positive3(all[i])) return TH_E_PARAM;
-  if (!(p->dt > 0) || !(p->min_rcond >= 0) || !(p->min_rcond < 1)) return TH_E_PARAM;
-  if (p->singular_policy != TH_SINGULAR_REFUSE && p->singular_policy != TH_SINGULAR_DAMPED) return TH_E_PARAM;
-  if (p->singular_policy == TH_SINGULAR_DAMPED && !(p->damping_factor > 0)) return TH_E_PARAM;
-  if (p->use_base_params != 0 && p->use_base_params != 1) return TH_E_PARAM;
-  if (p->orientation != TH_ORIENTATION_QUATERNION && p->orientation != TH_ORIENTATION_EULER_ZYZ &&
-      p->orientation != TH_ORIENTATION_EULER_ZYX)
+  for (i = 0; i < 10; ++i) {
+    if (th_all_finite(all[i], 3) == 0) {
+      return TH_E_NONFINITE;
+    }
+  }
+  if ((isfinite(p->dt) == 0) || (isfinite(p->min_rcond) == 0) || (isfinite(p->damping_factor) == 0)) {
+    return TH_E_NONFINITE;
+  }
+  for (i = 0; i < 10; ++i) {
+    if (check_positive3(all[i]) == 0) {
+      return TH_E_PARAM;
+    }
+  }
+  if (!(p->dt > TH_R(0.0)) || !(p->min_rcond >= TH_R(0.0)) || !(p->min_rcond < TH_R(1.0))) {
     return TH_E_PARAM;
-  if (p->use_base_params) {
-    if (!th_all_finite(p->base_params, TH_N_BASE)) return TH_E_NONFINITE;
-    if (p->dynamics_model != TH_PARAM_FAMILY) return TH_E_PARAM;
+  }
+  if ((p->singular_policy != (int)TH_SINGULAR_REFUSE) && (p->singular_policy != (int)TH_SINGULAR_DAMPED)) {
+    return TH_E_PARAM;
+  }
+  if ((p->singular_policy == (int)TH_SINGULAR_DAMPED) && !(p->damping_factor > TH_R(0.0))) {
+    return TH_E_PARAM;
+  }
+  if ((p->use_base_params != 0) && (p->use_base_params != 1)) {
+    return TH_E_PARAM;
+  }
+  if ((p->orientation != (int)TH_ORIENTATION_QUATERNION) && (p->orientation != (int)TH_ORIENTATION_EULER_ZYZ) &&
+      (p->orientation != (int)TH_ORIENTATION_EULER_ZYX)) {
+    return TH_E_PARAM;
+  }
+  if (p->use_base_params != 0) {
+    if (th_all_finite(p->base_params, TH_N_BASE) == 0) {
+      return TH_E_NONFINITE;
+    }
+    if (p->dynamics_model != (int)TH_PARAM_FAMILY) {
+      return TH_E_PARAM;
+    }
   }
   return th_m_check_dynamics_model(p->dynamics_model);
 }
 
-static int check_motion(const th_frame_motion* m) {
-  if (!th_all_finite(m->p, 3) || !th_all_finite(m->v, 3) || !th_all_finite(m->a, 3) || !th_all_finite(m->quat, 4) ||
-      !th_all_finite(m->w, 3) || !th_all_finite(m->wdot, 3))
+static th_status check_motion(const th_frame_motion* m) {
+  if ((th_all_finite(m->p, 3) == 0) || (th_all_finite(m->v, 3) == 0) || (th_all_finite(m->a, 3) == 0) ||
+      (th_all_finite(m->quat, 4) == 0) || (th_all_finite(m->w, 3) == 0) || (th_all_finite(m->wdot, 3) == 0)) {
     return TH_E_NONFINITE;
-  if (TH_FABS(th_quat_norm(m->quat) - 1) > TH_UNIT_TOL) return TH_E_NOT_UNIT;
+  }
+  if (TH_FABS(th_quat_norm(m->quat) - TH_R(1.0)) > TH_UNIT_TOL) {
+    return TH_E_NOT_UNIT;
+  }
   return TH_OK;
 }
 
 th_status th_ctrl_default_params(th_real dt, th_ctrl_params* par) {
   th_ctrl_params p;
   int i;
-  if (!par) return TH_E_NULL;
-  if (!isfinite(dt)) return TH_E_NONFINITE;
-  if (!(dt > 0)) return TH_E_PARAM;
-  memset(&p, 0, sizeof p);
+  if (par == NULL) {
+    return TH_E_NULL;
+  }
+  if (isfinite(dt) == 0) {
+    return TH_E_NONFINITE;
+  }
+  if (!(dt > TH_R(0.0))) {
+    return TH_E_PARAM;
+  }
+  (void)memset(&p, 0, sizeof p);
   for (i = 0; i < 3; ++i) {
-    p.kp_position[i] = p.kp_orientation[i] = 2500;
-    p.kd_position[i] = p.kd_orientation[i] = 100;
-    p.mass[i] = 5;
-    p.damping[i] = 300;
-    p.stiffness[i] = 1000;
+    p.kp_position[i] = TH_R(2500.0);
+    p.kp_orientation[i] = TH_R(2500.0);
+    p.kd_position[i] = TH_R(100.0);
+    p.kd_orientation[i] = TH_R(100.0);
+    p.mass[i] = TH_R(5.0);
+    p.damping[i] = TH_R(300.0);
+    p.stiffness[i] = TH_R(1000.0);
     p.rot_mass[i] = TH_R(0.5);
-    p.rot_damping[i] = 20;
-    p.rot_stiffness[i] = 50;
+    p.rot_damping[i] = TH_R(20.0);
+    p.rot_stiffness[i] = TH_R(50.0);
   }
   p.dt = dt;
   p.min_rcond = TH_DEFAULT_MIN_RCOND;
-  p.singular_policy = TH_SINGULAR_DAMPED;
+  p.singular_policy = (int)TH_SINGULAR_DAMPED;
   p.damping_factor = TH_R(0.05);
-  th_model_base_params(p.base_params);
+  (void)th_model_base_params(p.base_params);
   *par = p;
   return TH_OK;
 }
 
 th_status th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_frame_motion* desired) {
-  int st;
-  if (!s || !par || !desired) return TH_E_NULL;
-  if ((st = check_params(par)) != TH_OK) return st;
-  if ((st = check_motion(desired)) != TH_OK) return st;
-  memset(s, 0, sizeof *s);
+  th_status st;
+  if ((s == NULL) || (par == NULL) || (desired == NULL)) {
+    return TH_E_NULL;
+  }
+  st = check_params(par);
+  if (st != TH_OK) {
+    return st;
+  }
+  st = check_motion(desired);
+  if (st != TH_OK) {
+    return st;
+  }
+  (void)memset(s, 0, sizeof *s);
   s->par = *par;
-  s->q_dc[0] = 1;
+  s->q_dc[0] = TH_R(1.0);
   s->c = *desired;
   return TH_OK;
 }
@@ -104,35 +147,50 @@ th_status th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_fra
 /* y = J^-1 b with the generated closed-form inverse (the wrist's 3x3 blocks) where J_e is
  * conditioned well enough, else the damped least-squares J^T (J J^T + lambda^2 I)^-1 b, or a
  * refusal, as the policy says. */
-static int resolve(const th_ctrl_params* p, const th_real j[36], const th_real jinv[36], th_real rcond,
-                   const th_real b[6], th_real y[6], int* damped) {
-  int i, k, st;
+static th_status resolve(const th_ctrl_params* p, const th_real j[36], const th_real jinv[36], th_real rcond,
+                         const th_real b[6], th_real y[6], int* damped) {
+  int i;
+  int k;
   *damped = 0;
-  if (rcond >= p->min_rcond && rcond > 0) {
+  if ((rcond >= p->min_rcond) && (rcond > TH_R(0.0))) {
     for (i = 0; i < 6; ++i) {
-      th_real acc = 0;
-      for (k = 0; k < 6; ++k) acc += jinv[i + 6 * k] * b[k];
+      th_real acc = TH_R(0.0);
+      for (k = 0; k < 6; ++k) {
+        acc += jinv[i + (6 * k)] * b[k];
+      }
       y[i] = acc;
     }
     return TH_OK;
   }
-  if (p->singular_policy == TH_SINGULAR_REFUSE) return TH_E_SINGULAR;
+  if (p->singular_policy == (int)TH_SINGULAR_REFUSE) {
+    return TH_E_SINGULAR;
+  }
   {
-    th_real jjt[36], l[36], z[6];
+    th_real jjt[36];
+    th_real l[36];
+    th_real z[6];
     const th_real lam2 = p->damping_factor * p->damping_factor;
-    for (i = 0; i < 6; ++i)
+    for (i = 0; i < 6; ++i) {
       for (k = 0; k < 6; ++k) {
-        th_real acc = (i == k) ? lam2 : 0;
+        th_real acc = (i == k) ? lam2 : TH_R(0.0);
         int m;
-        for (m = 0; m < 6; ++m) acc += j[i + 6 * m] * j[k + 6 * m];
-        jjt[i + 6 * k] = acc;
+        for (m = 0; m < 6; ++m) {
+          acc += j[i + (6 * m)] * j[k + (6 * m)];
+        }
+        jjt[i + (6 * k)] = acc;
       }
-    if ((st = th_cholesky(6, jjt, l)) != TH_OK) return st;
-    memcpy(z, b, sizeof z);
+    }
+    /* th_cholesky fails only with TH_E_SINGULAR. */
+    if (th_cholesky(6, jjt, l) != (int)TH_OK) {
+      return TH_E_SINGULAR;
+    }
+    (void)memcpy(z, b, sizeof z);
     th_cholesky_solve(6, l, z);
     for (i = 0; i < 6; ++i) {
-      th_real acc = 0;
-      for (k = 0; k < 6; ++k) acc += j[k + 6 * i] * z[k];
+      th_real acc = TH_R(0.0);
+      for (k = 0; k < 6; ++k) {
+        acc += j[k + (6 * i)] * z[k];
+      }
       y[i] = acc;
     }
     *damped = 1;
@@ -141,23 +199,33 @@ static int resolve(const th_ctrl_params* p, const th_real j[36], const th_real j
 }
 
 /* R(phi) = R_c^T R_d, T(phi) and Tdot phidot of the Euler form in use. */
-static int euler_map(int form, const th_real phi[3], const th_real phidot[3], th_real r[9], th_real t[9],
-                     th_real tdp[3]) {
-  return form == TH_ORIENTATION_EULER_ZYZ ? TH_GEN(euler_zyz_impedance, phi, phidot, r, t, tdp)
-                                          : TH_GEN(euler_zyx_impedance, phi, phidot, r, t, tdp);
+static th_status euler_map(int form, const th_real phi[3], const th_real phidot[3], th_real r[9], th_real t[9],
+                           th_real tdp[3]) {
+  th_status st;
+  if (form == (int)TH_ORIENTATION_EULER_ZYZ) {
+    st = TH_GEN(euler_zyz_impedance, phi, phidot, r, t, tdp);
+  } else {
+    st = TH_GEN(euler_zyx_impedance, phi, phidot, r, t, tdp);
+  }
+  return st;
 }
 
 /* The Euler form's moment m on the compliant frame that balances its stiffness, T^T m = K_o phi;
  * zero, with *rcond = 0, where T is singular and no moment does. */
 static void euler_elastic_moment(const th_real t[9], const th_real k_phi[3], th_real m[3], th_real* rcond) {
-  th_real tt[9], tt_inv[9];
-  int i, k;
-  for (i = 0; i < 3; ++i)
-    for (k = 0; k < 3; ++k) tt[i + 3 * k] = t[k + 3 * i];
+  th_real tt[9];
+  th_real tt_inv[9];
+  int i;
+  int k;
+  for (i = 0; i < 3; ++i) {
+    for (k = 0; k < 3; ++k) {
+      tt[i + (3 * k)] = t[k + (3 * i)];
+    }
+  }
   *rcond = th_inverse_rcond1(3, tt, tt_inv);
-  if (!(*rcond > 0)) {
-    *rcond = 0;
-    memset(m, 0, 3 * sizeof *m);
+  if (!(*rcond > TH_R(0.0))) {
+    *rcond = TH_R(0.0);
+    (void)memset(m, 0, 3U * sizeof *m);
     return;
   }
   th_mat3_mul_vec(tt_inv, k_phi, m);
@@ -166,31 +234,86 @@ static void euler_elastic_moment(const th_real t[9], const th_real k_phi[3], th_
 th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[6], const th_real h[6],
                  const th_frame_motion* d, th_real tau[6], th_ctrl_diag* diag) {
   const th_ctrl_params* p;
-  th_real p_e[3], r_e[9], q_e[4], j[36], jinv[36], v_e[6], jdx[6], q_p[3];
-  th_real ddp[3], r_c[9], mu_c[3], kprime[9], k_o[9], dwdot[3], kpe[3], w_cc[3], tmp[3], tmp2[3];
-  th_real q_ec[4], eps_base[3], a[6], b[6], y[6], gamma[6], jth[6], out_tau[6], rcond;
-  th_real q_dc[4], dw[3], r_dc[9], t_map[9], tdp[3], phiddot[3], elastic[3], rcond_t = 1;
+  th_real p_e[3];
+  th_real r_e[9];
+  th_real q_e[4];
+  th_real j[36];
+  th_real jinv[36];
+  th_real v_e[6];
+  th_real jdx[6];
+  th_real q_p[3];
+  th_real ddp[3];
+  th_real r_c[9];
+  th_real mu_c[3];
+  th_real kprime[9];
+  th_real k_o[9];
+  th_real dwdot[3];
+  th_real kpe[3];
+  th_real w_cc[3];
+  th_real tmp[3];
+  th_real tmp2[3];
+  th_real q_ec[4];
+  th_real eps_base[3];
+  th_real a[6];
+  th_real b[6];
+  th_real y[6];
+  th_real gamma[6];
+  th_real jth[6];
+  th_real out_tau[6];
+  th_real rcond;
+  th_real q_dc[4];
+  th_real dw[3];
+  th_real r_dc[9];
+  th_real t_map[9];
+  th_real tdp[3];
+  th_real phiddot[3];
+  th_real elastic[3];
+  th_real rcond_t = TH_R(1.0);
   th_frame_motion c;
-  th_real dv_next[3], dp_next[3], dw_next[3], qdc_next[4], phi_next[3], phidot_next[3];
-  int i, k, st, damped, euler;
+  th_real dv_next[3];
+  th_real dp_next[3];
+  th_real dw_next[3];
+  th_real qdc_next[4];
+  th_real phi_next[3];
+  th_real phidot_next[3];
+  int i;
+  int k;
+  int damped;
+  int euler;
+  th_status st;
 
-  if (!s || !x || !xdot || !h || !d || !tau) return TH_E_NULL;
-  if (!th_all_finite(x, 6) || !th_all_finite(xdot, 6) || !th_all_finite(h, 6)) return TH_E_NONFINITE;
-  if ((st = check_motion(d)) != TH_OK) return st;
+  if ((s == NULL) || (x == NULL) || (xdot == NULL) || (h == NULL) || (d == NULL) || (tau == NULL)) {
+    return TH_E_NULL;
+  }
+  if ((th_all_finite(x, 6) == 0) || (th_all_finite(xdot, 6) == 0) || (th_all_finite(h, 6) == 0)) {
+    return TH_E_NONFINITE;
+  }
+  st = check_motion(d);
+  if (st != TH_OK) {
+    return st;
+  }
   p = &s->par;
 
   /* Tool pose, velocity, J_e^-1 and leg lengths of the estimated state, in one fused pass. */
-  if ((st = TH_GEN(tool_kinematics, x, xdot, p_e, r_e, j, jdx, jinv, &rcond, q_p)) != TH_OK) return st;
-  if ((st = th_m_check_limits_legs(x, q_p)) != TH_OK) return st;
+  st = TH_GEN(tool_kinematics, x, xdot, p_e, r_e, j, jdx, jinv, &rcond, q_p);
+  if (st != TH_OK) {
+    return st;
+  }
+  st = th_m_check_limits_legs(x, q_p);
+  if (st != TH_OK) {
+    return st;
+  }
   th_rot_to_quat(r_e, q_e);
   for (i = 0; i < 6; ++i) {
-    v_e[i] = 0;
-    for (k = 0; k < 6; ++k) v_e[i] += j[i + 6 * k] * xdot[k];
+    v_e[i] = TH_R(0.0);
+    for (k = 0; k < 6; ++k) {
+      v_e[i] += j[i + (6 * k)] * xdot[k];
+    }
   }
 
   /* Translational impedance (17)-(18): the compliant frame lags the desired one under f. */
   for (i = 0; i < 3; ++i) {
-    ddp[i] = (h[i] - p->damping[i] * s->dv[i] - p->stiffness[i] * s->dp[i]) / p->mass[i];
+    ddp[i] = ((h[i] - (p->damping[i] * s->dv[i])) - (p->stiffness[i] * s->dp[i])) / p->mass[i];
     c.p[i] = d->p[i] - s->dp[i];
     c.v[i] = d->v[i] - s->dv[i];
     c.a[i] = d->a[i] - ddp[i];
@@ -198,12 +321,18 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
 
   /* Rotational impedance (19)-(21) in the compliant frame, or the Euler-angle baseline.
    * R_c = R_d (R_c^T R_d)^T. */
-  euler = p->orientation != TH_ORIENTATION_QUATERNION;
-  if (euler) {
-    if ((st = euler_map(p->orientation, s->phi, s->phidot, r_dc, t_map, tdp)) != TH_OK) return st;
+  euler = 0;
+  if (p->orientation != (int)TH_ORIENTATION_QUATERNION) {
+    euler = 1;
+  }
+  if (euler != 0) {
+    st = euler_map(p->orientation, s->phi, s->phidot, r_dc, t_map, tdp);
+    if (st != TH_OK) {
+      return st;
+    }
     th_rot_to_quat(r_dc, q_dc);
   } else {
-    memcpy(q_dc, s->q_dc, sizeof q_dc);
+    (void)memcpy(q_dc, s->q_dc, sizeof q_dc);
   }
   {
     th_real q_cd_inv[4];
@@ -212,116 +341,165 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     th_quat_normalize(c.quat);
   }
   th_quat_to_rot(c.quat, r_c);
-  th_mat3_tmul_vec(r_c, h + 3, mu_c);
-  if (euler) {
+  th_mat3_tmul_vec(r_c, &h[3], mu_c);
+  if (euler != 0) {
     /* The generalized moment on phi is T^T mu_c: its power on phidot is mu_c . dw. */
     th_mat3_tmul_vec(t_map, mu_c, tmp);
     for (i = 0; i < 3; ++i) {
       kpe[i] = p->rot_stiffness[i] * s->phi[i];
-      phiddot[i] = (tmp[i] - p->rot_damping[i] * s->phidot[i] - kpe[i]) / p->rot_mass[i];
+      phiddot[i] = ((tmp[i] - (p->rot_damping[i] * s->phidot[i])) - kpe[i]) / p->rot_mass[i];
     }
     euler_elastic_moment(t_map, kpe, elastic, &rcond_t);
     th_mat3_mul_vec(t_map, s->phidot, dw);
     th_mat3_mul_vec(t_map, phiddot, dwdot);
-    for (i = 0; i < 3; ++i) dwdot[i] += tdp[i];
+    for (i = 0; i < 3; ++i) {
+      dwdot[i] += tdp[i];
+    }
   } else {
-    memset(k_o, 0, sizeof k_o);
-    for (i = 0; i < 3; ++i) k_o[i * 4] = p->rot_stiffness[i];
+    (void)memset(k_o, 0, sizeof k_o);
+    for (i = 0; i < 3; ++i) {
+      k_o[i * 4] = p->rot_stiffness[i];
+    }
     {
       /* The shorter of the two signs: the stiffness never pulls the long way round. */
       th_real q_short[4];
-      const th_real sign = q_dc[0] < 0 ? -TH_R(1.0) : TH_R(1.0);
-      for (i = 0; i < 4; ++i) q_short[i] = sign * q_dc[i];
-      if ((st = TH_GEN(rot_stiffness, q_short, k_o, kprime)) != TH_OK) return st;
-      th_mat3_mul_vec(kprime, q_short + 1, kpe);
+      const th_real sign = (q_dc[0] < TH_R(0.0)) ? -TH_R(1.0) : TH_R(1.0);
+      for (i = 0; i < 4; ++i) {
+        q_short[i] = sign * q_dc[i];
+      }
+      st = TH_GEN(rot_stiffness, q_short, k_o, kprime);
+      if (st != TH_OK) {
+        return st;
+      }
+      th_mat3_mul_vec(kprime, &q_short[1], kpe);
     }
-    memcpy(dw, s->dw, sizeof dw);
-    memcpy(elastic, kpe, sizeof elastic);
-    for (i = 0; i < 3; ++i) dwdot[i] = (mu_c[i] - p->rot_damping[i] * dw[i] - kpe[i]) / p->rot_mass[i];
+    (void)memcpy(dw, s->dw, sizeof dw);
+    (void)memcpy(elastic, kpe, sizeof elastic);
+    for (i = 0; i < 3; ++i) {
+      dwdot[i] = ((mu_c[i] - (p->rot_damping[i] * dw[i])) - kpe[i]) / p->rot_mass[i];
+    }
   }
   th_mat3_mul_vec(r_c, dw, tmp);
-  for (i = 0; i < 3; ++i) c.w[i] = d->w[i] - tmp[i];
+  for (i = 0; i < 3; ++i) {
+    c.w[i] = d->w[i] - tmp[i];
+  }
   th_mat3_tmul_vec(r_c, c.w, w_cc);
   th_cross3(w_cc, dw, tmp);
-  for (i = 0; i < 3; ++i) tmp[i] += dwdot[i];
+  for (i = 0; i < 3; ++i) {
+    tmp[i] += dwdot[i];
+  }
   th_mat3_mul_vec(r_c, tmp, tmp2);
-  for (i = 0; i < 3; ++i) c.wdot[i] = d->wdot[i] - tmp2[i];
+  for (i = 0; i < 3; ++i) {
+    c.wdot[i] = d->wdot[i] - tmp2[i];
+  }
 
   /* Inner motion loop (15)-(16). */
   th_quat_between(q_e, c.quat, q_ec);
-  th_mat3_mul_vec(r_e, q_ec + 1, eps_base);
+  th_mat3_mul_vec(r_e, &q_ec[1], eps_base);
   for (i = 0; i < 3; ++i) {
-    a[i] = c.a[i] + p->kd_position[i] * (c.v[i] - v_e[i]) + p->kp_position[i] * (c.p[i] - p_e[i]);
-    a[3 + i] = c.wdot[i] + p->kd_orientation[i] * (c.w[i] - v_e[3 + i]) + p->kp_orientation[i] * eps_base[i];
+    a[i] = (c.a[i] + (p->kd_position[i] * (c.v[i] - v_e[i]))) + (p->kp_position[i] * (c.p[i] - p_e[i]));
+    a[3 + i] = (c.wdot[i] + (p->kd_orientation[i] * (c.w[i] - v_e[3 + i]))) + (p->kp_orientation[i] * eps_base[i]);
   }
-  for (i = 0; i < 6; ++i) b[i] = a[i] - jdx[i];
-  if ((st = resolve(p, j, jinv, rcond, b, y, &damped)) != TH_OK) return st;
+  for (i = 0; i < 6; ++i) {
+    b[i] = a[i] - jdx[i];
+  }
+  st = resolve(p, j, jinv, rcond, b, y, &damped);
+  if (st != TH_OK) {
+    return st;
+  }
 
   /* Inverse dynamics with force compensation J_e^T h (10) and the actuator mapping, fused. */
   for (i = 0; i < 6; ++i) {
-    jth[i] = 0;
-    for (k = 0; k < 6; ++k) jth[i] += j[k + 6 * i] * h[k];
+    jth[i] = TH_R(0.0);
+    for (k = 0; k < 6; ++k) {
+      jth[i] += j[k + (6 * i)] * h[k];
+    }
   }
-  st = p->use_base_params ? th_m_inverse_dynamics_param_tau(x, xdot, y, jth, p->base_params, gamma, out_tau)
-                          : th_m_inverse_dynamics_tau(p->dynamics_model, x, xdot, y, jth, gamma, out_tau);
-  if (st != TH_OK) return st;
-  if (!th_all_finite(out_tau, 6) || !th_all_finite(y, 6)) return TH_E_DIVERGED;
+  if (p->use_base_params != 0) {
+    st = th_m_inverse_dynamics_param_tau(x, xdot, y, jth, p->base_params, gamma, out_tau);
+  } else {
+    st = th_m_inverse_dynamics_tau(p->dynamics_model, x, xdot, y, jth, gamma, out_tau);
+  }
+  if (st != TH_OK) {
+    return st;
+  }
+  if ((th_all_finite(out_tau, 6) == 0) || (th_all_finite(y, 6) == 0)) {
+    return TH_E_DIVERGED;
+  }
 
   /* Advance the impedance deviation (semi-implicit Euler; exact rotation update). */
   /* Each form advances its own rotational state; the other one's stays as it is. */
-  memcpy(qdc_next, s->q_dc, sizeof qdc_next);
-  memcpy(dw_next, s->dw, sizeof dw_next);
-  memcpy(phi_next, s->phi, sizeof phi_next);
-  memcpy(phidot_next, s->phidot, sizeof phidot_next);
+  (void)memcpy(qdc_next, s->q_dc, sizeof qdc_next);
+  (void)memcpy(dw_next, s->dw, sizeof dw_next);
+  (void)memcpy(phi_next, s->phi, sizeof phi_next);
+  (void)memcpy(phidot_next, s->phidot, sizeof phidot_next);
   for (i = 0; i < 3; ++i) {
-    dv_next[i] = s->dv[i] + p->dt * ddp[i];
-    dp_next[i] = s->dp[i] + p->dt * dv_next[i];
-    if (euler) {
+    dv_next[i] = s->dv[i] + (p->dt * ddp[i]);
+    dp_next[i] = s->dp[i] + (p->dt * dv_next[i]);
+    if (euler != 0) {
       phidot_next[i] += p->dt * phiddot[i];
       phi_next[i] += p->dt * phidot_next[i];
     } else {
       dw_next[i] += p->dt * dwdot[i];
     }
   }
-  if (!euler) th_quat_integrate(qdc_next, dw_next, p->dt);
-  if (!th_all_finite(dp_next, 3) || !th_all_finite(dv_next, 3) || !th_all_finite(dw_next, 3) ||
-      !th_all_finite(qdc_next, 4) || !th_all_finite(phi_next, 3) || !th_all_finite(phidot_next, 3))
+  if (euler == 0) {
+    th_quat_integrate(qdc_next, dw_next, p->dt);
+  }
+  if ((th_all_finite(dp_next, 3) == 0) || (th_all_finite(dv_next, 3) == 0) || (th_all_finite(dw_next, 3) == 0) ||
+      (th_all_finite(qdc_next, 4) == 0) || (th_all_finite(phi_next, 3) == 0) ||
+      (th_all_finite(phidot_next, 3) == 0)) {
     return TH_E_DIVERGED;
+  }
 
-  memcpy(tau, out_tau, sizeof out_tau);
-  if (diag) {
-    memcpy(diag->gamma, gamma, sizeof gamma);
-    memcpy(diag->y, y, sizeof y);
-    memcpy(diag->p_e, p_e, sizeof p_e);
-    memcpy(diag->quat_e, q_e, sizeof q_e);
-    for (i = 0; i < 3; ++i) diag->pos_error[i] = c.p[i] - p_e[i];
-    memcpy(diag->ori_error, eps_base, sizeof eps_base);
+  (void)memcpy(tau, out_tau, sizeof out_tau);
+  if (diag != NULL) {
+    (void)memcpy(diag->gamma, gamma, sizeof gamma);
+    (void)memcpy(diag->y, y, sizeof y);
+    (void)memcpy(diag->p_e, p_e, sizeof p_e);
+    (void)memcpy(diag->quat_e, q_e, sizeof q_e);
+    for (i = 0; i < 3; ++i) {
+      diag->pos_error[i] = c.p[i] - p_e[i];
+    }
+    (void)memcpy(diag->ori_error, eps_base, sizeof eps_base);
     diag->rcond_je = rcond;
     diag->damped = damped;
     th_mat3_mul_vec(r_c, elastic, diag->elastic_moment);
     diag->rate_map_rcond = rcond_t;
   }
   s->c = c;
-  memcpy(s->dp, dp_next, sizeof dp_next);
-  memcpy(s->dv, dv_next, sizeof dv_next);
-  memcpy(s->dw, dw_next, sizeof dw_next);
-  memcpy(s->q_dc, qdc_next, sizeof qdc_next);
-  memcpy(s->phi, phi_next, sizeof phi_next);
-  memcpy(s->phidot, phidot_next, sizeof phidot_next);
+  (void)memcpy(s->dp, dp_next, sizeof dp_next);
+  (void)memcpy(s->dv, dv_next, sizeof dv_next);
+  (void)memcpy(s->dw, dw_next, sizeof dw_next);
+  (void)memcpy(s->q_dc, qdc_next, sizeof qdc_next);
+  (void)memcpy(s->phi, phi_next, sizeof phi_next);
+  (void)memcpy(s->phidot, phidot_next, sizeof phidot_next);
   s->steps++;
   return TH_OK;
 }
 
 th_status th_ctrl_set_base_params(th_ctrl_state* s, const th_real* pi_b, int n) {
   th_ctrl_params p;
-  int i, st;
-  if (!s || !pi_b) return TH_E_NULL;
-  if (n != TH_N_BASE) return TH_E_PARAM;
-  if (!th_all_finite(pi_b, n)) return TH_E_NONFINITE;
+  int i;
+  th_status st;
+  if ((s == NULL) || (pi_b == NULL)) {
+    return TH_E_NULL;
+  }
+  if (n != TH_N_BASE) {
+    return TH_E_PARAM;
+  }
+  if (th_all_finite(pi_b, n) == 0) {
+    return TH_E_NONFINITE;
+  }
   p = s->par;
-  for (i = 0; i < n; ++i) p.base_params[i] = pi_b[i];
+  for (i = 0; i < n; ++i) {
+    p.base_params[i] = pi_b[i];
+  }
   p.use_base_params = 1;
-  if ((st = check_params(&p)) != TH_OK) return st;
+  st = check_params(&p);
+  if (st != TH_OK) {
+    return st;
+  }
   s->par = p;
   return TH_OK;
 }

@@ -1,3 +1,5 @@
+#include <stddef.h>
+
 #include "th_status.h"
 
 th_status th_status_message(int status, const char** message) {
@@ -14,9 +16,12 @@ th_status th_status_message(int status, const char** message) {
       "an output buffer or fixed-size table is too small",
       "two direct-kinematics solutions within the limits are too close to tell apart",
       "no direct-kinematics solution is within the model's limits for these leg lengths",
+      "a sensor failed for longer than the supervisor's hold budget: stop (brake)",
   };
-  if (!message) return TH_E_NULL;
-  if (status < 0 || status >= (int)(sizeof text / sizeof text[0])) {
+  if (message == NULL) {
+    return TH_E_NULL;
+  }
+  if ((status < 0) || ((unsigned int)status >= (unsigned int)(sizeof(text) / sizeof(text[0])))) {
     *message = "unknown status";
     return TH_E_PARAM;
   }

@@ -15,14 +15,23 @@ th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]) {
 }
 
 th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]) {
-  th_real lo[3], hi[3];
+  th_real lo[3];
+  th_real hi[3];
   int i;
-  if (!TH_WITHIN(x[2], TH_RADIAL_MIN, TH_RADIAL_MAX)) return TH_E_RANGE;
-  th_m_wrist_limits(lo, hi);
-  for (i = 0; i < 3; ++i)
-    if (!TH_WITHIN(x[3 + i], lo[i], hi[i])) return TH_E_RANGE;
-  for (i = 0; i < 3; ++i)
-    if (!TH_WITHIN(q_p[i], TH_LEG_MIN, TH_LEG_MAX)) return TH_E_RANGE;
+  if (!TH_WITHIN(x[2], TH_RADIAL_MIN, TH_RADIAL_MAX)) {
+    return TH_E_RANGE;
+  }
+  (void)th_m_wrist_limits(lo, hi);
+  for (i = 0; i < 3; ++i) {
+    if (!TH_WITHIN(x[3 + i], lo[i], hi[i])) {
+      return TH_E_RANGE;
+    }
+  }
+  for (i = 0; i < 3; ++i) {
+    if (!TH_WITHIN(q_p[i], TH_LEG_MIN, TH_LEG_MAX)) {
+      return TH_E_RANGE;
+    }
+  }
   return th_m_check_passive(x);
 }
 
@@ -32,15 +41,30 @@ th_status th_m_passive_limits(const th_real x_p[3], int* leg, int* joint) {
    * and no acos is needed. A model without one of the limits has the cosine -2 for it. */
   const th_real bound[2] = {TM_MACRO(CARDAN_LIMIT_COS), TM_MACRO(SPHERICAL_LIMIT_COS)};
   th_real c[6];
-  int i, k, st;
-  if ((st = TH_GEN(passive_cosines, x_p, c, c + 3)) != TH_OK) return st;
-  for (i = 0; i < 3; ++i)
-    for (k = 0; k < 2; ++k)
-      if (!(c[3 * k + i] >= bound[k] - TH_LIMIT_SLACK)) {
-        if (leg) *leg = i + 1;
-        if (joint) *joint = k == 0 ? TH_PASSIVE_CARDAN : TH_PASSIVE_SPHERICAL;
+  int i;
+  int k;
+  th_status st;
+  st = TH_GEN(passive_cosines, x_p, c, &c[3]);
+  if (st != TH_OK) {
+    return st;
+  }
+  for (i = 0; i < 3; ++i) {
+    for (k = 0; k < 2; ++k) {
+      if (!(c[(3 * k) + i] >= (bound[k] - TH_LIMIT_SLACK))) {
+        if (leg != NULL) {
+          *leg = i + 1;
+        }
+        if (joint != NULL) {
+          if (k == 0) {
+            *joint = TH_PASSIVE_CARDAN;
+          } else {
+            *joint = TH_PASSIVE_SPHERICAL;
+          }
+        }
         return TH_E_RANGE;
       }
+    }
+  }
 #else
   (void)x_p;
   (void)leg;
@@ -49,22 +73,32 @@ th_status th_m_passive_limits(const th_real x_p[3], int* leg, int* joint) {
   return TH_OK;
 }
 
-th_status th_m_check_passive(const th_real x_p[3]) { return th_m_passive_limits(x_p, 0, 0); }
+th_status th_m_check_passive(const th_real x_p[3]) { return th_m_passive_limits(x_p, NULL, NULL); }
 
 th_status th_m_check_limits(const th_real x[6]) {
   th_real q[3];
-  int st;
-  if ((st = TH_GEN(ik, x, q)) != TH_OK) return st;
+  th_status st;
+  st = TH_GEN(ik, x, q);
+  if (st != TH_OK) {
+    return st;
+  }
   return th_m_check_limits_legs(x, q);
 }
 
 th_status th_m_check_cardan(const th_real x_p[3]) {
 #if TH_HAS_EXACT
   th_real sigma[3];
-  int i, st;
-  if ((st = TH_GEN(cardan_sines, x_p, sigma)) != TH_OK) return st;
-  for (i = 0; i < 3; ++i)
-    if (!(sigma[i] >= TH_CARDAN_MIN_SIN)) return TH_E_SINGULAR;
+  int i;
+  th_status st;
+  st = TH_GEN(cardan_sines, x_p, sigma);
+  if (st != TH_OK) {
+    return st;
+  }
+  for (i = 0; i < 3; ++i) {
+    if (!(sigma[i] >= TH_CARDAN_MIN_SIN)) {
+      return TH_E_SINGULAR;
+    }
+  }
   return TH_OK;
 #else
   (void)x_p;
@@ -73,13 +107,17 @@ th_status th_m_check_cardan(const th_real x_p[3]) {
 }
 
 th_status th_exact_model_available(int* available) {
-  if (!available) return TH_E_NULL;
+  if (available == NULL) {
+    return TH_E_NULL;
+  }
   *available = TH_HAS_EXACT;
   return TH_OK;
 }
 
 th_status th_m_check_dynamics_model(int model) {
-  if (model == TH_MODEL_APPROXIMATE || (model == TH_MODEL_EXACT && TH_HAS_EXACT)) return TH_OK;
+  if ((model == (int)TH_MODEL_APPROXIMATE) || ((model == (int)TH_MODEL_EXACT) && (TH_HAS_EXACT != 0))) {
+    return TH_OK;
+  }
   return TH_E_PARAM;
 }
 
@@ -88,9 +126,15 @@ th_status th_m_check_dynamics_model(int model) {
 #define TH_M_DISPATCH(model, x, fn, ...)                                         \
   do {                                                                           \
     th_status st_;                                                               \
-    if ((st_ = th_m_check_dynamics_model(model)) != TH_OK) return st_;          \
-    if ((model) == TH_MODEL_EXACT) {                                             \
-      if ((st_ = th_m_check_cardan(x)) != TH_OK) return st_;                     \
+    st_ = th_m_check_dynamics_model(model);                                      \
+    if (st_ != TH_OK) {                                                          \
+      return st_;                                                                \
+    }                                                                            \
+    if ((model) == (int)TH_MODEL_EXACT) {                                        \
+      st_ = th_m_check_cardan(x);                                                \
+      if (st_ != TH_OK) {                                                        \
+        return st_;                                                              \
+      }                                                                          \
       return TH_GEN(exact_##fn, __VA_ARGS__);                                    \
     }                                                                            \
     return TH_GEN(fn, __VA_ARGS__);                                              \
@@ -99,7 +143,10 @@ th_status th_m_check_dynamics_model(int model) {
 #define TH_M_DISPATCH(model, x, fn, ...)                                         \
   do {                                                                           \
     th_status st_;                                                               \
-    if ((st_ = th_m_check_dynamics_model(model)) != TH_OK) return st_;          \
+    st_ = th_m_check_dynamics_model(model);                                      \
+    if (st_ != TH_OK) {                                                          \
+      return st_;                                                                \
+    }                                                                            \
     return TH_GEN(fn, __VA_ARGS__);                                              \
   } while (0)
 #endif
@@ -122,7 +169,9 @@ th_status th_m_inverse_dynamics_tau(int model, const th_real x[6], const th_real
 typedef char th_check_base_params_fit[(TM_MACRO(N_BASE_PARAMS) <= TH_MAX_BASE_PARAMS) ? 1 : -1];
 
 th_status th_n_base_params(int* n) {
-  if (!n) return TH_E_NULL;
+  if (n == NULL) {
+    return TH_E_NULL;
+  }
   *n = TH_N_BASE;
   return TH_OK;
 }
@@ -130,32 +179,60 @@ th_status th_n_base_params(int* n) {
 th_status th_model_base_params(th_real pi_b[TH_MAX_BASE_PARAMS]) {
   static const th_real values[] = TM_MACRO(BASE_PARAMS_INIT);
   int i;
-  if (!pi_b) return TH_E_NULL;
-  for (i = 0; i < TH_N_BASE; ++i) pi_b[i] = values[i];
+  if (pi_b == NULL) {
+    return TH_E_NULL;
+  }
+  for (i = 0; i < TH_N_BASE; ++i) {
+    pi_b[i] = values[i];
+  }
   return TH_OK;
 }
 
 th_status th_payload_base_params(th_real mass, const th_real com[3], const th_real inertia[6],
                                  th_real pi_b[TH_MAX_BASE_PARAMS]) {
   th_real delta[TH_MAX_BASE_PARAMS];
-  int i, st;
-  if (!com || !inertia || !pi_b) return TH_E_NULL;
-  if (!isfinite(mass) || !th_all_finite(com, 3) || !th_all_finite(inertia, 6)) return TH_E_NONFINITE;
-  if (!(mass >= 0)) return TH_E_PARAM;
-  if ((st = TH_GEN(payload_base_params, &mass, com, inertia, delta)) != TH_OK) return st;
-  if ((st = th_model_base_params(pi_b)) != TH_OK) return st;
-  for (i = 0; i < TH_N_BASE; ++i) pi_b[i] += delta[i];
+  int i;
+  th_status st;
+  if ((com == NULL) || (inertia == NULL) || (pi_b == NULL)) {
+    return TH_E_NULL;
+  }
+  if ((isfinite(mass) == 0) || (th_all_finite(com, 3) == 0) || (th_all_finite(inertia, 6) == 0)) {
+    return TH_E_NONFINITE;
+  }
+  if (!(mass >= TH_R(0.0))) {
+    return TH_E_PARAM;
+  }
+  st = TH_GEN(payload_base_params, &mass, com, inertia, delta);
+  if (st != TH_OK) {
+    return st;
+  }
+  st = th_model_base_params(pi_b);
+  if (st != TH_OK) {
+    return st;
+  }
+  for (i = 0; i < TH_N_BASE; ++i) {
+    pi_b[i] += delta[i];
+  }
   return TH_OK;
 }
 
 th_status th_m_inverse_dynamics_param_tau(const th_real x[6], const th_real xdot[6], const th_real y[6],
                                           const th_real gamma_ext[6], const th_real pi_b[], th_real gamma[6],
                                           th_real tau[6]) {
-  int i, st;
+  int i;
+  th_status st;
 #if TH_HAS_EXACT
-  if ((st = th_m_check_cardan(x)) != TH_OK) return st;
+  st = th_m_check_cardan(x);
+  if (st != TH_OK) {
+    return st;
+  }
 #endif
-  if ((st = TH_GEN(inverse_dynamics_param, x, xdot, y, pi_b, gamma)) != TH_OK) return st;
-  for (i = 0; i < 6; ++i) gamma[i] += gamma_ext[i];
+  st = TH_GEN(inverse_dynamics_param, x, xdot, y, pi_b, gamma);
+  if (st != TH_OK) {
+    return st;
+  }
+  for (i = 0; i < 6; ++i) {
+    gamma[i] += gamma_ext[i];
+  }
   return TH_GEN(actuator_forces, x, gamma, tau);
 }

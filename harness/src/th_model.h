@@ -9,7 +9,7 @@
 #include "th_ctrl.h"
 
 /* TH_GEN(fk, x, p_e, r_e) calls N_fk_eval(x, p_e, r_e) of the configured model N. */
-#define TH_GEN(fn, ...) (TM_FN(fn##_eval)(__VA_ARGS__) == 0 ? TH_OK : TH_E_GENERATED)
+#define TH_GEN(fn, ...) ((TM_FN(fn##_eval)(__VA_ARGS__) == 0) ? TH_OK : TH_E_GENERATED)
 
 #define TH_LEG_MIN TM_MACRO(LEG_LENGTH_MIN)
 #define TH_LEG_MAX TM_MACRO(LEG_LENGTH_MAX)
@@ -27,7 +27,7 @@
 #define TH_LIMIT_SLACK TH_R(1e-9)
 #endif
 /* lo - slack <= v <= hi + slack; false for NaN. */
-#define TH_WITHIN(v, lo, hi) ((v) >= (lo) - TH_LIMIT_SLACK && (v) <= (hi) + TH_LIMIT_SLACK)
+#define TH_WITHIN(v, lo, hi) (((v) >= ((lo) - TH_LIMIT_SLACK)) && ((v) <= ((hi) + TH_LIMIT_SLACK)))
 
 /* Wrist limits of the model: lo[i], hi[i] for q4, q5, q6. */
 th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]);
@@ -75,7 +75,7 @@ th_status th_m_inverse_dynamics_tau(int model, const th_real x[6], const th_real
 
 /* The model's family of parameter functions (N_*_param): TH_MODEL_EXACT where the model has
  * the exact leg keys, else TH_MODEL_APPROXIMATE. */
-#define TH_PARAM_FAMILY (TH_HAS_EXACT ? TH_MODEL_EXACT : TH_MODEL_APPROXIMATE)
+#define TH_PARAM_FAMILY ((TH_HAS_EXACT != 0) ? TH_MODEL_EXACT : TH_MODEL_APPROXIMATE)
 #define TH_N_BASE TM_MACRO(N_BASE_PARAMS)
 /* gamma = Y_b pi_b + gamma_ext (N_inverse_dynamics_param) and tau = J^T gamma
  * (N_actuator_forces); the exact family after th_m_check_cardan. */

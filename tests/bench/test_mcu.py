@@ -5,13 +5,16 @@ Arm toolchain or QEMU. The builds are made once per session (about a minute on t
 
 from __future__ import annotations
 
+import re
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from tricept.bench import mcu
+from tricept.bench import mcu, stack
 from tricept.model import load_model
+from tricept.native.build import harness_dir
 
 MISSING = mcu.missing_tools()
 pytestmark = pytest.mark.skipif(bool(MISSING), reason=f"needs {', '.join(MISSING)} on PATH: {mcu.INSTALL_HINT}")
@@ -149,3 +152,71 @@ def test_control_cycle_measurements(m4f):
     assert run.stack.max() >= 256, run.stack.max()
     calls = m4f["fnbench"].calls
     assert all(len(c) == mcu.FNBENCH_STATES and all(i > 20 for _, i, _, _ in c) for c in calls.values())
+
+
+# ------------------------------------------------------------------------------------------ worst-case stack
+
+DK_STACK_LIMIT = 4096
+
+
+def core_headers() -> list[str]:
+    """The public headers of the core (TRICEPT_CORE_HEADERS of harness/CMakeLists.txt: what a
+    core-only install for a firmware ships; the simulation's are not cross-built)."""
+    text = (harness_dir() / "CMakeLists.txt").read_text()
+    m = re.search(r"set\(TRICEPT_CORE_HEADERS([^)]*)\)", text)
+    return [Path(h).name for h in m.group(1).split()]
+
+
+@pytest.fixture(scope="module")
+def bounds(m4f):
+    """The worst-case stack of every public function (tricept/bench/stack.py): float from the
+    m4f fixture's firmware build, double from a build of the core and the generated code only."""
+    library = stack.library_functions(stack.toolchain_libraries())
+    double = mcu.build_example(m4f["work"], "double", "m4f", targets=("tricept_core", "tricept_generated"))
+    assert double.warnings == [], double.warnings[:5]
+    return {"float": mcu.stack_bounds(m4f["builds"]["m4f"], library), "double": mcu.stack_bounds(double, library)}
+
+
+def test_every_public_function_has_a_finite_stack_bound(bounds):
+    """Each th_* of the core's public headers and each generated N_fn and N_fn_eval: no
+    recursion, no dynamic frame, no indirect call, and every callee's frame known (the
+    toolchain's libm, libc and libgcc included), in float and in double."""
+    model = load_model()
+    include = harness_dir() / "include"
+    core = core_headers()
+    assert "th_dk.h" in core and "th_ctrl.h" in core
+    others = tuple(h.name for h in include.glob("th*.h") if h.name not in core)
+    declared = stack.public_functions(include, exclude=others)
+    assert {"th_dk_all", "th_cldk_step", "th_ctrl_step", "th_path_eval", "th_status_message"} <= set(declared)
+    for real, b in bounds.items():
+        assert set(declared) <= set(b), f"{real}: no bound for {sorted(set(declared) - set(b))}"
+        assert {f"{model.name}_fk", f"{model.name}_fk_eval", f"{model.name}_inverse_dynamics_tau_eval"} <= set(b)
+        bad = {name: b[name].flags for name in b if b[name].bytes is None or b[name].flags}
+        assert bad == {}, f"{real}: {bad}"
+        # the libraries' frames are in: sin(f)'s path reaches newlib's argument reduction
+        reduction = "__kernel_rem_pio2f" if real == "float" else "__kernel_rem_pio2"
+        assert b[f"{model.name}_fk"].bytes > 400 and reduction in b[f"{model.name}_fk"].path, b[f"{model.name}_fk"]
+
+
+def test_static_stack_bounds_hold_the_measured_high_water_marks(m4f, bounds, capsys):
+    """fnbench's painted stack of every generated function, and the replay's of the control
+    cycle (th_cldk_step, th_path_eval, th_ctrl_step), never exceed the static bounds (float)."""
+    model, b = load_model(), bounds["float"]
+    measured = {f"{model.name}_{name}": max(c[2] for c in calls) for name, calls in m4f["fnbench"].calls.items()}
+    assert len(measured) >= 30
+    assert mcu.check_bounds(b, measured) == []
+    cycle = int(m4f["runs"]["m4f"].stack.max())
+    cycle_bound = max(b[n].bytes for n in mcu.CYCLE_FUNCTIONS)
+    with capsys.disabled():
+        print(f"\ncontrol cycle stack: measured {cycle} B, bound {cycle_bound} B; generated functions: measured / "
+              f"bound from {min(v / b[k].bytes for k, v in measured.items() if b[k].bytes):.2f} to "
+              f"{max(v / b[k].bytes for k, v in measured.items() if b[k].bytes):.2f}")
+    assert 0 < cycle <= cycle_bound
+
+
+def test_th_dk_all_runs_in_4_kb_of_stack(bounds):
+    """The direct kinematics keeps each phase's arrays in a frame of its own (harness/src/dk.c):
+    its worst case, soft-float double and libm included, stays below 4 KB on the Cortex-M4F."""
+    for real, b in bounds.items():
+        assert b["th_dk_all"].bytes < DK_STACK_LIMIT, (real, b["th_dk_all"].path, b["th_dk_all"].frames)
+        assert b["th_dk_solve"].bytes < DK_STACK_LIMIT

@@ -176,7 +176,7 @@ def test_the_cli_writes_the_same_columns_as_the_other_plants(shipped_model, tmp_
     assert "contact force peak" in capsys.readouterr().out
     (cols_mj, rows_mj), (cols_own, rows_own) = (read_numeric_csv(outs[p]) for p in ("mujoco", "exact"))
     assert cols_mj == cols_own == harness_of(shipped_model).sim_columns()
-    assert rows_mj.shape == rows_own.shape == (51, 52)
+    assert rows_mj.shape == rows_own.shape == (51, len(cols_own))
     assert np.max(np.abs(rows_mj[0] - rows_own[0])) <= 1e-7, np.abs(rows_mj[0] - rows_own[0]).max()
     assert np.max(np.abs(rows_mj[:, 1:8] - rows_own[:, 1:8])) <= 1e-7
 

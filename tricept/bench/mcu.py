@@ -9,7 +9,10 @@ harness/cmake/cortex-m4f.cmake, in float and in double, and run under QEMU's mps
   (arm-none-eabi-size), and what the replay firmware links of them (its link map);
 * stack: the static frames of -fstack-usage, and high-water marks measured by stack painting in
   the firmware, for each generated function and for one control cycle (th_cldk_step +
-  th_path_eval + th_ctrl_step, libm included);
+  th_path_eval + th_ctrl_step, libm included); and the worst case of every public function
+  (th_* of harness/include, the generated N_fn and N_fn_eval) from the call graph of
+  -fcallgraph-info=su with the toolchain's libraries (tricept/bench/stack.py), which must be at
+  least the measured marks;
 * instructions: QEMU runs with ``-icount shift=6``, so its virtual clock advances exactly 64 ns
   per executed instruction; SysTick counts the 25 MHz processor clock of that virtual time, 1.6
   ticks per instruction. The firmware reads SysTick around each call, and around an empty
@@ -304,16 +307,20 @@ class Build:
 
 
 def build_example(work: Path, real: str, target: str = "m4f", fnbench_table: Path | None = None,
-                  jobs: int | None = None, generated: tuple[Path, str] | None = None) -> Build:
+                  jobs: int | None = None, generated: tuple[Path, str] | None = None,
+                  targets: tuple[str, ...] = ()) -> Build:
     """Configures and builds examples/cortex-m4f into ``work/<target>-<real>`` (an existing
     build is brought up to date) against the committed generated_c/, or ``generated`` =
-    (folder, model name). Warnings do not fail the build; they are returned."""
+    (folder, model name); only ``targets`` (CMake targets) if given. For the Cortex-M4F the
+    core and the generated code also get their call graphs (.ci files beside the objects,
+    harness/cmake/callgraph-info.cmake). Warnings do not fail the build; they are returned."""
     build = Path(work) / f"{target}-{real}"
     flags = [f"-DTRICEPT_REAL={real}", "-DTRICEPT_WERROR=OFF"]
     if generated is not None:
         flags += [f"-DTRICEPT_GENERATED_DIR={Path(generated[0]).resolve()}"]
     if target == "m4f":
-        flags += [f"-DCMAKE_TOOLCHAIN_FILE={toolchain_file()}", "-DCMAKE_BUILD_TYPE=Release"]
+        flags += [f"-DCMAKE_TOOLCHAIN_FILE={toolchain_file()}", "-DCMAKE_BUILD_TYPE=Release",
+                  f"-DCMAKE_PROJECT_tricept_INCLUDE={harness_dir() / 'cmake' / 'callgraph-info.cmake'}"]
     else:
         # The host build only computes reference numbers: -O0 compiles in a quarter of the time
         # and, without -ffast-math or contraction (-std=c99), rounds exactly as -O3 does.
@@ -321,7 +328,8 @@ def build_example(work: Path, real: str, target: str = "m4f", fnbench_table: Pat
     if fnbench_table is not None:
         flags.append(f"-DTRICEPT_M4F_FNBENCH_TABLE={Path(fnbench_table).resolve()}")
     log = _run(["cmake", "-S", example_dir(), "-B", build, *flags]).stderr
-    proc = _run(["cmake", "--build", build, "--parallel", str(jobs or os.cpu_count() or 2)])
+    proc = _run(["cmake", "--build", build, "--parallel", str(jobs or os.cpu_count() or 2),
+                 *([] if not targets else ["--target", *targets])])
     text = log + proc.stdout + proc.stderr
     warnings = [line for line in text.splitlines() if "warning" in line.lower() and "Memory region" not in line]
     return Build(build, real, target, warnings)
@@ -499,6 +507,37 @@ def linked_sizes(map_file: Path) -> dict[str, int]:
     return totals
 
 
+def stack_bounds(build: Build, library: dict | None = None) -> dict:
+    """The worst-case stack of every public function of ``build`` (an m4f build): the th_* of
+    harness/include that the core defines and each generated N_fn and N_fn_eval, from the
+    objects' call graphs and the toolchain's libraries (tricept/bench/stack.py).
+    {function: stack.Bound}."""
+    from tricept.bench import stack
+
+    if library is None:
+        library = stack.library_functions(stack.toolchain_libraries())
+    try:
+        return stack.stack_bounds(library_objects(build, "tricept_core"), library_objects(build, "tricept_generated"),
+                                  harness_dir() / "include", library)
+    except FileNotFoundError as exc:
+        raise McuError(f"{exc}: build with -DCMAKE_PROJECT_tricept_INCLUDE=harness/cmake/callgraph-info.cmake") from None
+
+
+def check_bounds(bounds: dict, measured: dict[str, int]) -> list[str]:
+    """What contradicts the analysis: a public function without a finite bound, or a measured
+    high-water mark above its static bound (measured: {function: bytes})."""
+    bad = [f"{name}: no bound ({'; '.join(b.flags)})" for name, b in bounds.items() if b.bytes is None]
+    for name, value in measured.items():
+        bound = bounds[name].bytes if name in bounds else None
+        if bound is not None and value > bound:
+            bad.append(f"{name}: measured {value} B above the static bound {bound} B")
+    return bad
+
+
+# The functions of one control cycle of the replay firmware, measured together (cycle_stack_max).
+CYCLE_FUNCTIONS = ("th_cldk_step", "th_path_eval", "th_ctrl_step")
+
+
 # ------------------------------------------------------------------------------------------ per-function benchmark
 
 def _inputs(model: Model, functions: dict, rng: np.random.Generator) -> dict[str, np.ndarray]:
@@ -649,6 +688,12 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
               "flags": "-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Os -ffunction-sections "
                        "-fdata-sections", "builds": {}}
     runs = {}
+    from tricept.bench import stack
+
+    library = stack.library_functions(stack.toolchain_libraries())
+    result["stack_method"] = ("worst case over call paths of the sum of -fcallgraph-info=su frames; the toolchain's "
+                              "libm, libc_nano and libgcc from their machine code; unknown callees "
+                              f"{stack.UNKNOWN_BOUND} B each")
     for real in REALS:
         progress(f"[mcu] building the firmware ({real}) and the host replay ({real})")
         m4f = build_example(work, real, "m4f", table_path, generated=generated)
@@ -661,6 +706,7 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
         gen_objs, core_objs = library_objects(m4f, "tricept_generated"), library_objects(m4f, "tricept_core")
         sizes_gen, sizes_core = object_sizes(gen_objs), object_sizes(core_objs)
         frames = stack_usage(gen_objs + core_objs)
+        bounds = stack_bounds(m4f, library)
         ins = run.instructions()
         deviation = max_deviation(fb, expected)
         functions = {}
@@ -672,6 +718,8 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
                 "instructions": [c[1] for c in calls], "stack_measured": max(c[2] for c in calls),
                 # NAME -> NAME_f0, the chain fnbench calls (its callees in libm are not in .su files)
                 "stack_static": sum(abs(own.get(k, 0)) for k in (obj, f"{obj}_f0")),
+                # the worst case over its call paths, libm and libgcc included (tricept/bench/stack.py)
+                "stack_bound": bounds[obj].bytes if obj in bounds else None,
                 "size": sizes_gen.get(obj),
                 # the evaluation itself (NAME, NAME_f0, NAME_eval), without CasADi's metadata functions
                 "eval_text": sum(symbols.get(k, 0) for k in (obj, f"{obj}_f0", f"{obj}_eval")),
@@ -690,6 +738,14 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
             "cycle": {k: {"median": float(np.median(v)), "max": float(np.max(v)), "min": float(np.min(v))}
                       for k, v in ins.items()},
             "cycle_stack_max": int(run.stack.max()),
+            "cycle_stack_bound": _max_bound(bounds, CYCLE_FUNCTIONS),
+            "stack_bounds": {name: b.to_json() for name, b in bounds.items()},
+            "stack_problems": check_bounds(bounds, {**{f"{model.name}_{n}": f["stack_measured"]
+                                                       for n, f in functions.items()}}) +
+                              ([] if _max_bound(bounds, CYCLE_FUNCTIONS) is None
+                               or int(run.stack.max()) <= _max_bound(bounds, CYCLE_FUNCTIONS) else
+                               [f"control cycle: measured {int(run.stack.max())} B above the static bound "
+                                f"{_max_bound(bounds, CYCLE_FUNCTIONS)} B"]),
             "double_offenders": double_offenders(gen_objs + core_objs) if real == "float" else {},
             "qemu_vs_host": error_stats(run.tau, host_run.tau),
             "calibration": {"empty_ticks": run.calibration.empty_ticks, "nop_ticks": run.calibration.nop_ticks,
@@ -701,10 +757,52 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
     return result
 
 
+def _max_bound(bounds: dict, names) -> int | None:
+    values = [bounds[n].bytes for n in names if n in bounds]
+    return None if not values or any(v is None for v in values) else max(values)
+
+
+def format_stack_table(result: dict) -> list[str]:
+    """The worst-case stack of every public function, float and double, and its deepest path
+    (the float build's; libm, libgcc and libc frames included)."""
+    b = {real: result["builds"][real]["stack_bounds"] for real in REALS}
+    names = list(dict.fromkeys([*b["float"], *b["double"]]))
+    lines = ["", "  worst-case stack of the public functions (call graph of -fcallgraph-info=su, the toolchain's "
+             "libraries from their machine code):",
+             f"  {'function':<38} {'float':>6} {'double':>6}  deepest path (float)"]
+
+    def cell(real, name):
+        v = b[real].get(name)
+        return "-" if v is None else ("unbnd" if v["bytes"] is None else str(v["bytes"]))
+
+    for name in names:
+        f = b["float"].get(name) or b["double"][name]
+        lines.append(f"  {name:<38} {cell('float', name):>6} {cell('double', name):>6}  "
+                     + " > ".join(f"{p} {fr}" for p, fr in zip(f["path"], f["frames"])))
+    flagged = {(real, name): v for real in REALS for name, v in b[real].items()
+               if v["recursion"] or v["dynamic"] or v["bounded_dynamic"] or v["unknown"] or v["indirect"]}
+    notes = sorted({f"{name}: " + ", ".join(k + " " + ", ".join(map(str, v[k])) for k in
+                                           ("recursion", "dynamic", "bounded_dynamic", "indirect", "unknown") if v[k])
+                    for (real, name), v in flagged.items()})
+    lines.append("  flags: " + ("none (no recursion, no dynamic frame, no indirect call, every callee's frame known)"
+                                if not notes else ""))
+    lines += [f"    {n}" for n in notes]
+    for real in REALS:
+        r = result["builds"][real]
+        held = sum(1 for f in r["functions"].values()
+                   if f["stack_bound"] is not None and f["stack_measured"] <= f["stack_bound"])
+        lines.append(f"  {real}: control cycle measured {r['cycle_stack_max']} B <= bound {r['cycle_stack_bound']} B "
+                     f"(max of {', '.join(CYCLE_FUNCTIONS)}); generated functions: measured <= bound for "
+                     f"{held} of {len(r['functions'])}")
+        lines += [f"  {real}: PROBLEM {p}" for p in r["stack_problems"]]
+    return lines
+
+
 TARGETS_M4F = (("text generated + core, float, all objects (bytes)", 40 * 1024),
                ("text generated + core, float, linked, every function (bytes)", 40 * 1024),
                ("stack of one control cycle, float, measured (bytes)", 2048),
-               ("instructions per control cycle, float (median)", 15000))
+               ("instructions per control cycle, float (median)", 15000),
+               ("worst-case stack of th_dk_all, float and double (bytes)", 4096))
 
 
 def _stats(e: dict) -> str:
@@ -721,12 +819,12 @@ def format_mcu_table(result: dict) -> str:
         b = result["builds"][real]
         lines += ["", f"  {real}:",
                   f"  {'function':<21} {'instr':>6} {'..max':>6} {'text':>6} {'eval':>6} {'data':>4} {'bss':>3} "
-                  f"{'stk su':>6} {'stk hw':>6} {'vs CasADi':>9}"]
+                  f"{'stk su':>6} {'stk hw':>6} {'stk wc':>6} {'vs CasADi':>9}"]
         for name, f in b["functions"].items():
             s = f["size"] or {"text": 0, "data": 0, "bss": 0}
             lines.append(f"  {name:<21} {min(f['instructions']):>6.0f} {max(f['instructions']):>6.0f} {s['text']:>6} "
                          f"{f['eval_text']:>6} {s['data']:>4} {s['bss']:>3} {f['stack_static']:>6} "
-                         f"{f['stack_measured']:>6} {f['deviation_from_casadi']:>9.1e}")
+                         f"{f['stack_measured']:>6} {str(f['stack_bound']):>6} {f['deviation_from_casadi']:>9.1e}")
         lines.append(f"  {'core object':<21} {'text':>6} {'data':>6} {'bss':>6}  largest frame (-fstack-usage)")
         for obj, s in b["core"]["sizes"].items():
             frames = b["core"]["frames"].get(obj, {})
@@ -755,10 +853,12 @@ def format_mcu_table(result: dict) -> str:
     lines += ["", f"  tau, float vs double (QEMU): {_stats(result['float_vs_double'])}",
               f"  tau, double replay vs the simulation: {_stats(result['double_vs_simulation'])}",
               f"  relative error: |a - b| / max(|b|, {RELATIVE_FLOOR:g} * max over the run of |b| of that joint)"]
+    lines += format_stack_table(result)
     f = result["builds"]["float"]
     measured = (f["totals"]["generated_text"] + f["totals"]["core_text"],
                 f["linked_every_function"].get("libtricept_generated.a", 0) + f["linked"].get("libtricept_core.a", 0),
-                f["cycle_stack_max"], f["cycle"]["cycle"]["median"])
+                f["cycle_stack_max"], f["cycle"]["cycle"]["median"],
+                max(result["builds"][r]["stack_bounds"].get("th_dk_all", {}).get("bytes") or math.inf for r in REALS))
     lines += ["", "  targets:"]
     lines += [f"  {name:<54} {value:>8.0f}  {'<=' if value <= bar else '> '} {bar}"
               for (name, bar), value in zip(TARGETS_M4F, measured)]

@@ -560,6 +560,9 @@ def format_summary(result: Result) -> str:
     lines.append(f"position residuals over {len(a)} poses: RMS {_rms(b) * 1e6:.1f} um, worst {b.max() * 1e6:.1f} um "
                  f"with the nominal model; RMS {_rms(a) * 1e6:.2f} um, worst {a.max() * 1e6:.2f} um calibrated "
                  f"(reduced chi-square {result.after.chi2_reduced:.3g})")
+    idx = result.identifiability.indices()
+    lines.append(f"observability of these poses: O1 {idx['O1']:.3g}, O2 {idx['O2']:.3g}, O3 {idx['O3']:.3g} "
+                 "(columns scaled by their RMS effect over random poses; docs/calibration.md)")
     if result.outliers:
         meas = result.measurements
         lines.append(f"outliers (standardised distance above {OUTLIER_K:g}, down-weighted by the Huber loss): "

@@ -23,6 +23,14 @@ controller's command and the plant (at most 16); ``[sensors]`` ``leg_length_nois
 ``force_noise`` (N), ``moment_noise`` (N m) [0: ideal], standard deviations of white Gaussian
 noise on the measured leg lengths and wrench, drawn repeatably from ``seed`` [0].
 
+Sensor faults (docs/harness.md, "Sensor faults and the supervisor"): ``[[faults]]`` tables (at
+most 8) with ``channel`` ("q1".."q6", "fx", "fy", "fz", "mux", "muy", "muz"), ``kind``
+("dropout", "stuck", "nonfinite", "spike"), ``start`` and ``end`` (s, the window [start, end))
+and ``value`` (the spike's offset, m / rad / N / N m; required for a spike, not allowed for the
+other kinds), injected into the readings before the measurement supervisor; ``[supervisor]``
+``hold_time`` (s) [0.02] the longest a channel may pass on its prediction, and ``wrench``
+["degrade"] or "stop": what a wrench channel beyond it does.
+
 Inertial parameters at run time: ``controller.parameters`` ["generated"] or "runtime": the
 controller's inverse dynamics from the base parameters ``pi_b`` (``N_inverse_dynamics_param``,
 docs/identification.md) instead of the numbers generated into the C; with it,
@@ -78,6 +86,15 @@ class Disturbance:
 
 
 @dataclass(frozen=True)
+class Fault:
+    channel: str  # MONITOR_CHANNELS
+    kind: str  # FAULT_KINDS
+    start: float
+    end: float
+    value: float = 0.0  # the spike's offset
+
+
+@dataclass(frozen=True)
 class Scenario:
     duration: float
     dt: float
@@ -113,6 +130,9 @@ class Scenario:
     # What the controller knows the tool carries: (mass kg, com m, inertia about it kg m^2), wrist3 frame.
     controller_payload: tuple[float, tuple[float, ...], tuple[float, ...]] | None = None
     orientation: str = "quaternion"  # the rotational impedance's form: ORIENTATION_FORMS
+    faults: tuple[Fault, ...] = ()  # sensor faults injected before the measurement supervisor
+    supervisor_hold_time: float | None = None  # s; None: th_monitor_default_options' 20 ms
+    supervisor_wrench: str = "degrade"  # "stop": a wrench channel beyond its budget stops the run
     source: str = ""  # the file it was read from, for messages
 
 
@@ -120,8 +140,11 @@ GAIN_KEYS = ("kp_position", "kd_position", "kp_orientation", "kd_orientation")
 IMPEDANCE_KEYS = ("mass", "damping", "stiffness", "rot_mass", "rot_damping", "rot_stiffness")
 # The rotational impedance's forms (th_orientation_form): the quaternion's (19) and the Euler-angle baselines.
 ORIENTATION_FORMS = ("quaternion", "euler_zyz", "euler_zyx")
-MAX_PLANES = MAX_DISTURBANCES = 8
-# Rows a simulation may write (52 doubles each: 1e6 rows are 416 MB in memory and on disk).
+MAX_PLANES = MAX_DISTURBANCES = MAX_FAULTS = 8
+# The measurement supervisor's channels (th_monitor_channel) and the fault kinds (th_fault_kind).
+FAULT_CHANNELS = ("q1", "q2", "q3", "q4", "q5", "q6", "fx", "fy", "fz", "mux", "muy", "muz")
+FAULT_KINDS = ("dropout", "stuck", "nonfinite", "spike")
+# Rows a simulation may write (55 doubles each: 1e6 rows are 440 MB in memory and on disk).
 MAX_ROWS = 1_000_000
 
 
@@ -192,6 +215,25 @@ def _disturbance(sec: Section) -> Disturbance | None:
     if None in (start, end, force, moment):
         return None
     return Disturbance(start, end, force, moment)  # type: ignore[arg-type]
+
+
+def _fault(sec: Section) -> Fault | None:
+    channel = sec.get("channel", choice, FAULT_CHANNELS)
+    kind = sec.get("kind", choice, FAULT_KINDS)
+    start, end = sec.get("start", non_negative), sec.get("end", number)
+    value = sec.get("value", number)
+    if start is not None and end is not None and not start < end:
+        sec.problems.add(sec.key, f"start ({start}) must be before end ({end})")
+        return None
+    if kind == "spike" and value is None and not sec.has("value"):
+        sec.problems.add(sec.dotted("value"), "required for kind = \"spike\" (the offset added to the reading)")
+        return None
+    if kind is not None and kind != "spike" and sec.has("value"):
+        sec.problems.add(sec.dotted("value"), f"only a spike has a value, not kind = {kind!r}")
+        return None
+    if None in (channel, kind, start, end) or (kind == "spike" and value is None):
+        return None
+    return Fault(channel, kind, start, end, value if value is not None else 0.0)  # type: ignore[arg-type]
 
 
 def _array_of_tables(top: Section, name: str, limit: int, what: str) -> list:
@@ -292,7 +334,7 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     problem found."""
     p = Problems()
     top = Section(p, data, "", {"simulation", "target", "controller", "impedance"},
-                  {"initial", "environment", "disturbances", "cldk", "sensors"})
+                  {"initial", "environment", "disturbances", "cldk", "sensors", "faults", "supervisor"})
     if not isinstance(data, dict):
         p.check()
     sim = top.section("simulation", {"duration", "dt"}, {"plant", "substeps", "output_every", "payload_scale",
@@ -370,6 +412,14 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
     disturbances = [_disturbance(Section(p, d, f"disturbances[{i}]", {"start", "end"}, {"force", "moment"}))
                     for i, d in enumerate(_array_of_tables(top, "disturbances", MAX_DISTURBANCES, "disturbances"))]
 
+    faults = [_fault(Section(p, f, f"faults[{i}]", {"channel", "kind", "start", "end"}, {"value"}))
+              for i, f in enumerate(_array_of_tables(top, "faults", MAX_FAULTS, "faults"))]
+    sup = top.section("supervisor", set(), {"hold_time", "wrench"})
+    hold_time = sup.get("hold_time", positive)
+    wrench = sup.get("wrench", choice, ("degrade", "stop"), default="degrade")
+    if hold_time is not None and dt is not None and not hold_time >= dt:
+        p.add("supervisor.hold_time", f"{hold_time:g} s is shorter than one control period (simulation.dt = {dt:g} s)")
+
     x_target = None
     if position is not None and orientation is not None:
         x_target = p.take(_reachable_target, model, position, orientation)
@@ -394,7 +444,8 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
                     payload_scale=payload_scale, noise_leg_length=noise[0], noise_force=noise[1],  # type: ignore[arg-type]
                     noise_moment=noise[2], noise_seed=seed, delay_cycles=delay_cycles,  # type: ignore[arg-type]
                     controller_parameters=parameters, controller_payload=payload,  # type: ignore[arg-type]
-                    orientation=rot_form)  # type: ignore[arg-type]
+                    orientation=rot_form, faults=tuple(faults), supervisor_hold_time=hold_time,  # type: ignore[arg-type]
+                    supervisor_wrench=wrench)  # type: ignore[arg-type]
 
 
 def resolve_scenario_path(name: str) -> Path:

@@ -12,6 +12,7 @@ Python copy of any of it:
   wrist3 exerts on the tool, which is the one the tool exerts on the environment, in the tool
   frame and about the tool point; turned into the base frame); sensor noise added as configured;
 - readings = true value - calibration offset (the offsets from ``th_readings_to_joints``);
+  ``th_sim_supervise`` (the scenario's sensor faults, then the measurement supervisor);
   ``th_cldk_step`` on the leg readings, ``th_readings_to_joints`` for the wrist;
 - ``th_path_eval`` for the desired motion, ``th_ctrl_step`` for tau;
 - tau (delayed by ``delay_cycles`` as th_sim_run does) into ``data.ctrl``, held over the period
@@ -37,9 +38,10 @@ from tricept.io.scenario import Scenario, check_contact_period
 from tricept.model import Model, pose
 from tricept.mujoco.mjcf import ACTUATORS, MIN_MUJOCO, TIMESTEP, StateMap, mjcf_xml, mujoco_version, require_mujoco
 from tricept.native.cldk_run import failure_detail
-from tricept.native.harness_lib import (STAGE_CLDK, STAGE_CONTROLLER, STAGE_PATH, STAGE_PLANT, TH_E_DIVERGED,
-                                        TH_E_RANGE, CldkState, CtrlDiag, CtrlState, FrameMotion, Harness,
-                                        HarnessError, as_ptr)
+from tricept.native.harness_lib import (MONITOR_CHANNELS, STAGE_CLDK, STAGE_CONTROLLER, STAGE_MONITOR, STAGE_PATH,
+                                        STAGE_PLANT, TH_E_DIVERGED, TH_E_RANGE, TH_E_SENSOR, CldkState, CtrlDiag,
+                                        CtrlState, FrameMotion, Harness, HarnessError, SimStats, SimSupervision,
+                                        as_ptr)
 from tricept.native.sim_run import sim_config, translational_inverse_inertia
 
 # The contact's impedance d, constant over the penetration: MuJoCo's smallest (mjMINIMP). The
@@ -243,10 +245,12 @@ def run_mujoco_simulation(harness: Harness, model: Model, sc: Scenario) -> tuple
     tau_queue = np.zeros((delay + 1, 6))
     readings, joints = np.zeros(6), np.zeros(6)
     x_hat, xdot_hat, tau = np.zeros(6), np.zeros(6), np.zeros(6)
-    qdot_p, h_meas = np.zeros(3), np.zeros(6)
+    qdot_p, h_meas, wrist_rates, monitor_cols = np.zeros(3), np.zeros(6), np.zeros(3), np.zeros(3)
+    supervision, run_stats = SimSupervision(), SimStats()
     # The arrays above are only ever updated in place, so their pointers stay valid.
-    readings_p, joints_p, x_hat_p, xdot_hat_p, tau_p, qdot_p_p, h_p, p0_p, quat0_p, tp_p, tq_p = (
-        as_ptr(a) for a in (readings, joints, x_hat, xdot_hat, tau, qdot_p, h_meas, p0, quat0, target_p, target_quat))
+    (readings_p, joints_p, x_hat_p, xdot_hat_p, tau_p, qdot_p_p, h_p, p0_p, quat0_p, tp_p, tq_p, wrist_rates_p,
+     monitor_cols_p) = (as_ptr(a) for a in (readings, joints, x_hat, xdot_hat, tau, qdot_p, h_meas, p0, quat0,
+                                             target_p, target_quat, wrist_rates, monitor_cols))
     cldk_r, ctrl_r, desired_r, diag_r = C.byref(cldk), C.byref(ctrl), C.byref(desired), C.byref(diag)
     warnings0 = plant.warnings()
     ts = m.opt.timestep
@@ -281,6 +285,14 @@ def run_mujoco_simulation(harness: Harness, model: Model, sc: Scenario) -> tuple
         readings[:3] = q_p - offsets[:3]
         readings[3:] = q[3:] - offsets[3:]
         qdot_p[:] = qvel[:3]
+        wrist_rates[:] = qvel[3:]
+        st = lib.th_sim_supervise(C.byref(cfg), C.byref(supervision), cldk_r, k, t, readings_p, wrist_rates_p, h_p,
+                                  C.byref(run_stats), monitor_cols_p)
+        if st != 0:
+            channel = run_stats.sensor_channel
+            extra = (f"in the measurement supervisor: sensor {MONITOR_CHANNELS[channel]} failed for longer than the "
+                     "hold budget; " if st == TH_E_SENSOR and 0 <= channel < len(MONITOR_CHANNELS) else "")
+            raise fail(st, t, k, x_plant, x_plant, STAGE_MONITOR, extra)
         st = lib.th_cldk_step(cldk_r, readings_p, qdot_p_p, x_hat_p, xdot_hat_p)
         if st != 0:
             raise fail(st, t, k, x_plant, x_plant, STAGE_CLDK)
@@ -310,6 +322,7 @@ def run_mujoco_simulation(harness: Harness, model: Model, sc: Scenario) -> tuple
             row[46], row[47] = diag.rcond_je, diag.damped
             row[48:51] = diag.elastic_moment[:]
             row[51] = diag.rate_map_rcond
+            row[52:55] = monitor_cols
         if k < cycles:
             applied = tau
             if delay > 0:

@@ -24,18 +24,24 @@ if TYPE_CHECKING:  # imported where used: a warm command from a model never load
 D3, D4, D6 = C.c_double * 3, C.c_double * 4, C.c_double * 6
 
 TH_OK, TH_E_NONFINITE, TH_E_RANGE, TH_E_SINGULAR, TH_E_PARAM = 0, 2, 3, 4, 5
-TH_E_DIVERGED, TH_E_AMBIGUOUS, TH_E_UNREACHABLE = 8, 10, 11
+TH_E_DIVERGED, TH_E_AMBIGUOUS, TH_E_UNREACHABLE, TH_E_SENSOR = 8, 10, 11, 12
 STATUS_NAMES = ("TH_OK", "TH_E_NULL", "TH_E_NONFINITE", "TH_E_RANGE", "TH_E_SINGULAR", "TH_E_PARAM",
                 "TH_E_NOT_UNIT", "TH_E_GENERATED", "TH_E_DIVERGED", "TH_E_CAPACITY",
-                "TH_E_AMBIGUOUS", "TH_E_UNREACHABLE")
+                "TH_E_AMBIGUOUS", "TH_E_UNREACHABLE", "TH_E_SENSOR")
 TH_CLDK_INVERSE, TH_CLDK_TRANSPOSE = 0, 1
 TH_INTEGRATOR_EULER, TH_INTEGRATOR_HEUN = 0, 1
 TH_SINGULAR_REFUSE, TH_SINGULAR_DAMPED = 0, 1
 # th_orientation_form, by the scenario's [impedance] orientation
 ORIENTATION_FORMS = {"quaternion": 0, "euler_zyz": 1, "euler_zyx": 2}
-SIM_STAGES = ("reading the sensors", "the CLDK", "the desired path", "the controller", "the plant")
-STAGE_SENSORS, STAGE_CLDK, STAGE_PATH, STAGE_CONTROLLER, STAGE_PLANT = range(len(SIM_STAGES))  # th_sim_stage
-TH_MAX_PLANES = TH_MAX_DISTURBANCES = 8
+SIM_STAGES = ("reading the sensors", "the CLDK", "the desired path", "the controller", "the plant",
+              "the measurement supervisor")
+STAGE_SENSORS, STAGE_CLDK, STAGE_PATH, STAGE_CONTROLLER, STAGE_PLANT, STAGE_MONITOR = range(len(SIM_STAGES))
+TH_MAX_PLANES = TH_MAX_DISTURBANCES = TH_MAX_FAULTS = 8
+# th_monitor_channel: the supervisor's channels, in the order of its arrays
+MONITOR_CHANNELS = ("q1", "q2", "q3", "q4", "q5", "q6", "fx", "fy", "fz", "mux", "muy", "muz")
+FAULT_KINDS = {"dropout": 0, "stuck": 1, "nonfinite": 2, "spike": 3}  # th_fault_kind
+MONITOR_MODES = ("normal", "hold", "degrade", "stop")  # th_monitor_mode
+NCH = len(MONITOR_CHANNELS)
 TH_MAX_BASE_PARAMS = 76
 
 
@@ -93,24 +99,55 @@ class Environment(C.Structure):
                 ("disturbances", Disturbance * TH_MAX_DISTURBANCES)]
 
 
+class MonitorOptions(C.Structure):
+    _fields_ = [("dt", C.c_double), ("noise", C.c_double * NCH), ("rate", C.c_double * NCH),
+                ("hold_cycles", C.c_int), ("wrench_stop", C.c_int)]
+
+
+class MonitorState(C.Structure):
+    _fields_ = [("opt", MonitorOptions), ("last", C.c_double * NCH), ("raw", C.c_double * NCH),
+                ("raw_valid", C.c_int * NCH), ("count", C.c_int * NCH), ("cycles", C.c_long)]
+
+
+class MonitorDiag(C.Structure):
+    _fields_ = [("degraded", C.c_uint), ("zeroed", C.c_uint), ("reason", C.c_int * NCH), ("count", C.c_int * NCH),
+                ("mode", C.c_int), ("channel", C.c_int)]
+
+
+class SimFault(C.Structure):
+    _fields_ = [("channel", C.c_int), ("kind", C.c_int), ("t_start", C.c_double), ("t_end", C.c_double),
+                ("value", C.c_double)]
+
+
+class FaultState(C.Structure):
+    _fields_ = [("delivered", C.c_double * NCH), ("frozen", C.c_double * TH_MAX_FAULTS),
+                ("captured", C.c_int * TH_MAX_FAULTS), ("started", C.c_int)]
+
+
+class SimSupervision(C.Structure):
+    _fields_ = [("monitor", MonitorState), ("faults", FaultState)]
+
+
 class SimConfig(C.Structure):
     _fields_ = [("duration", C.c_double), ("dt", C.c_double), ("substeps", C.c_int), ("output_every", C.c_int),
                 ("x0", D6), ("target_p", D3), ("target_quat", D4), ("move_time", C.c_double),
                 ("osc_position", D3), ("osc_rotation", D3), ("osc_frequency", C.c_double), ("ctrl", CtrlParams),
                 ("cldk", CldkOptions), ("env", Environment), ("plant_model", C.c_int), ("payload_error", C.c_double),
                 ("noise_leg_length", C.c_double), ("noise_force", C.c_double), ("noise_moment", C.c_double),
-                ("noise_seed", C.c_ulong), ("delay_cycles", C.c_int)]
+                ("noise_seed", C.c_ulong), ("delay_cycles", C.c_int), ("n_faults", C.c_int),
+                ("faults", SimFault * TH_MAX_FAULTS), ("monitor_custom", C.c_int), ("monitor", MonitorOptions)]
 
 
 class SimStats(C.Structure):
     _fields_ = [("cycles", C.c_long), ("max_quat_norm_error", C.c_double), ("reference_sign_flips", C.c_long),
                 ("cldk_error_early", C.c_double), ("cldk_error_late", C.c_double),
                 ("max_abs_tau_legs", C.c_double), ("max_abs_tau_wrist", C.c_double), ("damped_cycles", C.c_long),
-                ("t_last", C.c_double), ("x_last", D6), ("x_hat_last", D6), ("stage_last", C.c_int)]
+                ("t_last", C.c_double), ("x_last", D6), ("x_hat_last", D6), ("stage_last", C.c_int),
+                ("degraded_cycles", C.c_long), ("degraded_channels", C.c_uint), ("sensor_channel", C.c_int)]
 
 
 _MIRRORS = (CldkOptions, CldkState, FrameMotion, CtrlParams, CtrlState, Environment, SimConfig, CtrlDiag, SimStats,
-            DkInfo)
+            DkInfo, MonitorOptions, MonitorState, MonitorDiag, SimFault, FaultState, SimSupervision)
 _P = C.POINTER
 
 
@@ -182,6 +219,17 @@ def _declare(lib: C.CDLL) -> None:
         "th_sim_column_name": [C.c_int, _P(C.c_char_p)],
         "th_sim_rows": [_P(SimConfig), _P(C.c_long)],
         "th_sim_run": [_P(SimConfig), _P(C.c_double), C.c_long, _P(C.c_long), _P(SimStats)],
+        "th_monitor_default_options": [C.c_double, _P(MonitorOptions)],
+        "th_monitor_init": [_P(MonitorState), _P(MonitorOptions), _P(C.c_double)],
+        "th_monitor_predict": [_P(MonitorState), _P(CldkState), _P(C.c_double), _P(C.c_double)],
+        "th_monitor_check": [_P(MonitorState), _P(C.c_double), _P(C.c_int), _P(C.c_double), _P(C.c_double),
+                             _P(MonitorDiag)],
+        "th_sim_supervisor_options": [_P(SimConfig), _P(MonitorOptions)],
+        "th_sim_supervise": [_P(SimConfig), _P(SimSupervision), _P(CldkState), C.c_long, C.c_double, _P(C.c_double),
+                             _P(C.c_double), _P(C.c_double), _P(SimStats), _P(C.c_double)],
+        "th_sim_faults_init": [_P(FaultState)],
+        "th_sim_faults_apply": [_P(FaultState), C.c_int, _P(SimFault), C.c_double, _P(C.c_double), _P(C.c_int),
+                                _P(C.c_uint)],
     }
     for name, args in sigs.items():
         fn = getattr(lib, name)

@@ -9,8 +9,9 @@ import numpy as np
 from tricept.errors import InputError
 from tricept.io.scenario import Scenario, check_contact_period
 from tricept.native.cldk_run import cldk_options, failure_detail
-from tricept.native.harness_lib import (ORIENTATION_FORMS, TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness,
-                                        HarnessError, SimConfig, SimStats, as_ptr)
+from tricept.native.harness_lib import (FAULT_KINDS, MONITOR_CHANNELS, ORIENTATION_FORMS, TH_E_SENSOR,
+                                        TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness, HarnessError,
+                                        MonitorOptions, SimConfig, SimStats, as_ptr)
 
 _POLICY = {"damped": TH_SINGULAR_DAMPED, "refuse": TH_SINGULAR_REFUSE}
 _MODEL = {"approximate": 0, "exact": 1}  # th_dynamics_model
@@ -54,6 +55,17 @@ def sim_config(h: Harness, sc: Scenario) -> SimConfig:
     for i, d in enumerate(sc.disturbances):
         cfg.env.disturbances[i].t_start, cfg.env.disturbances[i].t_end = d.start, d.end
         cfg.env.disturbances[i].wrench[:] = (*d.force, *d.moment)
+    cfg.n_faults = len(sc.faults)
+    for i, f in enumerate(sc.faults):
+        cfg.faults[i].channel, cfg.faults[i].kind = MONITOR_CHANNELS.index(f.channel), FAULT_KINDS[f.kind]
+        cfg.faults[i].t_start, cfg.faults[i].t_end, cfg.faults[i].value = f.start, f.end, f.value
+    if sc.supervisor_hold_time is not None or sc.supervisor_wrench != "degrade":
+        opt = MonitorOptions()
+        h.check(h.lib.th_sim_supervisor_options(C.byref(cfg), C.byref(opt)), "the supervisor's options")
+        if sc.supervisor_hold_time is not None:
+            opt.hold_cycles = max(1, int(sc.supervisor_hold_time / sc.dt + 0.5))
+        opt.wrench_stop = int(sc.supervisor_wrench == "stop")
+        cfg.monitor, cfg.monitor_custom = opt, 1
     return cfg
 
 
@@ -86,6 +98,8 @@ def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> t
     if st != 0:
         detail = failure_detail(h.model, st, np.array(run_stats.x_last), np.array(run_stats.x_hat_last),
                                 run_stats.stage_last, h.functions)
+        if st == TH_E_SENSOR and 0 <= run_stats.sensor_channel < len(MONITOR_CHANNELS):
+            detail += (f"sensor {MONITOR_CHANNELS[run_stats.sensor_channel]} failed for longer than the hold budget; ")
         raise HarnessError(st, f"simulation failed at t = {run_stats.t_last:.6g} s (cycle {run_stats.cycles}): "
                                f"{detail}{h.describe(st)}")
     return columns, out
