@@ -13,14 +13,13 @@
 #define DEFAULT_GAIN_MARGIN TH_R(2.0)
 
 th_status th_cldk_default_options(int variant, th_real dt, th_cldk_options* opt) {
+  th_status st;
   if (opt == NULL) {
     return TH_E_NULL;
   }
-  if (isfinite(dt) == 0) {
-    return TH_E_NONFINITE;
-  }
-  if (!(dt > TH_R(0.0))) {
-    return TH_E_PARAM;
+  st = th_check_step(dt);
+  if (st != TH_OK) {
+    return st;
   }
   if ((variant != (int)TH_CLDK_INVERSE) && (variant != (int)TH_CLDK_TRANSPOSE)) {
     return TH_E_PARAM;
@@ -76,11 +75,12 @@ th_status th_cldk_transpose_bound(const th_real x_p[3], th_real dt, th_real* bou
   if ((x_p == NULL) || (bound == NULL)) {
     return TH_E_NULL;
   }
-  if ((th_all_finite(x_p, 3) == 0) || (isfinite(dt) == 0)) {
+  if (th_all_finite(x_p, 3) == 0) {
     return TH_E_NONFINITE;
   }
-  if (!(dt > TH_R(0.0))) {
-    return TH_E_PARAM;
+  st = th_check_step(dt);
+  if (st != TH_OK) {
+    return st;
   }
   st = TH_GEN(jac_p_inv, x_p, j);
   if (st != TH_OK) {

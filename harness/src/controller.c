@@ -93,14 +93,13 @@ static th_status check_motion(const th_frame_motion* m) {
 th_status th_ctrl_default_params(th_real dt, th_ctrl_params* par) {
   th_ctrl_params p;
   int i;
+  th_status st;
   if (par == NULL) {
     return TH_E_NULL;
   }
-  if (isfinite(dt) == 0) {
-    return TH_E_NONFINITE;
-  }
-  if (!(dt > TH_R(0.0))) {
-    return TH_E_PARAM;
+  st = th_check_step(dt);
+  if (st != TH_OK) {
+    return st;
   }
   (void)memset(&p, 0, sizeof p);
   for (i = 0; i < 3; ++i) {

@@ -17,14 +17,13 @@ static int is_wrench(int i) { return (i >= TH_MONITOR_FIRST_WRENCH) ? 1 : 0; }
 th_status th_monitor_default_options(th_real dt, th_monitor_options* opt) {
   int i;
   th_real cycles;
+  th_status st;
   if (opt == NULL) {
     return TH_E_NULL;
   }
-  if (isfinite(dt) == 0) {
-    return TH_E_NONFINITE;
-  }
-  if (!(dt > TH_R(0.0))) {
-    return TH_E_PARAM;
+  st = th_check_step(dt);
+  if (st != TH_OK) {
+    return st;
   }
   cycles = TH_FLOOR((DEFAULT_HOLD_TIME / dt) + TH_R(0.5));
   opt->dt = dt;

@@ -43,6 +43,18 @@ static inline int th_all_finite(const th_real* v, int n) {
   return 1;
 }
 
+/* A time step's check, the same for every API that takes one: TH_E_NONFINITE for NaN or an
+ * infinity, TH_E_PARAM unless positive, else TH_OK. */
+static inline th_status th_check_step(th_real dt) {
+  if (isfinite(dt) == 0) {
+    return TH_E_NONFINITE;
+  }
+  if (!(dt > TH_R(0.0))) {
+    return TH_E_PARAM;
+  }
+  return TH_OK;
+}
+
 static inline th_real th_dot3(const th_real a[3], const th_real b[3]) {
   return (a[0] * b[0]) + (a[1] * b[1]) + (a[2] * b[2]);
 }

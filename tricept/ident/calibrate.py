@@ -149,18 +149,15 @@ def initial_platform(model: Model, meas: Measurements, progress: Progress = lamb
     from tricept.native.harness_lib import load_harness
 
     h = load_harness(model, progress)
-    home = np.array(model.home[:3])
     out = np.empty((len(meas.rho), 3))
     q_p = model.calibration.joints(meas.rho)[:, :3]
     for k, q in enumerate(q_p):
-        inside = solve(h, q).within_limits
-        if not inside:
+        x_p = solve(h, q).nearest_within(model.home[:3])
+        if x_p is None:
             raise InputError(f"{meas.row(k)}: the leg readings ({', '.join(f'{v:.9g}' for v in meas.rho[k, :3])}) m "
                              f"have no direct-kinematics solution within the limits of the nominal model "
                              f"'{model.name}': not a pose of this robot")
-        d = [np.linalg.norm(np.r_[(np.array(s.x_p[:2]) - home[:2] + np.pi) % (2 * np.pi) - np.pi,
-                                  s.x_p[2] - home[2]]) for s in inside]
-        out[k] = inside[int(np.argmin(d))].x_p
+        out[k] = x_p
     return out
 
 
@@ -179,13 +176,10 @@ def _horn(src: np.ndarray, dst: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def register(model: Model, meas: Measurements, x_p: np.ndarray, iterations: int = 20) -> kin.Parameters:
     """The nominal robot's parameters with the instrument transform and target offset (and the
     target frame) that fit the measurements best in closed form (module notes, step 2)."""
-    params = kin.nominal(model, orientation=meas.orientation)
-    ev = kin.evaluate(model, meas.rho, params, x_p)
-    # The tool point and frame at each pose: m with an identity instrument and a zero target.
-    p_e = ev.m
+    # The nominal robot's tool point and frame at each pose (x_p already solves its closure).
     q_w = model.calibration.joints(meas.rho)[:, 3:]
-    r_e = np.array([pose.platform_rotation(xp) @ pose.rot_z(q[0]) @ pose.rot_y(q[1]) @ pose.rot_z(q[2])
-                    for xp, q in zip(x_p, q_w)])
+    tools = [pose.tool_pose(model.geometry, np.r_[xp, q]) for xp, q in zip(x_p, q_w)]
+    p_e, r_e = np.array([t[0] for t in tools]), np.array([t[1] for t in tools])
     spread = np.linalg.svd(meas.m - meas.m.mean(axis=0), compute_uv=False)
     if len(meas.m) < 3 or spread[1] <= 1e-6 * max(spread[0], 1e-300):
         raise InputError(f"{meas.path}: the measured points lie on a line: they do not fix the instrument's "
@@ -267,20 +261,23 @@ def fit(model: Model, meas: Measurements, start: kin.Parameters, free: tuple[int
     """Levenberg-Marquardt on the parameters ``free`` (indices of ``start.names``) from ``start``,
     Huber's loss on each pose's standardised distance with ``robust`` (module notes, step 4)."""
     k_huber = HUBER_K if robust else None
+
+    def state(params: kin.Parameters, x_p: np.ndarray):
+        """(evaluation, e, e_r, weighted residuals r, their Jacobian j, distances d, Huber weights w, cost)."""
+        ev = kin.evaluate(model, meas.rho, params, x_p)
+        e, e_r = _residuals(meas, ev)
+        r, j = _stack(meas, ev, e, e_r, sigma, sigma_rotation, free)
+        d = np.linalg.norm(r, axis=1)
+        return (ev, e, e_r, r, j, d) + _huber(d, k_huber)
+
     params = start.copy()
-    ev = kin.evaluate(model, meas.rho, params, x_p0)
-    e, e_r = _residuals(meas, ev)
-    r, j = _stack(meas, ev, e, e_r, sigma, sigma_rotation, free)
-    d = np.linalg.norm(r, axis=1)
-    w, cost = _huber(d, k_huber)
+    ev, e, e_r, r, j, d, w, cost = state(params, x_p0)
     lam = 1e-3
     it = 0
     for it in range(1, MAX_ITERATIONS + 1):
-        a = (j * np.sqrt(w)[:, None, None]).reshape(-1, len(free))
+        # The Huber-weighted problem with unit columns: its normal equations, damped.
+        a_s, scale = kin.scaled_jacobian(j * np.sqrt(w)[:, None, None])
         b = (r * np.sqrt(w)[:, None]).reshape(-1)
-        norms = np.linalg.norm(a, axis=0)
-        scale = 1.0 / np.where(norms > 0, norms, 1.0)
-        a_s = a * scale
         h, g = a_s.T @ a_s, a_s.T @ b
         accepted = False
         step_s = np.zeros(len(free))
@@ -290,28 +287,21 @@ def fit(model: Model, meas: Measurements, start: kin.Parameters, free: tuple[int
             full[list(free)] = step_s * scale
             trial = params.moved(full)
             try:
-                ev_t = kin.evaluate(model, meas.rho, trial, ev.x_p)
+                trial_state = state(trial, ev.x_p)
             except kin.DirectKinematicsError:
                 lam *= 10
                 continue
-            e_t, er_t = _residuals(meas, ev_t)
-            r_t, j_t = _stack(meas, ev_t, e_t, er_t, sigma, sigma_rotation, free)
-            d_t = np.linalg.norm(r_t, axis=1)
-            w_t, cost_t = _huber(d_t, k_huber)
-            if cost_t <= cost:
+            if trial_state[-1] <= cost:
                 accepted = True
-                small = cost - cost_t <= 1e-15 * max(cost, 1e-300)
-                params, ev, e, e_r, r, j, d, w, cost = trial, ev_t, e_t, er_t, r_t, j_t, d_t, w_t, cost_t
+                small = cost - trial_state[-1] <= 1e-15 * max(cost, 1e-300)
+                params, (ev, e, e_r, r, j, d, w, cost) = trial, trial_state
                 lam = max(lam / 3, 1e-12)
                 break
             lam *= 4
         if not accepted or np.max(np.abs(step_s)) <= STEP_TOLERANCE or small:
             break
-    a = (j * np.sqrt(w)[:, None, None]).reshape(-1, len(free))
-    norms = np.linalg.norm(a, axis=0)
-    scale = 1.0 / np.where(norms > 0, norms, 1.0)
-    a_s = a * scale
-    dof = a.shape[0] - len(free)
+    a_s, scale = kin.scaled_jacobian(j * np.sqrt(w)[:, None, None])
+    dof = a_s.shape[0] - len(free)
     chi2 = float(np.sum(w * d ** 2) / dof) if dof > 0 else float("nan")
     scale2 = max(1.0, chi2) if sigma_given else chi2
     cov = scale2 * (scale[:, None] * np.linalg.pinv(a_s.T @ a_s) * scale[None, :])
@@ -331,9 +321,7 @@ def structural(model: Model, params: kin.Parameters) -> tuple[kin.Identifiabilit
 
     rng = np.random.default_rng(STRUCTURAL_SEED)
     x = random_configurations(model, STRUCTURAL_POSES, rng, min_abs_sin_q5=0.2, margin=0.0)
-    q = np.array([pose.leg_lengths(model.geometry, xi[:3]) for xi in x])
-    rho = np.column_stack([q, x[:, 3:]]) - np.array(model.calibration.offsets)
-    ev = kin.evaluate(model, rho, params, x[:, :3])
+    ev = kin.evaluate(model, kin.readings_of(model, x), params, x[:, :3])
     jac = ev.jac if not params.orientation else np.concatenate([ev.jac, ev.jac_r * RADIAN_LENGTH], axis=1)
     w, scale = kin.scaled_jacobian(jac)
     return kin.identifiability(params, w, scale), kin.rms_scale(jac)

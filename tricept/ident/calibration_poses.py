@@ -24,6 +24,7 @@ import numpy as np
 
 from tricept.errors import InputError
 from tricept.ident import kinematic as kin
+from tricept.ident.kinematic import readings_of
 from tricept.model import Model, pose
 from tricept.model.sampling import random_configurations
 
@@ -93,12 +94,6 @@ def _info_blocks(model: Model, x: np.ndarray, params: kin.Parameters, scale: np.
     return (ev.jac * scale[None, None, :])[:, :, list(ident.kept)], ident, scale
 
 
-def readings_of(model: Model, x: np.ndarray) -> np.ndarray:
-    """The readings (N, 6) at which ``model`` is at the configurations ``x`` (N, 6)."""
-    q = np.array([pose.leg_lengths(model.geometry, xi[:3]) for xi in np.atleast_2d(x)])
-    return np.column_stack([q, np.atleast_2d(x)[:, 3:]]) - np.array(model.calibration.offsets)
-
-
 def _logdet(m: np.ndarray) -> float:
     sign, value = np.linalg.slogdet(m)
     return value if sign > 0 else -np.inf
@@ -165,7 +160,6 @@ def choose_poses(model: Model, n: int = DEFAULT_POSES, seed: int = 0, target=(0.
                          "found within the limits")
     progress(f"choosing {n} of {len(cand)} candidate poses for {len(ident.kept)} identifiable parameters")
     h = load_harness(model, progress)
-    home = np.array(model.home[:3])
     usable = np.ones(len(cand), bool)
     while True:
         idx = np.flatnonzero(usable)
@@ -174,10 +168,8 @@ def choose_poses(model: Model, n: int = DEFAULT_POSES, seed: int = 0, target=(0.
         bad = []
         q_p = model.calibration.joints(readings_of(model, cand[chosen]))[:, :3]
         for k, q in zip(chosen, q_p):
-            inside = solve(h, q).within_limits
-            d = [float(np.linalg.norm(np.r_[(np.array(s.x_p[:2]) - home[:2] + np.pi) % (2 * np.pi) - np.pi,
-                                            s.x_p[2] - home[2]])) for s in inside]
-            if not inside or np.max(np.abs(np.array(inside[int(np.argmin(d))].x_p) - cand[k, :3])) > 1e-7:
+            x_p = solve(h, q).nearest_within(model.home[:3])
+            if x_p is None or np.max(np.abs(x_p - cand[k, :3])) > 1e-7:
                 bad.append(k)
         if not bad:
             break

@@ -227,18 +227,11 @@ def first_pose(model: Model, q_p: np.ndarray, path: Path | str, row: int, progre
     from tricept.native.dk import solve
     from tricept.native.harness_lib import load_harness
 
-    result = solve(load_harness(model, progress), q_p)
-    if not result.within_limits:
+    x_p = solve(load_harness(model, progress), q_p).nearest_within(model.home[:3])
+    if x_p is None:
         raise InputError(f"{path}: row {row}: the leg lengths ({', '.join(f'{v:.9g}' for v in q_p)}) m have no "
                          f"direct-kinematics solution within the limits of model '{model.name}'")
-    home = np.array(model.home[:3])
-
-    def distance(s):
-        d = np.array(s.x_p) - home
-        d[:2] = (d[:2] + np.pi) % (2 * np.pi) - np.pi
-        return float(np.linalg.norm(d))
-
-    return np.array(min(result.within_limits, key=distance).x_p)
+    return x_p
 
 
 def _newton(step: ca.Function, x: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, float, int]:

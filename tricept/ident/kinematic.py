@@ -142,6 +142,13 @@ def robot_model(model: Model, params: Parameters) -> Model:
     return replace(model, geometry=geometry, calibration=calibration, sha256="")
 
 
+def readings_of(model: Model, x: np.ndarray) -> np.ndarray:
+    """The readings (N, 6) at which ``model`` is at the configurations ``x`` (N, 6): the true
+    joint values (leg lengths k(x_p), wrist angles) less the model's calibration offsets."""
+    q = np.array([pose_np.leg_lengths(model.geometry, xi[:3]) for xi in np.atleast_2d(x)])
+    return np.column_stack([q, np.atleast_2d(x)[:, 3:]]) - np.array(model.calibration.offsets)
+
+
 # --------------------------------------------------------------------------- evaluation
 
 

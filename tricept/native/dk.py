@@ -50,6 +50,19 @@ class DkResult:
     def within_limits(self) -> tuple[DkSolution, ...]:
         return tuple(s for s in self.solutions if s.within_limits)
 
+    def nearest_within(self, ref) -> np.ndarray | None:
+        """``x_p`` of the solution within the limits nearest ``ref`` (alpha, beta, r), Euclidean
+        with the angles wrapped (as th_dk_nearest judges it), or None if none is within."""
+        ref = np.asarray(ref, float)
+
+        def distance(s: DkSolution) -> float:
+            d = np.array(s.x_p) - ref
+            d[:2] = (d[:2] + np.pi) % (2 * np.pi) - np.pi
+            return float(np.linalg.norm(d))
+
+        inside = self.within_limits
+        return np.array(min(inside, key=distance).x_p) if inside else None
+
     def as_json(self) -> dict:
         """The spec's ``tricept dk --json`` object (section 6)."""
         return {"solutions": [{"x_p": list(s.x_p), "within_limits": s.within_limits} for s in self.solutions]}
