@@ -14,13 +14,14 @@ from dataclasses import dataclass
 import casadi as ca
 import jinja2
 
+from tricept.codegen.casadi_layout import one_layout
 from tricept.codegen.config import CodegenConfig
 from tricept.codegen.fma import fuse_multiply_add
 from tricept.codegen.misra import misra_form
 from tricept.codegen.scalar import MATH, math_macro, scalar_generic
 from tricept.codegen.trig import share_trig
 from tricept.codegen.table import FunctionSpec
-from tricept.model import Model
+from tricept.model import Model, pose
 from tricept.version import __version__
 
 
@@ -75,7 +76,8 @@ def _function_body(function: ca.Function, config: CodegenConfig) -> str:
     cg = ca.CodeGenerator(function.name(), {"with_header": False, "casadi_real": config.scalar,
                                             "casadi_int": config.integer})
     cg.add(function)
-    body = _silence_unused(cg.dump().rstrip() + "\n", function.name())
+    body = one_layout(cg.dump().rstrip() + "\n", function.name(), ca.__version__)  # codegen/casadi_layout.py
+    body = _silence_unused(body, function.name())
     body = share_trig(body)  # codegen/trig.py: sin and cos of the inputs together
     if config.fma:
         body = fuse_multiply_add(body)[0]
@@ -105,6 +107,8 @@ def model_constants(model: Model) -> list[tuple[str, str]]:
         ("LEG_LENGTH_MAX", _c_float(lim.leg_length[1])),
         ("RADIAL_LENGTH_MIN", _c_float(lim.radial_length[0])),
         ("RADIAL_LENGTH_MAX", _c_float(lim.radial_length[1])),
+        # L of J_e's dimensionless form (derive/fused.py: task_scaled), for th_ctrl_task_length.
+        ("TASK_LENGTH", _c_float(pose.task_length(model))),
     ]
     for i, (lo, hi) in enumerate(lim.wrist):
         out += [(f"Q{4 + i}_MIN", _c_float(lo)), (f"Q{4 + i}_MAX", _c_float(hi))]

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
+
+from tricept.codegen.casadi_layout import restamp, stamped_version
 
 STAMP = "DO NOT EDIT. Regenerate with `tricept generate`"
 
@@ -92,3 +95,38 @@ def check_tree(files: dict[str, str], out_dir: Path, context_lines: int = 3, max
     for name in sorted(present - files.keys()):
         problems.append(f"{out_dir / name}: not produced by the derivation")
     return problems
+
+
+def check_versioned_tree(files: dict[str, str], out_dir: Path, header: str,
+                         running: str) -> tuple[list[str], str | None]:
+    """``check_tree``, telling a CasADi version change from a real difference.
+
+    When the committed tree is stamped with another CasADi version than ``running``, the fresh
+    files are restamped with it (codegen.casadi_layout.restamp) and compared again: nothing left
+    means the same code under two version stamps, which passes. Otherwise the problems stand,
+    and the line returned says whether the model stamp is the same (then the bytes that differ
+    are CasADi's own: its common-subexpression passes changed between versions) or not.
+    """
+    problems = check_tree(files, out_dir)
+    header_path = Path(out_dir) / header
+    if not problems or not header_path.is_file() or header not in files:
+        return problems, None
+    committed = header_path.read_text(encoding="utf-8", errors="replace")
+    stamped = stamped_version(committed)
+    if stamped is None or stamped == running:
+        return problems, None
+    restamped = check_tree({n: restamp(t, running, stamped) for n, t in files.items()}, out_dir)
+    if not restamped:
+        return [], (f"generated with CasADi {stamped}, checked with CasADi {running}: identical apart from the "
+                    f"version stamp (`tricept generate` restamps it)")
+    same_model = _model_stamp(committed) == _model_stamp(files[header])
+    cause = ("the model is the same, so the difference is CasADi's: its output changed between these versions; "
+             f"check with casadi=={stamped}, or run `tricept generate` to adopt {running}"
+             if same_model else "and the model changed too")
+    return restamped, (f"the committed tree was generated with CasADi {stamped} and this is CasADi {running}; "
+                       f"beyond the version stamp {len(restamped)} file(s) differ: {cause}")
+
+
+def _model_stamp(header_text: str) -> str | None:
+    m = re.search(r"content SHA-256 ([0-9a-f]{64})", header_text)
+    return m.group(1) if m else None

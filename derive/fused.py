@@ -12,6 +12,7 @@ from tricept.derive import kinematics as kin
 from tricept.derive import rnea
 from tricept.derive.dynamics import APPROXIMATE, LegAssumptions
 from tricept.model import Model
+from tricept.model import pose
 
 SX = ca.SX
 
@@ -62,9 +63,9 @@ def jac_e_inverse(model: Model, x: SX) -> tuple[SX, SX]:
     ``J_w^{-1} = [[A^-1, 0], [-D^-1 C A^-1, D^-1]]`` and ``T^{-1} = [[I, S(r)], [0, I]]``,
     with the 3x3 inverses by adjugates. ``det A = (r + d_w)^2 cos(beta)`` (up to sign) and
     ``det D = -sin(q5)``: J_e is singular exactly where ``cos beta = 0`` or ``sin q5 = 0``
-    (``r + d_w > 0`` is enforced by the model loader). ``rcond = 1 / (||J_e||_1 ||J_e^-1||_1)``
-    is the exact reciprocal 1-norm condition number, 0 on the singular sets, where
-    ``J_e^{-1}`` is not finite and must not be used.
+    (``r + d_w > 0`` is enforced by the model loader). ``rcond = 1 / (||J_s||_1 ||J_s^-1||_1)``
+    is the exact reciprocal 1-norm condition number of the dimensionless ``J_s`` (:func:`task_scaled`),
+    0 on the singular sets, where ``J_e^{-1}`` is not finite and must not be used.
     """
     x_p = x[:3]
     o_w = kin.wrist_centre(model, x_p)
@@ -76,9 +77,22 @@ def jac_e_inverse(model: Model, x: SX) -> tuple[SX, SX]:
     s_r = kin.skew(p_e - o_w)
     lower = -ca.mtimes([d_inv, axes[:, :3], a_inv])
     inv = ca.vertcat(ca.horzcat(a_inv, ca.mtimes(a_inv, s_r)), ca.horzcat(lower, ca.mtimes(lower, s_r) + d_inv))
-    j_e = kin.jac_e(model, x)
-    rcond = ca.if_else(ca.fabs(det_a * det_d) > 0, 1 / (_norm1(j_e) * _norm1(inv)), 0)
+    j_s, j_s_inv = task_scaled(model, kin.jac_e(model, x), inv)
+    rcond = ca.if_else(ca.fabs(det_a * det_d) > 0, 1 / (_norm1(j_s) * _norm1(j_s_inv)), 0)
     return inv, rcond
+
+
+def task_scaled(model: Model, j_e: SX, j_e_inv: SX) -> tuple[SX, SX]:
+    """``(J_s, J_s^-1)``, J_e made dimensionless by the task length ``L`` (tricept.model.pose.
+    task_length): ``J_s = diag(I/L, I) J_e diag(1, 1, L, 1, 1, 1)``, its inverse
+    ``diag(1, 1, 1/L, 1, 1, 1) J_e^-1 diag(L I, I)``. J_e's columns mix rad and m (r) and its rows
+    m/s and rad/s, so its condition number depends on the unit of length; J_s's does not."""
+    length = pose.task_length(model)
+    row = ca.diag(ca.vertcat(*([1 / length] * 3 + [1] * 3)))
+    col = ca.diag(ca.vertcat(1, 1, length, 1, 1, 1))
+    col_inv = ca.diag(ca.vertcat(1, 1, 1 / length, 1, 1, 1))
+    row_inv = ca.diag(ca.vertcat(*([length] * 3 + [1] * 3)))
+    return ca.mtimes([row, j_e, col]), ca.mtimes([col_inv, j_e_inv, row_inv])
 
 
 def tool_kinematics(model: Model, x: SX, xdot: SX) -> list[SX]:
@@ -94,10 +108,12 @@ def tool_kinematics(model: Model, x: SX, xdot: SX) -> list[SX]:
 def workspace_pose(model: Model, x: SX) -> list[SX]:
     """``[p_e, o_w, q_p, det J_p^-1, rcond J_p^-1, det J_e, rcond J_e, w_v]``: what a workspace
     sweep (tricept workspace) needs of one pose, in one pass. The reciprocal conditions are the
-    exact 1-norm ones of :func:`cldk_inverse_rate` and :func:`jac_e_inverse` (0 where singular);
-    ``det J_e = det A det D`` by the wrist's block structure (:func:`jac_e_inverse`); ``w_v =
-    sqrt(det(J_v J_v^T))``, Yoshikawa's measure of the tool point's translation (``J_v`` the
-    linear rows of J_e)."""
+    exact 1-norm ones of :func:`cldk_inverse_rate` and of the dimensionless
+    ``J_s = diag(I/L, I) J_e diag(1, 1, L, 1, 1, 1)``, ``L = |r + d_w|`` at home (the controller's
+    rcond_je; 0 where singular); ``det J_e = det A det D`` by the wrist's block structure
+    (:func:`jac_e_inverse`); ``w_v = sqrt(det(J_v J_v^T))``, Yoshikawa's measure of the tool
+    point's translation with ``J_v`` the linear rows of J_s (dimensionless: J_e's own mix m/rad
+    and m/m columns, so its determinant has no unit)."""
     x_p = x[:3]
     p_e, _ = kin.fk(model, x)
     o_w = kin.wrist_centre(model, x_p)
@@ -108,8 +124,9 @@ def workspace_pose(model: Model, x: SX) -> list[SX]:
     axes = kin.joint_axes(x)
     _, det_a = kin.adjugate_3x3(ca.jacobian(o_w, x_p))
     _, det_d = kin.adjugate_3x3(axes[:, 3:])
-    _, rcond_je = jac_e_inverse(model, x)
-    j_v = ca.jacobian(p_e, x)
+    inv, rcond_je = jac_e_inverse(model, x)
+    j_s, _ = task_scaled(model, kin.jac_e(model, x), inv)
+    j_v = j_s[:3, :]
     _, det_vv = kin.adjugate_3x3(ca.mtimes(j_v, j_v.T))
     w_v = ca.sqrt(ca.if_else(det_vv > 0, det_vv, 0))
     return [p_e, o_w, kin.leg_lengths(model, x_p), det_jp, rcond_jp, det_a * det_d, rcond_je, w_v]

@@ -36,6 +36,7 @@ from tricept.ident import kinematic as kin  # noqa: E402
 from tricept.ident.calibration_poses import (candidate_poses, perturbed_parameters, readings_of,  # noqa: E402
                                              simulate_measurements)
 from tricept.io.csvio import read_csv_columns, write_csv  # noqa: E402
+from tricept.io.provenance import measured_stamp  # noqa: E402
 from tricept.model import load_model  # noqa: E402
 
 SEED, NOISE, TARGET = 26, 10e-6, (0.03, 0.04, 0.01)
@@ -78,6 +79,7 @@ def main() -> None:
     assert tricept_main(["calibration-poses", "--target-offset", ",".join(map(str, TARGET)),
                          "--out", str(work / "poses.csv")]) == 0
     readings = read_csv_columns(work / "poses.csv", cal.READINGS).data
+    chosen = json.loads((work / "poses.meta.json").read_text())["poses"]
     rng = np.random.default_rng(SEED)
     truth = perturbed_parameters(model, rng, target=TARGET)
     result, meta = calibrate_at(work, "measurements", readings, model, truth, rng)
@@ -122,7 +124,8 @@ def main() -> None:
     z = {n: (v - truth_values[n]) / s for n, (_, v, s) in result.estimates().items()}
     numbers = {
         "poses": len(readings), "noise_m": NOISE, "identified": len(ident.kept), "kept_nominal": list(ident.dropped_names),
-        "fit": {"before_rms_um": rms(result.before.distances) * 1e6, "after_rms_um": rms(result.after.distances) * 1e6,
+        "fit": {"before_rms_um": rms(result.before.distances) * 1e6,
+                "before_max_um": float(result.before.distances.max() * 1e6), "after_rms_um": rms(result.after.distances) * 1e6,
                 "after_max_um": float(result.after.distances.max() * 1e6), "chi2_reduced": result.after.chi2_reduced,
                 "iterations": result.after.iterations},
         "validation_200": {"nominal_rms_um": rms(e_before) * 1e6, "nominal_max_um": float(e_before.max() * 1e6),
@@ -130,12 +133,14 @@ def main() -> None:
                            "random_poses_rms_um": rms(e_random) * 1e6, "random_poses_max_um": float(e_random.max() * 1e6),
                            "noise_rms_um": math.sqrt(3) * NOISE * 1e6},
         "largest_error_in_sigma": sorted(((n, float(v)) for n, v in z.items()), key=lambda t: -abs(t[1]))[:5],
+        "poses_o1": {"chosen": chosen["observability"]["O1"], "random_sets_median": chosen["o1_random_sets_median"],
+                     "ratio": chosen["observability"]["O1"] / chosen["o1_random_sets_median"]},
         "observability": ident.indices(), "observability_random": result_r.identifiability.indices(),
         "smallest_kept_residual": float(min(ident.residuals[list(ident.kept)])),
         "largest_dropped_residual": float(max(ident.residuals[list(ident.dropped)])),
         "sigma_um_or_urad": {n: s * 1e6 for n, (_, _, s) in result.estimates().items()},
     }
-    (args.out / "calibration.json").write_text(json.dumps(numbers, indent=2) + "\n")
+    (args.out / "calibration.json").write_text(json.dumps({**measured_stamp(), **numbers}, indent=2) + "\n")
     print(json.dumps(numbers["validation_200"], indent=2))
     print(f"work files in {work}")
 

@@ -43,6 +43,7 @@ from tricept.ident.excite import ExciteOptions, optimise  # noqa: E402
 from tricept.ident.identify import (FORCE_UNITS, changed_robot_text, identify_from_states,  # noqa: E402
                                     plot_parameters, predict_tau, random_motion, simulated_log, stacked_regressor,
                                     write_log)
+from tricept.io.provenance import measured_stamp  # noqa: E402
 from tricept.model import load_model  # noqa: E402
 
 SAMPLE_RATE, DURATION = 200.0, 30.0
@@ -140,6 +141,7 @@ def run(out: Path, work: Path) -> dict:
     ws = w / np.linalg.norm(w, axis=0)
     _, s, vt = np.linalg.svd(ws, full_matrices=False)
     numbers["noise_free"]["singular_values_unit_columns"] = (s / s[0]).tolist()
+    numbers["noise_free"]["singular_values_within_factor_ten"] = int((s / s[0] >= 0.1).sum())
     numbers["noise_free"]["least_excited_direction"] = dict(zip(base.names, vt[-1].tolist()))
     plot_condition(s, base.names, vt[-1], out / "condition.png")
 
@@ -165,7 +167,28 @@ def run(out: Path, work: Path) -> dict:
                         "errors_in_sigma": dict(zip(base.names, z.tolist())), **{k: meta[k] for k in
                                                                                  ("filter", "least_squares",
                                                                                   "consistent")}}
-    numbers["noisy"]["consistent"].pop("standard_parameters", None)
+    standard = numbers["noisy"]["consistent"].pop("standard_parameters", None) or {}
+    names = params.standard_names(nominal)
+    nominal_std = dict(zip(names, params.standard_values(nominal).tolist()))
+    true_std = dict(zip(names, params.standard_values(plant).tolist()))
+    numbers["noisy"]["masses_kg"] = {n[:-2]: {"nominal": nominal_std[n], "true": true_std[n], "identified": standard.get(n)}
+                                     for n in names if n.endswith(".m")}
+    numbers["noisy"]["base"] = {r["name"]: {"nominal": r["nominal"], "true": float(tv), "identified": r["identified"],
+                                            "sigma": r["sigma"], "relative_sigma_percent": r["relative_sigma_percent"],
+                                            "consistent": r["consistent"]} for r, tv in zip(rows, truth)}
+    ls = numbers["noisy"]["least_squares"]
+    numbers["noisy"]["residual_percent_of_rms"] = [100 * a / b for a, b in zip(ls["residual_rms"], ls["tau_rms"])]
+    numbers["noisy"]["errors_in_sigma_spread"] = float(np.std(z))
+    numbers["noisy"]["beyond_1_sigma"] = int((np.abs(z) > 1).sum())
+    numbers["noisy"]["beyond_2_sigma"] = int((np.abs(z) > 2).sum())
+
+    def rel_range(pick):  # over the parameters whose true value is not zero
+        v = [r["relative_sigma_percent"] for r, tv in zip(rows, truth)
+             if pick(r["name"]) and tv != 0 and r["relative_sigma_percent"] is not None]
+        return [min(v), max(v)] if v else None
+    numbers["noisy"]["relative_sigma_percent_range"] = {
+        "wrist2, wrist3": rel_range(lambda n: n.startswith(("wrist2.", "wrist3."))),
+        "parallel-structure inertias": rel_range(lambda n: n == "gimbal.IxxR" or n.startswith(("sleeve.I", "legs.I")))}
 
     # Validation on another motion.
     identified = load_model(identified_path)
@@ -193,9 +216,11 @@ def run(out: Path, work: Path) -> dict:
         "max_abs_error_in_sigma": float(np.abs(z_random).max()),
         "sigma_random_over_sigma_excite": dict(zip(base.names, (result.estimate.sigma / sigma).tolist())),
         "validation_identified_percent": (100 * np.sqrt(np.mean((tau_random - tau_true) ** 2, axis=0)) / rms).tolist()}
+    for part, key in (("validation", "identified_percent"), ("random_motion", "validation_identified_percent")):
+        numbers[part][key + "_range"] = [min(numbers[part][key]), max(numbers[part][key])]
     numbers["seconds"] = time.perf_counter() - began
 
-    (out / "identification.json").write_text(json.dumps(numbers, indent=2, sort_keys=True) + "\n")
+    (out / "identification.json").write_text(json.dumps({**measured_stamp(), **numbers}, indent=2, sort_keys=True) + "\n")
     (out / "tables.md").write_text(tables(base, rows, truth, z))
     return numbers
 

@@ -25,6 +25,7 @@ import numpy as np  # noqa: E402
 
 from tricept.analysis import impedance_study as st  # noqa: E402
 from tricept.analysis.plot import orientation_error, save_figure  # noqa: E402
+from tricept.io.provenance import measured_stamp  # noqa: E402
 from tricept.model import load_model  # noqa: E402
 from tricept.native.harness_lib import load_harness  # noqa: E402
 
@@ -162,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
     plot_general_axis(res, args.out / "general_axis.png")
     plot_near_singularity(res, args.out / "near_singularity.png")
     plot_tilted(res, args.out / "tilted.png")
-    (args.out / "impedance.json").write_text(json.dumps(st.to_json(res), indent=1) + "\n")
+    (args.out / "impedance.json").write_text(json.dumps({**measured_stamp(), **st.to_json(res)}, indent=1) + "\n")
     (args.out / "tables.md").write_text(tables(res))
     print(f"[impedance] wrote {args.out} in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return 0

@@ -292,9 +292,10 @@ def harness_build(tmp_path_factory):
 # follow in their usual order; without xdist the order only moves these modules to the front.
 # The wheel's module first all the same: its fresh venv's install waits on the disk as much as on
 # the CPU, so it starts while the other worker compiles.
-LONGEST_FIRST = ["test_wheel.py", "test_fuzz.py", "test_demo_models.py", "test_c_package.py", "test_memory_safety.py",
-                 "test_harness_build.py", "test_trig.py", "test_demo_models_whole.py", "test_codegen.py", "test_fma.py",
-                 "test_cache.py", "test_float.py", "test_mcu.py", "test_dynamics.py", "test_dk.py",
+LONGEST_FIRST = ["test_wheel.py", "test_fuzz.py", "test_demo_models.py", "test_c_package.py",
+                 "test_memory_safety.py", "test_harness_build.py", "test_snippets.py", "test_trig.py",
+                 "test_casadi_range.py", "test_api_commands.py", "test_demo_models_whole.py", "test_codegen.py",
+                 "test_fma.py", "test_cache.py", "test_float.py", "test_mcu.py", "test_dynamics.py", "test_dk.py",
                  "test_bad_inputs.py", "test_determinism.py", "test_excite.py", "test_reliability.py",
                  "test_calibration.py", "test_demo.py", "test_cli.py", "test_identification_e2e.py",
                  "test_calibrate_e2e.py", "test_calibrate_inputs.py", "test_calibration_model.py"]

@@ -53,15 +53,21 @@ def _codegen_config(args: argparse.Namespace):
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
-    from tricept.codegen.generate import generate
-    from tricept.codegen.tree import TreeError, check_tree, write_tree
-    from tricept.model import load_model
+    from tricept.api import load_model
+    from tricept.codegen.emit import header_name
+    from tricept.codegen.tree import TreeError, check_versioned_tree, write_tree
 
     model = load_model(args.model)
-    code = generate(model, _codegen_config(args))
+    code = model.generate(_codegen_config(args))
     out = Path(args.out)
     if args.check:
-        problems = check_tree(code.files, out)
+        import casadi
+
+        # A tree stamped with another CasADi version is compared apart from the stamp, and the
+        # message says which versions (codegen/casadi_layout.py).
+        problems, versions = check_versioned_tree(code.files, out, header_name(model), casadi.__version__)
+        if versions:
+            print(f"tricept generate --check: {versions}", file=sys.stderr)
         if problems:
             print(f"tricept generate --check: {out} differs from a fresh derivation of model "
                   f"'{model.name}' ({len(problems)} file(s)):", file=sys.stderr)
@@ -80,84 +86,65 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
 
 def _cmd_docs(args: argparse.Namespace) -> int:
-    from tricept.codegen.docs import render_docs
+    from tricept.api import equation_docs
     from tricept.codegen.tree import check_tree
-    from tricept.derive.structure import gravity_dependencies, mass_matrix_dependencies
-    from tricept.model import load_model
+    from tricept.measured import stale_documents, write_documents
 
-    model = load_model(None)
-    files = render_docs(model.name, mass_matrix_dependencies(model), gravity_dependencies(model))
+    files = equation_docs()
     out = Path(args.out)
+    # The measured figures of the documents beside the docs folder (README.md, ARCHITECTURE.md,
+    # docs/*.md, examples/*/README.md), rendered from their JSON: tricept/measured.py.
+    root = out.resolve().parent
     if args.check:
-        problems = [p for p in check_tree(files, out) if "not produced" not in p]
+        problems = [p for p in check_tree(files, out) if "not produced" not in p] + stale_documents(root)
         for p in problems:
             print("  " + p, file=sys.stderr)
         return EXIT_DIFF if problems else EXIT_OK
     out.mkdir(parents=True, exist_ok=True)
     for name, text in files.items():
         (out / name).write_text(text, encoding="utf-8")
-    print(f"{out}: wrote {', '.join(files)}")
+    changed = write_documents(root)
+    print(f"{out}: wrote {', '.join(files)}" + (f"; rendered the measured figures of "
+                                                 f"{', '.join(str(p.relative_to(root)) for p in changed)}"
+                                                 if changed else ""))
     return EXIT_OK
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from tricept.demo import run_demo
+    from tricept.api import run_demo
 
-    return run_demo(args.model, Path(args.out))
+    return run_demo(Path(args.out), args.model)
 
 
 def _cmd_cldk(args: argparse.Namespace) -> int:
-    from tricept.io.csvio import check_output_path, write_csv
-    from tricept.io.provenance import model_mismatch, write_sidecar
-    from tricept.io.trajectory import load_trajectory
-    from tricept.model import load_model
-    from tricept.native.cldk_run import OUTPUT_HEADER, check_gain, parse_x0, run_cldk, start_from_legs
-    from tricept.native.harness_lib import load_harness
+    from tricept.api import load_model
+    from tricept.io.csvio import check_output_path
+    from tricept.io.provenance import model_mismatch
 
     check_output_path(Path(args.out))
-    model = load_model(args.model)
+    robot = load_model(args.model)
     # Before the trajectory is checked against the model: a trajectory made for another model
     # may well be refused, and this says why.
-    _warn("cldk", model_mismatch(Path(args.trajectory), model, _model_given(args)))
-    traj, dt = load_trajectory(Path(args.trajectory), model)
-    x0 = parse_x0(args.x0, model)
-    check_gain(args.gain, dt, args.variant, model, x0)  # before any build: a bad argument is one line
-    harness = load_harness(model, _progress)
-    if x0 is None:
-        x0 = start_from_legs(harness, traj[0], args.variant, dt)
-        check_gain(args.gain, dt, args.variant, model, x0)
-    out = run_cldk(harness, traj, dt, args.variant, x0, args.gain, args.integrator)
-    write_csv(Path(args.out), OUTPUT_HEADER, out)
-    write_sidecar(Path(args.out), model, trajectory=str(args.trajectory))
-    err = abs(out[:, 7:10]).max(axis=1)
-    print(f"{args.out}: {len(out)} rows, dt {dt:.6g} s, variant {args.variant}; leg error max {err.max():.3g} m, "
-          f"final {err[-1]:.3g} m")
+    _warn("cldk", model_mismatch(Path(args.trajectory), robot, _model_given(args)))
+    result = robot.cldk(args.trajectory, args.variant, gain=args.gain, x0=args.x0, integrator=args.integrator,
+                        progress=_progress)
+    result.to_csv(Path(args.out))
+    err = abs(result.data[:, 7:10]).max(axis=1)
+    print(f"{args.out}: {len(result)} rows, dt {result.info['dt']:.6g} s, variant {args.variant}; leg error max "
+          f"{err.max():.3g} m, final {err[-1]:.3g} m")
     return EXIT_OK
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from tricept.io.csvio import check_output_path, write_csv
-    from tricept.io.provenance import write_sidecar
-    from tricept.io.scenario import load_scenario, resolve_scenario_path
-    from tricept.model import load_model
-    from tricept.native.harness_lib import load_harness
-    from tricept.native.sim_run import run_simulation
+    from tricept.api import load_model
+    from tricept.io.csvio import check_output_path
 
     check_output_path(Path(args.out))
-    model = load_model(args.model)
-    scenario = load_scenario(args.scenario, model)
-    harness = load_harness(model, _progress)
-    if scenario.plant == "mujoco":
-        from tricept.mujoco.plant import run_mujoco_simulation
-
-        columns, rows = run_mujoco_simulation(harness, model, scenario)
-    else:
-        columns, rows = run_simulation(harness, scenario)
-    write_csv(Path(args.out), columns, rows)
-    write_sidecar(Path(args.out), model, scenario=str(resolve_scenario_path(args.scenario)))
-    c = {n: rows[:, i] for i, n in enumerate(columns)}
-    force = (c["fx"] ** 2 + c["fy"] ** 2 + c["fz"] ** 2) ** 0.5
-    print(f"{args.out}: {len(rows)} rows over {scenario.duration} s; contact force peak {force.max():.4g} N, "
+    result = load_model(args.model).simulate(args.scenario, progress=_progress)
+    result.to_csv(Path(args.out))
+    _warn("simulate", result.info.get("saturation_warning"))
+    force = (result.fx ** 2 + result.fy ** 2 + result.fz ** 2) ** 0.5
+    print(f"{args.out}: {len(result)} rows over {result.info['duration']} s; contact force peak {force.max():.4g} N, "
           f"final {force[-1]:.4g} N")
     return EXIT_OK
 
@@ -165,40 +152,39 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_dk(args: argparse.Namespace) -> int:
     import json
 
-    from tricept.model import load_model
-    from tricept.native.dk import format_table, parse_leg_lengths, solve
-    from tricept.native.harness_lib import load_harness
+    from tricept.api import load_model
+    from tricept.native.dk import format_table, parse_leg_lengths
 
     readings = parse_leg_lengths(args.legs)
-    model = load_model(args.model)
-    q_p = model.calibration.joints(readings)  # the arguments are readings (spec section 4)
-    result = solve(load_harness(model, _progress), q_p)
+    robot = load_model(args.model)
+    q_p = robot.calibration.joints(readings)  # the arguments are readings (spec section 4)
+    robot.harness(_progress)
+    result = robot.direct_kinematics(q_p)
     if args.json:
         print(json.dumps(result.as_json()))
     else:
-        print(format_table(result, model.name, model.limits.leg_length))
+        print(format_table(result, robot.name, robot.limits.leg_length))
     return EXIT_OK
 
 
 def _cmd_dk_map(args: argparse.Namespace) -> int:
-    from tricept.analysis.dk_map import run_dk_map
+    from tricept.api import dk_map
 
     out = _output_folder(args.out)
     if args.n < 3:
         raise UsageError(f"--n {args.n}: must be at least 3")
-    result = run_dk_map(args.model, out, args.n, _progress)
+    result = dk_map(out, args.model, args.n, _progress)
     print(f"{out}: {', '.join(result.get('files', []))}")
     return EXIT_OK
 
 
 def _cmd_workspace(args: argparse.Namespace) -> int:
-    from tricept.analysis.workspace import options_from, run_workspace
+    from tricept.api import workspace
 
     out = _output_folder(args.out)
-    options = options_from(args.quick, resolution=args.resolution, wrist_resolution=args.wrist_resolution,
-                           map_resolution=args.map_resolution, dk_resolution=args.dk_resolution,
-                           progress_bar=not args.no_progress)
-    result = run_workspace(args.model, out, options, _progress)
+    result = workspace(out, args.model, args.quick, resolution=args.resolution,
+                       wrist_resolution=args.wrist_resolution, map_resolution=args.map_resolution,
+                       dk_resolution=args.dk_resolution, progress_bar=not args.no_progress, progress=_progress)
     sw, dk = result["sweep"], result["direct_kinematics"]
     print(f"{out}: {', '.join(result['files'])}")
     print(f"{sw['poses']:,} poses, {sw['within_limits']:,} within every limit; tool point volume "
@@ -220,46 +206,46 @@ class _OneLineParser(argparse.ArgumentParser):
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from tricept.analysis.plot import plot_result
+    from tricept.api import plot
     from tricept.io.provenance import model_mismatch
 
     if args.model:
-        from tricept.model import load_model
+        from tricept.api import load_model
 
         _warn("plot", model_mismatch(Path(args.result), load_model(args.model), _model_given(args)))
-    paths = plot_result(Path(args.result), _output_folder(args.out))
+    paths = plot(Path(args.result), _output_folder(args.out))
     print("\n".join(str(p) for p in paths))
     return EXIT_OK
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
+    from tricept.api import load_model
     from tricept.io.provenance import model_mismatch
-    from tricept.model import load_model
-    from tricept.mujoco.render import render_result
 
-    model = load_model(args.model)
-    _warn("render", model_mismatch(Path(args.result), model, _model_given(args)))
-    result = render_result(model, args.result, args.out, fps=args.fps, size=args.size, camera=args.camera,
-                           time_s=args.time, renderer=args.renderer, scenario=args.scenario,
-                           progress=not args.no_progress)
+    robot = load_model(args.model)
+    _warn("render", model_mismatch(Path(args.result), robot, _model_given(args)))
+    result = robot.render(args.result, args.out, fps=args.fps, size=args.size, camera=args.camera,
+                          time_s=args.time, renderer=args.renderer, scenario=args.scenario,
+                          progress=not args.no_progress)
     print(result.summary())
     return EXIT_OK
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from tricept.bench.host import format_markdown, format_table, run_bench, write_json
+    from tricept.api import benchmark
+    from tricept.bench.host import write_json
 
     progress = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    result = benchmark(args.model, Path(args.work), args.target, pinocchio=not args.no_pinocchio, quick=args.quick,
+                       progress=progress)
     if args.target in ("cortex-m4f", "commands"):
         if args.target == "cortex-m4f":
-            from tricept.bench.mcu import format_mcu_table, run_mcu_bench
+            from tricept.bench.mcu import format_mcu_table
 
-            result = run_mcu_bench(args.model, Path(args.work) / "cortex-m4f", progress=progress)
             table = format_mcu_table(result)
         else:
-            from tricept.bench.commands import format_command_table, run_command_bench
+            from tricept.bench.commands import format_command_table
 
-            result = run_command_bench(args.model, repeats=3 if args.quick else 7, progress=progress)
             table = format_command_table(result)
         print(table)
         if args.json:
@@ -267,8 +253,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if args.markdown:
             Path(args.markdown).write_text("```text\n" + table + "\n```\n")
         return EXIT_OK
-    result = run_bench(args.model, Path(args.work), with_pinocchio=not args.no_pinocchio,
-                       progress=progress, quick=args.quick)
+    from tricept.bench.host import format_markdown, format_table
+
     print(format_table(result))
     if args.json:
         write_json(result, Path(args.json))
@@ -278,12 +264,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_exact_study(args: argparse.Namespace) -> int:
-    from tricept.analysis.exact_study import run_exact_study
+    from tricept.api import exact_study
 
     out = _output_folder(args.out)
     if args.states < 1:
         raise UsageError(f"--states {args.states}: must be at least 1")
-    result = run_exact_study(args.model, out, args.states, _progress)
+    result = exact_study(out, args.model, args.states, _progress)
     rel = result["states"]["relative"]
     push = result["closed_loop"]["push"]
     print(f"{out}: {', '.join(result['files'])}")
@@ -303,17 +289,15 @@ def _cmd_exact_study(args: argparse.Namespace) -> int:
 
 
 def _cmd_params(args: argparse.Namespace) -> int:
-    from tricept.derive import parameters
-    from tricept.derive.regressor import base_parameters
-    from tricept.model import load_model
+    from tricept.api import load_model
 
     model = load_model(args.model)
     if args.standard:
         print(f"| # | standard parameter of {model.name} | value |\n| --- | --- | --- |")
-        for i, (n, v) in enumerate(zip(parameters.standard_names(model), parameters.standard_values(model))):
+        for i, (n, v) in enumerate(zip(*model.standard_parameters())):
             print(f"| {i} | `{n}` | {v:.10g} |")
         return EXIT_OK
-    base = base_parameters(model)
+    base = model.base_parameters()
     print(f"| # | base parameter of {model.name} | value | = combination of standard parameters |\n| --- | --- | --- | --- |")
     for i, (n, v, d) in enumerate(zip(base.names, base.values, base.definitions)):
         print(f"| {i} | `{n}` | {v:.10g} | `{d}` |")
@@ -325,20 +309,18 @@ def _cmd_params(args: argparse.Namespace) -> int:
 def _cmd_excite(args: argparse.Namespace) -> int:
     import time
 
-    from tricept.ident.excite import ExciteOptions, full_path, optimise, write_trajectory
+    from tricept.api import excite
+    from tricept.ident.excite import full_path
     from tricept.io.csvio import check_output_path
-    from tricept.model import load_model
 
     out = Path(args.out)
     check_output_path(out)
     check_output_path(full_path(out))
     names = ("harmonics", "period", "periods", "dt", "samples", "max_leg_rate", "max_joint_rate", "margin_length",
              "margin_angle", "seed")
-    options = ExciteOptions(**{n: getattr(args, n) for n in names if getattr(args, n) is not None})
-    model = load_model(args.model)
     began = time.perf_counter()
-    exc = optimise(model, options, _progress)
-    write_trajectory(exc, out)
+    exc = excite(args.model, _progress, **{n: getattr(args, n) for n in names})
+    exc.to_csv(out)
     o, st = exc.options, exc.stats
     print(f"{out}: {len(exc.times())} rows, {o.periods} period(s) of {o.period:g} s at dt {o.dt:g} s "
           f"(t,q,qd: the format of tricept cldk --trajectory); every column in {full_path(out)}")
@@ -352,9 +334,9 @@ def _cmd_excite(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from tricept.api import load_model
     from tricept.io.csvio import check_output_path, write_text
-    from tricept.model import load_model
-    from tricept.mujoco.mjcf import check_loads, mjcf_xml
+    from tricept.mujoco.mjcf import check_loads
 
     out = Path(args.out)
     check_output_path(out)
@@ -364,7 +346,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
         from tricept.io.scenario import load_scenario
 
         planes = load_scenario(args.scenario, model).planes
-    text = mjcf_xml(model, planes)
+    text = model.mjcf(planes)
     summary = check_loads(text)  # None without MuJoCo: the text is written unchecked
     write_text(out, text)
     note = summary or "not checked: MuJoCo is not installed (pip install mujoco)"
@@ -374,33 +356,25 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
-    from tricept.ident.identify import DEFAULT_CUTOFF, format_summary, run_identify
+    from tricept.api import identify
+    from tricept.ident.identify import format_summary
 
-    cutoff = DEFAULT_CUTOFF if args.cutoff is None else args.cutoff
-    result = run_identify(Path(args.data), args.model, Path(args.out), cutoff,
-                          Path(args.plots) if args.plots else None, _progress)
+    result = identify(Path(args.data), Path(args.out), args.model, args.cutoff, args.plots, _progress)
     print(format_summary(result))
     return EXIT_OK
 
 def _cmd_calibration_poses(args: argparse.Namespace) -> int:
-    from tricept.ident.calibration_poses import HEADER, choose_poses
-    from tricept.io.csvio import check_output_path, write_csv
-    from tricept.io.provenance import write_sidecar
-    from tricept.model import load_model
+    from tricept.api import load_model
+    from tricept.io.csvio import check_output_path
 
     out = Path(args.out)
     check_output_path(out)
     target = _triple(args.target_offset, "--target-offset", "m")
     model = load_model(args.model)
-    if args.n < 1:
-        raise UsageError(f"--n {args.n}: must be a positive number of poses")
-    poses = choose_poses(model, args.n, args.seed, target, _progress)
-    write_csv(out, HEADER, poses.rows())
+    result = model.calibration_poses(args.n, args.seed, target, _progress)
+    result.to_csv(out)
+    poses = result.info["poses"]
     ident = poses.identifiability
-    write_sidecar(out, model, poses={"n": len(poses.x), "seed": args.seed, "target_offset": list(target),
-                                     "candidates": poses.candidates, "identifiable": list(ident.kept_names),
-                                     "kept_nominal": ident.describe_dropped(), "observability": poses.indices,
-                                     "o1_random_sets_median": poses.o1_random_median})
     print(f"{out}: {len(poses.x)} poses (readings q1..q6) for the {len(ident.kept)} identifiable parameters of "
           f"'{model.name}'; observability O1 {poses.o1:.3g}, {poses.o1 / poses.o1_random_median:.2f} times the "
           f"median of random sets of {len(poses.x)} within the limits")
@@ -408,12 +382,11 @@ def _cmd_calibration_poses(args: argparse.Namespace) -> int:
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from tricept.ident.calibrate import DEFAULT_SIGMA_ROTATION, format_summary, run_calibrate
+    from tricept.api import calibrate
+    from tricept.ident.calibrate import format_summary
 
-    result = run_calibrate(Path(args.measurements), args.model, Path(args.out), args.sigma,
-                           DEFAULT_SIGMA_ROTATION if args.sigma_rotation is None else args.sigma_rotation,
-                           robust=args.loss == "huber", plots=Path(args.plots) if args.plots else None,
-                           progress=_progress)
+    result = calibrate(Path(args.measurements), Path(args.out), args.model, args.sigma, args.sigma_rotation,
+                       args.loss, args.plots, _progress)
     print(format_summary(result))
     return EXIT_OK
 
@@ -463,7 +436,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--no-fma", action="store_true",
                      help="emit CasADi's bodies as written, without TRICEPT_FMA fused multiply-adds")
 
-    docs = _sub(sub, "docs", "render the symbolic equations (sympy) as Markdown into docs/",
+    docs = _sub(sub, "docs", "render the symbolic equations (sympy) as Markdown into docs/, and every document's "
+                "measured figures from the JSON that measured them",
                 ["tricept docs", "tricept docs --check"], _cmd_docs)
     docs.add_argument("--out", metavar="DIR", default="docs", help="output folder (default: docs)")
     docs.add_argument("--check", action="store_true", help="write nothing; exit 1 if the rendered docs are stale")
@@ -511,7 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
                     ["tricept simulate push --out push.csv", "tricept simulate free --out free.csv",
                      "tricept simulate my_task.toml --model my_robot.toml --out task.csv"], _cmd_simulate)
     simulate.add_argument("scenario", metavar="SCENARIO",
-                          help="scenario TOML (spec section 7), or a shipped one: push, free")
+                          help="scenario TOML (spec section 7), or a shipped one: push, free, moment, tilted")
     simulate.add_argument("--model", metavar="FILE", help=MODEL_HELP)
     simulate.add_argument("--out", metavar="CSV", required=True, help="result CSV (and its NAME.meta.json sidecar)")
 
@@ -571,8 +545,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="FILE.png (one frame), FILE.gif or FILE.mp4 (H.264), written atomically")
     render.add_argument("--model", metavar="FILE", help=MODEL_HELP + "; warn if the result's sidecar names another")
     render.add_argument("--scenario", metavar="SCENARIO",
-                        help="draw this scenario's contact planes (TOML, or a shipped one: push; default: the "
-                             "scenario or planes the result's sidecar records)")
+                        help="draw this scenario's contact planes (TOML, or a shipped one: push, free, moment, "
+                             "tilted; default: the scenario or planes the result's sidecar records)")
     render.add_argument("--fps", metavar="N", type=float, default=30.0,
                         help="frames per second of the result's time, x interpolated linearly (default: 30)")
     render.add_argument("--size", metavar="WxH", default="640x480", help="picture size in pixels (default: 640x480)")
@@ -639,7 +613,8 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--model", metavar="FILE", help=MODEL_HELP)
     export.add_argument("--out", metavar="FILE.xml", required=True, help="the MJCF file, written atomically")
     export.add_argument("--scenario", metavar="SCENARIO",
-                        help="also export the environment planes of this scenario (TOML, or a shipped one: push)")
+                        help="also export the environment planes of this scenario (TOML, or a shipped one: push, "
+                             "free, moment, tilted)")
 
     ident = _sub(sub, "identify", "identify the inertial parameters from a log of joint positions and actuator forces",
                  ["tricept identify log.csv --out identified.toml",

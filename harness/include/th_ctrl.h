@@ -96,13 +96,26 @@ typedef struct {
   th_real quat_e[4];
   th_real pos_error[3];  /* p_c - p_e */
   th_real ori_error[3];  /* eps of R_e^T R_c, base frame */
-  th_real rcond_je;      /* reciprocal condition estimate of J_e */
+  /* Exact reciprocal 1-norm condition of J_e made dimensionless by the task length L
+   * (th_ctrl_task_length: |r + d_w| at the model's home, m): of diag(I/L, I) J_e diag(1, 1, L,
+   * 1, 1, 1), so it does not depend on the unit of length; min_rcond is compared with it. */
+  th_real rcond_je;
   int damped;           /* nonzero if the damped inverse was used */
   /* The rotational stiffness' moment on the compliant frame, base frame, N m: R_c K'_o eps, or
    * R_c T^-T(phi) K_o phi for the Euler forms (zero where T is singular, rate_map_rcond = 0). */
   th_real elastic_moment[3];
   th_real rate_map_rcond; /* reciprocal 1-norm condition of T(phi); 1 for the quaternion form */
+  /* How near the quaternion stiffness' saturation the elastic moment is: ||K_o^-1 K'_o eps||_2,
+   * compliant frame (K_o = diag(rot_stiffness)). About an axis of K_o, and about any axis for
+   * K_o = gamma I, it is sin(theta) of the rotation theta from the desired frame, so 1 is the
+   * largest moment the stiffness can balance (|mu_i| < gamma_i, docs/impedance.md); compare it
+   * with TH_ELASTIC_SATURATION_WARN. 0 for the Euler forms, linear in phi: no saturation. */
+  th_real elastic_saturation;
 } th_ctrl_diag;
+
+/* elastic_saturation at or above this: the elastic moment is within 10 % of the largest the
+ * rotational stiffness can balance (a rotation beyond asin(0.9) = 64 degrees about an axis). */
+#define TH_ELASTIC_SATURATION_WARN TH_R(0.9)
 
 /* The spec's example gains (docs/spec.md section 7): inner loop kp 2500, kd 100; impedance
  * mass 5, damping 300, stiffness 1000, rot_mass 0.5, rot_damping 20, rot_stiffness 50; damped
@@ -113,6 +126,10 @@ th_status th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_fra
  * on: the run-time update of a payload change (th_payload_base_params). Sets use_base_params.
  * Non-finite values are refused and the state is unchanged. */
 th_status th_ctrl_set_base_params(th_ctrl_state* s, const th_real* pi_b, int n);
+/* *length = L, the length by which N_tool_kinematics makes J_e dimensionless before its rcond
+ * (th_ctrl_diag.rcond_je, min_rcond): |r + d_w| at the model's home, the wrist centre's distance
+ * from the base joint there (m; 1.05 for the shipped model). */
+th_status th_ctrl_task_length(th_real* length);
 /* One control cycle on the estimated state (x, xdot) and measured wrench h, tracking desired:
  * writes the actuator forces tau (and diag, if not NULL), then advances the compliant frame. */
 th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[6], const th_real h[6],

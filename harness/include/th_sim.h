@@ -137,6 +137,8 @@ typedef struct {
   th_real cldk_error_late;       /* max |e| of the CLDK over the last tenth of the run */
   th_real max_abs_tau_legs, max_abs_tau_wrist;
   long damped_cycles;           /* cycles where the damped inverse of J_e was used */
+  th_real max_elastic_saturation; /* max of th_ctrl_diag.elastic_saturation over the run */
+  th_real t_elastic_saturation;   /* first time it reached TH_ELASTIC_SATURATION_WARN, s; -1: never */
   /* Where the run was last: the cycle that failed on an error, else the final one. Lets a
    * caller name the joint and the limit that a failed run broke. */
   th_real t_last;                /* its time, s */
@@ -156,7 +158,7 @@ th_status th_sim_column_name(int i, const char** name);
 th_status th_sim_rows(const th_sim_config* cfg, long* rows);
 /* Runs the closed loop: plant (RK4, substeps) -> sensors (q, qdot, h; noise, faults) ->
  * supervisor (TH_E_SENSOR when it says stop) -> CLDK ->
- * controller -> tau (held over the period). out has rows * TH_SIM_COLUMNS doubles, row-major;
+ * controller -> tau (held over the period). out has rows * TH_SIM_COLUMNS th_real values, row-major;
  * stats may be NULL. The output is a log: on an error, *rows_done rows are valid, the stats
  * cover the cycles done and say where the run stopped, and the status names the cause. */
 th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows, long* rows_done, th_sim_stats* stats);

@@ -42,7 +42,9 @@ typedef enum {
   TH_E_NULL = 1,      /* a required pointer is NULL */
   TH_E_NONFINITE = 2, /* an input is NaN or infinite */
   TH_E_RANGE = 3,     /* a leg length, r, wrist angle or passive-joint swing outside the model's limits */
-  TH_E_SINGULAR = 4,  /* J_p (inverse CLDK) or J_e below the conditioning threshold */
+  TH_E_SINGULAR = 4,  /* J_p (inverse CLDK) or J_e below the conditioning threshold, a mass matrix
+                       * not positive definite, or (exact model) a leg axis within 5 deg of its
+                       * Cardan axis' line */
   TH_E_PARAM = 5,     /* an option, gain or time step out of its valid range */
   TH_E_NOT_UNIT = 6,  /* a quaternion whose norm is not 1 within TH_UNIT_TOL */
   TH_E_GENERATED = 7, /* a generated function reported failure */

@@ -23,10 +23,12 @@ enum {
   TH_WS_DET_JP_INV = 5,  /* det J_p^-1, m^2: its sign changes across the parallel singular set */
   TH_WS_RCOND_JP = 6,    /* reciprocal 1-norm condition of J_p^-1 (= that of J_p), in [0, 1] */
   TH_WS_DET_JE = 7,      /* det J_e (6x6, x -> [v_e; omega_e]), m^2 */
-  TH_WS_RCOND_JE = 8,    /* reciprocal 1-norm condition of J_e, in [0, 1] (0 where singular) */
+  /* reciprocal 1-norm condition of the dimensionless J_s = diag(I/L, I) J_e diag(1, 1, L, 1, 1, 1),
+   * L = th_ctrl_task_length (the controller's rcond_je), in [0, 1] (0 where singular) */
+  TH_WS_RCOND_JE = 8,
   TH_WS_W_E = 9,         /* Yoshikawa's manipulability of J_e: |det J_e| (J_e is square), m^2 */
   TH_WS_W_V = 10,        /* translational manipulability sqrt(det(J_v J_v^T)), J_v = the 3x6 linear
-                          * rows of J_e, m^2 */
+                          * rows of J_s (dimensionless; J_e's own rows mix m/rad and m/m columns) */
   TH_WS_PE = 11,         /* tool point p_e, m (columns 11..13) */
   TH_WS_OW = 14,         /* wrist centre o_w, m (columns 14..16); depends on x_p only */
   TH_WS_COLUMNS = 17

@@ -143,6 +143,17 @@ th_status th_ctrl_init(th_ctrl_state* s, const th_ctrl_params* par, const th_fra
   return TH_OK;
 }
 
+/* ||K_o^-1 m||_2 of the elastic moment m (compliant frame), K_o = diag(gamma). */
+static th_real saturation_of(const th_real m[3], const th_real gamma[3]) {
+  th_real acc = TH_R(0.0);
+  int i;
+  for (i = 0; i < 3; ++i) {
+    const th_real r = m[i] / gamma[i];
+    acc += r * r;
+  }
+  return TH_SQRT(acc);
+}
+
 /* y = J^-1 b with the generated closed-form inverse (the wrist's 3x3 blocks) where J_e is
  * conditioned well enough, else the damped least-squares J^T (J J^T + lambda^2 I)^-1 b, or a
  * refusal, as the policy says. */
@@ -268,6 +279,7 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
   th_real phiddot[3];
   th_real elastic[3];
   th_real rcond_t = TH_R(1.0);
+  th_real saturation = TH_R(0.0);
   th_frame_motion c;
   th_real dv_next[3];
   th_real dp_next[3];
@@ -359,19 +371,16 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     for (i = 0; i < 3; ++i) {
       k_o[i * 4] = p->rot_stiffness[i];
     }
-    {
-      /* The shorter of the two signs: the stiffness never pulls the long way round. */
-      th_real q_short[4];
-      const th_real sign = (q_dc[0] < TH_R(0.0)) ? -TH_R(1.0) : TH_R(1.0);
-      for (i = 0; i < 4; ++i) {
-        q_short[i] = sign * q_dc[i];
-      }
-      st = TH_GEN(rot_stiffness, q_short, k_o, kprime);
-      if (st != TH_OK) {
-        return st;
-      }
-      th_mat3_mul_vec(kprime, &q_short[1], kpe);
+    /* Either sign of the quaternion gives the same moment: E(-eta, -eps) = -E(eta, eps), so
+     * 2 E^T K_o eps is even in (eta, eps), and no sign needs to be chosen. About an axis u of
+     * K_o (and any axis for K_o = gamma I) it is gamma sin(theta) u for a rotation theta, which
+     * pulls back the shorter way for theta on either side of pi and saturates at gamma. */
+    st = TH_GEN(rot_stiffness, q_dc, k_o, kprime);
+    if (st != TH_OK) {
+      return st;
     }
+    th_mat3_mul_vec(kprime, &q_dc[1], kpe);
+    saturation = saturation_of(kpe, p->rot_stiffness);
     (void)memcpy(dw, s->dw, sizeof dw);
     (void)memcpy(elastic, kpe, sizeof elastic);
     for (i = 0; i < 3; ++i) {
@@ -465,6 +474,7 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
     diag->damped = damped;
     th_mat3_mul_vec(r_c, elastic, diag->elastic_moment);
     diag->rate_map_rcond = rcond_t;
+    diag->elastic_saturation = saturation;
   }
   s->c = c;
   (void)memcpy(s->dp, dp_next, sizeof dp_next);
@@ -474,6 +484,14 @@ th_status th_ctrl_step(th_ctrl_state* s, const th_real x[6], const th_real xdot[
   (void)memcpy(s->phi, phi_next, sizeof phi_next);
   (void)memcpy(s->phidot, phidot_next, sizeof phidot_next);
   s->steps++;
+  return TH_OK;
+}
+
+th_status th_ctrl_task_length(th_real* length) {
+  if (length == NULL) {
+    return TH_E_NULL;
+  }
+  *length = TM_MACRO(TASK_LENGTH);
   return TH_OK;
 }
 

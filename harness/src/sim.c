@@ -1,4 +1,5 @@
-/* Closed-loop interaction simulation: plant -> ideal sensors -> CLDK -> controller -> plant.
+/* Closed-loop interaction simulation: plant -> sensors (optional noise, faults) -> supervisor ->
+ * CLDK -> controller -> plant (tau optionally delayed).
  * The controller sees only what a real one would: measured joint positions and rates (through
  * the CLDK for the parallel structure) and the measured wrench. */
 #include <math.h>
@@ -349,6 +350,7 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
   *rows_done = 0;
   (void)memset(&st_acc, 0, sizeof st_acc);
   st_acc.sensor_channel = -1;
+  st_acc.t_elastic_saturation = -TH_R(1.0);
   if (stats != NULL) {
     *stats = st_acc;
   }
@@ -516,6 +518,12 @@ th_status th_sim_run(const th_sim_config* cfg, th_real* out, long capacity_rows,
     st_acc.max_abs_tau_wrist = max_abs(st_acc.max_abs_tau_wrist, &tau[3], 3);
     if (diag.damped != 0) {
       st_acc.damped_cycles++;
+    }
+    if (diag.elastic_saturation > st_acc.max_elastic_saturation) {
+      st_acc.max_elastic_saturation = diag.elastic_saturation;
+    }
+    if ((diag.elastic_saturation >= TH_ELASTIC_SATURATION_WARN) && (st_acc.t_elastic_saturation < TH_R(0.0))) {
+      st_acc.t_elastic_saturation = t;
     }
     if ((k % (long)cfg->output_every) == 0) {
       row[0] = t;

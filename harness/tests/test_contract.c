@@ -276,7 +276,7 @@ contact:
     CHECK(th_status_message(TH_E_SINGULAR, 0) == TH_E_NULL, "NULL message");
     CHECK(th_abi_sizes(0) == TH_E_NULL, "NULL sizes");
     CHECK(th_abi_sizes(sizes) == TH_OK && sizes[0] == (long)sizeof(th_cldk_options), "abi sizes");
-    for (k = 0; k <= TH_E_UNREACHABLE; ++k) CHECK(th_status_message(k, &name) == TH_OK && name[0], "message %d", k);
+    for (k = 0; k <= TH_E_SENSOR; ++k) CHECK(th_status_message(k, &name) == TH_OK && name[0], "message %d", k);
   }
   (void)i;
   CHECK_DONE("test_contract");

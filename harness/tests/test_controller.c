@@ -152,6 +152,50 @@ int main(void) {
     par.orientation = 3;
     CHECK(th_ctrl_init(&s, &par, &d) == TH_E_PARAM, "unknown orientation form accepted");
   }
+  /* The quaternion stiffness' saturation: under a settled moment about an axis of K_o (the
+   * desired frame's x, gamma_1 = 50) or about any axis with K_o = 50 I, elastic_saturation is
+   * |mu| / gamma = sin(theta); at 0.95 gamma it passes TH_ELASTIC_SATURATION_WARN. 16 s to
+   * settle: at 0.95 gamma the tangent stiffness gamma cos(theta) is 15.6 N m/rad and the slow
+   * mode decays at about 1.5 /s. The Euler forms report 0. */
+  {
+    static const th_real axes[2][3] = {{1, 0, 0}, {TH_R(0.48), -TH_R(0.6), TH_R(0.64)}};
+    static const th_real loads[2] = {TH_R(0.5), TH_R(0.95)};
+    th_real r_d[9], len = 0;
+    int a, l, k;
+    th_quat_to_rot(d.quat, r_d);
+    for (a = 0; a < 2; ++a) {
+      for (l = 0; l < 2; ++l) {
+        th_real h[6] = {0, 0, 0, 0, 0, 0}, mu_d[3];
+        th_ctrl_state se;
+        th_ctrl_default_params(TH_R(1e-3), &par);
+        par.rot_stiffness[1] = (a == 0) ? TH_R(80.0) : par.rot_stiffness[1];
+        par.rot_stiffness[2] = (a == 0) ? TH_R(120.0) : par.rot_stiffness[2];
+        for (i = 0; i < 3; ++i) {
+          par.rot_damping[i] = TH_R(2.0) * TH_SQRT(par.rot_mass[i] * par.rot_stiffness[i]);
+          mu_d[i] = loads[l] * par.rot_stiffness[0] * axes[a][i];
+        }
+        th_mat3_mul_vec(r_d, mu_d, h + 3);
+        CHECK(th_ctrl_init(&se, &par, &d) == TH_OK, "init");
+        for (k = 0; k < 16000 && (st = th_ctrl_step(&se, x, zero6, h, &d, tau, &diag)) == TH_OK; ++k) {
+        }
+        CHECK(st == TH_OK, "saturation %d %d: step %d failed with %d", a, l, k, st);
+        CHECK_CLOSE(diag.elastic_saturation, loads[l], TOL(1e-7, 1e-4));
+        CHECK((diag.elastic_saturation >= TH_ELASTIC_SATURATION_WARN) == (l == 1), "flag at %g",
+              (double)diag.elastic_saturation);
+        if (a == 1 && l == 1) {
+          par.orientation = TH_ORIENTATION_EULER_ZYX;
+          CHECK(th_ctrl_init(&se, &par, &d) == TH_OK, "init euler");
+          CHECK(th_ctrl_step(&se, x, zero6, h, &d, tau, &diag) == TH_OK, "euler step");
+          CHECK(diag.elastic_saturation == 0, "euler saturation %g", (double)diag.elastic_saturation);
+        }
+      }
+    }
+    /* The rcond switch's length: |r + d_w| at home, and rcond_je of the dimensionless J_e. */
+    CHECK(th_ctrl_task_length(&len) == TH_OK && len > 0, "task length");
+    CHECK_CLOSE(len, TH_FABS(x[2] + TM_MACRO(WRIST_OFFSET)), TOL(1e-15, 1e-7));
+    CHECK(th_ctrl_task_length(NULL) == TH_E_NULL, "NULL length accepted");
+    CHECK(diag.rcond_je > 0 && diag.rcond_je <= 1, "rcond_je %g", (double)diag.rcond_je);
+  }
   th_ctrl_default_params(TH_R(1e-3), &par);
   par.kp_position[1] = 0;
   CHECK(th_ctrl_init(&s, &par, &d) == TH_E_PARAM, "zero gain accepted");

@@ -65,7 +65,7 @@ static void test_against_generated(th_real x[][6], int n) {
   for (k = 0; k < n; ++k) {
     const th_real* o = out + TH_WS_COLUMNS * k;
     const int flags = (int)o[TH_WS_FLAGS];
-    th_real q[3], p_e[3], r_e[9], jpi[9], jac_e[36], m[9], l[9];
+    th_real q[3], p_e[3], r_e[9], jpi[9], jac_e[36], jac_s[36], m[9], l[9], len = 0;
     double w_v_ref, rcond_jp, rcond_je, w_e_ref, scale;
     for (i = 0; i < TH_WS_COLUMNS; ++i) CHECK(isfinite(o[i]), "pose %d column %d not finite", k, i);
     CHECK((double)flags == (double)o[TH_WS_FLAGS] && flags >= 0 && flags < 32, "pose %d flags %g", k, (double)o[TH_WS_FLAGS]);
@@ -84,6 +84,13 @@ static void test_against_generated(th_real x[][6], int n) {
     }
     CHECK(TH_GEN(ik, x[k], q) == TH_OK && TH_GEN(fk, x[k], p_e, r_e) == TH_OK, "generated");
     CHECK(TH_GEN(jac_p_inv, x[k], jpi) == TH_OK && TH_GEN(jac_e, x[k], jac_e) == TH_OK, "generated");
+    /* rcond_je and w_v are of J_e made dimensionless as the controller's switch makes it:
+     * J_s = diag(I/L, I) J_e diag(1, 1, L, 1, 1, 1), L = th_ctrl_task_length */
+    CHECK(th_ctrl_task_length(&len) == TH_OK && len > 0, "task length");
+    for (i = 0; i < 36; ++i) {
+      const int row = i % 6, col = i / 6;
+      jac_s[i] = jac_e[i] * (row < 3 ? TH_R(1.0) / len : TH_R(1.0)) * (col == 2 ? len : TH_R(1.0));
+    }
     for (i = 0; i < 3; ++i) {
       CHECK_CLOSE(o[TH_WS_Q1 + i], q[i], TOL(1e-13, 2e-6));
       CHECK_CLOSE(o[TH_WS_PE + i], p_e[i], TOL(1e-13, 2e-6));
@@ -95,7 +102,7 @@ static void test_against_generated(th_real x[][6], int n) {
     rcond_jp = (double)th_rcond1(3, jpi);
     CHECK(fabs((double)o[TH_WS_RCOND_JP] - rcond_jp) <= (double)TOL(1e-9, 1e-3) * fmax(rcond_jp, 1e-3),
           "pose %d rcond J_p^-1 %g vs %g", k, (double)o[TH_WS_RCOND_JP], rcond_jp);
-    rcond_je = (double)th_rcond1(6, jac_e);
+    rcond_je = (double)th_rcond1(6, jac_s);
     CHECK(fabs((double)o[TH_WS_RCOND_JE] - rcond_je) <= (double)TOL(1e-9, 1e-3) * fmax(rcond_je, 1e-3),
           "pose %d rcond J_e %g vs %g", k, (double)o[TH_WS_RCOND_JE], rcond_je);
     /* |det J_e| = (r + d_w)^2 |cos beta| |sin q5| from the spherical wrist's block structure */
@@ -105,13 +112,13 @@ static void test_against_generated(th_real x[][6], int n) {
     CHECK_CLOSE(o[TH_WS_W_E], fabs((double)o[TH_WS_DET_JE]), 0);
     scale = fmax(1.0, fabs(det_lu(6, jac_e)));
     CHECK_CLOSE(o[TH_WS_DET_JE], det_lu(6, jac_e), (double)TOL(1e-12, 1e-5) * scale);
-    /* sqrt(det(J_v J_v^T)) as the product of Cholesky pivots of J_v J_v^T */
+    /* sqrt(det(J_v J_v^T)), J_v the linear rows of J_s, as the product of Cholesky pivots */
     {
       int r, c, j;
       for (r = 0; r < 3; ++r)
         for (c = 0; c < 3; ++c) {
           th_real s = 0;
-          for (j = 0; j < 6; ++j) s += jac_e[r + 6 * j] * jac_e[c + 6 * j];
+          for (j = 0; j < 6; ++j) s += jac_s[r + 6 * j] * jac_s[c + 6 * j];
           m[r + 3 * c] = s;
         }
       w_v_ref = th_cholesky(3, m, l) == TH_OK ? (double)l[0] * (double)l[4] * (double)l[8] : 0;

@@ -64,8 +64,11 @@ def test_batched_c_matches_numpy_and_casadi(case):
         je = jac_e[k]
         assert o[c["det_je"]] == pytest.approx(np.linalg.det(je), rel=1e-9, abs=1e-12)
         assert o[c["w_e"]] == pytest.approx(abs(np.linalg.det(je)), rel=1e-9, abs=1e-12)
-        assert o[c["rcond_je"]] == pytest.approx(rcond(je), rel=1e-9, abs=1e-14)
-        jv = je[:3]
+        # J_e made dimensionless by L = |r + d_w| at home (the controller's rcond_je; w_v of its rows)
+        ell = abs(model.home[2] + g.wrist_offset)
+        js = np.diag([1 / ell] * 3 + [1] * 3) @ je @ np.diag([1, 1, ell, 1, 1, 1])
+        assert o[c["rcond_je"]] == pytest.approx(rcond(js), rel=1e-9, abs=1e-14)
+        jv = js[:3]
         assert o[c["w_v"]] == pytest.approx(math.sqrt(max(np.linalg.det(jv @ jv.T), 0.0)), rel=1e-9, abs=1e-12)
     jp_c, je_c = ev.jacobians(x[:10])
     for k in range(10):

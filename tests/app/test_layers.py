@@ -146,7 +146,7 @@ def test_no_import_cycle():
 
 def test_only_the_application_stays_in_the_top_folder():
     top = sorted(p.stem for p in (ROOT / "tricept").glob("*.py"))
-    assert top == ["__init__", "api", "cli", "demo", "errors", "version"]
+    assert top == ["__init__", "api", "cli", "demo", "errors", "measured", "version"]
 
 
 def test_the_walker_catches_an_upward_import_and_a_cycle():

@@ -49,8 +49,13 @@ def test_the_top_level_api():
     import tricept
 
     for name in ("load_model", "Robot", "Model", "generate", "GeneratedCode", "CodegenConfig", "write_tree",
-                 "load_scenario", "TriceptError", "InputError", "ModelError", "RunError", "UnknownFunctionError"):
+                 "load_scenario", "TriceptError", "InputError", "ModelError", "RunError", "UnknownFunctionError",
+                 "Table", "workspace", "dk_map", "exact_study", "plot", "excite", "identify", "calibrate", "benchmark",
+                 "equation_docs", "run_demo"):
         assert getattr(tricept, name) is not None, name
+    for method in ("simulate", "cldk", "calibration_poses", "workspace", "dk_map", "exact_study", "harness",
+                   "direct_kinematics", "mjcf", "render", "generate", "base_parameters", "standard_parameters"):
+        assert callable(getattr(tricept.Robot, method)), method
     robot = tricept.load_model()
     assert isinstance(robot, tricept.Model) and isinstance(robot, tricept.Robot)
 

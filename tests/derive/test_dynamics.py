@@ -256,9 +256,12 @@ def test_fused_functions_equal_their_parts(compiled, states):
         p0, r0 = (_a(v) for v in ext["fk"](x))
         assert np.max(np.abs(p - p0)) < 1e-15 and np.max(np.abs(r - r0)) < 1e-15
         assert _rel(j, _a(ext["jac_e"](x))) < 1e-14 and _rel(jdx, _a(ext["jac_e_dot_xdot"](x, xd))) < 1e-12
-        # The closed-form block inverse is the inverse, and its rcond the exact one.
+        # The closed-form block inverse is the inverse, and its rcond the exact one of J_e made
+        # dimensionless by the task length L (rows m/s over L, the r column times L).
         j0 = _a(ext["jac_e"](x))
-        exact_e = 1 / (np.linalg.norm(j0, 1) * np.linalg.norm(np.linalg.inv(j0), 1))
+        length = abs(compiled.model.home[2] + compiled.model.geometry.wrist_offset)
+        j_s = np.diag([1 / length] * 3 + [1] * 3) @ j0 @ np.diag([1, 1, length, 1, 1, 1])
+        exact_e = 1 / (np.linalg.norm(j_s, 1) * np.linalg.norm(np.linalg.inv(j_s), 1))
         assert _rel(jinv_e, np.linalg.inv(j0)) < 1e-10 / exact_e * 1e-4
         assert abs(rcond_e.item() - exact_e) < 1e-10 * exact_e
         assert np.max(np.abs(q_p.ravel() - _a(ext["ik"](x[:3])).ravel())) < 1e-15

@@ -32,7 +32,7 @@ from typing import Callable
 import numpy as np
 
 from tricept.errors import InputError
-from tricept.io.provenance import json_safe
+from tricept.io.provenance import json_safe, measured_stamp
 from tricept.model import Geometry, Model, load_model, pose
 from tricept.native.dk import solve
 from tricept.native.harness_lib import HarnessError, load_harness
@@ -378,7 +378,7 @@ def run_dk_map(model_path: str | None, out: Path, n: int = 61, progress: Callabl
     paths = _plots(model, result, out)
     result["files"] = [p.name for p in paths] + ["dk_map.json"]
     result["wall_time_s"] = time.perf_counter() - t_start
-    result = json_safe(result)
+    result = json_safe({**measured_stamp(), **result})
     (out / "dk_map.json").write_text(dumps(result) + "\n", encoding="utf-8")
     if not_found or failures:
         progress(f"solver problems: {len(not_found)} point(s) where the query pose was not among the solutions, "

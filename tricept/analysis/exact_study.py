@@ -40,7 +40,7 @@ import numpy as np
 
 from tricept.errors import InputError
 from tricept.io.placement import push_scenario
-from tricept.io.provenance import json_safe
+from tricept.io.provenance import json_safe, measured_stamp
 from tricept.io.scenario import SHIPPED_SCENARIOS, Scenario, load_scenario
 from tricept.model import EXACT_LEG_KEYS, Model, cardan_angles_deg, leg_lengths, load_model
 from tricept.model.sampling import random_configurations
@@ -459,7 +459,7 @@ def run_exact_study(model_path, out_dir, n_states: int = 2000, progress: Callabl
     paths = _plots(result, samples, traces, out)
     result["files"] = [p.name for p in paths] + ["exact_study.json", "tables.md"]
     result["wall_time_s"] = time.perf_counter() - t_start
-    result = json_safe(result)
+    result = json_safe({**measured_stamp(), **result})
     (out / "exact_study.json").write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
     (out / "tables.md").write_text(format_tables(result), encoding="utf-8")
     return result

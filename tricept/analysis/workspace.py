@@ -15,10 +15,13 @@ Conventions (docs/spec.md, section 2): SI units and radians, base frame;
   (m, negative outside).
 - ``det_jp_inv`` = det J_p^-1 (m^2; its sign changes across the parallel singular set) and
   ``rcond_jp`` its reciprocal 1-norm condition (that of J_p too: they are inverses).
-- ``det_je`` = det J_e, ``rcond_je`` its reciprocal 1-norm condition (rows in m/s and rad/s,
-  columns per rad and per m: a mixed-unit figure, 0 on the wrist singular set ``sin q5 = 0``
-  and where ``cos beta = 0``), ``w_e = |det J_e|`` Yoshikawa's manipulability of the square J_e
-  (m^2) and ``w_v = sqrt(det(J_v J_v^T))`` of its three linear rows (m^2).
+- ``det_je`` = det J_e (m^2), ``rcond_je`` the reciprocal 1-norm condition of the dimensionless
+  ``J_s = diag(I/L, I) J_e diag(1, 1, L, 1, 1, 1)``, ``L = |r + d_w|`` at home (J_e's rows are
+  m/s and rad/s, its columns per rad and per m; the controller's switch uses the same figure;
+  0 on the wrist singular set ``sin q5 = 0`` and where ``cos beta = 0``), ``w_e = |det J_e|``
+  Yoshikawa's manipulability of the square J_e (m^2) and ``w_v = sqrt(det(J_v J_v^T))`` of the
+  three linear rows of J_s (dimensionless: of J_e's own rows the determinant would add m^4 and
+  m^6 terms).
 - ``pex..pez`` the tool point p_e, ``owx..owz`` the wrist centre o_w (m).
 
 Sampling. The (alpha, beta) box is found on a scan of the whole torus at a few r: the bounding
@@ -50,8 +53,8 @@ from tricept.analysis.workspace_eval import (COL, COLUMNS, LEG_OUT,  # noqa: F40
                                              XP_OUTSIDE, Evaluator, within)
 from tricept.analysis.workspace_plot import plot_workspace
 from tricept.errors import InputError, RunError
-from tricept.io.provenance import json_safe, write_sidecar
-from tricept.model import Model
+from tricept.io.provenance import json_safe, measured_stamp, write_sidecar
+from tricept.model import Model, pose
 
 SCAN = 121  # points per axis of the (alpha, beta) torus scan that finds the box
 SCAN_R = 9  # values of r on that scan
@@ -218,16 +221,27 @@ def wrist_singular_q5(model: Model) -> list[float]:
     return [k * math.pi for k in range(math.ceil(lo / math.pi), math.floor(hi / math.pi) + 1)]
 
 
+def task_length(model: Model) -> float:
+    """``L = |r + d_w|`` at the model's home (m): the wrist centre's distance from the base joint
+    there, the length by which the controller (th_ctrl_task_length) and the sweep's ``rcond_je``
+    and ``w_v`` make J_e dimensionless."""
+    return pose.task_length(model)
+
+
 def ellipsoids(ev: Evaluator, x: np.ndarray) -> list[dict]:
     """Velocity and force ellipsoids of the tool point's translation at poses ``x`` (n, 6).
 
-    ``v_e = J_v J qdot`` with ``J = blockdiag(J_p, I_3)`` maps joint rates (leg m/s, wrist
-    rad/s) to the tool point's velocity; the unit ball of qdot maps to the velocity ellipsoid
-    ``v^T (M)^-1 v <= 1``, ``M = J_v J J^T J_v^T``, semi-axes ``sigma_i`` (m/s per unit rate)
-    along the eigenvectors of M. The unit ball of actuator forces/torques balances the force
-    ellipsoid ``f^T M f <= 1``: the same axes, semi-axes ``1 / sigma_i`` (N per unit force).
-    A pose where J_p^-1 is singular (rcond below 1e-12) gets no ellipsoid (``None``)."""
+    Joint rates and actuator efforts are made commensurate by the task length ``L = |r + d_w|``
+    at home (:func:`task_length`): a wrist rate counts as ``L qdot_w`` (m/s) and a wrist torque as
+    ``tau_w / L`` (N), beside the legs' m/s and N. ``v_e = J_v J s`` with ``J = blockdiag(J_p,
+    I_3 / L)`` maps those rates ``s`` (m/s) to the tool point's velocity; the unit ball of ``s``
+    maps to the velocity ellipsoid ``v^T (M)^-1 v <= 1``, ``M = J_v J J^T J_v^T``, semi-axes
+    ``sigma_i`` (dimensionless: m/s per m/s) along the eigenvectors of M. The unit ball of the
+    efforts balances the force ellipsoid ``f^T M f <= 1``: the same axes, semi-axes
+    ``1 / sigma_i`` (N per N). A pose where J_p^-1 is singular (rcond below 1e-12) gets no
+    ellipsoid (``None``)."""
     jpi, je = ev.jacobians(x)
+    length = task_length(ev.harness.model)
     res = []
     for k in range(len(x)):
         try:
@@ -237,7 +251,7 @@ def ellipsoids(ev: Evaluator, x: np.ndarray) -> list[dict]:
         except np.linalg.LinAlgError:
             res.append(None)
             continue
-        jq = je[k][:3] @ np.block([[jp, np.zeros((3, 3))], [np.zeros((3, 3)), np.eye(3)]])
+        jq = je[k][:3] @ np.block([[jp, np.zeros((3, 3))], [np.zeros((3, 3)), np.eye(3) / length]])
         m = jq @ jq.T
         w, u = np.linalg.eigh(m)
         order = np.argsort(w)[::-1]
@@ -430,9 +444,11 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
                   *(f"axis{i}_{c}" for i in (1, 2, 3) for c in "xyz"), "force1", "force2", "force3"]
     files.append(_write(out / "workspace_ellipsoids.csv", ell_header,
                         np.array(ell_rows, float).reshape(-1, len(ell_header)), model, options,
-                        "velocity ellipsoid of the tool point (semi-axes sigma_i, m/s per unit joint rate, along "
-                        "axis_i) and force ellipsoid (semi-axes force_i = 1 / sigma_i, N per unit actuator force, "
-                        "same axes); M = J_v J J^T J_v^T, J = blockdiag(J_p, I)"))
+                        "velocity ellipsoid of the tool point (semi-axes sigma_i, m/s per m/s of joint rate, "
+                        "a wrist rate counted as L qdot, along axis_i) and force ellipsoid (semi-axes force_i = "
+                        "1 / sigma_i, N per N of actuator effort, a wrist torque counted as tau / L, same axes); "
+                        f"M = J_v J J^T J_v^T, J = blockdiag(J_p, I / L), L = |r + d_w| at home = "
+                        f"{task_length(model):.6g} m"))
     vox_rows = []
     for point, vox in ((0, pe_vox), (1, ow_vox)):
         cx, cy, cz = np.meshgrid(*vox.centres(), indexing="ij")
@@ -495,11 +511,14 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
             "histogram_n_real": {str(int(v)): int(c) for v, c in zip(*np.unique(dk_rows[ok_dk, 0], return_counts=True))},
             "solve_us_median": float(np.median(dk_rows[:, 3]))},
         "ellipsoids": [e for e in ells if e is not None],
+        # the length L that makes J_e (rcond_je, w_v) and the ellipsoids' joint efforts commensurate
+        "task_length_m": task_length(model),
     }
     plots = plot_workspace(model, out, box=box, slices=slices, slice_out=slice_out, pe_vox=pe_vox, ow_vox=ow_vox,
                            dk=(da, db, dr, dk_rows, dk_in), ells=ells, ell_out=ell_out)
     summary["files"] = sorted([p.name for p in files] + [p.name for p in plots] + ["workspace.json"])
     summary["wall_time_s"] = time.perf_counter() - t_start
+    summary.update(measured_stamp())
     (out / "workspace.json").write_text(json.dumps(json_safe(summary), indent=1, sort_keys=True) + "\n", encoding="utf-8")
     return summary
 

@@ -143,10 +143,11 @@ def plot_workspace(model: Model, out: Path, *, box, slices, slice_out, pe_vox, o
         ax.set_ylabel(f"{v} [m]")
         ax.set_aspect("equal")
         ax.set_title(f"{u}{v} projection", fontsize=9)
-    axes[0].legend(handles=[Line2D([], [], color="tab:blue", label=f"velocity, 1 m/s drawn as {vscale:.3g} m"),
-                            Line2D([], [], color="tab:red", label=f"force, 1 N drawn as {fscale:.3g} m")],
+    axes[0].legend(handles=[Line2D([], [], color="tab:blue", label=f"velocity, 1 (m/s per m/s) drawn as {vscale:.3g} m"),
+                            Line2D([], [], color="tab:red", label=f"force, 1 (N per N) drawn as {fscale:.3g} m")],
                    fontsize=7, loc="lower left")
-    fig.suptitle("e. Tool-point velocity and force ellipsoids (projections) for unit joint rates / actuator forces, "
+    fig.suptitle("e. Tool-point velocity and force ellipsoids (projections) for unit joint rates / actuator efforts "
+                 "(wrist rate x L, wrist torque / L, L = |r + d_w| at home), "
                  f"M = J_v J J^T J_v^T; grey: reachable p_e; model '{model.name}'", fontsize=9)
     paths.append(save_figure(fig, out / "e_ellipsoids.png", DPI))
 

@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import platform
 import shutil
 import subprocess
 import time
@@ -29,6 +27,7 @@ from tricept.codegen.generate import generate
 from tricept.codegen.table import build_function, function_specs
 from tricept.codegen.tree import write_tree
 from tricept.derive.regressor import base_parameters
+from tricept.io.provenance import machine, measured_stamp
 from tricept.model import Model, load_model, pose
 from tricept.model.sampling import random_configurations
 from tricept.native.build import harness_dir
@@ -189,8 +188,7 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
 
     result = {
         "model": model.name, "model_sha256": model.sha256, "casadi": ca.__version__,
-        "machine": {"cpu": _cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(),
-                    "cc": _run(["cc", "--version"]).stdout.splitlines()[0]},
+        "machine": machine(),
         "flags": CFLAGS, "wall_s": {"derive": t_derive, "generate": t_generate, "compile": t_compile,
                                     "total": t_derive + t_generate + t_compile},
         "functions": [asdict(f) for f in figures], "pinocchio": {}, "pairs": [], "ratios": {},
@@ -248,16 +246,6 @@ def _macro(header: str, name: str) -> str:
         if line.startswith(f"#define {name} "):
             return line.split()[2]
     raise KeyError(name)
-
-
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def _bench_pinocchio(model: Model, work: Path, states_file: Path, subjects: list[Path], progress) -> tuple[dict, list]:
@@ -422,7 +410,10 @@ def format_table(result: dict) -> str:
 
 
 def write_json(result: dict, path: Path) -> None:
-    path.write_text(json.dumps(result, indent=2, sort_keys=True) + "\n")
+    """The figures as JSON, stamped with the UTC date and the machine (``tricept docs`` renders
+    the documentation's numbers from these files: tricept/measured.py)."""
+    stamped = {**measured_stamp(), **result}
+    path.write_text(json.dumps(stamped, indent=2, sort_keys=True) + "\n")
 
 
 DK_TARGET_US = 100.0  # issue 13: th_dk_all on this machine

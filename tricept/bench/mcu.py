@@ -664,7 +664,7 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
         raise McuError(f"--target cortex-m4f needs {', '.join(missing)} on PATH ({INSTALL_HINT})")
     model = load_model(model_path)
     # One folder per model: builds of two models must not share objects.
-    work = Path(work) / f"{model.name}-{model.sha256[:12]}"
+    work = Path(work).resolve() / f"{model.name}-{model.sha256[:12]}"  # qemu runs in it: paths absolute
     work.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     generated = None
@@ -747,6 +747,7 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
                                [f"control cycle: measured {int(run.stack.max())} B above the static bound "
                                 f"{_max_bound(bounds, CYCLE_FUNCTIONS)} B"]),
             "double_offenders": double_offenders(gen_objs + core_objs) if real == "float" else {},
+            "state_bytes": state_sizes(real, work),
             "qemu_vs_host": error_stats(run.tau, host_run.tau),
             "calibration": {"empty_ticks": run.calibration.empty_ticks, "nop_ticks": run.calibration.nop_ticks,
                             "instructions_per_tick": run.calibration.instructions_per_tick},
@@ -755,6 +756,29 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
     result["double_vs_simulation"] = error_stats(runs["double"].tau, replay.tau_sim)
     result["wall_s"] = time.perf_counter() - t0
     return result
+
+
+# The structures a controller keeps (or fills) per robot, whose sizes the budget reports.
+STATE_TYPES = ("th_cldk_state", "th_ctrl_state", "th_ctrl_params", "th_ctrl_diag")
+
+
+def state_sizes(real: str, work: Path) -> dict[str, int]:
+    """``sizeof`` of each of ``STATE_TYPES`` on the Cortex-M4F (Arm EABI) in precision ``real``,
+    read from the symbol sizes of an object that defines one of each."""
+    src = Path(work) / f"state_sizes_{real}.c"
+    src.write_text('#include "th_cldk.h"\n#include "th_ctrl.h"\n'
+                   + "".join(f"{t} tricept_sizeof_{t};\n" for t in STATE_TYPES))
+    obj = src.with_suffix(".o")
+    _run(["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-std=c99",
+          f"-Dcasadi_real={real}", "-fno-common", "-I", str(harness_dir() / "include"), "-c", str(src), "-o", str(obj)])
+    sizes = {}
+    for line in _run(["arm-none-eabi-nm", "-S", str(obj)]).stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[3].startswith("tricept_sizeof_"):
+            sizes[parts[3][len("tricept_sizeof_"):]] = int(parts[1], 16)
+    if sorted(sizes) != sorted(STATE_TYPES):
+        raise McuError(f"cannot read the sizes of {', '.join(STATE_TYPES)} from {obj}")
+    return sizes
 
 
 def _max_bound(bounds: dict, names) -> int | None:

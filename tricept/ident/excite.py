@@ -96,7 +96,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
@@ -104,6 +104,7 @@ import casadi as ca
 import numpy as np
 
 from tricept.errors import InputError, RunError
+from tricept.io.table import Table
 from tricept.model import PASSIVE_LIMIT_KEYS, Model, cache_key
 
 DEFAULT_SAMPLES = 60
@@ -296,6 +297,20 @@ class Excitation:
         o = self.options
         steps = int(round(o.period / o.dt)) * o.periods
         return np.arange(steps + 1) * o.dt
+
+    def trajectory(self) -> Table:
+        """The trajectory CSV (t,q1..q6,qd1..qd6, q readings: the format of ``tricept cldk
+        --trajectory``) as a :class:`tricept.io.table.Table`."""
+        return tables(self)[0]
+
+    def full(self) -> Table:
+        """The companion CSV with every column (+ qdd, x, xdot, xddot) as a Table."""
+        return tables(self)[1]
+
+    def to_csv(self, path: str | Path, command: list[str] | None = None) -> Path:
+        """Write the trajectory ``path``, its full companion and their sidecars as ``tricept
+        excite --out path`` does (:func:`write_trajectory`)."""
+        return write_trajectory(self, Path(path), command)
 
     @property
     def x_start(self) -> np.ndarray:
@@ -764,14 +779,23 @@ def write_trajectory(excitation: Excitation, path: Path, command: list[str] | No
     (FULL_HEADER: + qdd, x, xdot, xddot) and a sidecar beside each with the options, the
     condition numbers and the Fourier coefficients. The constraints are checked again first
     (RunError, nothing written, if one is broken). Returns ``path``."""
-    from tricept.io.csvio import check_output_path, write_csv
-    from tricept.io.provenance import write_sidecar
+    from tricept.io.csvio import check_output_path
 
     path = Path(path)
     full = full_path(path)
     check_output_path(path)
     check_output_path(full)
     verify(excitation)
+    joint, every = tables(excitation)
+    every.to_csv(full, command)
+    replace(joint, sidecar={**joint.sidecar, "full": str(full)}).to_csv(path, command)
+    return path
+
+
+def tables(excitation: Excitation) -> tuple[Table, Table]:
+    """The two CSVs :func:`write_trajectory` writes, as :class:`tricept.io.table.Table`: the
+    trajectory (JOINT_HEADER, q readings) and the full one (FULL_HEADER), each with its sidecar's
+    keys; the trajectory's sidecar names the full file (``full``) when written."""
     data = rows(excitation).copy()
     e = excitation
     # The q columns are what the robot's sensors read (spec section 4): joint value less offset.
@@ -796,8 +820,5 @@ def write_trajectory(excitation: Excitation, path: Path, command: list[str] | No
         "stats": {k: v for k, v in e.stats.items()},
         "joint_columns": "q1..q6 are readings: the joint values less the model's [calibration] offsets",
     }}
-    write_csv(full, FULL_HEADER, data)
-    write_sidecar(full, e.model, command, **meta)
-    write_csv(path, JOINT_HEADER, data[:, :len(JOINT_HEADER)])
-    write_sidecar(path, e.model, command, full=str(full), **meta)
-    return path
+    return (Table(tuple(JOINT_HEADER), data[:, :len(JOINT_HEADER)], e.model, meta),
+            Table(tuple(FULL_HEADER), data, e.model, meta))

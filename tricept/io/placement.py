@@ -12,8 +12,8 @@ surface stops the tool keep these margins:
 - ``WRIST_MIN_SIN``: ``|sin q5|`` at least this; the wrist's singular set is ``sin q5 = 0``.
 - ``PARALLEL_MIN_RCOND``: ``rcond(J_p^-1)`` at least this (1-norm, SI units); the parallel
   singular set is where ``J_p^-1`` loses rank.
-- ``TASK_MIN_RCOND``: ``rcond(J_e)`` at least this, ten times the controller's default damping
-  threshold (``controller.min_rcond`` = 1e-4), so the controller never damps on the task.
+- ``TASK_MIN_RCOND``: ``rcond(J_e)`` of the dimensionless J_e (``pose.task_rcond``) at least
+  this, ten times the controller's default damping threshold (``controller.min_rcond`` = 1e-4), so the controller never damps on the task.
 - ``CARDAN_MIN_DEG``: with the exact leg keys, every leg axis at least this far (degrees) from
   its Cardan axis ``+-c_i``, three times the harness's run-time singular threshold (5 deg).
 
@@ -82,9 +82,10 @@ def margin_problems(model: Model, x, fraction: float = LIMIT_MARGIN) -> list[str
     if not rc_p >= PARALLEL_MIN_RCOND:
         out.append(f"rcond(J_p^-1) = {rc_p:.3g} below PARALLEL_MIN_RCOND = {PARALLEL_MIN_RCOND:g} (x_p = "
                    f"({x[0]:.4g}, {x[1]:.4g}, {x[2]:.4g}): near the parallel singular set)")
-    rc_e = pose.rcond(pose.jac_e(model.geometry, x))
+    rc_e = pose.task_rcond(model, x)
     if not rc_e >= TASK_MIN_RCOND:
-        out.append(f"rcond(J_e) = {rc_e:.3g} below TASK_MIN_RCOND = {TASK_MIN_RCOND:g}")
+        out.append(f"rcond(J_e) = {rc_e:.3g} (dimensionless, as the controller's) below TASK_MIN_RCOND = "
+                   f"{TASK_MIN_RCOND:g}")
     if model.legs.exact is not None:
         angles = cardan_angles_deg(model.geometry, model.legs.exact, x[:3])
         i = int(np.argmin(angles))

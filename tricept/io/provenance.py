@@ -7,8 +7,13 @@ when it is given a file made for another model.
 
 from __future__ import annotations
 
+import datetime
 import json
 import math
+import os
+import platform
+import shutil
+import subprocess
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -44,6 +49,29 @@ def _casadi_version() -> str:
         return metadata.version("casadi")
     except metadata.PackageNotFoundError:
         return "unknown"
+
+
+def cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine() -> dict:
+    """The machine a figure was measured on, as the docs print it beside the figure."""
+    cc = shutil.which("cc")
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0] if cc else None
+    return {"cpu": cpu_name(), "cores": os.cpu_count(), "python": platform.python_version(), "cc": version}
+
+
+def measured_stamp() -> dict:
+    """``{"date", "machine"}`` for a JSON file of measurements (benchmarks, studies): the UTC date
+    and the machine, which ``tricept docs`` prints beside every figure it renders from the file."""
+    return {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "machine": machine()}
 
 
 def metadata_for(model: Model, command: list[str] | None = None, **extra) -> dict:

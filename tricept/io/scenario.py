@@ -13,7 +13,7 @@ Beyond the spec's minimum keys, a scenario may set (defaults in brackets):
 Model choice and robustness: ``simulation.plant`` ["approximate"], "exact" (the model the
 simulated robot follows) or "mujoco" (the exported MJCF stepped by MuJoCo, the C controller in the
 loop, contact by MuJoCo's solver with each plane's stiffness and damping; the MJCF is the exact
-model where the model file has the exact leg keys; needs ``pip install mujoco``; no
+model where the model file has the exact leg keys; no
 ``[target.oscillation]``; docs/mujoco.md, "The MuJoCo plant") and ``controller.model``
 ["approximate"] or "exact" (the one the controller's inverse dynamics uses), "exact" needing a
 model file with the exact leg keys;
@@ -449,7 +449,8 @@ def parse_scenario(data: dict, model: Model) -> Scenario:
 
 
 def resolve_scenario_path(name: str) -> Path:
-    """A path, or the name of a shipped scenario (``push``, ``free``)."""
+    """A path, or the name of a shipped scenario (a file of tricept/scenarios: ``push``, ``free``,
+    ``moment``, ``tilted``)."""
     path = Path(name)
     if path.exists() or path.suffix:
         return path

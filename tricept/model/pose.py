@@ -208,3 +208,23 @@ def rot_to_quat(r) -> np.ndarray:
     q = np.array(q)
     q /= np.linalg.norm(q)
     return -q if q[0] < 0 else q
+
+
+def task_length(model) -> float:
+    """``L = |r + d_w|`` at the model's home (m): the wrist centre's distance from the base joint
+    there. It makes J_e dimensionless for its condition number, ``J_s = diag(I/L, I) J_e
+    diag(1, 1, L, 1, 1, 1)`` (derive/fused.py: jac_e_inverse; the controller's singular-set switch
+    and the workspace sweep), so that the switch does not depend on the unit of length. The sum is
+    exact, rounded once."""
+    from tricept.model.exact import exact
+
+    return float(abs(exact(model.home[2]) + exact(model.geometry.wrist_offset)))
+
+
+def task_rcond(model, x) -> float:
+    """Reciprocal 1-norm condition of J_e made dimensionless by :func:`task_length`, the number
+    the controller's singular-set switch compares with ``min_rcond`` (the generated
+    ``N_tool_kinematics``' rcond; derive/fused.py: task_scaled)."""
+    length = task_length(model)
+    j_s = np.diag([1 / length] * 3 + [1.0] * 3) @ jac_e(model.geometry, x) @ np.diag([1, 1, length, 1, 1, 1])
+    return rcond(j_s)

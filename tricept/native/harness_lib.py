@@ -43,6 +43,7 @@ FAULT_KINDS = {"dropout": 0, "stuck": 1, "nonfinite": 2, "spike": 3}  # th_fault
 MONITOR_MODES = ("normal", "hold", "degrade", "stop")  # th_monitor_mode
 NCH = len(MONITOR_CHANNELS)
 TH_MAX_BASE_PARAMS = 76
+ELASTIC_SATURATION_WARN = 0.9  # TH_ELASTIC_SATURATION_WARN (th_ctrl.h)
 
 
 class CldkOptions(C.Structure):
@@ -83,7 +84,8 @@ class CtrlState(C.Structure):
 
 class CtrlDiag(C.Structure):
     _fields_ = [("gamma", D6), ("y", D6), ("p_e", D3), ("quat_e", D4), ("pos_error", D3), ("ori_error", D3),
-                ("rcond_je", C.c_double), ("damped", C.c_int), ("elastic_moment", D3), ("rate_map_rcond", C.c_double)]
+                ("rcond_je", C.c_double), ("damped", C.c_int), ("elastic_moment", D3), ("rate_map_rcond", C.c_double),
+                ("elastic_saturation", C.c_double)]
 
 
 class Plane(C.Structure):
@@ -142,7 +144,7 @@ class SimStats(C.Structure):
     _fields_ = [("cycles", C.c_long), ("max_quat_norm_error", C.c_double), ("reference_sign_flips", C.c_long),
                 ("cldk_error_early", C.c_double), ("cldk_error_late", C.c_double),
                 ("max_abs_tau_legs", C.c_double), ("max_abs_tau_wrist", C.c_double), ("damped_cycles", C.c_long),
-                ("t_last", C.c_double), ("x_last", D6), ("x_hat_last", D6), ("stage_last", C.c_int),
+                ("max_elastic_saturation", C.c_double), ("t_elastic_saturation", C.c_double), ("t_last", C.c_double), ("x_last", D6), ("x_hat_last", D6), ("stage_last", C.c_int),
                 ("degraded_cycles", C.c_long), ("degraded_channels", C.c_uint), ("sensor_channel", C.c_int)]
 
 
@@ -214,6 +216,7 @@ def _declare(lib: C.CDLL) -> None:
         "th_n_base_params": [_P(C.c_int)],
         "th_model_base_params": [_P(C.c_double)],
         "th_payload_base_params": [C.c_double, _P(C.c_double), _P(C.c_double), _P(C.c_double)],
+        "th_ctrl_task_length": [_P(C.c_double)],
         "th_ctrl_step": [_P(CtrlState), _P(C.c_double), _P(C.c_double), _P(C.c_double), _P(FrameMotion),
                          _P(C.c_double), _P(CtrlDiag)],
         "th_sim_column_name": [C.c_int, _P(C.c_char_p)],

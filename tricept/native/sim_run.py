@@ -11,7 +11,8 @@ from tricept.io.scenario import Scenario, check_contact_period
 from tricept.native.cldk_run import cldk_options, failure_detail
 from tricept.native.harness_lib import (FAULT_KINDS, MONITOR_CHANNELS, ORIENTATION_FORMS, TH_E_SENSOR,
                                         TH_SINGULAR_DAMPED, TH_SINGULAR_REFUSE, Harness, HarnessError,
-                                        MonitorOptions, SimConfig, SimStats, as_ptr)
+                                        MonitorOptions, SimConfig, SimStats, ELASTIC_SATURATION_WARN, as_ptr)
+
 
 _POLICY = {"damped": TH_SINGULAR_DAMPED, "refuse": TH_SINGULAR_REFUSE}
 _MODEL = {"approximate": 0, "exact": 1}  # th_dynamics_model
@@ -75,6 +76,27 @@ def translational_inverse_inertia(h: Harness, x, plant: str = "approximate") -> 
     jac = np.array(h.functions["jac_e"](x))
     b = np.array(h.functions["exact_mass_matrix" if plant == "exact" else "mass_matrix"](x))
     return (jac @ np.linalg.solve(b, jac.T))[:3, :3]
+
+
+def elastic_saturation(stats: SimStats) -> dict:
+    """The run's rotational-stiffness saturation for the sidecar: ``max`` of
+    ``th_ctrl_diag.elastic_saturation`` over every cycle (``||K_o^-1 K'_o eps||``, sin of the
+    rotation about an axis of K_o: 1 is the largest moment the quaternion stiffness balances,
+    docs/impedance.md; 0 for the Euler forms), the ``threshold`` (TH_ELASTIC_SATURATION_WARN) and
+    ``first_above_s``, the time it first reached the threshold (None if never)."""
+    t = float(stats.t_elastic_saturation)
+    return {"max": float(stats.max_elastic_saturation), "threshold": ELASTIC_SATURATION_WARN,
+            "first_above_s": t if t >= 0 else None}
+
+
+def saturation_warning(stats: SimStats) -> str | None:
+    """One line when the elastic moment came within 10 % of the stiffness' limit, else None."""
+    sat = elastic_saturation(stats)
+    if sat["first_above_s"] is None:
+        return None
+    return (f"the rotational stiffness' elastic moment reached {sat['max']:.3g} of its limit (threshold "
+            f"{ELASTIC_SATURATION_WARN:g}), first at t = {sat['first_above_s']:.6g} s: a moment |mu_i| >= gamma_i "
+            "(rot_stiffness) about an axis of K_o has no equilibrium (docs/impedance.md)")
 
 
 def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> tuple[list[str], np.ndarray]:
