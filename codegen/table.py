@@ -15,7 +15,7 @@ from typing import Callable
 import casadi as ca
 
 from tricept.derive import dynamics as dyn
-from tricept.derive import euler, fused
+from tricept.derive import control, euler, fused
 from tricept.derive import kinematics as kin
 from tricept.derive import legs
 from tricept.derive import parameters as params
@@ -283,6 +283,26 @@ FUSED_FUNCTIONS: tuple[FunctionSpec, ...] = (
     FunctionSpec("inverse_dynamics_tau", (X, XDOT, Port("y", 6), Port("gamma_ext", 6, doc="added to gamma")),
                  (Port("gamma", 6), Port("tau", 6)), lambda m, *a: fused.inverse_dynamics_tau(m, *a),
                  "gamma = B y + C xdot + g + gamma_ext and tau = J^T gamma in one pass."),
+    FunctionSpec("control_step",
+                 (X, XDOT, Port("h", 6, doc="measured wrench on the tool (f, mu), base frame, N, N m"),
+                  *(Port(f"d_{n}", k, doc=f"desired {n}") for n, k in control.DESIRED),
+                  *(Port(n, k, doc="impedance deviation") for n, k in control.STATE),
+                  *(Port(f"par_{n}", k, doc=f"th_ctrl_params' {n}") for n, k in control.GAINS)),
+                 (Port("tau", 6), Port("gamma", 6), Port("y", 6, doc="resolved acceleration"),
+                  Port("rcond", 1, doc="reciprocal 1-norm condition of the dimensionless J_e"),
+                  Port("q_p", 3, doc="leg lengths, m"),
+                  Port("passive_cosines", 6, doc="cos_cardan, cos_spherical (N_passive_cosines)"),
+                  Port("p_e", 3), Port("R_e", 3, 3),
+                  Port("pos_error", 3, doc="p_c - p_e, m"),
+                  Port("ori_error", 3, doc="eps of R_e^T R_c, base frame"),
+                  Port("elastic_moment", 3, doc="R_c K'_o eps, base frame, N m"),
+                  Port("saturation", 1, doc="||K_o^-1 K'_o eps||"),
+                  *(Port(f"c_{n}", k, doc=f"compliant frame's {n}") for n, k in control.DESIRED),
+                  *(Port(f"{n}_next", k, doc="one period on") for n, k in control.STATE),
+                  Port("eta", 1, doc="eta of the orientation error; the pass holds for eta >= 1/2")),
+                 lambda m, *a: control.control_step(m, *a),
+                 "One impedance-control cycle, quaternion form, approximate model: tool kinematics, impedance "
+                 "(17)-(21), inner loop (15)-(16), inverse dynamics with force compensation (10) and tau = J^T gamma."),
     FunctionSpec("payload_dynamics", (X, XDOT), (Port("B_3", 6, 6), Port("h_3", 6)),
                  lambda m, *a: rnea.payload_dynamics(m, *a),
                  "Simulation: mass matrix and bias C xdot + g of the tool and payload body (wrist3) alone."),

@@ -1388,6 +1388,128 @@ void tricept_inverse_dynamics_tau_casadi_version(int* major, int* minor, int* pa
 int tricept_inverse_dynamics_tau_casadi_int_size(void);
 int tricept_inverse_dynamics_tau_casadi_real_size(void);
 
+/* tricept_control_step: One impedance-control cycle, quaternion form, approximate model: tool kinematics, impedance (17)-(21), inner loop (15)-(16), inverse dynamics with force compensation (10) and tau = J^T gamma.
+ *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
+ *   in  1 xdot [6x1] time derivative of x
+ *   in  2 h [6x1] measured wrench on the tool (f, mu), base frame, N, N m
+ *   in  3 d_p [3x1] desired p
+ *   in  4 d_v [3x1] desired v
+ *   in  5 d_a [3x1] desired a
+ *   in  6 d_quat [4x1] desired quat
+ *   in  7 d_w [3x1] desired w
+ *   in  8 d_wdot [3x1] desired wdot
+ *   in  9 dp [3x1] impedance deviation
+ *   in  10 dv [3x1] impedance deviation
+ *   in  11 q_dc [4x1] impedance deviation
+ *   in  12 dw [3x1] impedance deviation
+ *   in  13 par_kp_position [3x1] th_ctrl_params' kp_position
+ *   in  14 par_kd_position [3x1] th_ctrl_params' kd_position
+ *   in  15 par_kp_orientation [3x1] th_ctrl_params' kp_orientation
+ *   in  16 par_kd_orientation [3x1] th_ctrl_params' kd_orientation
+ *   in  17 par_mass [3x1] th_ctrl_params' mass
+ *   in  18 par_damping [3x1] th_ctrl_params' damping
+ *   in  19 par_stiffness [3x1] th_ctrl_params' stiffness
+ *   in  20 par_rot_mass [3x1] th_ctrl_params' rot_mass
+ *   in  21 par_rot_damping [3x1] th_ctrl_params' rot_damping
+ *   in  22 par_rot_stiffness [3x1] th_ctrl_params' rot_stiffness
+ *   in  23 par_dt [1x1] th_ctrl_params' dt
+ *   out 0 tau [6x1]
+ *   out 1 gamma [6x1]
+ *   out 2 y [6x1] resolved acceleration
+ *   out 3 rcond [1x1] reciprocal 1-norm condition of the dimensionless J_e
+ *   out 4 q_p [3x1] leg lengths, m
+ *   out 5 passive_cosines [6x1] cos_cardan, cos_spherical (N_passive_cosines)
+ *   out 6 p_e [3x1]
+ *   out 7 R_e [3x3]
+ *   out 8 pos_error [3x1] p_c - p_e, m
+ *   out 9 ori_error [3x1] eps of R_e^T R_c, base frame
+ *   out 10 elastic_moment [3x1] R_c K'_o eps, base frame, N m
+ *   out 11 saturation [1x1] ||K_o^-1 K'_o eps||
+ *   out 12 c_p [3x1] compliant frame's p
+ *   out 13 c_v [3x1] compliant frame's v
+ *   out 14 c_a [3x1] compliant frame's a
+ *   out 15 c_quat [4x1] compliant frame's quat
+ *   out 16 c_w [3x1] compliant frame's w
+ *   out 17 c_wdot [3x1] compliant frame's wdot
+ *   out 18 dp_next [3x1] one period on
+ *   out 19 dv_next [3x1] one period on
+ *   out 20 q_dc_next [4x1] one period on
+ *   out 21 dw_next [3x1] one period on
+ *   out 22 eta [1x1] eta of the orientation error; the pass holds for eta >= 1/2
+ */
+#define TRICEPT_CONTROL_STEP_N_IN 24
+#define TRICEPT_CONTROL_STEP_N_OUT 23
+#define TRICEPT_CONTROL_STEP_SZ_ARG 24
+#define TRICEPT_CONTROL_STEP_SZ_RES 23
+#define TRICEPT_CONTROL_STEP_SZ_IW 0
+#define TRICEPT_CONTROL_STEP_SZ_W 0
+#define TRICEPT_CONTROL_STEP_NNZ_IN_X 6
+#define TRICEPT_CONTROL_STEP_NNZ_IN_XDOT 6
+#define TRICEPT_CONTROL_STEP_NNZ_IN_H 6
+#define TRICEPT_CONTROL_STEP_NNZ_IN_D_P 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_D_V 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_D_A 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_D_QUAT 4
+#define TRICEPT_CONTROL_STEP_NNZ_IN_D_W 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_D_WDOT 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_DP 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_DV 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_Q_DC 4
+#define TRICEPT_CONTROL_STEP_NNZ_IN_DW 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_KP_POSITION 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_KD_POSITION 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_KP_ORIENTATION 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_KD_ORIENTATION 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_MASS 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_DAMPING 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_STIFFNESS 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_ROT_MASS 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_ROT_DAMPING 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_ROT_STIFFNESS 3
+#define TRICEPT_CONTROL_STEP_NNZ_IN_PAR_DT 1
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_TAU 6
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_GAMMA 6
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_Y 6
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_RCOND 1
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_Q_P 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_PASSIVE_COSINES 6
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_P_E 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_R_E 9
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_POS_ERROR 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_ORI_ERROR 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_ELASTIC_MOMENT 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_SATURATION 1
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_C_P 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_C_V 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_C_A 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_C_QUAT 4
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_C_W 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_C_WDOT 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_DP_NEXT 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_DV_NEXT 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_Q_DC_NEXT 4
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_DW_NEXT 3
+#define TRICEPT_CONTROL_STEP_NNZ_OUT_ETA 1
+/* Typed form: returns 0 on success; a NULL output is skipped, a NULL input reads as zeros. */
+int tricept_control_step_eval(const casadi_real x[6], const casadi_real xdot[6], const casadi_real h[6], const casadi_real d_p[3], const casadi_real d_v[3], const casadi_real d_a[3], const casadi_real d_quat[4], const casadi_real d_w[3], const casadi_real d_wdot[3], const casadi_real dp[3], const casadi_real dv[3], const casadi_real q_dc[4], const casadi_real dw[3], const casadi_real par_kp_position[3], const casadi_real par_kd_position[3], const casadi_real par_kp_orientation[3], const casadi_real par_kd_orientation[3], const casadi_real par_mass[3], const casadi_real par_damping[3], const casadi_real par_stiffness[3], const casadi_real par_rot_mass[3], const casadi_real par_rot_damping[3], const casadi_real par_rot_stiffness[3], const casadi_real par_dt[1], casadi_real tau[6], casadi_real gamma[6], casadi_real y[6], casadi_real rcond[1], casadi_real q_p[3], casadi_real passive_cosines[6], casadi_real p_e[3], casadi_real R_e[9], casadi_real pos_error[3], casadi_real ori_error[3], casadi_real elastic_moment[3], casadi_real saturation[1], casadi_real c_p[3], casadi_real c_v[3], casadi_real c_a[3], casadi_real c_quat[4], casadi_real c_w[3], casadi_real c_wdot[3], casadi_real dp_next[3], casadi_real dv_next[3], casadi_real q_dc_next[4], casadi_real dw_next[3], casadi_real eta[1]);
+int tricept_control_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tricept_control_step_work(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_control_step_work_bytes(casadi_int* sz_arg, casadi_int* sz_res, casadi_int* sz_iw, casadi_int* sz_w);
+int tricept_control_step_checkout(void);
+void tricept_control_step_release(int mem);
+void tricept_control_step_incref(void);
+void tricept_control_step_decref(void);
+casadi_int tricept_control_step_n_in(void);
+casadi_int tricept_control_step_n_out(void);
+casadi_real tricept_control_step_default_in(casadi_int i);
+const char* tricept_control_step_name_in(casadi_int i);
+const char* tricept_control_step_name_out(casadi_int i);
+const casadi_int* tricept_control_step_sparsity_in(casadi_int i);
+const casadi_int* tricept_control_step_sparsity_out(casadi_int i);
+void tricept_control_step_casadi_version(int* major, int* minor, int* patch);
+int tricept_control_step_casadi_int_size(void);
+int tricept_control_step_casadi_real_size(void);
+
 /* tricept_payload_dynamics: Simulation: mass matrix and bias C xdot + g of the tool and payload body (wrist3) alone.
  *   in  0 x [6x1] (alpha, beta, r, q4, q5, q6): rad, rad, m, rad, rad, rad
  *   in  1 xdot [6x1] time derivative of x
@@ -1645,10 +1767,10 @@ int tricept_exact_inverse_dynamics_tau_casadi_real_size(void);
 /* Every generated function's suffix, for code that iterates over them: X(ik) X(fk) ... */
 /* X is a macro's name, applied: parenthesised it would not expand (deviation, docs/misra.md). */
 /* cppcheck-suppress misra-c2012-20.7 */
-#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(regressor) X(base_regressor) X(inverse_dynamics_param) X(mass_matrix_param) X(gravity_param) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(workspace_pose) X(inverse_dynamics_tau) X(payload_dynamics) X(payload_base_params) X(euler_zyz_impedance) X(euler_zyx_impedance) X(passive_cosines) X(cardan_sines) X(exact_inverse_dynamics_tau)
+#define TRICEPT_FOR_EACH_FUNCTION(X) X(ik) X(jac_p_inv) X(jac_p) X(ik_pose) X(fk) X(jac_e) X(jac_e_dot_xdot) X(rot_stiffness) X(mass_matrix) X(coriolis) X(gravity) X(inverse_dynamics) X(energy) X(actuator_forces) X(forward_dynamics) X(regressor) X(base_regressor) X(inverse_dynamics_param) X(mass_matrix_param) X(gravity_param) X(exact_mass_matrix) X(exact_coriolis) X(exact_gravity) X(exact_inverse_dynamics) X(exact_forward_dynamics) X(exact_energy) X(cldk_inverse_rate) X(cldk_transpose_rate) X(tool_kinematics) X(workspace_pose) X(inverse_dynamics_tau) X(control_step) X(payload_dynamics) X(payload_base_params) X(euler_zyz_impedance) X(euler_zyx_impedance) X(passive_cosines) X(cardan_sines) X(exact_inverse_dynamics_tau)
 
-#define TRICEPT_SZ_ARG_MAX 4
-#define TRICEPT_SZ_RES_MAX 8
+#define TRICEPT_SZ_ARG_MAX 24
+#define TRICEPT_SZ_RES_MAX 23
 #define TRICEPT_SZ_IW_MAX 1
 #define TRICEPT_SZ_W_MAX 1
 /* The largest output of any function, in numbers. */

@@ -72,7 +72,7 @@ target_link_libraries(tricept_generated PUBLIC m)
 target_compile_definitions(tricept_generated PUBLIC casadi_real=${TRICEPT_REAL})
 
 # The core: no heap, no global state (checked by the tests' link map and by ASan builds).
-add_library(tricept_core STATIC src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c
+add_library(tricept_core STATIC src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c src/ctrl_fused.c src/ctrl_separate.c
             src/monitor.c)
 add_library(tricept::core ALIAS tricept_core)
 set_target_properties(tricept_core PROPERTIES EXPORT_NAME core)
@@ -132,7 +132,7 @@ endif()
 
 if(TRICEPT_REAL STREQUAL "double")
   # One shared library for the command line (ctypes mirrors the structs in double).
-  add_library(tricept_harness SHARED src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c
+  add_library(tricept_harness SHARED src/status.c src/th_model.c src/cldk.c src/dk.c src/path.c src/controller.c src/ctrl_fused.c src/ctrl_separate.c
               src/monitor.c src/plant.c src/sim.c src/faults.c src/workspace.c ${TRICEPT_GENERATED_SOURCES})
   target_include_directories(tricept_harness PRIVATE include src "${TRICEPT_GENERATED_DIR}")
   target_compile_definitions(tricept_harness PRIVATE casadi_real=double)

@@ -74,6 +74,11 @@ typedef struct {
   int use_base_params;
   th_real base_params[TH_MAX_BASE_PARAMS]; /* pi_b; default th_model_base_params */
   int orientation; /* th_orientation_form of the rotational impedance (default: the quaternion's) */
+  /* 0 (default): the quaternion form on the approximate model's generated numbers runs as one
+   * generated pass, N_control_step (derive/control.py), wherever J_e is conditioned at least
+   * min_rcond and the orientation error is at most 120 degrees, and as the separate passes
+   * elsewhere; 1: always the separate passes (the same results to rounding: for comparison). */
+  int separate_passes;
 } th_ctrl_params;
 
 typedef struct {

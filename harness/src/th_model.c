@@ -14,7 +14,8 @@ th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]) {
   return TH_OK;
 }
 
-th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]) {
+/* r, the wrist angles and the leg lengths q_p within the model's limits. */
+static th_status check_joint_limits(const th_real x[6], const th_real q_p[3]) {
   th_real lo[3];
   th_real hi[3];
   int i;
@@ -32,22 +33,22 @@ th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]) {
       return TH_E_RANGE;
     }
   }
-  return th_m_check_passive(x);
+  return TH_OK;
 }
 
-th_status th_m_passive_limits(const th_real x_p[3], int* leg, int* joint) {
-#if TH_HAS_PASSIVE_LIMITS
-  /* Cosines, not angles: cos is decreasing on [0, pi], so swing <= limit iff cos >= cos(limit),
-   * and no acos is needed. A model without one of the limits has the cosine -2 for it. */
+th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]) {
+  const th_status st = check_joint_limits(x, q_p);
+  return (st != TH_OK) ? st : th_m_check_passive(x);
+}
+
+/* The passive joints' cosines c = (cos_cardan, cos_spherical) of N_passive_cosines against the
+ * header's bounds. Cosines, not angles: cos is decreasing on [0, pi], so swing <= limit iff
+ * cos >= cos(limit), and no acos is needed. A model without one of the limits has the cosine -2
+ * for it. */
+static th_status passive_from_cosines(const th_real c[6], int* leg, int* joint) {
   const th_real bound[2] = {TM_MACRO(CARDAN_LIMIT_COS), TM_MACRO(SPHERICAL_LIMIT_COS)};
-  th_real c[6];
   int i;
   int k;
-  th_status st;
-  st = TH_GEN(passive_cosines, x_p, c, &c[3]);
-  if (st != TH_OK) {
-    return st;
-  }
   for (i = 0; i < 3; ++i) {
     for (k = 0; k < 2; ++k) {
       if (!(c[(3 * k) + i] >= (bound[k] - TH_LIMIT_SLACK))) {
@@ -65,12 +66,32 @@ th_status th_m_passive_limits(const th_real x_p[3], int* leg, int* joint) {
       }
     }
   }
+  return TH_OK;
+}
+
+th_status th_m_check_limits_cosines(const th_real x[6], const th_real q_p[3], const th_real cosines[6]) {
+  const th_status st = check_joint_limits(x, q_p);
+  if (st != TH_OK) {
+    return st;
+  }
+  return (TH_HAS_PASSIVE_LIMITS != 0) ? passive_from_cosines(cosines, NULL, NULL) : TH_OK;
+}
+
+th_status th_m_passive_limits(const th_real x_p[3], int* leg, int* joint) {
+#if TH_HAS_PASSIVE_LIMITS
+  th_real c[6];
+  th_status st;
+  st = TH_GEN(passive_cosines, x_p, c, &c[3]);
+  if (st != TH_OK) {
+    return st;
+  }
+  return passive_from_cosines(c, leg, joint);
 #else
   (void)x_p;
   (void)leg;
   (void)joint;
-#endif
   return TH_OK;
+#endif
 }
 
 th_status th_m_check_passive(const th_real x_p[3]) { return th_m_passive_limits(x_p, NULL, NULL); }

@@ -37,6 +37,9 @@ th_status th_m_wrist_limits(th_real lo[3], th_real hi[3]);
 th_status th_m_check_limits(const th_real x[6]);
 /* The same with the leg lengths q_p = k(x_p) already computed. */
 th_status th_m_check_limits_legs(const th_real x[6], const th_real q_p[3]);
+/* The same with the passive joints' cosines too (cos_cardan, cos_spherical of
+ * N_passive_cosines, as N_control_step gives them). */
+th_status th_m_check_limits_cosines(const th_real x[6], const th_real q_p[3], const th_real cosines[6]);
 
 /* 1 if the model has limits.cardan or limits.spherical (spec section 4), else 0. */
 #define TH_HAS_PASSIVE_LIMITS TM_MACRO(HAS_PASSIVE_LIMITS)

@@ -192,9 +192,14 @@ int main(void) {
     }
     /* The rcond switch's length: |r + d_w| at home, and rcond_je of the dimensionless J_e. */
     CHECK(th_ctrl_task_length(&len) == TH_OK && len > 0, "task length");
-    CHECK_CLOSE(len, TH_FABS(x[2] + TM_MACRO(WRIST_OFFSET)), TOL(1e-15, 1e-7));
+    /* The macro is the exact sum rounded once; here the sum is rounded in th_real: one rounding. */
+    CHECK_CLOSE(len, TH_FABS(x[2] + TM_MACRO(WRIST_OFFSET)), TOL(1e-15, 2.4e-7) * len);
     CHECK(th_ctrl_task_length(NULL) == TH_E_NULL, "NULL length accepted");
-    CHECK(diag.rcond_je > 0 && diag.rcond_je <= 1, "rcond_je %g", (double)diag.rcond_je);
+    CHECK(diag.rcond_je >= 0 && diag.rcond_je <= 1, "rcond_je %g", (double)diag.rcond_je);
+    /* J_e is singular exactly where cos(beta) = 0 or sin(q5) = 0, which a model's home may be. */
+    if ((TH_FABS(TH_SIN(x[4])) > TH_R(1e-3)) && (TH_FABS(TH_COS(x[1])) > TH_R(1e-3))) {
+      CHECK(diag.rcond_je > 0, "rcond_je %g at a regular home", (double)diag.rcond_je);
+    }
   }
   th_ctrl_default_params(TH_R(1e-3), &par);
   par.kp_position[1] = 0;

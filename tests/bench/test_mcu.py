@@ -133,11 +133,13 @@ def test_float_against_double_is_within_float_precision(m4f, capsys):
 
 def test_generated_functions_on_the_m4f_match_casadi(m4f):
     """fnbench called every generated function through its CasADi interface on four states:
-    each result within float precision of CasADi's (the CLDK rates carry e = q - k(x_p), a
-    difference of metre-sized numbers: 1e-3)."""
+    each result within float precision of CasADi's (the CLDK rates carry K e = K (q - k(x_p)), and
+    the control step kp (p_c - p_e) and kp eps: differences of metre-sized numbers times a gain of
+    thousands, so one float ulp of a position, 1e-7 m, is 1e-4 to 1e-3 of the result: 1e-3)."""
     deviation = mcu.max_deviation(m4f["fnbench"], m4f["expected"])
     assert set(deviation) == set(m4f["expected"])
-    bad = {k: v for k, v in deviation.items() if v > (1e-3 if k.startswith("cldk") else 2e-5)}
+    gain_limited = lambda k: k.startswith("cldk") or k == "control_step"  # noqa: E731
+    bad = {k: v for k, v in deviation.items() if v > (1e-3 if gain_limited(k) else 2e-5)}
     assert bad == {}, bad
 
 

@@ -41,7 +41,7 @@ PINCG_TOLERANCE = 1e-10
 POOL = 256
 # The benchmark's own C is held to the harness's standard: any warning fails the run.
 WARNINGS = ["-Wall", "-Wextra", "-pedantic"]
-HARNESS_CORE = ("status.c", "th_model.c", "dk.c", "cldk.c", "path.c", "controller.c")  # harness/src
+HARNESS_CORE = ("status.c", "th_model.c", "dk.c", "cldk.c", "path.c", "controller.c", "ctrl_fused.c", "ctrl_separate.c")  # harness/src
 
 _OPS = {
     "add": ("OP_ADD", "OP_SUB", "OP_NEG"),

@@ -69,6 +69,24 @@ def function_inputs(x: np.ndarray, fk, ik, rng: np.random.Generator,
     payload_mass = rng.uniform(0.5, 3.0)
     extra.update({"mass": np.array([payload_mass]), "com": rng.uniform(-0.05, 0.05, 3) + [0.0, 0.0, 0.1],
                   "inertia": np.concatenate([rng.uniform(0.002, 0.01, 3), rng.uniform(-5e-4, 5e-4, 3)])})
+    # The control step's: a wrench, a desired motion near the tool's pose, an impedance
+    # deviation and gains about the controller's defaults (th_ctrl_default_params), dt 1 ms.
+    def near_unit(scale):
+        q = np.concatenate([[1.0], rng.normal(scale=scale, size=3)])
+        return q / np.linalg.norm(q)
+
+    q_tool = pose.rot_to_quat(r_e.reshape((3, 3), order="F"))
+    q_rel = near_unit(0.1)
+    desired_quat = np.array([q_tool[0] * q_rel[0] - q_tool[1:] @ q_rel[1:],
+                             *(q_tool[0] * q_rel[1:] + q_rel[0] * q_tool[1:] + np.cross(q_tool[1:], q_rel[1:]))])
+    defaults = {"kp_position": 2500, "kd_position": 100, "kp_orientation": 2500, "kd_orientation": 100, "mass": 5,
+                "damping": 300, "stiffness": 1000, "rot_mass": 0.5, "rot_damping": 20, "rot_stiffness": 50}
+    extra.update({"h": np.concatenate([rng.uniform(-50, 50, 3), rng.uniform(-5, 5, 3)]),
+                  "d_p": p_e + rng.uniform(-0.01, 0.01, 3), "d_quat": desired_quat,
+                  **{f"d_{n}": rng.uniform(-0.2, 0.2, 3) for n in ("v", "a", "w", "wdot")},
+                  "dp": rng.uniform(-0.01, 0.01, 3), "dv": rng.uniform(-0.01, 0.01, 3), "q_dc": near_unit(0.05),
+                  "dw": rng.uniform(-0.1, 0.1, 3), "par_dt": np.array([1e-3]),
+                  **{f"par_{n}": v * rng.uniform(0.5, 2.0, 3) for n, v in defaults.items()}})
     return {**extra, "x": np.asarray(x, dtype=float), "x_p": np.asarray(x[:3], dtype=float), "xdot": rng.uniform(-1, 1, 6),
             "y": rng.uniform(-5, 5, 6), "gamma": rng.uniform(-100, 100, 6), "gamma_ext": rng.uniform(-100, 100, 6),
             "q_pd": q_p + rng.uniform(-1e-3, 1e-3, 3), "qdot_pd": rng.uniform(-0.1, 0.1, 3),

@@ -74,7 +74,7 @@ class CtrlParams(C.Structure):
                                   "damping", "stiffness", "rot_mass", "rot_damping", "rot_stiffness")] + [
         ("dt", C.c_double), ("min_rcond", C.c_double), ("singular_policy", C.c_int), ("damping_factor", C.c_double),
         ("dynamics_model", C.c_int), ("use_base_params", C.c_int), ("base_params", C.c_double * TH_MAX_BASE_PARAMS),
-        ("orientation", C.c_int)]
+        ("orientation", C.c_int), ("separate_passes", C.c_int)]
 
 
 class CtrlState(C.Structure):
