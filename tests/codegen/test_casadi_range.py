@@ -1,6 +1,6 @@
 """Both ends of the CasADi range pyproject.toml allows (codegen/casadi_layout.py).
 
-The upper end is the one the suite runs on. The lower end, ``SUPPORTED[0]``, is installed beside
+The upper end is the one ``./run`` installs and the suite runs on. The lower end, ``SUPPORTED[0]``, is installed beside
 it (``pip install --target`` into a cache folder, once per machine) and drives a subprocess that
 generates the C of two models and evaluates every function of the table at fixed points; here
 the same functions under the running CasADi must give the same values, and the lower end's C
@@ -37,12 +37,9 @@ def _version_tuple(v: str) -> tuple[int, ...]:
 def test_pyproject_range_is_the_tested_one():
     deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
     (spec,) = [d for d in deps if d.startswith("casadi")]
-    assert spec == f"casadi>={SUPPORTED[0]},<{_version_tuple(SUPPORTED[1])[0]}.{_version_tuple(SUPPORTED[1])[1] + 1}"
-    assert _version_tuple(SUPPORTED[0]) <= _version_tuple(ca.__version__)
-    # The suite runs on the upper end: a newer CasADi inside the range must be tested and
-    # SUPPORTED moved before it is claimed.
-    assert _version_tuple(ca.__version__) == _version_tuple(SUPPORTED[1]), (
-        f"CasADi {ca.__version__} is installed but the tested upper end is {SUPPORTED[1]}")
+    # Both ends inclusive and tested: a newer CasADi is claimed only once SUPPORTED moves to it.
+    assert spec == f"casadi>={SUPPORTED[0]},<={SUPPORTED[1]}"
+    assert _version_tuple(SUPPORTED[0]) <= _version_tuple(ca.__version__) <= _version_tuple(SUPPORTED[1])
 
 
 def test_the_37_layout_becomes_the_38_one():

@@ -85,13 +85,24 @@ def test_scenario_key_defaults_and_refuses_unknown_forms(shipped_model):
 
 def test_without_a_wrench_every_form_tracks_identically(harness, shipped_model):
     """The impedance state is the deviation of c from d: without a wrench it stays zero in every
-    form, so the runs are the same to the last bit of the compliant frame."""
+    form, so the runs are the same to the last bit of the compliant frame. (On the same code path:
+    the quaternion form's generated whole-cycle pass rounds differently, tests/native/test_fused_control.py.)"""
     runs = {f: st.simulate(harness, st.variant(shipped_model, "free", f)) for f in ORIENTATION_FORMS}
+    runs["quaternion"] = st.Run(dict(zip(*_separate(harness, st.variant(shipped_model, "free", "quaternion")))),
+                                runs["quaternion"].scenario)
     ref = runs["quaternion"].series("qcw", "qcx", "qcy", "qcz", "px", "py", "pz", "tau1", "tau4")
     for form in ("euler_zyz", "euler_zyx"):
         other = runs[form].series("qcw", "qcx", "qcy", "qcz", "px", "py", "pz", "tau1", "tau4")
         assert np.max(np.abs(other - ref)) < 1e-12, form
         assert np.max(np.abs(runs[form].series("mux_el", "muy_el", "muz_el"))) == 0
+
+
+def _separate(harness, sc):
+    """(names, columns) of a run on the controller's separate passes."""
+    from tricept.native.sim_run import run_simulation
+
+    names, rows = run_simulation(harness, sc, separate_passes=True)
+    return names, [rows[:, i] for i in range(rows.shape[1])]
 
 
 def _newton_equilibrium(convention, k, mu_d, phi0):

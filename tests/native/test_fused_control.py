@@ -131,18 +131,9 @@ def test_where_it_does_not_apply_the_step_is_the_separate_passes_bit_for_bit(shi
 def test_a_closed_loop_run_agrees(shipped_model):
     """push on the exact plant: contact, a moving target and the impedance in the loop."""
     from tests.native.test_closed_loop import _scenario
-    from tricept.native.sim_run import sim_config
-
     h = harness_of(shipped_model)
     sc = _scenario(shipped_model, "push", **{"simulation.duration": 1.0})
     _, fused = run_simulation(h, sc)
-    cfg = sim_config(h, sc)
-    cfg.ctrl.separate_passes = 1
-    rows = C.c_long()
-    assert h.lib.th_sim_rows(C.byref(cfg), C.byref(rows)) == 0
-    separate = np.zeros_like(fused)
-    done = C.c_long()
-    assert h.lib.th_sim_run(C.byref(cfg), separate.ctypes.data_as(C.POINTER(C.c_double)), rows.value,
-                            C.byref(done), None) == 0
+    _, separate = run_simulation(h, sc, separate_passes=True)
     assert not np.array_equal(fused, separate)  # the two paths are different code
     assert _rel(fused, separate) < 1e-9

@@ -99,10 +99,13 @@ def saturation_warning(stats: SimStats) -> str | None:
             "(rot_stiffness) about an axis of K_o has no equilibrium (docs/impedance.md)")
 
 
-def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> tuple[list[str], np.ndarray]:
+def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None,
+                   separate_passes: bool = False) -> tuple[list[str], np.ndarray]:
     """(column names, rows); HarnessError names the time of a failure. ``stats``, if given, is
     filled with the whole-run statistics. Before the run, a control period that is unstable in
-    contact with a plane (at the initial or the target pose) is refused with InputError."""
+    contact with a plane (at the initial or the target pose) is refused with InputError.
+    ``separate_passes``: the controller never takes its generated whole-cycle pass
+    (th_ctrl_params.separate_passes; the same results to rounding), for comparisons of code paths."""
     if sc.plant not in _MODEL:
         raise InputError(f"simulation.plant = {sc.plant!r}: th_sim_run simulates our own models only (the MuJoCo "
                          "plant runs in tricept.mujoco.plant.run_mujoco_simulation)")
@@ -110,6 +113,7 @@ def run_simulation(h: Harness, sc: Scenario, stats: SimStats | None = None) -> t
         poses = [sc.x0] + ([sc.target_x] if sc.target_x else [])
         check_contact_period(sc, [translational_inverse_inertia(h, x, sc.plant) for x in poses])
     cfg = sim_config(h, sc)
+    cfg.ctrl.separate_passes = int(separate_passes)
     rows = C.c_long()
     h.check(h.lib.th_sim_rows(C.byref(cfg), C.byref(rows)), "simulation size")
     columns = h.sim_columns()
