@@ -41,7 +41,7 @@ def _case(h, rng, separate: int, x, orientation: int = 0, model_kind: int = 0, e
     half = 0.5 * error_angle
     q_err = np.concatenate([[np.cos(half)], np.sin(half) * axis])  # desired = tool turned by error_angle
     d.p[:] = p_e + rng.normal(scale=0.01, size=3)
-    d.quat[:] = _qmul(pose.rot_to_quat(r_e), q_err)
+    d.quat[:] = pose.quat_mul(pose.rot_to_quat(r_e), q_err)
     d.v[:], d.a[:], d.w[:], d.wdot[:] = (rng.normal(scale=0.2, size=3) for _ in range(4))
     assert h.lib.th_ctrl_init(C.byref(state), C.byref(par), C.byref(d)) == 0
     state.dp[:], state.dv[:], state.dw[:] = (rng.normal(scale=0.01, size=3) for _ in range(3))
@@ -50,13 +50,6 @@ def _case(h, rng, separate: int, x, orientation: int = 0, model_kind: int = 0, e
     state.phi[:], state.phidot[:] = rng.normal(scale=0.05, size=3), rng.normal(scale=0.05, size=3)
     return state, d, rng.normal(scale=0.3, size=6), np.concatenate([rng.normal(scale=20, size=3),
                                                                      rng.normal(scale=2, size=3)])
-
-
-def _qmul(a, b):
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
 def _both(h, x, seed, **kw):

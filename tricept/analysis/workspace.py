@@ -221,19 +221,12 @@ def wrist_singular_q5(model: Model) -> list[float]:
     return [k * math.pi for k in range(math.ceil(lo / math.pi), math.floor(hi / math.pi) + 1)]
 
 
-def task_length(model: Model) -> float:
-    """``L = |r + d_w|`` at the model's home (m): the wrist centre's distance from the base joint
-    there, the length by which the controller (th_ctrl_task_length) and the sweep's ``rcond_je``
-    and ``w_v`` make J_e dimensionless."""
-    return pose.task_length(model)
-
-
 def ellipsoids(ev: Evaluator, x: np.ndarray) -> list[dict]:
     """Velocity and force ellipsoids of the tool point's translation at poses ``x`` (n, 6).
 
     Joint rates and actuator efforts are made commensurate by the task length ``L = |r + d_w|``
-    at home (:func:`task_length`): a wrist rate counts as ``L qdot_w`` (m/s) and a wrist torque as
-    ``tau_w / L`` (N), beside the legs' m/s and N. ``v_e = J_v J s`` with ``J = blockdiag(J_p,
+    at home (:func:`tricept.model.pose.task_length`): a wrist rate counts as ``L qdot_w`` (m/s)
+    and a wrist torque as ``tau_w / L`` (N), beside the legs' m/s and N. ``v_e = J_v J s`` with ``J = blockdiag(J_p,
     I_3 / L)`` maps those rates ``s`` (m/s) to the tool point's velocity; the unit ball of ``s``
     maps to the velocity ellipsoid ``v^T (M)^-1 v <= 1``, ``M = J_v J J^T J_v^T``, semi-axes
     ``sigma_i`` (dimensionless: m/s per m/s) along the eigenvectors of M. The unit ball of the
@@ -241,7 +234,7 @@ def ellipsoids(ev: Evaluator, x: np.ndarray) -> list[dict]:
     ``1 / sigma_i`` (N per N). A pose where J_p^-1 is singular (rcond below 1e-12) gets no
     ellipsoid (``None``)."""
     jpi, je = ev.jacobians(x)
-    length = task_length(ev.harness.model)
+    length = pose.task_length(ev.harness.model)
     res = []
     for k in range(len(x)):
         try:
@@ -448,7 +441,7 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
                         "a wrist rate counted as L qdot, along axis_i) and force ellipsoid (semi-axes force_i = "
                         "1 / sigma_i, N per N of actuator effort, a wrist torque counted as tau / L, same axes); "
                         f"M = J_v J J^T J_v^T, J = blockdiag(J_p, I / L), L = |r + d_w| at home = "
-                        f"{task_length(model):.6g} m"))
+                        f"{pose.task_length(model):.6g} m"))
     vox_rows = []
     for point, vox in ((0, pe_vox), (1, ow_vox)):
         cx, cy, cz = np.meshgrid(*vox.centres(), indexing="ij")
@@ -512,7 +505,7 @@ def run_workspace(model_path: str | None, out: Path, options: WorkspaceOptions,
             "solve_us_median": float(np.median(dk_rows[:, 3]))},
         "ellipsoids": [e for e in ells if e is not None],
         # the length L that makes J_e (rcond_je, w_v) and the ellipsoids' joint efforts commensurate
-        "task_length_m": task_length(model),
+        "task_length_m": pose.task_length(model),
     }
     plots = plot_workspace(model, out, box=box, slices=slices, slice_out=slice_out, pe_vox=pe_vox, ow_vox=ow_vox,
                            dk=(da, db, dr, dk_rows, dk_in), ells=ells, ell_out=ell_out)

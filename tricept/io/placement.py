@@ -99,11 +99,6 @@ def _quat_conj(q: np.ndarray) -> np.ndarray:
     return np.array([q[0], -q[1], -q[2], -q[3]])
 
 
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The Hamilton product ``a b`` of two quaternions, scalar first."""
-    return np.concatenate([[a[0] * b[0] - a[1:] @ b[1:]], a[0] * b[1:] + b[0] * a[1:] + np.cross(a[1:], b[1:])])
-
-
 def _nearest_configuration(candidate: np.ndarray, previous: np.ndarray) -> np.ndarray:
     """Of the two wrist branches of ``candidate``, with q4 and q6 shifted by whole turns, the
     one nearest ``previous``: where a continuous motion through that pose goes."""
@@ -127,14 +122,14 @@ def path_configurations(model: Model, x0, target_position, target_orientation, r
     p0, r0 = pose.tool_pose(geom, x0)
     q0 = pose.rot_to_quat(r0)
     p1 = np.asarray(target_position, float)
-    rel = quat_mul(_quat_conj(q0), np.asarray(target_orientation, float) / np.linalg.norm(target_orientation))
+    rel = pose.quat_mul(_quat_conj(q0), np.asarray(target_orientation, float) / np.linalg.norm(target_orientation))
     rel = -rel if rel[0] < 0 else rel
     n = float(np.linalg.norm(rel[1:]))
     theta, axis = 2 * math.atan2(n, rel[0]), (rel[1:] / n if n > 0 else np.zeros(3))
     poses = []
     for s in np.linspace(0.0, 1.0, PATH_SAMPLES):
         half = np.concatenate([[math.cos(0.5 * s * theta)], math.sin(0.5 * s * theta) * axis])
-        poses.append((p0 + s * (p1 - p0), pose.quat_to_rot(quat_mul(q0, half))))
+        poses.append((p0 + s * (p1 - p0), pose.quat_to_rot(pose.quat_mul(q0, half))))
     if rest_position is not None:
         r1 = poses[-1][1]
         for s in np.linspace(0.0, 1.0, REST_SAMPLES)[1:]:
@@ -247,7 +242,7 @@ def _push_from(model: Model, start: np.ndarray, template: dict) -> tuple[Scenari
             scale = stroke * 0.5 ** k
             surface = p0 + GAP * scale * direction
             target = surface + DEPTH * scale * direction + LATERAL * scale * _lateral(direction)
-            quat = quat_mul(_quat_about(direction, TURN * 0.5 ** k), q0)
+            quat = pose.quat_mul(_quat_about(direction, TURN * 0.5 ** k), q0)
             # Where the surface stops the tool: the target, pushed back onto the plane.
             rest = target + float(np.dot(surface - target, -direction)) * -direction
             problems = path_problems(model, path_configurations(model, start, target, quat, rest))

@@ -187,6 +187,12 @@ def quat_to_rot(q) -> np.ndarray:
                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
+def quat_mul(a, b) -> np.ndarray:
+    """The Hamilton product ``a b`` of two quaternions, scalar first."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return np.concatenate([[a[0] * b[0] - a[1:] @ b[1:]], a[0] * b[1:] + b[0] * a[1:] + np.cross(a[1:], b[1:])])
+
+
 def rot_to_quat(r) -> np.ndarray:
     """Unit quaternion (scalar first, eta >= 0) of a rotation matrix (Shepperd's method)."""
     r = np.asarray(r, float)

@@ -75,10 +75,7 @@ def function_inputs(x: np.ndarray, fk, ik, rng: np.random.Generator,
         q = np.concatenate([[1.0], rng.normal(scale=scale, size=3)])
         return q / np.linalg.norm(q)
 
-    q_tool = pose.rot_to_quat(r_e.reshape((3, 3), order="F"))
-    q_rel = near_unit(0.1)
-    desired_quat = np.array([q_tool[0] * q_rel[0] - q_tool[1:] @ q_rel[1:],
-                             *(q_tool[0] * q_rel[1:] + q_rel[0] * q_tool[1:] + np.cross(q_tool[1:], q_rel[1:]))])
+    desired_quat = pose.quat_mul(pose.rot_to_quat(r_e.reshape((3, 3), order="F")), near_unit(0.1))
     defaults = {"kp_position": 2500, "kd_position": 100, "kp_orientation": 2500, "kd_orientation": 100, "mass": 5,
                 "damping": 300, "stiffness": 1000, "rot_mass": 0.5, "rot_damping": 20, "rot_stiffness": 50}
     extra.update({"h": np.concatenate([rng.uniform(-50, 50, 3), rng.uniform(-5, 5, 3)]),
