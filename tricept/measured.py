@@ -196,6 +196,24 @@ def _bench_host(sources: Sources, path: str) -> str:
     return f"Measured {provenance(data)} (`{path}`).\n\n" + format_markdown(data)
 
 
+def _cycle_parts(build: dict) -> str:
+    """Median instructions of the cycle's three calls."""
+    return " / ".join(_int(build["cycle"][k]["median"]) for k in ("cldk", "path", "ctrl"))
+
+
+def _cycle_stack(build: dict) -> str:
+    return f"{_int(build['cycle_stack_max'])} B / {_int(build['cycle_stack_bound'])} B"
+
+
+def _step_frames(build: dict) -> str:
+    """``th_ctrl_step``'s frame and those of the two steps it dispatches to (ctrl_steps.h), which
+    are never on the stack together."""
+    frames = build["core"]["frames"]
+    return (f"{_int(frames['controller']['th_ctrl_step'])} B + fused "
+            f"{_int(frames['ctrl_fused']['th_ctrl_fused_step'])} B or separate "
+            f"{_int(frames['ctrl_separate']['th_ctrl_separate_step'])} B")
+
+
 def _m4f_rows(data: dict) -> list[tuple[str, str]]:
     f = data["builds"]["float"]
     c, link, tot, st = f["cycle"], f["linked"], f["totals"], f["state_bytes"]
@@ -209,12 +227,10 @@ def _m4f_rows(data: dict) -> list[tuple[str, str]]:
         ("text of every object, generated + core", _kib(tot["generated_text"] + tot["core_text"])),
         ("libm pulled in (`sinf`, `cosf`, `sqrtf`, `atan2f`, ...)", _kib(link["libm.a"])),
         ("RAM: data + bss of core and generated code", _int(tot["generated_data_bss"] + tot["core_data_bss"])),
-        ("stack of one control cycle, measured (painted) / bound from the call graph",
-         f"{_int(f['cycle_stack_max'])} B / {_int(f['cycle_stack_bound'])} B"),
-        ("frame of `th_ctrl_step` (`-fstack-usage`)", f"{_int(f['core']['frames']['controller']['th_ctrl_step'])} B"),
+        ("stack of one control cycle, measured (painted) / bound from the call graph", _cycle_stack(f)),
+        ("frames of `th_ctrl_step` and its two steps (`-fstack-usage`)", _step_frames(f)),
         (f"instructions per control cycle (median of {data['cycles']})", _int(c["cycle"]["median"])),
-        ("of which `th_cldk_step` / `th_path_eval` / `th_ctrl_step`",
-         " / ".join(_int(c[k]["median"]) for k in ("cldk", "path", "ctrl"))),
+        ("of which `th_cldk_step` / `th_path_eval` / `th_ctrl_step`", _cycle_parts(f)),
         ("caller's structures: `th_cldk_state` + `th_ctrl_state` + `th_ctrl_params` (Arm EABI)",
          f"{st['th_cldk_state']} + {st['th_ctrl_state']} + {st['th_ctrl_params']} B"),
         ("double precision (software): instructions per cycle, stack",
@@ -261,12 +277,9 @@ def _m4f_functions(sources: Sources, path: str) -> str:
     b = data["builds"]
     for label, get in (
             (f"control cycle, instructions (median of {data['cycles']})", lambda r: _int(r["cycle"]["cycle"]["median"])),
-            ("of which th_cldk_step / th_path_eval / th_ctrl_step",
-             lambda r: " / ".join(_int(r["cycle"][k]["median"]) for k in ("cldk", "path", "ctrl"))),
-            ("control cycle, stack high-water / bound", lambda r: f"{_int(r['cycle_stack_max'])} B / "
-                                                                   f"{_int(r['cycle_stack_bound'])} B"),
-            ("th_ctrl_step's own frame (-fstack-usage)",
-             lambda r: f"{_int(r['core']['frames']['controller']['th_ctrl_step'])} B"),
+            ("of which th_cldk_step / th_path_eval / th_ctrl_step", _cycle_parts),
+            ("control cycle, stack high-water / bound", _cycle_stack),
+            ("frames of th_ctrl_step and its two steps (-fstack-usage)", _step_frames),
             ("text, all generated objects / core objects",
              lambda r: f"{_int(r['totals']['generated_text'])} / {_int(r['totals']['core_text'])} B"),
             ("linked into the replay: core + generated / libm",
@@ -320,3 +333,34 @@ def write_documents(root: Path) -> list[Path]:
             path.write_text(rendered, encoding="utf-8")
             changed.append(path)
     return changed
+
+
+@renderer("m4f-stack")
+def _m4f_stack(sources: Sources, path: str) -> str:
+    """The worst-case stack of every public function, float and double, and the float build's
+    deepest path with each frame (tricept/bench/stack.py): the core's ``th_*``, then each
+    generated ``N_fn`` with its typed ``N_fn_eval``."""
+    data = sources(path)
+    fl, db = (data["builds"][real]["stack_bounds"] for real in ("float", "double"))
+    prefix = f"{data['model']}_"
+
+    def size(bounds: dict, name: str) -> str:
+        b = bounds.get(name)
+        return "-" if b is None else ("unbounded" if b["bytes"] is None else _int(b["bytes"]))
+
+    def deepest(name: str) -> str:
+        b = fl[name]
+        return " > ".join(f"{p} {f}" for p, f in zip(b["path"], b["frames"]))
+
+    lines = [f"Worst case per call, {data['gcc'].split()[0]} `-Os`, model `{data['model']}`, bytes; measured "
+             f"{provenance(data)} (`{path}`):", "",
+             "| function | float | double | deepest path, float: each frame in bytes |", "| --- | ---: | ---: | --- |"]
+    core = sorted(n for n in fl if not n.startswith(prefix))
+    lines += [f"| `{n}` | {size(fl, n)} | {size(db, n)} | {deepest(n)} |" for n in core]
+    lines += ["", "| generated `N_fn` / `N_fn_eval` | float | double | deepest path of `N_fn_eval`, float |",
+              "| --- | ---: | ---: | --- |"]
+    generated = sorted(n for n in fl if n.startswith(prefix) and not n.endswith("_eval"))
+    lines += [f"| `{n[len(prefix):]}` | {size(fl, n)} / {size(fl, n + '_eval')} | {size(db, n)} / "
+              f"{size(db, n + '_eval')} | {deepest(n + '_eval') if n + '_eval' in fl else deepest(n)} |"
+              for n in generated]
+    return "\n".join(lines)
