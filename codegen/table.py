@@ -20,6 +20,7 @@ from tricept.derive import kinematics as kin
 from tricept.derive import legs
 from tricept.derive import parameters as params
 from tricept.derive import regressor, rnea
+from tricept.derive.reciprocals import shared_reciprocals
 from tricept.derive.dynamics import EXACT
 from tricept.errors import UnknownFunctionError
 from tricept.model import Model
@@ -382,10 +383,10 @@ def build_function(model: Model, spec: FunctionSpec) -> ca.Function:
     for port, out in zip(spec.outputs, outs):
         if out.shape != (port.rows, port.cols):
             raise AssertionError(f"{spec.suffix}.{port.name}: built {out.shape}, spec {(port.rows, port.cols)}")
-    return ca.Function(
+    return shared_reciprocals(ca.Function(
         f"{model.name}_{spec.suffix}", syms, outs,
         [p.name for p in spec.inputs], [p.name for p in spec.outputs],
-    )
+    ))
 
 
 def build_named(model: Model, *suffixes: str) -> dict[str, ca.Function]:

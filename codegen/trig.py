@@ -15,9 +15,14 @@ one unit in the last place of libm's values for ``|x| < 100`` and libm's own ``s
 beyond (and for infinities; NaN stays NaN). The entries are read in place from the input array
 (a window of LANES entries, or their span up to WIDE), so the vector loads do not wait on
 scalar stores; each original call becomes a copy from the helper's output arrays.
-Where ``casadi_real`` is not ``double`` (a float build), with ``-ffast-math`` (which would undo
-the rounding trick), where double expressions are evaluated in a wider type (``FLT_EVAL_METHOD``
-not 0, e.g. x87), where double is not IEEE binary64 (``DBL_MANT_DIG`` not 53), or with
+Where ``casadi_real`` is float (``TRICEPT_REAL_IS_FLOAT``), the same scheme runs in float on the
+wanted lanes only (a single-precision FPU has no vectors to fill): rounding by 1.5 2^23, pi/2 in
+four parts, msun's float kernels; within one ulp of the correctly rounded values for
+``|x| < 100`` (every float there was checked once), libm's ``sinf``/``cosf`` beyond. On a
+Cortex-M4F newlib's pair costs about 60 instructions more per angle away from 0: ``N_fk`` went
+from 854 to 547 instructions. With ``-ffast-math`` (which would undo the rounding trick), where
+expressions are evaluated in a wider type (``FLT_EVAL_METHOD`` not 0, e.g. x87), where double or
+float is not IEEE (``DBL_MANT_DIG`` not 53, ``FLT_MANT_DIG`` not 24), or with
 ``TRICEPT_LIBM_TRIG`` defined, the helper calls the math functions instead, for the wanted lanes
 only and adjacent so that the compiler can merge each pair; that build is bit-identical to
 CasADi's code. The choice is made by the preprocessor (the header's ``TRICEPT_REAL_IS_FLOAT``
@@ -62,7 +67,7 @@ _NAME = re.compile(rf"\b{_VAR}\b")
 # defined() on the same line before its value is (MISRA C:2012 rule 20.9).
 _LIBM_ONLY = " || ".join(("defined(TRICEPT_LIBM_TRIG)", "defined(__FAST_MATH__)", "!defined(FLT_EVAL_METHOD)",
                           "(FLT_EVAL_METHOD != 0)", "!defined(DBL_MANT_DIG)", "(DBL_MANT_DIG != 53)",
-                          "(TRICEPT_REAL_IS_FLOAT != 0)"))
+                          "!defined(FLT_MANT_DIG)", "(FLT_MANT_DIG != 24)"))
 
 # The helper, emitted once per file before the first body that uses it. Statement lines are
 # indented by two spaces like CasADi's, so later passes (fused multiply-add, scalar-generic
@@ -82,6 +87,36 @@ static void {HELPER}(const casadi_real* x, int n, unsigned int used, casadi_real
     if (((used >> lane) & 1U) != 0U) {{
       s[lane]=sin(x[lane]);
       c[lane]=cos(x[lane]);
+    }}
+  }}
+#elif (TRICEPT_REAL_IS_FLOAT != 0)
+  /* float (a single-precision FPU has no vectors to fill): the used lanes only; the same scheme in
+   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17, 17 and 24 bits (k x part
+   * exact for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c) */
+  for (lane=0U; lane<(unsigned int)n; ++lane) {{
+    if (((used >> lane) & 1U) != 0U) {{
+      casadi_real k, m, r, z, v, p, q, hz, t, sr, cr, ss, cc;
+      k=((x[lane]*6.36619747e-01)+12582912.0)-12582912.0;
+      m=k-(4.0*(((k*0.25)+12582912.0)-12582912.0));
+      r=(((x[lane]-(k*1.57080078e+00))-(k*-4.45445767e-06))-(k*2.56333843e-12))-(k*5.72118892e-18);
+      z=r*r;
+      v=z*r;
+      /* Horner's scheme: no vectors to fill, and fewer live values than Estrin's (a smaller frame) */
+      p=-1.66666666e-01+(z*(8.33332939e-03+(z*(-1.98393349e-04+(z*2.71831149e-06)))));
+      sr=r+(v*p);
+      /* cos r = 1 - z/2 + q, q = (C0 + 1/2) z + C1 z^2 + C2 z^3 + C3 z^4 */
+      q=z*(2.74896900e-09+(z*(4.16666233e-02+(z*(-1.38867637e-03+(z*2.43904487e-05))))));
+      hz=0.5*z;
+      t=1.0-hz;
+      cr=t+(((1.0-t)-hz)+q);
+      ss=((m==1.0) || (m==-1.0)) ? cr : sr;
+      cc=((m==1.0) || (m==-1.0)) ? sr : cr;
+      s[lane]=((m==2.0) || (m==-2.0) || (m==-1.0)) ? -ss : ss;
+      c[lane]=((m==1.0) || (m==2.0) || (m==-2.0)) ? -cc : cc;
+      if (!(fabs(x[lane])<{LIBM_BEYOND}) && (x[lane]==x[lane])) {{
+        s[lane]=sin(x[lane]);
+        c[lane]=cos(x[lane]);
+      }}
     }}
   }}
 #else

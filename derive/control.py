@@ -64,10 +64,12 @@ def quat_integrate(q: SX, w: SX, dt: SX) -> SX:
 
 
 def error_vector(r_e: SX, r_c: SX) -> tuple[SX, SX]:
-    """``(eps, eta)`` of the shorter unit quaternion of ``R_e^T R_c`` (eta >= 0), from the matrix:
-    ``R - R^T = 4 eta S(eps)`` and ``eta = sqrt(1 + tr R) / 2``. Well conditioned for
-    ``eta >= 1/2`` (a rotation of at most 120 degrees), where the controller takes this pass."""
-    r = ca.mtimes(r_e.T, r_c)
+    """``(R_e eps, eta)`` with ``(eta, eps)`` the shorter unit quaternion of ``R = R_e^T R_c``
+    (eta >= 0): ``R - R^T = 4 eta S(eps)``, ``eta = sqrt(1 + tr R) / 2``. Taken from
+    ``M = R_c R_e^T = R_e R R_e^T`` (``M - M^T = 4 eta S(R_e eps)``, the same trace), so eps comes
+    out in the base frame without a rotation. Well conditioned for ``eta >= 1/2`` (a rotation of
+    at most 120 degrees), where the controller takes this pass."""
+    r = ca.mtimes(r_c, r_e.T)
     one_plus_trace = 1 + ca.trace(r)
     eta = 0.5 * ca.sqrt(ca.if_else(one_plus_trace > 0, one_plus_trace, 0))
     vee = ca.vertcat(r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1])
@@ -112,8 +114,7 @@ def control_step(model: Model, x: SX, xdot: SX, h: SX, *ports: SX) -> list[SX]:
     c_wdot = d["wdot"] - ca.mtimes(r_c, ca.cross(ca.mtimes(r_c.T, c_w), s["dw"]) + dwdot)
 
     # Inner motion loop (15)-(16) and the resolved acceleration y = J_e^-1 (a - Jdot_e xdot).
-    eps_ec, eta_ec = error_vector(r_e, r_c)
-    eps_base = ca.mtimes(r_e, eps_ec)
+    eps_base, eta_ec = error_vector(r_e, r_c)
     a = ca.vertcat(c_a + g["kd_position"] * (c_v - v_e[:3]) + g["kp_position"] * (c_p - p_e),
                    c_wdot + g["kd_orientation"] * (c_w - v_e[3:]) + g["kp_orientation"] * eps_base)
     y = ca.mtimes(j_inv, a - jdx)

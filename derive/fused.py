@@ -77,9 +77,29 @@ def jac_e_inverse(model: Model, x: SX) -> tuple[SX, SX]:
     s_r = kin.skew(p_e - o_w)
     lower = -ca.mtimes([d_inv, axes[:, :3], a_inv])
     inv = ca.vertcat(ca.horzcat(a_inv, ca.mtimes(a_inv, s_r)), ca.horzcat(lower, ca.mtimes(lower, s_r) + d_inv))
-    j_s, j_s_inv = task_scaled(model, kin.jac_e(model, x), inv)
-    rcond = ca.if_else(ca.fabs(det_a * det_d) > 0, 1 / (_norm1(j_s) * _norm1(j_s_inv)), 0)
+    norm_s, norm_s_inv = task_scaled_norms(model, kin.jac_e(model, x), inv)
+    rcond = ca.if_else(ca.fabs(det_a * det_d) > 0, 1 / (norm_s * norm_s_inv), 0)
     return inv, rcond
+
+
+def task_scaled_norms(model: Model, j_e: SX, j_e_inv: SX) -> tuple[SX, SX]:
+    """``(||J_s||_1, ||J_s^-1||_1)`` of :func:`task_scaled` without forming J_s: the scalings are
+    diagonal and positive, so each column sum of absolute values is the unscaled one's blocks
+    weighted (``(sum_lin |J_e|/L + sum_ang |J_e|) c_j`` and ``(sum_{i!=r} |J_e^-1| + |J_e^-1|_r / L) r_j``):
+    12 products instead of 72 (the same norms up to rounding)."""
+    length = pose.task_length(model)
+    col = [1, 1, length, 1, 1, 1]
+    row_inv = [length] * 3 + [1] * 3
+    a, b = ca.fabs(j_e), ca.fabs(j_e_inv)
+    sums = [(ca.sum1(a[:3, j]) * (1 / length) + ca.sum1(a[3:, j])) * col[j] for j in range(6)]
+    sums_inv = [(ca.sum1(b[[0, 1, 3, 4, 5], j]) + b[2, j] * (1 / length)) * row_inv[j] for j in range(6)]
+    out = []
+    for column_sums in (sums, sums_inv):
+        norm = column_sums[0]
+        for v in column_sums[1:]:
+            norm = _max(norm, v)
+        out.append(norm)
+    return out[0], out[1]
 
 
 def task_scaled(model: Model, j_e: SX, j_e_inv: SX) -> tuple[SX, SX]:

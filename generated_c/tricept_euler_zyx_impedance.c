@@ -64,11 +64,41 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
   unsigned int lane;
   /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
    * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || !defined(FLT_MANT_DIG) || (FLT_MANT_DIG != 24)
   for (lane=0U; lane<(unsigned int)n; ++lane) {
     if (((used >> lane) & 1U) != 0U) {
       s[lane]=TRICEPT_SIN(x[lane]);
       c[lane]=TRICEPT_COS(x[lane]);
+    }
+  }
+#elif (TRICEPT_REAL_IS_FLOAT != 0)
+  /* float (a single-precision FPU has no vectors to fill): the used lanes only; the same scheme in
+   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17, 17 and 24 bits (k x part
+   * exact for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c) */
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      casadi_real k, m, r, z, v, p, q, hz, t, sr, cr, ss, cc;
+      k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
+      m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
+      r=(((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56333843e-12)))-(k*TRICEPT_R(5.72118892e-18));
+      z=r*r;
+      v=z*r;
+      /* Horner's scheme: no vectors to fill, and fewer live values than Estrin's (a smaller frame) */
+      p=-TRICEPT_R(1.66666666e-01)+(z*(TRICEPT_R(8.33332939e-03)+(z*(-TRICEPT_R(1.98393349e-04)+(z*TRICEPT_R(2.71831149e-06))))));
+      sr=r+(v*p);
+      /* cos r = 1 - z/2 + q, q = (C0 + 1/2) z + C1 z^2 + C2 z^3 + C3 z^4 */
+      q=z*(TRICEPT_R(2.74896900e-09)+(z*(TRICEPT_R(4.16666233e-02)+(z*(-TRICEPT_R(1.38867637e-03)+(z*TRICEPT_R(2.43904487e-05)))))));
+      hz=TRICEPT_R(0.5)*z;
+      t=TRICEPT_R(1.0)-hz;
+      cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
+      ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+      cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+      s[lane]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+      c[lane]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
+      if (!(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2)) && (x[lane]==x[lane])) {
+        s[lane]=TRICEPT_SIN(x[lane]);
+        c[lane]=TRICEPT_COS(x[lane]);
+      }
     }
   }
 #else

@@ -76,11 +76,41 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
   unsigned int lane;
   /* The rounding trick needs double arithmetic in double (FLT_EVAL_METHOD 0; not x87) on a
    * casadi_real of IEEE double; the preprocessor picks the path, so a build compiles one. */
-#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || (TRICEPT_REAL_IS_FLOAT != 0)
+#if defined(TRICEPT_LIBM_TRIG) || defined(__FAST_MATH__) || !defined(FLT_EVAL_METHOD) || (FLT_EVAL_METHOD != 0) || !defined(DBL_MANT_DIG) || (DBL_MANT_DIG != 53) || !defined(FLT_MANT_DIG) || (FLT_MANT_DIG != 24)
   for (lane=0U; lane<(unsigned int)n; ++lane) {
     if (((used >> lane) & 1U) != 0U) {
       s[lane]=TRICEPT_SIN(x[lane]);
       c[lane]=TRICEPT_COS(x[lane]);
+    }
+  }
+#elif (TRICEPT_REAL_IS_FLOAT != 0)
+  /* float (a single-precision FPU has no vectors to fill): the used lanes only; the same scheme in
+   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17, 17 and 24 bits (k x part
+   * exact for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c) */
+  for (lane=0U; lane<(unsigned int)n; ++lane) {
+    if (((used >> lane) & 1U) != 0U) {
+      casadi_real k, m, r, z, v, p, q, hz, t, sr, cr, ss, cc;
+      k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
+      m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
+      r=(((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56333843e-12)))-(k*TRICEPT_R(5.72118892e-18));
+      z=r*r;
+      v=z*r;
+      /* Horner's scheme: no vectors to fill, and fewer live values than Estrin's (a smaller frame) */
+      p=-TRICEPT_R(1.66666666e-01)+(z*(TRICEPT_R(8.33332939e-03)+(z*(-TRICEPT_R(1.98393349e-04)+(z*TRICEPT_R(2.71831149e-06))))));
+      sr=r+(v*p);
+      /* cos r = 1 - z/2 + q, q = (C0 + 1/2) z + C1 z^2 + C2 z^3 + C3 z^4 */
+      q=z*(TRICEPT_R(2.74896900e-09)+(z*(TRICEPT_R(4.16666233e-02)+(z*(-TRICEPT_R(1.38867637e-03)+(z*TRICEPT_R(2.43904487e-05)))))));
+      hz=TRICEPT_R(0.5)*z;
+      t=TRICEPT_R(1.0)-hz;
+      cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
+      ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
+      cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
+      s[lane]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
+      c[lane]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
+      if (!(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2)) && (x[lane]==x[lane])) {
+        s[lane]=TRICEPT_SIN(x[lane]);
+        c[lane]=TRICEPT_COS(x[lane]);
+      }
     }
   }
 #else
@@ -263,35 +293,35 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[2]!=NULL) { res[2][17]=a23; }
   a42=(a09*a06);
   a43=(a00*a42);
-  a44=(a05*a43);
-  a44=(-a44);
+  a43=(a05*a43);
+  a44=(-a43);
   if (res[2]!=NULL) { res[2][18]=a44; }
   a44=(a09*a07);
   a46=(a15*a42);
   a45=TRICEPT_FMA(a04,a44,-a46);
-  a46=(a05*a45);
-  if (res[2]!=NULL) { res[2][19]=a46; }
+  a45=(a05*a45);
+  if (res[2]!=NULL) { res[2][19]=a45; }
   a47=(a24*a42);
   a46=TRICEPT_FMA(a14,a44,a47);
-  a47=(a05*a46);
-  if (res[2]!=NULL) { res[2][20]=a47; }
+  a46=(a05*a46);
+  if (res[2]!=NULL) { res[2][20]=a46; }
   if (res[2]!=NULL) { res[2][21]=a01; }
   if (res[2]!=NULL) { res[2][22]=a41; }
   if (res[2]!=NULL) { res[2][23]=a21; }
   a47=(a01*a09);
   a41=TRICEPT_FMA(a00,a22,-a47);
-  a47=(a05*a41);
-  if (res[2]!=NULL) { res[2][24]=a47; }
+  a41=(a05*a41);
+  if (res[2]!=NULL) { res[2][24]=a41; }
   a48=(a04*a32);
   a47=TRICEPT_FMA(a15,a22,a48);
   a47=TRICEPT_FMA(a18,a09,a47);
-  a48=(a05*a47);
-  if (res[2]!=NULL) { res[2][25]=a48; }
+  a47=(a05*a47);
+  if (res[2]!=NULL) { res[2][25]=a47; }
   a49=(a24*a22);
   a48=TRICEPT_FMA(a14,a32,-a49);
   a48=TRICEPT_FMA(-a21,a09,a48);
-  a49=(a05*a48);
-  if (res[2]!=NULL) { res[2][26]=a49; }
+  a48=(a05*a48);
+  if (res[2]!=NULL) { res[2][26]=a48; }
   a49=(a00*a06);
   a50=(-a49);
   if (res[2]!=NULL) { res[2][27]=a50; }
@@ -513,173 +543,175 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a08=TRICEPT_FMA(a35,a18,a60);
   a60=(a30*a08);
   a09=TRICEPT_FMA(a33,a05,a60);
-  a25=(a25/a09);
+  a60=(a34/a09);
+  a25=(a25*a60);
   if (res[4]!=NULL) { res[4][0]=a25; }
-  a75=(a21*a33);
-  a60=TRICEPT_FMA(a18,a30,a75);
-  a60=(a60/a09);
-  if (res[4]!=NULL) { res[4][1]=a60; }
+  a19=(a21*a33);
+  a75=TRICEPT_FMA(a18,a30,a19);
+  a75=(a75*a60);
+  if (res[4]!=NULL) { res[4][1]=a75; }
   a38=(a30*a38);
   a39=TRICEPT_FMA(a33,a39,a38);
-  a39=(a39/a09);
+  a39=(a39*a60);
   if (res[4]!=NULL) { res[4][2]=a39; }
-  a75=(a51*a54);
-  a38=TRICEPT_FMA(a50,a55,-a75);
-  a62=(a49*a55);
-  a19=TRICEPT_FMA(a51,a53,a62);
-  a62=(a18*a19);
-  a75=TRICEPT_FMA(a01,a38,-a62);
-  a06=(a50*a53);
-  a62=TRICEPT_FMA(a49,a54,a06);
-  a75=TRICEPT_FMA(-a21,a62,a75);
-  a38=(a38/a75);
-  a19=(a19/a75);
-  a62=(a62/a75);
-  a65=(a62*a14);
-  a07=TRICEPT_FMA(a19,a04,-a65);
-  a65=(a07*a60);
-  a06=TRICEPT_FMA(a38,a25,a65);
-  a65=(-a06);
-  if (res[4]!=NULL) { res[4][3]=a65; }
-  a70=(a55*a18);
-  a65=TRICEPT_FMA(a54,a21,a70);
-  a65=(a65/a75);
-  a73=(a53*a21);
-  a66=TRICEPT_FMA(a55,a01,-a73);
-  a66=(a66/a75);
-  a64=(a54*a01);
-  a59=TRICEPT_FMA(a53,a18,a64);
-  a59=(a59/a75);
-  a64=(a59*a14);
-  a73=TRICEPT_FMA(a66,a04,-a64);
-  a64=(a73*a60);
-  a70=TRICEPT_FMA(a65,a25,a64);
-  a64=(-a70);
-  if (res[4]!=NULL) { res[4][4]=a64; }
-  a57=(a18*a49);
-  a64=TRICEPT_FMA(a01,a50,-a57);
-  a64=(a64/a75);
-  a72=(a01*a51);
-  a27=TRICEPT_FMA(a21,a49,a72);
-  a27=(a27/a75);
-  a72=(a27*a04);
-  a57=TRICEPT_FMA(a64,a14,-a72);
-  a76=(a21*a50);
-  a78=TRICEPT_FMA(a18,a51,a76);
-  a78=(a78/a75);
-  a76=(a78*a25);
-  a72=TRICEPT_FMA(a57,a60,-a76);
-  a76=(-a72);
-  if (res[4]!=NULL) { res[4][5]=a76; }
-  a05=(a05/a09);
-  a76=(-a05);
-  if (res[4]!=NULL) { res[4][6]=a76; }
-  a76=(a01*a30);
-  a76=(a76/a09);
-  if (res[4]!=NULL) { res[4][7]=a76; }
+  a19=(a51*a54);
+  a38=TRICEPT_FMA(a50,a55,-a19);
+  a06=(a49*a55);
+  a62=TRICEPT_FMA(a51,a53,a06);
+  a06=(a18*a62);
+  a19=TRICEPT_FMA(a01,a38,-a06);
+  a07=(a50*a53);
+  a06=TRICEPT_FMA(a49,a54,a07);
+  a19=TRICEPT_FMA(-a21,a06,a19);
+  a07=(a34/a19);
+  a38=(a38*a07);
+  a62=(a62*a07);
+  a06=(a06*a07);
+  a66=(a06*a14);
+  a70=TRICEPT_FMA(a62,a04,-a66);
+  a66=(a70*a75);
+  a65=TRICEPT_FMA(a38,a25,a66);
+  a66=(-a65);
+  if (res[4]!=NULL) { res[4][3]=a66; }
+  a73=(a55*a18);
+  a66=TRICEPT_FMA(a54,a21,a73);
+  a66=(a66*a07);
+  a64=(a53*a21);
+  a59=TRICEPT_FMA(a55,a01,-a64);
+  a59=(a59*a07);
+  a27=(a54*a01);
+  a57=TRICEPT_FMA(a53,a18,a27);
+  a57=(a57*a07);
+  a27=(a57*a14);
+  a64=TRICEPT_FMA(a59,a04,-a27);
+  a27=(a64*a75);
+  a73=TRICEPT_FMA(a66,a25,a27);
+  a27=(-a73);
+  if (res[4]!=NULL) { res[4][4]=a27; }
+  a72=(a18*a49);
+  a27=TRICEPT_FMA(a01,a50,-a72);
+  a27=(a27*a07);
+  a76=(a01*a51);
+  a78=TRICEPT_FMA(a21,a49,a76);
+  a78=(a78*a07);
+  a76=(a78*a04);
+  a72=TRICEPT_FMA(a27,a14,-a76);
+  a52=(a21*a50);
+  a12=TRICEPT_FMA(a18,a51,a52);
+  a12=(a12*a07);
+  a07=(a12*a25);
+  a76=TRICEPT_FMA(a72,a75,-a07);
+  a07=(-a76);
+  if (res[4]!=NULL) { res[4][5]=a07; }
+  a05=(a05*a60);
+  a07=(-a05);
+  if (res[4]!=NULL) { res[4][6]=a07; }
+  a07=(a01*a30);
+  a07=(a07*a60);
+  if (res[4]!=NULL) { res[4][7]=a07; }
   a30=(a30*a35);
-  a30=(a30/a09);
-  a12=(-a30);
-  if (res[4]!=NULL) { res[4][8]=a12; }
-  a52=(a38*a05);
-  a12=TRICEPT_FMA(a07,a76,-a52);
-  a52=(-a12);
-  if (res[4]!=NULL) { res[4][9]=a52; }
-  a67=(a65*a05);
-  a52=TRICEPT_FMA(a73,a76,-a67);
+  a30=(a30*a60);
+  a52=(-a30);
+  if (res[4]!=NULL) { res[4][8]=a52; }
+  a67=(a38*a05);
+  a52=TRICEPT_FMA(a70,a07,-a67);
   a67=(-a52);
-  if (res[4]!=NULL) { res[4][10]=a67; }
-  a58=(a57*a76);
-  a67=TRICEPT_FMA(a78,a05,a58);
+  if (res[4]!=NULL) { res[4][9]=a67; }
+  a58=(a66*a05);
+  a67=TRICEPT_FMA(a64,a07,-a58);
   a58=(-a67);
-  if (res[4]!=NULL) { res[4][11]=a58; }
-  a08=(a08/a09);
-  a58=(-a08);
-  if (res[4]!=NULL) { res[4][12]=a58; }
-  a58=(a01*a33);
-  a58=(a58/a09);
+  if (res[4]!=NULL) { res[4][10]=a58; }
+  a32=(a72*a07);
+  a58=TRICEPT_FMA(a12,a05,a32);
   a32=(-a58);
-  if (res[4]!=NULL) { res[4][13]=a32; }
+  if (res[4]!=NULL) { res[4][11]=a32; }
+  a08=(a08*a60);
+  a32=(-a08);
+  if (res[4]!=NULL) { res[4][12]=a32; }
+  a32=(a01*a33);
+  a32=(a32*a60);
+  a22=(-a32);
+  if (res[4]!=NULL) { res[4][13]=a22; }
   a33=(a33*a35);
-  a33=(a33/a09);
+  a33=(a33*a60);
   if (res[4]!=NULL) { res[4][14]=a33; }
-  a07=(a07*a58);
-  a35=TRICEPT_FMA(a38,a08,a07);
-  if (res[4]!=NULL) { res[4][15]=a35; }
-  a73=(a73*a58);
-  a07=TRICEPT_FMA(a65,a08,a73);
-  if (res[4]!=NULL) { res[4][16]=a07; }
-  a57=(a57*a58);
-  a73=TRICEPT_FMA(a78,a08,-a57);
-  a57=(-a73);
-  if (res[4]!=NULL) { res[4][17]=a57; }
-  a32=(a05*a26);
-  a57=TRICEPT_FMA(a08,a20,-a32);
-  if (res[4]!=NULL) { res[4][18]=a57; }
-  a22=(a58*a20);
-  a32=TRICEPT_FMA(a76,a26,a22);
-  if (res[4]!=NULL) { res[4][19]=a32; }
+  a70=(a70*a32);
+  a60=TRICEPT_FMA(a38,a08,a70);
+  if (res[4]!=NULL) { res[4][15]=a60; }
+  a64=(a64*a32);
+  a70=TRICEPT_FMA(a66,a08,a64);
+  if (res[4]!=NULL) { res[4][16]=a70; }
+  a72=(a72*a32);
+  a64=TRICEPT_FMA(a12,a08,-a72);
+  a72=(-a64);
+  if (res[4]!=NULL) { res[4][17]=a72; }
+  a35=(a05*a26);
+  a72=TRICEPT_FMA(a08,a20,-a35);
+  if (res[4]!=NULL) { res[4][18]=a72; }
+  a22=(a32*a20);
+  a35=TRICEPT_FMA(a07,a26,a22);
+  if (res[4]!=NULL) { res[4][19]=a35; }
   a71=(a33*a20);
   a22=TRICEPT_FMA(a30,a26,a71);
   a71=(-a22);
   if (res[4]!=NULL) { res[4][20]=a71; }
-  a79=(a35*a20);
-  a71=TRICEPT_FMA(a12,a26,a79);
+  a79=(a60*a20);
+  a71=TRICEPT_FMA(a52,a26,a79);
   a38=(a38-a71);
   if (res[4]!=NULL) { res[4][21]=a38; }
-  a79=(a07*a20);
-  a71=TRICEPT_FMA(a52,a26,a79);
-  a65=(a65-a71);
-  if (res[4]!=NULL) { res[4][22]=a65; }
-  a79=(a67*a26);
-  a71=TRICEPT_FMA(a73,a20,-a79);
-  a71=(a71-a78);
+  a79=(a70*a20);
+  a71=TRICEPT_FMA(a67,a26,a79);
+  a66=(a66-a71);
+  if (res[4]!=NULL) { res[4][22]=a66; }
+  a79=(a58*a26);
+  a71=TRICEPT_FMA(a64,a20,-a79);
+  a71=(a71-a12);
   if (res[4]!=NULL) { res[4][23]=a71; }
   a79=(a08*a13);
-  a78=TRICEPT_FMA(a25,a26,a79);
-  a79=(-a78);
+  a12=TRICEPT_FMA(a25,a26,a79);
+  a79=(-a12);
   if (res[4]!=NULL) { res[4][24]=a79; }
-  a44=(a58*a13);
-  a79=TRICEPT_FMA(a60,a26,a44);
+  a44=(a32*a13);
+  a79=TRICEPT_FMA(a75,a26,a44);
   a44=(-a79);
   if (res[4]!=NULL) { res[4][25]=a44; }
   a42=(a39*a26);
   a44=TRICEPT_FMA(a33,a13,-a42);
   if (res[4]!=NULL) { res[4][26]=a44; }
-  a69=(a35*a13);
-  a42=TRICEPT_FMA(a06,a26,a69);
-  a42=(a42+a19);
+  a69=(a60*a13);
+  a42=TRICEPT_FMA(a65,a26,a69);
+  a42=(a42+a62);
   if (res[4]!=NULL) { res[4][27]=a42; }
-  a69=(a07*a13);
-  a19=TRICEPT_FMA(a70,a26,a69);
-  a19=(a19+a66);
-  if (res[4]!=NULL) { res[4][28]=a19; }
-  a66=(a73*a13);
-  a26=TRICEPT_FMA(a72,a26,-a66);
-  a26=(a26-a27);
+  a69=(a70*a13);
+  a62=TRICEPT_FMA(a73,a26,a69);
+  a62=(a62+a59);
+  if (res[4]!=NULL) { res[4][28]=a62; }
+  a59=(a64*a13);
+  a26=TRICEPT_FMA(a76,a26,-a59);
+  a26=(a26-a78);
   if (res[4]!=NULL) { res[4][29]=a26; }
-  a66=(a05*a13);
-  a27=TRICEPT_FMA(a25,a20,a66);
-  if (res[4]!=NULL) { res[4][30]=a27; }
-  a69=(a76*a13);
-  a66=TRICEPT_FMA(a60,a20,-a69);
-  if (res[4]!=NULL) { res[4][31]=a66; }
+  a59=(a05*a13);
+  a78=TRICEPT_FMA(a25,a20,a59);
+  if (res[4]!=NULL) { res[4][30]=a78; }
+  a69=(a07*a13);
+  a59=TRICEPT_FMA(a75,a20,-a69);
+  if (res[4]!=NULL) { res[4][31]=a59; }
   a63=(a30*a13);
   a69=TRICEPT_FMA(a39,a20,a63);
   if (res[4]!=NULL) { res[4][32]=a69; }
-  a56=(a06*a20);
-  a63=TRICEPT_FMA(a12,a13,-a56);
-  a63=(a63-a62);
+  a56=(a65*a20);
+  a63=TRICEPT_FMA(a52,a13,-a56);
+  a63=(a63-a06);
   if (res[4]!=NULL) { res[4][33]=a63; }
-  a56=(a70*a20);
-  a62=TRICEPT_FMA(a52,a13,-a56);
-  a62=(a62-a59);
-  if (res[4]!=NULL) { res[4][34]=a62; }
-  a20=(a72*a20);
-  a13=TRICEPT_FMA(a67,a13,-a20);
-  a13=(a13+a64);
+  a56=(a73*a20);
+  a06=TRICEPT_FMA(a67,a13,-a56);
+  a06=(a06-a57);
+  if (res[4]!=NULL) { res[4][34]=a06; }
+  a20=(a76*a20);
+  a13=TRICEPT_FMA(a58,a13,-a20);
+  a13=(a13+a27);
   if (res[4]!=NULL) { res[4][35]=a13; }
-  a09=(a09*a75);
+  a09=(a09*a19);
   a09=casadi_fabs(a09);
   a23=((a23<a09) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
   a53=casadi_fabs(a53);
@@ -687,237 +719,208 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a53=(a53+a54);
   a55=casadi_fabs(a55);
   a53=(a53+a55);
-  a55=TRICEPT_R(1.4285714285714285e-01);
-  a41=(a55*a41);
+  a55=TRICEPT_R(9.5238095238095233e-01);
   a41=casadi_fabs(a41);
-  a47=(a55*a47);
   a47=casadi_fabs(a47);
   a41=(a41+a47);
-  a48=(a55*a48);
   a48=casadi_fabs(a48);
   a41=(a41+a48);
   a49=casadi_fabs(a49);
-  a41=(a41+a49);
   a50=casadi_fabs(a50);
-  a41=(a41+a50);
+  a49=(a49+a50);
   a51=casadi_fabs(a51);
-  a41=(a41+a51);
-  a43=(a55*a43);
+  a49=(a49+a51);
+  a41=TRICEPT_FMA(a55,a41,a49);
   a43=casadi_fabs(a43);
-  a45=(a55*a45);
   a45=casadi_fabs(a45);
   a43=(a43+a45);
-  a55=(a55*a46);
-  a55=casadi_fabs(a55);
-  a43=(a43+a55);
-  a55=casadi_fabs(a01);
-  a43=(a43+a55);
-  a46=casadi_fabs(a18);
+  a46=casadi_fabs(a46);
   a43=(a43+a46);
+  a46=casadi_fabs(a01);
+  a45=casadi_fabs(a18);
+  a46=(a46+a45);
   a45=casadi_fabs(a21);
-  a43=(a43+a45);
-  a55=(a55+a46);
-  a55=(a55+a45);
-  a45=TRICEPT_R(9.5238095238095233e-01);
-  a36=(a45*a36);
+  a46=(a46+a45);
+  a43=TRICEPT_FMA(a55,a43,a46);
   a36=casadi_fabs(a36);
-  a37=(a45*a37);
   a37=casadi_fabs(a37);
   a36=(a36+a37);
-  a40=(a45*a40);
   a40=casadi_fabs(a40);
   a36=(a36+a40);
   a40=casadi_fabs(a04);
-  a36=(a36+a40);
-  a40=casadi_fabs(a14);
-  a36=(a36+a40);
-  a11=(a45*a11);
+  a37=casadi_fabs(a14);
+  a40=(a40+a37);
+  a36=TRICEPT_FMA(a55,a36,a40);
   a11=casadi_fabs(a11);
-  a28=(a45*a28);
   a28=casadi_fabs(a28);
   a11=(a11+a28);
-  a11=(a11+a34);
-  a34=((a36<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
-  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a34=((a34!=TRICEPT_R(0.0)) ? a36 : TRICEPT_R(0.0));
-  a11=(a11+a34);
-  a34=((a55<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
-  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a34=((a34!=TRICEPT_R(0.0)) ? a55 : TRICEPT_R(0.0));
-  a11=(a11+a34);
-  a34=((a43<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
-  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a34=((a34!=TRICEPT_R(0.0)) ? a43 : TRICEPT_R(0.0));
-  a11=(a11+a34);
-  a34=((a41<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
-  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a34=((a34!=TRICEPT_R(0.0)) ? a41 : TRICEPT_R(0.0));
-  a11=(a11+a34);
-  a34=((a53<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a11=((a34!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
-  a34=((a34==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a34=((a34!=TRICEPT_R(0.0)) ? a53 : TRICEPT_R(0.0));
-  a11=(a11+a34);
-  a27=casadi_fabs(a27);
-  a66=casadi_fabs(a66);
-  a27=(a27+a66);
-  a69=(a45*a69);
-  a69=casadi_fabs(a69);
-  a27=(a27+a69);
-  a63=casadi_fabs(a63);
-  a27=(a27+a63);
-  a62=casadi_fabs(a62);
-  a27=(a27+a62);
-  a13=casadi_fabs(a13);
-  a27=(a27+a13);
+  a11=TRICEPT_FMA(a55,a11,a34);
+  a28=((a36<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a28!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a28=((a28==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a28=((a28!=TRICEPT_R(0.0)) ? a36 : TRICEPT_R(0.0));
+  a11=(a11+a28);
+  a28=((a46<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a28!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a28=((a28==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a28=((a28!=TRICEPT_R(0.0)) ? a46 : TRICEPT_R(0.0));
+  a11=(a11+a28);
+  a28=((a43<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a28!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a28=((a28==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a28=((a28!=TRICEPT_R(0.0)) ? a43 : TRICEPT_R(0.0));
+  a11=(a11+a28);
+  a28=((a41<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a28!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a28=((a28==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a28=((a28!=TRICEPT_R(0.0)) ? a41 : TRICEPT_R(0.0));
+  a11=(a11+a28);
+  a28=((a53<=a11) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a11=((a28!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a28=((a28==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a28=((a28!=TRICEPT_R(0.0)) ? a53 : TRICEPT_R(0.0));
+  a11=(a11+a28);
   a78=casadi_fabs(a78);
-  a79=casadi_fabs(a79);
-  a78=(a78+a79);
-  a44=(a45*a44);
-  a44=casadi_fabs(a44);
-  a78=(a78+a44);
-  a42=casadi_fabs(a42);
-  a78=(a78+a42);
-  a19=casadi_fabs(a19);
-  a78=(a78+a19);
-  a26=casadi_fabs(a26);
-  a78=(a78+a26);
-  a57=casadi_fabs(a57);
-  a32=casadi_fabs(a32);
-  a57=(a57+a32);
-  a45=(a45*a22);
-  a45=casadi_fabs(a45);
-  a57=(a57+a45);
-  a38=casadi_fabs(a38);
-  a57=(a57+a38);
-  a65=casadi_fabs(a65);
-  a57=(a57+a65);
-  a71=casadi_fabs(a71);
-  a57=(a57+a71);
-  a71=TRICEPT_R(1.0500000000000000e+00);
-  a08=(a71*a08);
-  a08=casadi_fabs(a08);
-  a58=(a71*a58);
-  a58=casadi_fabs(a58);
-  a08=(a08+a58);
-  a33=casadi_fabs(a33);
-  a08=(a08+a33);
-  a35=(a71*a35);
-  a35=casadi_fabs(a35);
-  a08=(a08+a35);
-  a07=(a71*a07);
-  a07=casadi_fabs(a07);
-  a08=(a08+a07);
-  a73=(a71*a73);
-  a73=casadi_fabs(a73);
-  a08=(a08+a73);
-  a05=(a71*a05);
-  a05=casadi_fabs(a05);
-  a76=(a71*a76);
-  a76=casadi_fabs(a76);
-  a05=(a05+a76);
-  a30=casadi_fabs(a30);
-  a05=(a05+a30);
-  a12=(a71*a12);
+  a59=casadi_fabs(a59);
+  a78=(a78+a59);
+  a63=casadi_fabs(a63);
+  a78=(a78+a63);
+  a06=casadi_fabs(a06);
+  a78=(a78+a06);
+  a13=casadi_fabs(a13);
+  a78=(a78+a13);
+  a69=casadi_fabs(a69);
+  a78=TRICEPT_FMA(a55,a69,a78);
   a12=casadi_fabs(a12);
-  a05=(a05+a12);
-  a52=(a71*a52);
+  a79=casadi_fabs(a79);
+  a12=(a12+a79);
+  a42=casadi_fabs(a42);
+  a12=(a12+a42);
+  a62=casadi_fabs(a62);
+  a12=(a12+a62);
+  a26=casadi_fabs(a26);
+  a12=(a12+a26);
+  a44=casadi_fabs(a44);
+  a12=TRICEPT_FMA(a55,a44,a12);
+  a72=casadi_fabs(a72);
+  a35=casadi_fabs(a35);
+  a72=(a72+a35);
+  a38=casadi_fabs(a38);
+  a72=(a72+a38);
+  a66=casadi_fabs(a66);
+  a72=(a72+a66);
+  a71=casadi_fabs(a71);
+  a72=(a72+a71);
+  a22=casadi_fabs(a22);
+  a72=TRICEPT_FMA(a55,a22,a72);
+  a22=TRICEPT_R(1.0500000000000000e+00);
+  a08=casadi_fabs(a08);
+  a32=casadi_fabs(a32);
+  a08=(a08+a32);
+  a60=casadi_fabs(a60);
+  a08=(a08+a60);
+  a70=casadi_fabs(a70);
+  a08=(a08+a70);
+  a64=casadi_fabs(a64);
+  a08=(a08+a64);
+  a33=casadi_fabs(a33);
+  a08=TRICEPT_FMA(a55,a33,a08);
+  a08=(a22*a08);
+  a05=casadi_fabs(a05);
+  a07=casadi_fabs(a07);
+  a05=(a05+a07);
   a52=casadi_fabs(a52);
   a05=(a05+a52);
-  a67=(a71*a67);
   a67=casadi_fabs(a67);
   a05=(a05+a67);
-  a25=(a71*a25);
+  a58=casadi_fabs(a58);
+  a05=(a05+a58);
+  a30=casadi_fabs(a30);
+  a05=TRICEPT_FMA(a55,a30,a05);
+  a05=(a22*a05);
   a25=casadi_fabs(a25);
-  a60=(a71*a60);
-  a60=casadi_fabs(a60);
-  a25=(a25+a60);
+  a75=casadi_fabs(a75);
+  a25=(a25+a75);
+  a65=casadi_fabs(a65);
+  a25=(a25+a65);
+  a73=casadi_fabs(a73);
+  a25=(a25+a73);
+  a76=casadi_fabs(a76);
+  a25=(a25+a76);
   a39=casadi_fabs(a39);
-  a25=(a25+a39);
-  a06=(a71*a06);
-  a06=casadi_fabs(a06);
-  a25=(a25+a06);
-  a70=(a71*a70);
-  a70=casadi_fabs(a70);
-  a25=(a25+a70);
-  a71=(a71*a72);
-  a71=casadi_fabs(a71);
-  a25=(a25+a71);
-  a71=((a05<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a25=((a71!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
-  a71=((a71==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a71=((a71!=TRICEPT_R(0.0)) ? a05 : TRICEPT_R(0.0));
-  a25=(a25+a71);
-  a71=((a08<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a25=((a71!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
-  a71=((a71==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a71=((a71!=TRICEPT_R(0.0)) ? a08 : TRICEPT_R(0.0));
-  a25=(a25+a71);
-  a71=((a57<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a25=((a71!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
-  a71=((a71==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a71=((a71!=TRICEPT_R(0.0)) ? a57 : TRICEPT_R(0.0));
-  a25=(a25+a71);
-  a71=((a78<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a25=((a71!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
-  a71=((a71==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a71=((a71!=TRICEPT_R(0.0)) ? a78 : TRICEPT_R(0.0));
-  a25=(a25+a71);
-  a71=((a27<=a25) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a25=((a71!=TRICEPT_R(0.0)) ? a25 : TRICEPT_R(0.0));
-  a71=((a71==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
-  a71=((a71!=TRICEPT_R(0.0)) ? a27 : TRICEPT_R(0.0));
-  a25=(a25+a71);
-  a11=(a11*a25);
-  a11=(TRICEPT_R(1.)/a11);
-  a23=((a23!=TRICEPT_R(0.0)) ? a11 : TRICEPT_R(0.0));
+  a25=TRICEPT_FMA(a55,a39,a25);
+  a22=(a22*a25);
+  a25=((a05<=a22) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a22=((a25!=TRICEPT_R(0.0)) ? a22 : TRICEPT_R(0.0));
+  a25=((a25==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a25!=TRICEPT_R(0.0)) ? a05 : TRICEPT_R(0.0));
+  a22=(a22+a25);
+  a25=((a08<=a22) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a22=((a25!=TRICEPT_R(0.0)) ? a22 : TRICEPT_R(0.0));
+  a25=((a25==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a25!=TRICEPT_R(0.0)) ? a08 : TRICEPT_R(0.0));
+  a22=(a22+a25);
+  a25=((a72<=a22) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a22=((a25!=TRICEPT_R(0.0)) ? a22 : TRICEPT_R(0.0));
+  a25=((a25==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a25!=TRICEPT_R(0.0)) ? a72 : TRICEPT_R(0.0));
+  a22=(a22+a25);
+  a25=((a12<=a22) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a22=((a25!=TRICEPT_R(0.0)) ? a22 : TRICEPT_R(0.0));
+  a25=((a25==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a25!=TRICEPT_R(0.0)) ? a12 : TRICEPT_R(0.0));
+  a22=(a22+a25);
+  a25=((a78<=a22) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a22=((a25!=TRICEPT_R(0.0)) ? a22 : TRICEPT_R(0.0));
+  a25=((a25==TRICEPT_R(0.0)) ? TRICEPT_R(1.0) : TRICEPT_R(0.0));
+  a25=((a25!=TRICEPT_R(0.0)) ? a78 : TRICEPT_R(0.0));
+  a22=(a22+a25);
+  a11=(a11*a22);
+  a34=(a34/a11);
+  a23=((a23!=TRICEPT_R(0.0)) ? a34 : TRICEPT_R(0.0));
   if (res[5]!=NULL) { res[5][0]=a23; }
   a01=(a01*a02);
-  a11=TRICEPT_R(1.7999999999999999e-01);
+  a34=TRICEPT_R(1.7999999999999999e-01);
   a18=(a18*a02);
-  a25=TRICEPT_FMA(a11,a04,-a18);
-  a71=TRICEPT_R(4.5000000000000001e-01);
-  a25=(a25-a71);
-  a25=casadi_sq(a25);
-  a23=TRICEPT_FMA(a01,a01,a25);
+  a11=TRICEPT_FMA(a34,a04,-a18);
+  a22=TRICEPT_R(4.5000000000000001e-01);
+  a11=(a11-a22);
+  a11=casadi_sq(a11);
+  a23=TRICEPT_FMA(a01,a01,a11);
   a21=(a21*a02);
-  a11=TRICEPT_FMA(a11,a14,a21);
-  a23=TRICEPT_FMA(a11,a11,a23);
+  a34=TRICEPT_FMA(a34,a14,a21);
+  a23=TRICEPT_FMA(a34,a34,a23);
   a23=TRICEPT_SQRT(a23);
   if (res[6]!=NULL) { res[6][0]=a23; }
   a23=-TRICEPT_R(1.5588457268100001e-01);
-  a11=TRICEPT_FMA(a23,a00,a01);
+  a34=TRICEPT_FMA(a23,a00,a01);
   a02=-TRICEPT_R(3.8971143170299999e-01);
-  a11=(a11-a02);
-  a25=-TRICEPT_R(8.9999999999999997e-02);
-  a04=(a25*a04);
+  a34=(a34-a02);
+  a11=-TRICEPT_R(8.9999999999999997e-02);
+  a04=(a11*a04);
   a02=TRICEPT_FMA(a23,a15,a04);
   a02=(a02-a18);
-  a71=-TRICEPT_R(2.2500000000000001e-01);
-  a02=(a02-a71);
+  a22=-TRICEPT_R(2.2500000000000001e-01);
+  a02=(a02-a22);
   a02=casadi_sq(a02);
-  a11=TRICEPT_FMA(a11,a11,a02);
-  a25=(a25*a14);
-  a23=TRICEPT_FMA(-a23,a24,a25);
+  a34=TRICEPT_FMA(a34,a34,a02);
+  a11=(a11*a14);
+  a23=TRICEPT_FMA(-a23,a24,a11);
   a23=(a21+a23);
-  a11=TRICEPT_FMA(a23,a23,a11);
-  a11=TRICEPT_SQRT(a11);
-  if (res[6]!=NULL) { res[6][1]=a11; }
-  a11=TRICEPT_R(1.5588457268100001e-01);
-  a01=TRICEPT_FMA(a11,a00,a01);
+  a34=TRICEPT_FMA(a23,a23,a34);
+  a34=TRICEPT_SQRT(a34);
+  if (res[6]!=NULL) { res[6][1]=a34; }
+  a34=TRICEPT_R(1.5588457268100001e-01);
+  a01=TRICEPT_FMA(a34,a00,a01);
   a00=TRICEPT_R(3.8971143170299999e-01);
   a01=(a01-a00);
-  a15=TRICEPT_FMA(a11,a15,a04);
+  a15=TRICEPT_FMA(a34,a15,a04);
   a15=(a15-a18);
-  a15=(a15-a71);
+  a15=(a15-a22);
   a15=casadi_sq(a15);
   a01=TRICEPT_FMA(a01,a01,a15);
-  a25=TRICEPT_FMA(-a11,a24,a25);
-  a21=(a21+a25);
+  a11=TRICEPT_FMA(-a34,a24,a11);
+  a21=(a21+a11);
   a01=TRICEPT_FMA(a21,a21,a01);
   a01=TRICEPT_SQRT(a01);
   if (res[6]!=NULL) { res[6][2]=a01; }

@@ -242,12 +242,15 @@ def _m4f_rows(data: dict) -> list[tuple[str, str]]:
 @renderer("m4f-budget")
 def _m4f_budget(sources: Sources, *paths: str) -> str:
     """The Cortex-M4F budget of one or more models, float unless marked, side by side."""
+    from tricept.bench.mcu import optimisation_flags
+
     data = [sources(p) for p in paths]
     rows = [_m4f_rows(d) for d in data]
     gcc, qemu = data[0]["gcc"], data[0]["qemu"]
     gcc = f"{gcc.split()[0]} {gcc.split(')')[-1].split()[0]}" if ")" in gcc else gcc
     qemu = f"QEMU {qemu.split()[3]}" if qemu.startswith("QEMU emulator version") else qemu
-    lines = [f"Measured by `tricept bench --target cortex-m4f` ({gcc}, `-Os`, float; instructions counted under "
+    lines = [f"Measured by `tricept bench --target cortex-m4f` ({gcc}, `{optimisation_flags(data[0]['flags'])}`, float; "
+             "instructions counted under "
              f"{qemu} `-icount`) on "
              + "; ".join(f"`{d['model']}` {provenance(d)}" for d in data) + ".", "",
              "| what | " + " | ".join(f"`{d['model']}`" for d in data) + " |",
@@ -340,6 +343,8 @@ def _m4f_stack(sources: Sources, path: str) -> str:
     """The worst-case stack of every public function, float and double, and the float build's
     deepest path with each frame (tricept/bench/stack.py): the core's ``th_*``, then each
     generated ``N_fn`` with its typed ``N_fn_eval``."""
+    from tricept.bench.mcu import optimisation_flags
+
     data = sources(path)
     fl, db = (data["builds"][real]["stack_bounds"] for real in ("float", "double"))
     prefix = f"{data['model']}_"
@@ -352,7 +357,8 @@ def _m4f_stack(sources: Sources, path: str) -> str:
         b = fl[name]
         return " > ".join(f"{p} {f}" for p, f in zip(b["path"], b["frames"]))
 
-    lines = [f"Worst case per call, {data['gcc'].split()[0]} `-Os`, model `{data['model']}`, bytes; measured "
+    lines = [f"Worst case per call, {data['gcc'].split()[0]} `{optimisation_flags(data['flags'])}`, model `{data['model']}`, "
+             "bytes; measured "
              f"{provenance(data)} (`{path}`):", "",
              "| function | float | double | deepest path, float: each frame in bytes |", "| --- | ---: | ---: | --- |"]
     core = sorted(n for n in fl if not n.startswith(prefix))

@@ -21,7 +21,7 @@ if(NOT TRICEPT_M4F_HOST AND NOT CMAKE_CROSSCOMPILING)
 endif()
 
 if(NOT CMAKE_BUILD_TYPE)
-  set(CMAKE_BUILD_TYPE Release CACHE STRING "build type (Release: -Os on the target)" FORCE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "build type (Release: -O2 -fno-math-errno on the target)" FORCE)
 endif()
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)

@@ -7,8 +7,8 @@
 # The target flags are CMAKE_C_FLAGS_INIT: add your own flags with add_compile_options() or
 # CMAKE_C_FLAGS_<CONFIG>, not by setting CMAKE_C_FLAGS, which would replace them.
 # Set TRICEPT_ARM_PREFIX (cache or environment) to use a toolchain that is not on PATH, e.g.
-# /opt/arm-gnu-toolchain/bin/arm-none-eabi-. Release and MinSizeRel both optimise for size (-Os):
-# on a microcontroller flash and instruction fetch usually dominate; RelWithDebInfo is -O2 -g.
+# /opt/arm-gnu-toolchain/bin/arm-none-eabi-. Release is -O2 -fno-math-errno (speed: the control
+# cycle's instructions; cortex-m4f-flags.cmake says why), MinSizeRel -Os, RelWithDebInfo -O2 -g.
 set(CMAKE_SYSTEM_NAME Generic)
 set(CMAKE_SYSTEM_PROCESSOR arm)
 set(CMAKE_CROSSCOMPILING ON)

@@ -8,6 +8,11 @@
 #include "th_math.h"
 #include "th_model.h"
 
+/* The ports filled in th_ctrl_fused_step: a model whose N_control_step had others fails to compile. */
+typedef char th_control_step_ports_match[((TM_MACRO(CONTROL_STEP_N_IN) == 24) && (TM_MACRO(CONTROL_STEP_N_OUT) == 23) &&
+                                          (TM_MACRO(CONTROL_STEP_SZ_ARG) <= TM_MACRO(SZ_ARG_MAX)) &&
+                                          (TM_MACRO(CONTROL_STEP_SZ_RES) <= TM_MACRO(SZ_RES_MAX))) ? 1 : -1];
+
 /* The quaternion form on the approximate model's generated numbers as one generated pass,
  * N_control_step (derive/control.py: the tool kinematics, the impedance, the inner loop and the
  * inverse dynamics, scheduled together). *taken = 0 where it does not apply: J_e conditioned
@@ -36,16 +41,67 @@ th_status th_ctrl_fused_step(th_ctrl_state* s, const th_real x[6], const th_real
   th_real qdc_next[4];
   th_real dw_next[3];
   th_real eta;
+  /* CasADi's interface itself, not the typed N_control_step_eval: 47 pointers passed by value
+   * would be stored on the stack here and copied into these arrays there (about 200 instructions
+   * and 200 B of stack on a Cortex-M4F). */
+  const casadi_real* arg[TM_MACRO(SZ_ARG_MAX)];
+  casadi_real* res[TM_MACRO(SZ_RES_MAX)];
+  casadi_int iw[TM_MACRO(SZ_IW_MAX)];
+  casadi_real w[TM_MACRO(SZ_W_MAX)];
   th_status st;
   *taken = 0;
-  /* The structures' own arrays are the ports (derive/control.py: DESIRED, STATE, GAINS). */
-  st = TH_GEN(control_step, x, xdot, h, d->p, d->v, d->a, d->quat, d->w, d->wdot, s->dp, s->dv, s->q_dc, s->dw,
-              p->kp_position, p->kd_position, p->kp_orientation, p->kd_orientation, p->mass, p->damping,
-              p->stiffness, p->rot_mass, p->rot_damping, p->rot_stiffness, &p->dt, out_tau, gamma, y, &rcond, q_p,
-              cosines, p_e, r_e, pos_error, ori_error, elastic, &saturation, c.p, c.v, c.a, c.quat, c.w, c.wdot,
-              dp_next, dv_next, qdc_next, dw_next, &eta);
-  if (st != TH_OK) {
-    return st;
+  /* The structures' own arrays are the ports (derive/control.py: DESIRED, STATE, GAINS), in the
+   * order of N_control_step's signature (the generated header); the counts are checked at compile
+   * time below. */
+  arg[0] = x;
+  arg[1] = xdot;
+  arg[2] = h;
+  arg[3] = d->p;
+  arg[4] = d->v;
+  arg[5] = d->a;
+  arg[6] = d->quat;
+  arg[7] = d->w;
+  arg[8] = d->wdot;
+  arg[9] = s->dp;
+  arg[10] = s->dv;
+  arg[11] = s->q_dc;
+  arg[12] = s->dw;
+  arg[13] = p->kp_position;
+  arg[14] = p->kd_position;
+  arg[15] = p->kp_orientation;
+  arg[16] = p->kd_orientation;
+  arg[17] = p->mass;
+  arg[18] = p->damping;
+  arg[19] = p->stiffness;
+  arg[20] = p->rot_mass;
+  arg[21] = p->rot_damping;
+  arg[22] = p->rot_stiffness;
+  arg[23] = &p->dt;
+  res[0] = out_tau;
+  res[1] = gamma;
+  res[2] = y;
+  res[3] = &rcond;
+  res[4] = q_p;
+  res[5] = cosines;
+  res[6] = p_e;
+  res[7] = r_e;
+  res[8] = pos_error;
+  res[9] = ori_error;
+  res[10] = elastic;
+  res[11] = &saturation;
+  res[12] = c.p;
+  res[13] = c.v;
+  res[14] = c.a;
+  res[15] = c.quat;
+  res[16] = c.w;
+  res[17] = c.wdot;
+  res[18] = dp_next;
+  res[19] = dv_next;
+  res[20] = qdc_next;
+  res[21] = dw_next;
+  res[22] = &eta;
+  if (TM_FN(control_step)(arg, res, iw, w, 0) != 0) {
+    return TH_E_GENERATED;
   }
   st = th_m_check_limits_cosines(x, q_p, cosines);
   if (st != TH_OK) {

@@ -33,14 +33,23 @@
 #define TH_LOG log
 #endif
 
+/* 1 if every v[i] is finite. Branch-free: x * 0 is a zero for every finite x and NaN for an
+ * infinity or a NaN, so the sum is zero exactly when all are finite (IEEE 754 arithmetic, which
+ * -ffinite-math-only would fold away, as it folds isfinite). Two sums halve the chain of
+ * dependent adds; on a Cortex-M4F each entry is a load and a multiply-add, a third of a
+ * classified compare-and-branch. */
 static inline int th_all_finite(const th_real* v, int n) {
+  th_real even = TH_R(0.0);
+  th_real odd = TH_R(0.0);
   int i;
-  for (i = 0; i < n; ++i) {
-    if (isfinite(v[i]) == 0) {
-      return 0;
-    }
+  for (i = 0; (i + 1) < n; i += 2) {
+    even += v[i] * TH_R(0.0);
+    odd += v[i + 1] * TH_R(0.0);
   }
-  return 1;
+  if (i < n) {
+    even += v[i] * TH_R(0.0);
+  }
+  return ((even + odd) == TH_R(0.0)) ? 1 : 0;
 }
 
 /* A time step's check, the same for every API that takes one: TH_E_NONFINITE for NaN or an

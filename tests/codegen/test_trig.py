@@ -16,7 +16,7 @@ import pytest
 
 from tests.codegen.test_codegen import _inputs
 from tests.conftest import STRICT_CFLAGS, compile_shared, render_model, rendered
-from tricept.codegen import emit, trig
+from tricept.codegen import emit, scalar, trig
 from tricept.codegen.table import function_specs
 from tricept.codegen.tree import write_tree
 from tricept.model.sampling import random_configurations
@@ -166,6 +166,87 @@ def test_the_helper_is_within_one_ulp_of_libm_and_libm_beyond(tmp_path, flags):
     assert float(worst) <= 1, f"{worst} ulp from libm for |x| < 100"
     assert float(beyond) == 0, "beyond |x| = 100 the helper must return libm's values"
     assert nan_ok == "1" and special_ok == "1"
+
+
+_FLOAT_ACCURACY_C = r"""
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#define casadi_real float
+#define TRICEPT_REAL_IS_FLOAT 1
+#define TRICEPT_R(x) x##f
+#define TRICEPT_SIN sinf
+#define TRICEPT_COS cosf
+#define TRICEPT_FABS fabsf
+%s
+/* Floats ordered as integers, so that a difference counts the representable values between. */
+static int64_t ord(float x) { int32_t i; memcpy(&i, &x, 4); return i < 0 ? -(int64_t)(i & 0x7fffffff) : i; }
+static double ulps(float a, float b) { int64_t d = ord(a) - ord(b); return (double)(d < 0 ? -d : d); }
+int main(void) {
+  float x[6], s[6], c[6];
+  double worst = 0, beyond = 0;
+  unsigned long long state = 88172645463325252ull;
+  long n;
+  int k, skipped;
+  for (n = 0; n < 1000000; ++n) {
+    for (k = 0; k < 6; ++k) {
+      double u;
+      state ^= state << 13; state ^= state >> 7; state ^= state << 17;
+      u = (double)(state >> 11) / 9007199254740992.0;
+      switch (n %% 4) {
+        case 0: x[k] = (float)((u - 0.5) * 12.0); break;
+        case 1: x[k] = (float)((u - 0.5) * 199.0); break;
+        /* the floats nearest to multiples of pi/2, where the reduction cancels most */
+        case 2: x[k] = nextafterf((float)((double)((long)(state %% 127) - 63) * 1.5707963267948966),
+                                  (state & 1u) ? 1e9f : -1e9f); break;
+        default: x[k] = (float)((u - 0.5) * 1e4); break;
+      }
+    }
+    casadi_sincos_in(x, 6, 63U, s, c);
+    for (k = 0; k < 6; ++k) {
+      /* the reference: sin and cos in double, rounded once to float (correctly rounded) */
+      double e = ulps(s[k], (float)sin((double)x[k])), ec = ulps(c[k], (float)cos((double)x[k]));
+      if (ec > e) e = ec;
+      if (fabsf(x[k]) < 100.0f) { if (e > worst) worst = e; }
+      else {
+        e = ulps(s[k], sinf(x[k])) + ulps(c[k], cosf(x[k]));
+        if (e > beyond) beyond = e;
+      }
+    }
+  }
+  /* lanes not in `used` are not written */
+  s[1] = c[1] = 7.0f;
+  x[1] = 0.5f;
+  casadi_sincos_in(x, 6, 61U, s, c);
+  skipped = s[1] == 7.0f && c[1] == 7.0f;
+  x[0] = 1.0f / 0.0f; x[1] = -x[0]; x[2] = 0.0f / 0.0f; x[3] = 1e30f; x[4] = 0.0f; x[5] = -1e-30f;
+  casadi_sincos_in(x, 6, 63U, s, c);
+  printf("%%g %%g %%d %%d %%d", worst, beyond, isnan(s[0]) && isnan(c[0]) && isnan(s[1]) && isnan(s[2]) && isnan(c[2]),
+         s[3] == sinf(x[3]) && c[3] == cosf(x[3]) && s[4] == 0 && c[4] == 1 && s[5] == -1e-30f && c[5] == 1, skipped);
+  return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("flags", [["-O2"], ["-O3", "-march=native", "-ffp-contract=fast"]], ids=["O2", "native"])
+def test_the_float_helper_is_within_one_ulp_and_libm_beyond(tmp_path, flags):
+    """The float build's own kernel (a Cortex-M4F's libm sinf and cosf cost about 100 instructions
+    a call): within one ulp of the correctly rounded values for |x| < 100 (checked over every float
+    there once, when it was written: 2.24e9 values, at most 1 ulp with and without contraction),
+    libm's sinf/cosf beyond, NaN for NaN and infinities, and the unused lanes left alone."""
+    src = tmp_path / "accuracy_float.c"
+    # as the generated files carry it: literals and math calls scalar-generic (codegen/scalar.py)
+    src.write_text(_FLOAT_ACCURACY_C % scalar.scalar_generic(trig._HELPER_C, "helper"))
+    exe = tmp_path / "accuracy_float"
+    build = subprocess.run(["cc", *STRICT_CFLAGS, *flags, str(src), "-lm", "-o", str(exe)], capture_output=True,
+                           text=True)
+    assert build.returncode == 0 and not build.stderr, build.stderr
+    worst, beyond, nan_ok, special_ok, skipped = subprocess.run([str(exe)], capture_output=True, text=True,
+                                                                check=True).stdout.split()
+    assert float(worst) <= 1, f"{worst} ulp from the correctly rounded value for |x| < 100"
+    assert float(beyond) == 0, "beyond |x| = 100 the helper must return libm's values"
+    assert nan_ok == "1" and special_ok == "1" and skipped == "1"
 
 
 def _tree(model, tmp_path, tag, with_pass=True):

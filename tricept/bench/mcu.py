@@ -34,6 +34,7 @@ sensors gave the controller (t, q, qdot, h), and checks that its tau are the sim
 from __future__ import annotations
 
 import ctypes as C
+import hashlib
 import math
 import os
 import re
@@ -306,6 +307,20 @@ class Build:
         return self.dir / ("replay.elf" if self.target == "m4f" else "replay")
 
 
+def build_flags(build_dir: Path) -> str:
+    """The C flags a Release build in ``build_dir`` compiles with, from its CMakeCache.txt: the
+    toolchain's target flags and the configuration's (harness/cmake/cortex-m4f-flags.cmake)."""
+    cache = dict(re.findall(r"^(CMAKE_C_FLAGS(?:_RELEASE)?):STRING=(.*)$",
+                            (Path(build_dir) / "CMakeCache.txt").read_text(), re.MULTILINE))
+    flags = f"{cache.get('CMAKE_C_FLAGS', '')} {cache.get('CMAKE_C_FLAGS_RELEASE', '')}".split()
+    return " ".join(f for f in flags if f != "-DNDEBUG")
+
+
+def optimisation_flags(flags: str) -> str:
+    """The optimisation part of :func:`build_flags` (``-O2 -fno-math-errno``), for a table's caption."""
+    return " ".join(f for f in flags.split() if f.startswith("-O") or f.startswith("-fno-"))
+
+
 def build_example(work: Path, real: str, target: str = "m4f", fnbench_table: Path | None = None,
                   jobs: int | None = None, generated: tuple[Path, str] | None = None,
                   targets: tuple[str, ...] = ()) -> Build:
@@ -315,6 +330,12 @@ def build_example(work: Path, real: str, target: str = "m4f", fnbench_table: Pat
     core and the generated code also get their call graphs (.ci files beside the objects,
     harness/cmake/callgraph-info.cmake). Warnings do not fail the build; they are returned."""
     build = Path(work) / f"{target}-{real}"
+    if target == "m4f":
+        # CMake reads a toolchain's per-configuration flags (cortex-m4f-flags.cmake) once, into the
+        # cache: a build folder per version of those files, so that changed flags are never
+        # measured under the old ones.
+        stamp = hashlib.sha256(b"".join(f.read_bytes() for f in sorted((harness_dir() / "cmake").glob("cortex-m4f*.cmake"))))
+        build = Path(work) / f"{target}-{real}-{stamp.hexdigest()[:8]}"
     flags = [f"-DTRICEPT_REAL={real}", "-DTRICEPT_WERROR=OFF"]
     if generated is not None:
         flags += [f"-DTRICEPT_GENERATED_DIR={Path(generated[0]).resolve()}"]
@@ -685,8 +706,7 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
     result = {"model": model.name, "icount_shift": ICOUNT_SHIFT, "cycles": len(replay.records),
               "gcc": _run(["arm-none-eabi-gcc", "--version"]).stdout.splitlines()[0],
               "qemu": _run(["qemu-system-arm", "--version"]).stdout.splitlines()[0],
-              "flags": "-mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -Os -ffunction-sections "
-                       "-fdata-sections", "builds": {}}
+              "builds": {}}
     runs = {}
     from tricept.bench import stack
 
@@ -697,6 +717,7 @@ def run_mcu_bench(model_path: str | None, work: Path, progress=print) -> dict:
     for real in REALS:
         progress(f"[mcu] building the firmware ({real}) and the host replay ({real})")
         m4f = build_example(work, real, "m4f", table_path, generated=generated)
+        result["flags"] = build_flags(m4f.dir)
         host = build_example(work, real, "host", generated=generated)
         progress(f"[mcu] running the replay and the function benchmark under QEMU ({real})")
         run = run_replay(m4f, work)
