@@ -17,7 +17,7 @@ beyond (and for infinities; NaN stays NaN). The entries are read in place from t
 scalar stores; each original call becomes a copy from the helper's output arrays.
 Where ``casadi_real`` is float (``TRICEPT_REAL_IS_FLOAT``), the same scheme runs in float on the
 wanted lanes only (a single-precision FPU has no vectors to fill): rounding by 1.5 2^23, pi/2 in
-four parts, msun's float kernels; within one ulp of the correctly rounded values for
+three parts, msun's float kernels, the quadrant as an integer; within one ulp of the correctly rounded values for
 ``|x| < 100`` (every float there was checked once), libm's ``sinf``/``cosf`` beyond. On a
 Cortex-M4F newlib's pair costs about 60 instructions more per angle away from 0: ``N_fk`` went
 from 854 to 547 instructions. With ``-ffast-math`` (which would undo the rounding trick), where
@@ -91,14 +91,25 @@ static void {HELPER}(const casadi_real* x, int n, unsigned int used, casadi_real
   }}
 #elif (TRICEPT_REAL_IS_FLOAT != 0)
   /* float (a single-precision FPU has no vectors to fill): the used lanes only; the same scheme in
-   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17, 17 and 24 bits (k x part
-   * exact for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c) */
+   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17 and 24 bits (k x part exact
+   * for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c), the quadrant as an integer
+   * (branches on a core register: a float compare costs a transfer of the FPU's flags each) */
   for (lane=0U; lane<(unsigned int)n; ++lane) {{
     if (((used >> lane) & 1U) != 0U) {{
       casadi_real k, m, r, z, v, p, q, hz, t, sr, cr, ss, cc;
-      k=((x[lane]*6.36619747e-01)+12582912.0)-12582912.0;
-      m=k-(4.0*(((k*0.25)+12582912.0)-12582912.0));
-      r=(((x[lane]-(k*1.57080078e+00))-(k*-4.45445767e-06))-(k*2.56333843e-12))-(k*5.72118892e-18);
+      int quadrant=0;
+      r=x[lane];
+      /* below pi/4 (and the bound rounded down) k is 0: the reduction is the identity, skipped */
+      if (!(fabs(r)<7.85398e-01)) {{
+        k=((x[lane]*6.36619747e-01)+12582912.0)-12582912.0;
+        m=k-(4.0*(((k*0.25)+12582912.0)-12582912.0));
+        r=((x[lane]-(k*1.57080078e+00))-(k*-4.45445767e-06))-(k*2.56334407e-12);
+        /* m in -2..2 is k mod 4; as 0..3: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr */
+        quadrant=(int)m;
+        if (quadrant<0) {{
+          quadrant+=4;
+        }}
+      }}
       z=r*r;
       v=z*r;
       /* Horner's scheme: no vectors to fill, and fewer live values than Estrin's (a smaller frame) */
@@ -109,10 +120,10 @@ static void {HELPER}(const casadi_real* x, int n, unsigned int used, casadi_real
       hz=0.5*z;
       t=1.0-hz;
       cr=t+(((1.0-t)-hz)+q);
-      ss=((m==1.0) || (m==-1.0)) ? cr : sr;
-      cc=((m==1.0) || (m==-1.0)) ? sr : cr;
-      s[lane]=((m==2.0) || (m==-2.0) || (m==-1.0)) ? -ss : ss;
-      c[lane]=((m==1.0) || (m==2.0) || (m==-2.0)) ? -cc : cc;
+      ss=((quadrant==1) || (quadrant==3)) ? cr : sr;
+      cc=((quadrant==1) || (quadrant==3)) ? sr : cr;
+      s[lane]=(quadrant>=2) ? -ss : ss;
+      c[lane]=((quadrant==1) || (quadrant==2)) ? -cc : cc;
       if (!(fabs(x[lane])<{LIBM_BEYOND}) && (x[lane]==x[lane])) {{
         s[lane]=sin(x[lane]);
         c[lane]=cos(x[lane]);

@@ -104,6 +104,14 @@ def jac_p_inv(model: Model, x_p: SX) -> SX:
     return ca.jacobian(leg_lengths(model, x_p), x_p)
 
 
+def symmetric(m: SX) -> SX:
+    """A square ``m`` that is symmetric in exact arithmetic, rebuilt from its upper triangle: CasADi
+    cannot see that ``(E I E^T)_10`` equals ``(E I E^T)_01``, so left alone it computes both (and
+    everything built on them twice)."""
+    n = m.shape[0]
+    return ca.vertcat(*[ca.horzcat(*[m[min(i, j), max(i, j)] for j in range(n)]) for i in range(n)])
+
+
 def adjugate_3x3(m: SX) -> tuple[SX, SX]:
     """``(adj m, det m)`` in closed form: ``m^{-1} = adj m / det m``, short straight-line code
     with no pivoting branches."""

@@ -227,8 +227,8 @@ def mass_matrix(model: Model, x: SX, inertia: LegInertia | None = None) -> SX:
     block = SX.zeros(3, 3)
     for a, c, s in joints:
         j = ca.jacobian(s, x_p)
-        block += ca.mtimes([j.T, leg_mass_matrix(legs, a, c, s), j])
-    return ca.diagcat(block, SX.zeros(3, 3))
+        block += ca.mtimes([j.T, kin.symmetric(leg_mass_matrix(legs, a, c, s)), j])
+    return ca.diagcat(kin.symmetric(block), SX.zeros(3, 3))
 
 
 def coriolis(model: Model, x: SX, xdot: SX) -> SX:

@@ -326,8 +326,8 @@ def crba(links: list[ChainLink], x: SX) -> SX:
             rot, p = frames[i]
             h_r = ca.mtimes(rot, h_c)
             sp, sh = kin.skew(p), kin.skew(h_r)
-            i_c = (ca.mtimes([rot, i_c, rot.T]) - ca.mtimes(sp, sh) - ca.mtimes(sh, sp)
-                   - m_c * ca.mtimes(sp, sp))
+            i_c = kin.symmetric(ca.mtimes([rot, i_c, rot.T]) - ca.mtimes(sp, sh) - ca.mtimes(sh, sp)
+                              - m_c * ca.mtimes(sp, sp))
             h_c = h_r + m_c * p
     b = [[None] * n for _ in range(n)]
     for i in range(n):

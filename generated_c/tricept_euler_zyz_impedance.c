@@ -73,14 +73,25 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
   }
 #elif (TRICEPT_REAL_IS_FLOAT != 0)
   /* float (a single-precision FPU has no vectors to fill): the used lanes only; the same scheme in
-   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17, 17 and 24 bits (k x part
-   * exact for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c) */
+   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17 and 24 bits (k x part exact
+   * for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c), the quadrant as an integer
+   * (branches on a core register: a float compare costs a transfer of the FPU's flags each) */
   for (lane=0U; lane<(unsigned int)n; ++lane) {
     if (((used >> lane) & 1U) != 0U) {
       casadi_real k, m, r, z, v, p, q, hz, t, sr, cr, ss, cc;
-      k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
-      m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
-      r=(((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56333843e-12)))-(k*TRICEPT_R(5.72118892e-18));
+      int quadrant=0;
+      r=x[lane];
+      /* below pi/4 (and the bound rounded down) k is 0: the reduction is the identity, skipped */
+      if (!(TRICEPT_FABS(r)<TRICEPT_R(7.85398e-01))) {
+        k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
+        m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
+        r=((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56334407e-12));
+        /* m in -2..2 is k mod 4; as 0..3: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr */
+        quadrant=(int)m;
+        if (quadrant<0) {
+          quadrant+=4;
+        }
+      }
       z=r*r;
       v=z*r;
       /* Horner's scheme: no vectors to fill, and fewer live values than Estrin's (a smaller frame) */
@@ -91,10 +102,10 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
       hz=TRICEPT_R(0.5)*z;
       t=TRICEPT_R(1.0)-hz;
       cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
-      ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
-      cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
-      s[lane]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
-      c[lane]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
+      ss=((quadrant==1) || (quadrant==3)) ? cr : sr;
+      cc=((quadrant==1) || (quadrant==3)) ? sr : cr;
+      s[lane]=(quadrant>=2) ? -ss : ss;
+      c[lane]=((quadrant==1) || (quadrant==2)) ? -cc : cc;
       if (!(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2)) && (x[lane]==x[lane])) {
         s[lane]=TRICEPT_SIN(x[lane]);
         c[lane]=TRICEPT_COS(x[lane]);

@@ -74,14 +74,25 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
   }
 #elif (TRICEPT_REAL_IS_FLOAT != 0)
   /* float (a single-precision FPU has no vectors to fill): the used lanes only; the same scheme in
-   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17, 17 and 24 bits (k x part
-   * exact for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c) */
+   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17 and 24 bits (k x part exact
+   * for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c), the quadrant as an integer
+   * (branches on a core register: a float compare costs a transfer of the FPU's flags each) */
   for (lane=0U; lane<(unsigned int)n; ++lane) {
     if (((used >> lane) & 1U) != 0U) {
       casadi_real k, m, r, z, v, p, q, hz, t, sr, cr, ss, cc;
-      k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
-      m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
-      r=(((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56333843e-12)))-(k*TRICEPT_R(5.72118892e-18));
+      int quadrant=0;
+      r=x[lane];
+      /* below pi/4 (and the bound rounded down) k is 0: the reduction is the identity, skipped */
+      if (!(TRICEPT_FABS(r)<TRICEPT_R(7.85398e-01))) {
+        k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
+        m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
+        r=((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56334407e-12));
+        /* m in -2..2 is k mod 4; as 0..3: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr */
+        quadrant=(int)m;
+        if (quadrant<0) {
+          quadrant+=4;
+        }
+      }
       z=r*r;
       v=z*r;
       /* Horner's scheme: no vectors to fill, and fewer live values than Estrin's (a smaller frame) */
@@ -92,10 +103,10 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
       hz=TRICEPT_R(0.5)*z;
       t=TRICEPT_R(1.0)-hz;
       cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
-      ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
-      cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
-      s[lane]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
-      c[lane]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
+      ss=((quadrant==1) || (quadrant==3)) ? cr : sr;
+      cc=((quadrant==1) || (quadrant==3)) ? sr : cr;
+      s[lane]=(quadrant>=2) ? -ss : ss;
+      c[lane]=((quadrant==1) || (quadrant==2)) ? -cc : cc;
       if (!(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2)) && (x[lane]==x[lane])) {
         s[lane]=TRICEPT_SIN(x[lane]);
         c[lane]=TRICEPT_COS(x[lane]);
@@ -327,22 +338,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a35=(a45*a35);
   a07=(a07+a35);
   a07=(a07+a36);
-  a36=(a42*a18);
-  a19=(a19*a17);
-  a46=(a19*a18);
-  a10=TRICEPT_FMA(a36,a17,-a46);
-  a29=(a29*a17);
-  a47=(a04*a29);
-  a48=(a47*a34);
-  a46=TRICEPT_FMA(a10,a04,-a48);
-  a46=(a01*a46);
-  a07=TRICEPT_FMA(a02,a07,a46);
   a43=(a43*a17);
-  a46=TRICEPT_FMA(a25,a18,-a43);
-  a48=(a34*a47);
-  a43=TRICEPT_FMA(a04,a46,-a48);
-  a48=(a36*a18);
-  a19=TRICEPT_FMA(a19,a17,a48);
+  a36=TRICEPT_FMA(a25,a18,-a43);
+  a29=(a29*a17);
+  a10=(a04*a29);
+  a46=(a34*a10);
+  a43=TRICEPT_FMA(a04,a36,-a46);
+  a46=(a01*a43);
+  a07=TRICEPT_FMA(a02,a07,a46);
+  a19=(a19*a17);
+  a46=(a42*a18);
+  a47=(a46*a18);
+  a19=TRICEPT_FMA(a19,a17,a47);
   a19=(a19+a14);
   a14=(a01*a19);
   a43=TRICEPT_FMA(a02,a43,a14);
@@ -356,12 +363,12 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=(a24*a04);
   a05=TRICEPT_FMA(a05,a03,-a14);
   a14=(a03*a29);
-  a48=(a14*a34);
-  a10=TRICEPT_FMA(a10,a03,-a48);
-  a10=(a01*a10);
-  a05=TRICEPT_FMA(a02,a05,a10);
+  a47=(a34*a14);
+  a36=TRICEPT_FMA(a03,a36,-a47);
+  a47=(a01*a36);
+  a05=TRICEPT_FMA(a02,a05,a47);
   a05=(a05*a07);
-  a10=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
+  a47=(arg[2]!=NULL) ? arg[2][1] : TRICEPT_R(0.0);
   a48=TRICEPT_R(1.8000000000000000e+00);
   a48=(a48*a31);
   a33=TRICEPT_FMA(a08,a33,-a48);
@@ -376,8 +383,8 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a32=TRICEPT_FMA(a04,a32,-a23);
   a40=(a40+a32);
   a33=TRICEPT_FMA(a34,a40,a33);
-  a10=(a10-a33);
-  a10=TRICEPT_FMA(-a05,a00,a10);
+  a47=(a47-a33);
+  a47=TRICEPT_FMA(-a05,a00,a47);
   a28=(a03*a28);
   a33=(a26*a04);
   a40=(a33*a04);
@@ -389,23 +396,21 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a28=TRICEPT_FMA(-a05,a05,a28);
   a28=TRICEPT_SQRT(a28);
   a28=(a44/a28);
-  a10=(a10*a28);
-  a37=(a34*a14);
-  a46=TRICEPT_FMA(a03,a46,-a37);
+  a47=(a47*a28);
   a43=(a43*a07);
-  a46=TRICEPT_FMA(-a43,a05,a46);
-  a46=(a46*a28);
+  a36=TRICEPT_FMA(-a43,a05,a36);
+  a36=(a36*a28);
   a37=(arg[2]!=NULL) ? arg[2][3] : TRICEPT_R(0.0);
   a37=(a37-a21);
-  a35=(a46*a10);
+  a35=(a36*a47);
   a21=TRICEPT_FMA(a43,a00,a35);
   a14=(a02*a14);
   a14=(a14*a07);
-  a47=TRICEPT_FMA(a14,a05,a47);
-  a47=(a47*a28);
-  a20=(a46*a47);
+  a10=TRICEPT_FMA(a14,a05,a10);
+  a10=(a10*a28);
+  a20=(a36*a10);
   a35=TRICEPT_FMA(a43,a14,-a20);
-  a39=casadi_sq(a47);
+  a39=casadi_sq(a10);
   a20=TRICEPT_FMA(a14,a14,a39);
   a20=(a45-a20);
   a20=TRICEPT_SQRT(a20);
@@ -419,13 +424,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a17=TRICEPT_FMA(a17,a16,a18);
   a45=(a45-a17);
   a39=(a39-a45);
-  a17=(a47*a10);
+  a17=(a10*a47);
   a45=TRICEPT_FMA(a14,a00,-a17);
   a39=(a39-a45);
   a39=(a39*a20);
   a21=TRICEPT_FMA(-a35,a39,a21);
   a37=(a37-a21);
-  a45=casadi_sq(a46);
+  a45=casadi_sq(a36);
   a21=TRICEPT_FMA(a43,a43,a45);
   a21=TRICEPT_FMA(a35,a35,a21);
   a19=(a19-a21);
@@ -433,26 +438,26 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a19=(a44/a19);
   a37=(a37*a19);
   a21=(a04*a25);
-  a01=(a01*a36);
+  a01=(a01*a46);
   a21=TRICEPT_FMA(a02,a21,a01);
   a21=(a21*a07);
   a45=(a21*a05);
   a25=TRICEPT_FMA(a03,a25,-a45);
   a25=(a25*a28);
-  a45=(a25*a46);
+  a45=(a25*a36);
   a01=TRICEPT_FMA(a21,a43,a45);
-  a17=(a25*a47);
+  a17=(a25*a10);
   a45=TRICEPT_FMA(a21,a14,-a17);
   a45=(a45*a20);
   a01=TRICEPT_FMA(a45,a35,a01);
-  a36=(a36-a01);
-  a36=(a36*a19);
+  a46=(a46-a01);
+  a46=(a46*a19);
   a01=(arg[2]!=NULL) ? arg[2][5] : TRICEPT_R(0.0);
   a01=(a01-a11);
-  a17=(a25*a10);
+  a17=(a25*a47);
   a11=TRICEPT_FMA(a21,a00,a17);
   a11=TRICEPT_FMA(-a45,a39,a11);
-  a11=TRICEPT_FMA(a36,a37,a11);
+  a11=TRICEPT_FMA(a46,a37,a11);
   a04=(a04*a27);
   a33=TRICEPT_FMA(a34,a04,a33);
   a03=(a03*a27);
@@ -463,16 +468,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a33=(a33*a28);
   a34=(a21*a02);
   a24=TRICEPT_FMA(a25,a33,-a34);
-  a03=(a33*a47);
+  a03=(a33*a10);
   a34=TRICEPT_FMA(a02,a14,a03);
   a34=(a34-a29);
   a34=(a34*a20);
   a24=TRICEPT_FMA(-a45,a34,a24);
   a03=(a02*a43);
-  a29=TRICEPT_FMA(a33,a46,-a03);
+  a29=TRICEPT_FMA(a33,a36,-a03);
   a29=TRICEPT_FMA(-a34,a35,a29);
   a29=(a29*a19);
-  a24=TRICEPT_FMA(-a36,a29,a24);
+  a24=TRICEPT_FMA(-a46,a29,a24);
   a27=casadi_sq(a33);
   a03=TRICEPT_FMA(a02,a02,a27);
   a03=TRICEPT_FMA(a34,a34,a03);
@@ -484,7 +489,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=(arg[2]!=NULL) ? arg[2][4] : TRICEPT_R(0.0);
   a03=(a03-a22);
   a27=(a02*a00);
-  a22=TRICEPT_FMA(a33,a10,-a27);
+  a22=TRICEPT_FMA(a33,a47,-a27);
   a22=TRICEPT_FMA(a34,a39,a22);
   a22=TRICEPT_FMA(-a29,a37,a22);
   a03=(a03-a22);
@@ -494,7 +499,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=casadi_sq(a25);
   a11=TRICEPT_FMA(a21,a21,a22);
   a11=TRICEPT_FMA(a45,a45,a11);
-  a11=TRICEPT_FMA(a36,a36,a11);
+  a11=TRICEPT_FMA(a46,a46,a11);
   a11=TRICEPT_FMA(a24,a24,a11);
   a42=(a42-a11);
   a42=TRICEPT_SQRT(a42);
@@ -504,29 +509,29 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a03=TRICEPT_FMA(a24,a01,a03);
   a03=(a03*a26);
   a29=(a29*a03);
-  a36=TRICEPT_FMA(a36,a01,-a29);
-  a37=(a37-a36);
+  a46=TRICEPT_FMA(a46,a01,-a29);
+  a37=(a37-a46);
   a37=(a37*a19);
   a35=(a35*a37);
   a34=TRICEPT_FMA(a34,a03,-a35);
   a34=TRICEPT_FMA(-a45,a01,a34);
   a39=(a39-a34);
   a39=(a39*a20);
-  a47=(a47*a39);
-  a46=TRICEPT_FMA(a46,a37,-a47);
-  a46=TRICEPT_FMA(a33,a03,a46);
-  a46=TRICEPT_FMA(a25,a01,a46);
-  a10=(a10-a46);
-  a10=(a10*a28);
+  a10=(a10*a39);
+  a36=TRICEPT_FMA(a36,a37,-a10);
+  a36=TRICEPT_FMA(a33,a03,a36);
+  a36=TRICEPT_FMA(a25,a01,a36);
+  a47=(a47-a36);
+  a47=(a47*a28);
   a14=(a14*a39);
-  a05=TRICEPT_FMA(a05,a10,a14);
+  a05=TRICEPT_FMA(a05,a47,a14);
   a05=TRICEPT_FMA(a43,a37,a05);
   a05=TRICEPT_FMA(-a02,a03,a05);
   a05=TRICEPT_FMA(a21,a01,a05);
   a00=(a00-a05);
   a00=(a00*a07);
   if (res[0]!=NULL) { res[0][0]=a00; }
-  if (res[0]!=NULL) { res[0][1]=a10; }
+  if (res[0]!=NULL) { res[0][1]=a47; }
   if (res[0]!=NULL) { res[0][2]=a39; }
   if (res[0]!=NULL) { res[0][3]=a37; }
   if (res[0]!=NULL) { res[0][4]=a03; }

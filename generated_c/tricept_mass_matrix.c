@@ -76,14 +76,25 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
   }
 #elif (TRICEPT_REAL_IS_FLOAT != 0)
   /* float (a single-precision FPU has no vectors to fill): the used lanes only; the same scheme in
-   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17, 17 and 24 bits (k x part
-   * exact for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c) */
+   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17 and 24 bits (k x part exact
+   * for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c), the quadrant as an integer
+   * (branches on a core register: a float compare costs a transfer of the FPU's flags each) */
   for (lane=0U; lane<(unsigned int)n; ++lane) {
     if (((used >> lane) & 1U) != 0U) {
       casadi_real k, m, r, z, v, p, q, hz, t, sr, cr, ss, cc;
-      k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
-      m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
-      r=(((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56333843e-12)))-(k*TRICEPT_R(5.72118892e-18));
+      int quadrant=0;
+      r=x[lane];
+      /* below pi/4 (and the bound rounded down) k is 0: the reduction is the identity, skipped */
+      if (!(TRICEPT_FABS(r)<TRICEPT_R(7.85398e-01))) {
+        k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
+        m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
+        r=((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56334407e-12));
+        /* m in -2..2 is k mod 4; as 0..3: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr */
+        quadrant=(int)m;
+        if (quadrant<0) {
+          quadrant+=4;
+        }
+      }
       z=r*r;
       v=z*r;
       /* Horner's scheme: no vectors to fill, and fewer live values than Estrin's (a smaller frame) */
@@ -94,10 +105,10 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
       hz=TRICEPT_R(0.5)*z;
       t=TRICEPT_R(1.0)-hz;
       cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
-      ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
-      cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
-      s[lane]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
-      c[lane]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
+      ss=((quadrant==1) || (quadrant==3)) ? cr : sr;
+      cc=((quadrant==1) || (quadrant==3)) ? sr : cr;
+      s[lane]=(quadrant>=2) ? -ss : ss;
+      c[lane]=((quadrant==1) || (quadrant==2)) ? -cc : cc;
       if (!(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2)) && (x[lane]==x[lane])) {
         s[lane]=TRICEPT_SIN(x[lane]);
         c[lane]=TRICEPT_COS(x[lane]);
@@ -145,7 +156,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26;
+  casadi_real a24;
   casadi_real tricept_s0[4], tricept_c0[4];
   static const casadi_real tricept_zero[4] = {TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0), TRICEPT_R(0.0)};
   casadi_sincos_in((arg[0]!=NULL) ? &arg[0][1] : tricept_zero, 4, 13U, tricept_s0, tricept_c0);
@@ -188,22 +199,18 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a22=TRICEPT_R(9.2631000000004970e+00);
   a12=(a12+a22);
   a00=tricept_s0[0];
-  a22=(a09*a06);
-  a04=(a04*a05);
-  a24=(a04*a06);
-  a23=TRICEPT_FMA(a22,a05,-a24);
-  a16=(a16*a05);
-  a25=(a03*a16);
-  a26=(a25*a15);
-  a24=TRICEPT_FMA(a23,a03,-a26);
-  a24=(a00*a24);
-  a12=TRICEPT_FMA(a01,a12,a24);
   a07=(a07*a05);
-  a24=TRICEPT_FMA(a10,a06,-a07);
-  a26=(a15*a25);
-  a07=TRICEPT_FMA(a03,a24,-a26);
-  a06=(a22*a06);
-  a04=TRICEPT_FMA(a04,a05,a06);
+  a22=TRICEPT_FMA(a10,a06,-a07);
+  a16=(a16*a05);
+  a23=(a03*a16);
+  a24=(a15*a23);
+  a07=TRICEPT_FMA(a03,a22,-a24);
+  a24=(a00*a07);
+  a12=TRICEPT_FMA(a01,a12,a24);
+  a04=(a04*a05);
+  a04=(a04*a05);
+  a05=(a09*a06);
+  a04=TRICEPT_FMA(a05,a06,a04);
   a06=TRICEPT_R(6.5000000000000002e-02);
   a04=(a04+a06);
   a06=(a00*a04);
@@ -216,13 +223,13 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a12=(a14*a03);
   a11=TRICEPT_FMA(a11,a02,-a12);
   a12=(a02*a16);
-  a06=(a12*a15);
-  a23=TRICEPT_FMA(a23,a02,-a06);
-  a23=(a00*a23);
-  a11=TRICEPT_FMA(a01,a11,a23);
+  a06=(a15*a12);
+  a22=TRICEPT_FMA(a02,a22,-a06);
+  a06=(a00*a22);
+  a11=TRICEPT_FMA(a01,a11,a06);
   if (res[0]!=NULL) { res[0][1]=a11; }
-  a23=(a01*a12);
-  if (res[0]!=NULL) { res[0][2]=a23; }
+  a12=(a01*a12);
+  if (res[0]!=NULL) { res[0][2]=a12; }
   if (res[0]!=NULL) { res[0][3]=a07; }
   a06=(a02*a17);
   a14=TRICEPT_FMA(a15,a06,a14);
@@ -230,7 +237,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a14=(-a14);
   if (res[0]!=NULL) { res[0][4]=a14; }
   a06=(a03*a10);
-  a00=(a00*a22);
+  a00=(a00*a05);
   a01=TRICEPT_FMA(a01,a06,a00);
   if (res[0]!=NULL) { res[0][5]=a01; }
   if (res[0]!=NULL) { res[0][6]=a11; }
@@ -244,18 +251,16 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=TRICEPT_R(9.8518999999995032e+00);
   a08=(a08+a21);
   if (res[0]!=NULL) { res[0][7]=a08; }
-  a25=(-a25);
-  if (res[0]!=NULL) { res[0][8]=a25; }
-  a12=(a15*a12);
-  a24=TRICEPT_FMA(a02,a24,-a12);
-  if (res[0]!=NULL) { res[0][9]=a24; }
+  a23=(-a23);
+  if (res[0]!=NULL) { res[0][8]=a23; }
+  if (res[0]!=NULL) { res[0][9]=a22; }
   a03=(a03*a17);
   a11=TRICEPT_FMA(a15,a03,a11);
   if (res[0]!=NULL) { res[0][10]=a11; }
   a02=(a02*a10);
   if (res[0]!=NULL) { res[0][11]=a02; }
-  if (res[0]!=NULL) { res[0][12]=a23; }
-  if (res[0]!=NULL) { res[0][13]=a25; }
+  if (res[0]!=NULL) { res[0][12]=a12; }
+  if (res[0]!=NULL) { res[0][13]=a23; }
   if (res[0]!=NULL) { res[0][14]=a20; }
   a20=TRICEPT_R(0.);
   if (res[0]!=NULL) { res[0][15]=a20; }
@@ -263,11 +268,11 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=NULL) { res[0][16]=a16; }
   if (res[0]!=NULL) { res[0][17]=a20; }
   if (res[0]!=NULL) { res[0][18]=a07; }
-  if (res[0]!=NULL) { res[0][19]=a24; }
+  if (res[0]!=NULL) { res[0][19]=a22; }
   if (res[0]!=NULL) { res[0][20]=a20; }
   if (res[0]!=NULL) { res[0][21]=a04; }
   if (res[0]!=NULL) { res[0][22]=a20; }
-  if (res[0]!=NULL) { res[0][23]=a22; }
+  if (res[0]!=NULL) { res[0][23]=a05; }
   if (res[0]!=NULL) { res[0][24]=a14; }
   if (res[0]!=NULL) { res[0][25]=a11; }
   if (res[0]!=NULL) { res[0][26]=a16; }
@@ -277,7 +282,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   if (res[0]!=NULL) { res[0][30]=a01; }
   if (res[0]!=NULL) { res[0][31]=a02; }
   if (res[0]!=NULL) { res[0][32]=a20; }
-  if (res[0]!=NULL) { res[0][33]=a22; }
+  if (res[0]!=NULL) { res[0][33]=a05; }
   if (res[0]!=NULL) { res[0][34]=a20; }
   if (res[0]!=NULL) { res[0][35]=a09; }
   return 0;

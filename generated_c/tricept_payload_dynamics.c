@@ -76,14 +76,25 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
   }
 #elif (TRICEPT_REAL_IS_FLOAT != 0)
   /* float (a single-precision FPU has no vectors to fill): the used lanes only; the same scheme in
-   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17, 17 and 24 bits (k x part
-   * exact for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c) */
+   * float with the rounding constant 1.5 2^23, pi/2 in parts of 17, 17 and 24 bits (k x part exact
+   * for |k| < 128), FreeBSD msun's float kernels (k_sinf.c, k_cosf.c), the quadrant as an integer
+   * (branches on a core register: a float compare costs a transfer of the FPU's flags each) */
   for (lane=0U; lane<(unsigned int)n; ++lane) {
     if (((used >> lane) & 1U) != 0U) {
       casadi_real k, m, r, z, v, p, q, hz, t, sr, cr, ss, cc;
-      k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
-      m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
-      r=(((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56333843e-12)))-(k*TRICEPT_R(5.72118892e-18));
+      int quadrant=0;
+      r=x[lane];
+      /* below pi/4 (and the bound rounded down) k is 0: the reduction is the identity, skipped */
+      if (!(TRICEPT_FABS(r)<TRICEPT_R(7.85398e-01))) {
+        k=((x[lane]*TRICEPT_R(6.36619747e-01))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0);
+        m=k-(TRICEPT_R(4.0)*(((k*TRICEPT_R(0.25))+TRICEPT_R(12582912.0))-TRICEPT_R(12582912.0)));
+        r=((x[lane]-(k*TRICEPT_R(1.57080078e+00)))-(k*-TRICEPT_R(4.45445767e-06)))-(k*TRICEPT_R(2.56334407e-12));
+        /* m in -2..2 is k mod 4; as 0..3: sin(x) = sr, cr, -sr, -cr and cos(x) = cr, -sr, -cr, sr */
+        quadrant=(int)m;
+        if (quadrant<0) {
+          quadrant+=4;
+        }
+      }
       z=r*r;
       v=z*r;
       /* Horner's scheme: no vectors to fill, and fewer live values than Estrin's (a smaller frame) */
@@ -94,10 +105,10 @@ static void casadi_sincos_in(const casadi_real* x, int n, unsigned int used, cas
       hz=TRICEPT_R(0.5)*z;
       t=TRICEPT_R(1.0)-hz;
       cr=t+(((TRICEPT_R(1.0)-t)-hz)+q);
-      ss=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? cr : sr;
-      cc=((m==TRICEPT_R(1.0)) || (m==-TRICEPT_R(1.0))) ? sr : cr;
-      s[lane]=((m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0)) || (m==-TRICEPT_R(1.0))) ? -ss : ss;
-      c[lane]=((m==TRICEPT_R(1.0)) || (m==TRICEPT_R(2.0)) || (m==-TRICEPT_R(2.0))) ? -cc : cc;
+      ss=((quadrant==1) || (quadrant==3)) ? cr : sr;
+      cc=((quadrant==1) || (quadrant==3)) ? sr : cr;
+      s[lane]=(quadrant>=2) ? -ss : ss;
+      c[lane]=((quadrant==1) || (quadrant==2)) ? -cc : cc;
       if (!(TRICEPT_FABS(x[lane])<TRICEPT_R(1e2)) && (x[lane]==x[lane])) {
         s[lane]=TRICEPT_SIN(x[lane]);
         c[lane]=TRICEPT_COS(x[lane]);
@@ -182,212 +193,206 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a20=(a19*a20);
   a12=(a12+a20);
   a00=tricept_s0[1];
-  a21=(a09*a06);
-  a23=(a04*a05);
-  a24=(a23*a06);
-  a22=TRICEPT_FMA(a21,a05,-a24);
-  a25=(a15*a05);
-  a26=(a03*a25);
-  a27=(a26*a14);
-  a24=TRICEPT_FMA(a22,a03,-a27);
-  a24=(a00*a24);
-  a12=TRICEPT_FMA(a01,a12,a24);
   a07=(a07*a05);
-  a24=TRICEPT_FMA(a10,a06,-a07);
-  a27=(a14*a26);
-  a07=TRICEPT_FMA(a03,a24,-a27);
-  a27=(a21*a06);
-  a23=TRICEPT_FMA(a23,a05,a27);
-  a27=(a00*a23);
-  a07=TRICEPT_FMA(a01,a07,a27);
-  a27=(a07*a00);
-  a12=TRICEPT_FMA(a12,a01,a27);
+  a21=TRICEPT_FMA(a10,a06,-a07);
+  a22=(a15*a05);
+  a23=(a03*a22);
+  a24=(a14*a23);
+  a07=TRICEPT_FMA(a03,a21,-a24);
+  a24=(a00*a07);
+  a12=TRICEPT_FMA(a01,a12,a24);
+  a24=(a04*a05);
+  a25=(a09*a06);
+  a26=(a25*a06);
+  a24=TRICEPT_FMA(a24,a05,a26);
+  a26=(a00*a24);
+  a07=TRICEPT_FMA(a01,a07,a26);
+  a26=(a07*a00);
+  a12=TRICEPT_FMA(a12,a01,a26);
   if (res[0]!=NULL) { res[0][0]=a12; }
   a12=(a13*a03);
   a11=TRICEPT_FMA(a11,a02,-a12);
-  a12=(a02*a25);
-  a27=(a12*a14);
-  a22=TRICEPT_FMA(a22,a02,-a27);
-  a22=(a00*a22);
-  a11=TRICEPT_FMA(a01,a11,a22);
+  a12=(a02*a22);
+  a26=(a14*a12);
+  a21=TRICEPT_FMA(a02,a21,-a26);
+  a26=(a00*a21);
+  a11=TRICEPT_FMA(a01,a11,a26);
   if (res[0]!=NULL) { res[0][1]=a11; }
-  a22=(a01*a12);
-  if (res[0]!=NULL) { res[0][2]=a22; }
+  a12=(a01*a12);
+  if (res[0]!=NULL) { res[0][2]=a12; }
   if (res[0]!=NULL) { res[0][3]=a07; }
-  a27=(a02*a16);
-  a13=TRICEPT_FMA(a14,a27,a13);
+  a26=(a02*a16);
+  a13=TRICEPT_FMA(a14,a26,a13);
   a13=(a01*a13);
   a13=(-a13);
   if (res[0]!=NULL) { res[0][4]=a13; }
-  a27=(a03*a10);
-  a28=(a00*a21);
-  a27=TRICEPT_FMA(a01,a27,a28);
-  if (res[0]!=NULL) { res[0][5]=a27; }
+  a26=(a03*a10);
+  a27=(a00*a25);
+  a26=TRICEPT_FMA(a01,a26,a27);
+  if (res[0]!=NULL) { res[0][5]=a26; }
   if (res[0]!=NULL) { res[0][6]=a11; }
   a08=(a02*a08);
   a11=(a04*a03);
-  a28=(a11*a03);
-  a08=TRICEPT_FMA(a08,a02,a28);
+  a27=(a11*a03);
+  a08=TRICEPT_FMA(a08,a02,a27);
   a08=(a08+a17);
   a08=(a08+a18);
   a08=(a08+a20);
   if (res[0]!=NULL) { res[0][7]=a08; }
-  a26=(-a26);
-  if (res[0]!=NULL) { res[0][8]=a26; }
-  a12=(a14*a12);
-  a24=TRICEPT_FMA(a02,a24,-a12);
-  if (res[0]!=NULL) { res[0][9]=a24; }
+  a23=(-a23);
+  if (res[0]!=NULL) { res[0][8]=a23; }
+  if (res[0]!=NULL) { res[0][9]=a21; }
   a16=(a03*a16);
   a11=TRICEPT_FMA(a14,a16,a11);
   if (res[0]!=NULL) { res[0][10]=a11; }
   a10=(a02*a10);
   if (res[0]!=NULL) { res[0][11]=a10; }
-  if (res[0]!=NULL) { res[0][12]=a22; }
-  if (res[0]!=NULL) { res[0][13]=a26; }
+  if (res[0]!=NULL) { res[0][12]=a12; }
+  if (res[0]!=NULL) { res[0][13]=a23; }
   if (res[0]!=NULL) { res[0][14]=a19; }
-  a26=TRICEPT_R(0.);
-  if (res[0]!=NULL) { res[0][15]=a26; }
-  a25=(-a25);
-  if (res[0]!=NULL) { res[0][16]=a25; }
-  if (res[0]!=NULL) { res[0][17]=a26; }
+  a23=TRICEPT_R(0.);
+  if (res[0]!=NULL) { res[0][15]=a23; }
+  a22=(-a22);
+  if (res[0]!=NULL) { res[0][16]=a22; }
+  if (res[0]!=NULL) { res[0][17]=a23; }
   if (res[0]!=NULL) { res[0][18]=a07; }
-  if (res[0]!=NULL) { res[0][19]=a24; }
-  if (res[0]!=NULL) { res[0][20]=a26; }
-  if (res[0]!=NULL) { res[0][21]=a23; }
-  if (res[0]!=NULL) { res[0][22]=a26; }
-  if (res[0]!=NULL) { res[0][23]=a21; }
+  if (res[0]!=NULL) { res[0][19]=a21; }
+  if (res[0]!=NULL) { res[0][20]=a23; }
+  if (res[0]!=NULL) { res[0][21]=a24; }
+  if (res[0]!=NULL) { res[0][22]=a23; }
+  if (res[0]!=NULL) { res[0][23]=a25; }
   if (res[0]!=NULL) { res[0][24]=a13; }
   if (res[0]!=NULL) { res[0][25]=a11; }
-  if (res[0]!=NULL) { res[0][26]=a25; }
-  if (res[0]!=NULL) { res[0][27]=a26; }
+  if (res[0]!=NULL) { res[0][26]=a22; }
+  if (res[0]!=NULL) { res[0][27]=a23; }
   if (res[0]!=NULL) { res[0][28]=a04; }
-  if (res[0]!=NULL) { res[0][29]=a26; }
-  if (res[0]!=NULL) { res[0][30]=a27; }
+  if (res[0]!=NULL) { res[0][29]=a23; }
+  if (res[0]!=NULL) { res[0][30]=a26; }
   if (res[0]!=NULL) { res[0][31]=a10; }
-  if (res[0]!=NULL) { res[0][32]=a26; }
-  if (res[0]!=NULL) { res[0][33]=a21; }
-  if (res[0]!=NULL) { res[0][34]=a26; }
+  if (res[0]!=NULL) { res[0][32]=a23; }
+  if (res[0]!=NULL) { res[0][33]=a25; }
+  if (res[0]!=NULL) { res[0][34]=a23; }
   if (res[0]!=NULL) { res[0][35]=a09; }
-  a26=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
+  a23=(arg[1]!=NULL) ? arg[1][1] : TRICEPT_R(0.0);
   a10=(arg[1]!=NULL) ? arg[1][0] : TRICEPT_R(0.0);
-  a27=(a01*a10);
-  a25=(a02*a27);
-  a21=TRICEPT_FMA(a03,a26,-a25);
-  a25=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
-  a10=(a00*a10);
-  a13=(a10*a26);
-  a23=(a03*a13);
-  a11=TRICEPT_FMA(a21,a25,-a23);
-  a24=(a27*a26);
-  a07=(a05*a24);
-  a23=TRICEPT_FMA(a06,a11,-a07);
+  a26=(a01*a10);
   a22=(a02*a26);
-  a07=TRICEPT_FMA(a03,a27,a22);
-  a16=(a10+a25);
-  a12=(a06*a16);
-  a22=TRICEPT_FMA(a05,a07,a12);
-  a12=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
-  a23=TRICEPT_FMA(-a22,a12,a23);
-  a21=(a21+a12);
-  a20=(a04*a21);
-  a18=(a22*a20);
-  a08=TRICEPT_FMA(a04,a23,-a18);
-  a18=TRICEPT_R(9.8100000000000005e+00);
-  a17=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
+  a25=TRICEPT_FMA(a03,a23,-a22);
+  a22=(arg[1]!=NULL) ? arg[1][3] : TRICEPT_R(0.0);
+  a10=(a00*a10);
+  a13=(a10*a23);
+  a24=(a03*a13);
+  a11=TRICEPT_FMA(a25,a22,-a24);
+  a21=(a26*a23);
+  a07=(a05*a21);
+  a24=TRICEPT_FMA(a06,a11,-a07);
+  a12=(a02*a23);
+  a07=TRICEPT_FMA(a03,a26,a12);
+  a16=(a10+a22);
+  a08=(a06*a16);
+  a12=TRICEPT_FMA(a05,a07,a08);
+  a08=(arg[1]!=NULL) ? arg[1][4] : TRICEPT_R(0.0);
+  a24=TRICEPT_FMA(-a12,a08,a24);
+  a25=(a25+a08);
+  a18=(a04*a25);
+  a17=(a12*a18);
+  a20=TRICEPT_FMA(a04,a24,-a17);
+  a17=TRICEPT_R(9.8100000000000005e+00);
+  a27=(arg[0]!=NULL) ? arg[0][0] : TRICEPT_R(0.0);
   a28=tricept_s0[0];
   a29=(a13*a14);
-  a28=TRICEPT_FMA(a18,a28,a29);
-  a29=(a26*a14);
+  a28=TRICEPT_FMA(a17,a28,a29);
+  a29=(a23*a14);
   a28=TRICEPT_FMA(a10,a29,a28);
   a30=(arg[1]!=NULL) ? arg[1][2] : TRICEPT_R(0.0);
-  a31=(a27*a30);
+  a31=(a26*a30);
   a31=(-a31);
   a28=TRICEPT_FMA(TRICEPT_R(2.),a31,a28);
-  a32=(a27*a14);
-  a17=tricept_c0[0];
-  a18=(a18*a17);
-  a17=(a00*a18);
-  a10=TRICEPT_FMA(a10,a32,-a17);
-  a30=(a26*a30);
+  a32=(a26*a14);
+  a27=tricept_c0[0];
+  a17=(a17*a27);
+  a27=(a00*a17);
+  a10=TRICEPT_FMA(a10,a32,-a27);
+  a30=(a23*a30);
   a10=TRICEPT_FMA(TRICEPT_R(2.),a30,a10);
   a30=(a02*a10);
   a31=TRICEPT_FMA(a03,a28,-a30);
-  a08=TRICEPT_FMA(-a15,a31,a08);
+  a20=TRICEPT_FMA(-a15,a31,a20);
   a31=(arg[0]!=NULL) ? arg[0][5] : TRICEPT_R(0.0);
   a30=tricept_c0[5];
   a31=tricept_s0[5];
   a16=(a05*a16);
   a33=TRICEPT_FMA(a06,a07,-a16);
   a16=(a31*a33);
-  a17=TRICEPT_FMA(a30,a21,-a16);
+  a27=TRICEPT_FMA(a30,a25,-a16);
   a16=(arg[1]!=NULL) ? arg[1][5] : TRICEPT_R(0.0);
-  a16=(a22+a16);
+  a16=(a12+a16);
   a16=(a09*a16);
-  a17=(a17*a16);
-  a36=(a31*a21);
+  a27=(a27*a16);
+  a36=(a31*a25);
   a35=TRICEPT_FMA(a30,a33,a36);
   a35=(a35*a16);
   a16=(a31*a35);
-  a34=TRICEPT_FMA(a30,a17,a16);
-  a08=(a08+a34);
+  a34=TRICEPT_FMA(a30,a27,a16);
+  a20=(a20+a34);
   a16=(a04*a33);
-  a36=(a21*a16);
-  a20=TRICEPT_FMA(a33,a20,-a36);
-  a24=(a06*a24);
-  a11=TRICEPT_FMA(a05,a11,a24);
-  a11=TRICEPT_FMA(a33,a12,a11);
+  a36=(a25*a16);
+  a18=TRICEPT_FMA(a33,a18,-a36);
+  a21=(a06*a21);
+  a11=TRICEPT_FMA(a05,a11,a21);
+  a11=TRICEPT_FMA(a33,a08,a11);
   a09=(a09*a11);
-  a20=(a20+a09);
-  a11=(a05*a20);
-  a34=TRICEPT_FMA(a06,a08,a11);
-  a07=(a07*a25);
+  a18=(a18+a09);
+  a11=(a05*a18);
+  a34=TRICEPT_FMA(a06,a20,a11);
+  a07=(a07*a22);
   a13=TRICEPT_FMA(a02,a13,-a07);
-  a16=(a22*a16);
+  a16=(a12*a16);
   a04=TRICEPT_FMA(a04,a13,a16);
   a07=(a02*a28);
   a16=TRICEPT_FMA(a03,a10,a07);
-  a26=(a26*a29);
-  a27=TRICEPT_FMA(a27,a32,a26);
-  a18=TRICEPT_FMA(a01,a18,-a27);
-  a27=(a05*a18);
-  a16=TRICEPT_FMA(a06,a16,-a27);
+  a23=(a23*a29);
+  a26=TRICEPT_FMA(a26,a32,a23);
+  a17=TRICEPT_FMA(a01,a17,-a26);
+  a26=(a05*a17);
+  a16=TRICEPT_FMA(a06,a16,-a26);
   a04=TRICEPT_FMA(a15,a16,a04);
   a30=(a30*a35);
-  a31=TRICEPT_FMA(a31,a17,-a30);
+  a31=TRICEPT_FMA(a31,a27,-a30);
   a04=(a04+a31);
   a31=(a02*a04);
   a11=TRICEPT_FMA(a03,a34,-a31);
   a31=(a15*a33);
-  a30=(a22*a31);
+  a30=(a12*a31);
   a13=TRICEPT_FMA(a15,a13,a30);
   a33=(a33*a31);
-  a31=(a15*a21);
-  a33=TRICEPT_FMA(a21,a31,a33);
-  a21=(a05*a33);
-  a30=TRICEPT_FMA(a06,a13,-a21);
-  a15=(a15*a23);
-  a22=TRICEPT_FMA(a22,a31,-a15);
-  a15=(a03*a22);
-  a21=TRICEPT_FMA(a02,a30,a15);
-  a28=TRICEPT_FMA(a19,a28,a21);
+  a31=(a15*a25);
+  a33=TRICEPT_FMA(a25,a31,a33);
+  a25=(a05*a33);
+  a30=TRICEPT_FMA(a06,a13,-a25);
+  a15=(a15*a24);
+  a12=TRICEPT_FMA(a12,a31,-a15);
+  a15=(a03*a12);
+  a25=TRICEPT_FMA(a02,a30,a15);
+  a28=TRICEPT_FMA(a19,a28,a25);
   a11=TRICEPT_FMA(-a14,a28,a11);
-  a08=(a05*a08);
-  a20=TRICEPT_FMA(a06,a20,-a08);
-  a00=(a00*a20);
+  a20=(a05*a20);
+  a18=TRICEPT_FMA(a06,a18,-a20);
+  a00=(a00*a18);
   a01=TRICEPT_FMA(a01,a11,a00);
   if (res[1]!=NULL) { res[1][0]=a01; }
   a01=(a03*a04);
   a34=TRICEPT_FMA(a02,a34,a01);
-  a02=(a02*a22);
+  a02=(a02*a12);
   a03=TRICEPT_FMA(a03,a30,-a02);
   a10=TRICEPT_FMA(a19,a10,a03);
   a34=TRICEPT_FMA(a14,a10,a34);
   if (res[1]!=NULL) { res[1][1]=a34; }
   a06=(a06*a33);
   a05=TRICEPT_FMA(a05,a13,a06);
-  a19=TRICEPT_FMA(a19,a18,-a05);
+  a19=TRICEPT_FMA(a19,a17,-a05);
   if (res[1]!=NULL) { res[1][2]=a19; }
-  if (res[1]!=NULL) { res[1][3]=a20; }
+  if (res[1]!=NULL) { res[1][3]=a18; }
   if (res[1]!=NULL) { res[1][4]=a04; }
   if (res[1]!=NULL) { res[1][5]=a09; }
   return 0;

@@ -127,7 +127,14 @@ th_status th_ctrl_fused_step(th_ctrl_state* s, const th_real x[6], const th_real
     diag->rate_map_rcond = TH_R(1.0);
     diag->elastic_saturation = saturation;
   }
-  s->c = c;
+  /* Field by field: GCC makes the 76-byte structure assignment a call of memcpy, about 60
+   * instructions on a Cortex-M4F against about 20 for the six inlined copies. */
+  (void)memcpy(s->c.p, c.p, sizeof c.p);
+  (void)memcpy(s->c.v, c.v, sizeof c.v);
+  (void)memcpy(s->c.a, c.a, sizeof c.a);
+  (void)memcpy(s->c.quat, c.quat, sizeof c.quat);
+  (void)memcpy(s->c.w, c.w, sizeof c.w);
+  (void)memcpy(s->c.wdot, c.wdot, sizeof c.wdot);
   (void)memcpy(s->dp, dp_next, sizeof dp_next);
   (void)memcpy(s->dv, dv_next, sizeof dv_next);
   (void)memcpy(s->q_dc, qdc_next, sizeof qdc_next);
