@@ -87,25 +87,25 @@ int main(int argc, char** argv) {
     /* What run-time parameters cost: N_inverse_dynamics_param (the model file's family: the exact
      * model's where it has the exact leg keys) interleaved with the generated-number form of the
      * same model; ratio = param / generated. */
-    double ratio, fixed_ns, param_ns;
+    bench_pair pair;
 #if TM_MACRO(HAS_EXACT_MODEL)
-    BENCH_PAIRED(ratio, fixed_ns, param_ns, sink += bench_exact_inverse_dynamics(it),
+    BENCH_PAIRED(pair, sink += bench_exact_inverse_dynamics(it),
                  sink += bench_inverse_dynamics_param(it));
-    printf("pair exact_inverse_dynamics inverse_dynamics_param %.6f %.3f %.3f\n", ratio, fixed_ns, param_ns);
+    BENCH_PRINT_PAIR("exact_inverse_dynamics", "inverse_dynamics_param", pair);
 #else
-    BENCH_PAIRED(ratio, fixed_ns, param_ns, sink += bench_inverse_dynamics(it),
+    BENCH_PAIRED(pair, sink += bench_inverse_dynamics(it),
                  sink += bench_inverse_dynamics_param(it));
-    printf("pair inverse_dynamics inverse_dynamics_param %.6f %.3f %.3f\n", ratio, fixed_ns, param_ns);
+    BENCH_PRINT_PAIR("inverse_dynamics", "inverse_dynamics_param", pair);
 #endif
   }
 #if TM_MACRO(HAS_EXACT_MODEL)
   {
     /* What the legs' own inertia costs: the exact inverse dynamics interleaved with the
      * approximate one; ratio = exact / approximate. */
-    double ratio, approx_ns, exact_ns;
-    BENCH_PAIRED(ratio, approx_ns, exact_ns, sink += bench_inverse_dynamics(it),
+    bench_pair pair;
+    BENCH_PAIRED(pair, sink += bench_inverse_dynamics(it),
                  sink += bench_exact_inverse_dynamics(it));
-    printf("pair inverse_dynamics exact_inverse_dynamics %.6f %.3f %.3f\n", ratio, approx_ns, exact_ns);
+    BENCH_PRINT_PAIR("inverse_dynamics", "exact_inverse_dynamics", pair);
   }
 #endif
   if (bench_failures()) {

@@ -77,7 +77,8 @@ static double peer_crba(long it) {
 }
 
 int main(int argc, char** argv) {
-  double ns, ratio, ours_ns, peer_ns;
+  double ns;
+  bench_pair pair;
   long i;
   int k;
   if (argc < 2 || argc > 3 || (argc == 3 && strcmp(argv[2], "--dump") != 0)) {
@@ -107,9 +108,9 @@ int main(int argc, char** argv) {
   printf("pincg_rnea %.3f\n", ns);
   BENCH_MEASURE(ns, sink = sink + peer_crba(it));
   printf("pincg_crba %.3f\n", ns);
-  BENCH_PAIRED(ratio, ours_ns, peer_ns, sink = sink + (double)bench_inverse_dynamics(it), sink = sink + peer_rnea(it));
-  printf("pair inverse_dynamics pincg_rnea %.6f %.3f %.3f\n", ratio, ours_ns, peer_ns);
-  BENCH_PAIRED(ratio, ours_ns, peer_ns, sink = sink + (double)bench_mass_matrix(it), sink = sink + peer_crba(it));
-  printf("pair mass_matrix pincg_crba %.6f %.3f %.3f\n", ratio, ours_ns, peer_ns);
+  BENCH_PAIRED(pair, sink = sink + (double)bench_inverse_dynamics(it), sink = sink + peer_rnea(it));
+  BENCH_PRINT_PAIR("inverse_dynamics", "pincg_rnea", pair);
+  BENCH_PAIRED(pair, sink = sink + (double)bench_mass_matrix(it), sink = sink + peer_crba(it));
+  BENCH_PRINT_PAIR("mass_matrix", "pincg_crba", pair);
   return 0;
 }

@@ -67,15 +67,15 @@ int main(int argc, char** argv) {
   BENCH_MEASURE(ns, sink = sink + gravity(it));
   std::printf("pinocchio_gravity %.3f\n", ns);
 
-  double ratio, ours_ns, pin_ns;
-  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_inverse_dynamics(it), sink = sink + rnea(it));
-  std::printf("pair inverse_dynamics pinocchio_rnea %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
-  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_mass_matrix(it), sink = sink + crba(it));
-  std::printf("pair mass_matrix pinocchio_crba %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
-  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_gravity(it), sink = sink + gravity(it));
-  std::printf("pair gravity pinocchio_gravity %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
-  BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_control_cycle(it), sink = sink + rnea(it));
-  std::printf("pair control_cycle pinocchio_rnea %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
+  bench_pair pair;
+  BENCH_PAIRED(pair, sink = sink + bench_inverse_dynamics(it), sink = sink + rnea(it));
+  BENCH_PRINT_PAIR("inverse_dynamics", "pinocchio_rnea", pair);
+  BENCH_PAIRED(pair, sink = sink + bench_mass_matrix(it), sink = sink + crba(it));
+  BENCH_PRINT_PAIR("mass_matrix", "pinocchio_crba", pair);
+  BENCH_PAIRED(pair, sink = sink + bench_gravity(it), sink = sink + gravity(it));
+  BENCH_PRINT_PAIR("gravity", "pinocchio_gravity", pair);
+  BENCH_PAIRED(pair, sink = sink + bench_control_cycle(it), sink = sink + rnea(it));
+  BENCH_PRINT_PAIR("control_cycle", "pinocchio_rnea", pair);
   if (bench_failures() != 0) {
     std::cerr << "bench_pinocchio: " << bench_failures() << " harness calls failed\n";
     return 1;

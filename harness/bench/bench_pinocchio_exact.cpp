@@ -288,9 +288,9 @@ int main(int argc, char** argv) {
   std::printf("pinocchio_constrained_fd %.3f\n", ns);
 #ifndef BENCH_NO_OURS
   if (bench_exact_forward_dynamics != nullptr) {
-    double ratio, ours_ns, pin_ns;
-    BENCH_PAIRED(ratio, ours_ns, pin_ns, sink = sink + bench_exact_forward_dynamics(it), sink = sink + cfd(it));
-    std::printf("pair exact_forward_dynamics pinocchio_constrained_fd %.6f %.3f %.3f\n", ratio, ours_ns, pin_ns);
+    bench_pair pair;
+    BENCH_PAIRED(pair, sink = sink + bench_exact_forward_dynamics(it), sink = sink + cfd(it));
+    BENCH_PRINT_PAIR("exact_forward_dynamics", "pinocchio_constrained_fd", pair);
   } else {
     std::cerr << "bench_pinocchio_exact: bench_exact_forward_dynamics is not linked in: no pair\n";
   }

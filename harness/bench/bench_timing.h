@@ -6,6 +6,7 @@
 #ifndef BENCH_TIMING_H
 #define BENCH_TIMING_H
 
+#include <stdio.h>
 #include <time.h>
 
 /* Overridable with -D for a smoke run (tricept bench --quick), whose figures are not for reading. */
@@ -16,9 +17,14 @@
 #define BENCH_REPEATS 7
 #endif
 
+/* Thread CPU time: what the subject ran, not what other processes took of the core meanwhile. */
 static double bench_now(void) {
   struct timespec ts;
+#ifdef CLOCK_THREAD_CPUTIME_ID
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+#else
   clock_gettime(CLOCK_MONOTONIC, &ts);
+#endif
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
@@ -76,16 +82,40 @@ static void bench_sort(double* v, int n) {
 #define BENCH_PAIR_ROUNDS 21
 #endif
 
-/* BENCH_PAIRED(ratio, ns_a, ns_b, body_a, body_b): a and b run in alternating batches of
- * about BENCH_PAIR_BATCH_S, the order swapped every round; `ratio` is the median over the
- * rounds of (ns per call of b) / (ns per call of a), ns_a and ns_b the medians of each. */
-#define BENCH_PAIRED(ratio, ns_a, ns_b, body_a, body_b)                  \
+/* Where the stack lands against the subjects' static arrays moves a cycle's time by up to 1.6x on
+ * x86-64 (4K aliasing: a load whose address matches an earlier store's low 12 bits waits for it;
+ * docs/performance.md). So each round of a pair runs BENCH_STACK_STEP bytes deeper than the one
+ * before (both subjects of a round at the same depth): over the rounds the frames sweep every
+ * offset modulo 4 KB, and the median and quartiles of the ratio are over placements too. */
+#ifndef BENCH_STACK_STEP
+#define BENCH_STACK_STEP 528
+#endif
+#if defined(__GNUC__)
+#define BENCH_STACK_DEEPER()                                             \
+  do {                                                                   \
+    volatile char* pad_ = (volatile char*)__builtin_alloca(BENCH_STACK_STEP); \
+    pad_[0] = 0;                                                         \
+  } while (0)
+#else
+#define BENCH_STACK_DEEPER() do { } while (0)
+#endif
+
+/* One interleaved pair: the median of the per-round ratios (ns of b / ns of a) with its
+ * quartiles, and the median ns of each subject. */
+typedef struct {
+  double ratio, ratio_q1, ratio_q3, ns_a, ns_b;
+} bench_pair;
+
+/* BENCH_PAIRED(pair, body_a, body_b): a and b run in alternating batches of about
+ * BENCH_PAIR_BATCH_S, the order swapped every round, each round deeper on the stack. */
+#define BENCH_PAIRED(pair, body_a, body_b)                               \
   do {                                                                   \
     long na_, nb_, r_;                                                   \
     double ta_[BENCH_PAIR_ROUNDS], tb_[BENCH_PAIR_ROUNDS], q_[BENCH_PAIR_ROUNDS]; \
     BENCH_CALIBRATE(na_, BENCH_PAIR_BATCH_S, body_a);                    \
     BENCH_CALIBRATE(nb_, BENCH_PAIR_BATCH_S, body_b);                    \
     for (r_ = 0; r_ < BENCH_PAIR_ROUNDS; ++r_) {                         \
+      BENCH_STACK_DEEPER();                                              \
       if (r_ % 2 == 0) BENCH_BATCH(ta_[r_], na_, body_a);                \
       BENCH_BATCH(tb_[r_], nb_, body_b);                                 \
       if (r_ % 2 == 1) BENCH_BATCH(ta_[r_], na_, body_a);                \
@@ -94,9 +124,16 @@ static void bench_sort(double* v, int n) {
     bench_sort(ta_, BENCH_PAIR_ROUNDS);                                  \
     bench_sort(tb_, BENCH_PAIR_ROUNDS);                                  \
     bench_sort(q_, BENCH_PAIR_ROUNDS);                                   \
-    (ns_a) = ta_[BENCH_PAIR_ROUNDS / 2];                                 \
-    (ns_b) = tb_[BENCH_PAIR_ROUNDS / 2];                                 \
-    (ratio) = q_[BENCH_PAIR_ROUNDS / 2];                                 \
+    (pair).ns_a = ta_[BENCH_PAIR_ROUNDS / 2];                            \
+    (pair).ns_b = tb_[BENCH_PAIR_ROUNDS / 2];                            \
+    (pair).ratio = q_[BENCH_PAIR_ROUNDS / 2];                            \
+    (pair).ratio_q1 = q_[BENCH_PAIR_ROUNDS / 4];                         \
+    (pair).ratio_q3 = q_[(3 * BENCH_PAIR_ROUNDS) / 4];                   \
   } while (0)
+
+/* "pair <a> <b> <ratio> <ns a> <ns b> <ratio q1> <ratio q3>", what tricept.bench.common reads. */
+#define BENCH_PRINT_PAIR(a, b, pair)                                                               \
+  printf("pair %s %s %.6f %.3f %.3f %.6f %.6f\n", (a), (b), (pair).ratio, (pair).ns_a, (pair).ns_b, \
+         (pair).ratio_q1, (pair).ratio_q3)
 
 #endif

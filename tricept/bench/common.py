@@ -47,13 +47,14 @@ def _cmeel_prefix() -> Path | None:
 
 
 def _parse_pairs(stdout: str) -> tuple[dict[str, float], list[dict]]:
-    """A benchmark's "<name> <ns>" lines, and its "pair <ours> <peer> <ratio> <ours ns> <peer ns>" lines."""
+    """A benchmark's "<name> <ns>" lines, and its "pair <ours> <peer> <ratio> <ours ns> <peer ns> <ratio q1>
+    <ratio q3>" lines (harness/bench/bench_timing.h: the ratio's median and quartiles over the rounds)."""
     alone, pairs = {}, []
     for line in stdout.splitlines():
         if line.startswith("pair "):
-            _, ours, peer, ratio, ours_ns, peer_ns = line.split()
+            _, ours, peer, ratio, ours_ns, peer_ns, q1, q3 = line.split()
             pairs.append({"ours": ours, "pinocchio": peer, "ratio": float(ratio), "ours_ns": float(ours_ns),
-                          "pinocchio_ns": float(peer_ns)})
+                          "pinocchio_ns": float(peer_ns), "ratio_q1": float(q1), "ratio_q3": float(q3)})
         elif line.strip():
             name, ns = line.split()
             alone[name] = float(ns)

@@ -209,6 +209,7 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
     result["harness"] = {k: timings[k] for k in ("cldk_step_inverse", "cldk_step_transpose", "control_cycle",
                                                  "dk_all")}
     pairs = {(p["ours"], p["pinocchio"]): p["ratio"] for p in result["pairs"]}
+    quartiles = {(p["ours"], p["pinocchio"]): (p["ratio_q1"], p["ratio_q3"]) for p in result["pairs"]}
     if result["pinocchio"]:
         result["ratios"] = {
             "pinocchio_rnea / inverse_dynamics": pairs[("inverse_dynamics", "pinocchio_rnea")],
@@ -228,6 +229,22 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
     if result["pincg"]:
         result["ratios"]["pincg_rnea / inverse_dynamics"] = pairs[("inverse_dynamics", "pincg_rnea")]
         result["ratios"]["pincg_crba / mass_matrix"] = pairs[("mass_matrix", "pincg_crba")]
+    # Each ratio's quartiles over the rounds of its pair (a reciprocal ratio's are swapped).
+    sources = {"pinocchio_rnea / inverse_dynamics": ("inverse_dynamics", "pinocchio_rnea"),
+               "pinocchio_crba / mass_matrix": ("mass_matrix", "pinocchio_crba"),
+               "pinocchio_gravity / gravity": ("gravity", "pinocchio_gravity"),
+               "exact_inverse_dynamics / inverse_dynamics": ("inverse_dynamics", "exact_inverse_dynamics"),
+               "pinocchio_constrained_fd / exact_forward_dynamics": ("exact_forward_dynamics",
+                                                                     "pinocchio_constrained_fd"),
+               "pincg_rnea / inverse_dynamics": ("inverse_dynamics", "pincg_rnea"),
+               "pincg_crba / mass_matrix": ("mass_matrix", "pincg_crba"),
+               "inverse_dynamics_param / inverse_dynamics": ("inverse_dynamics", "inverse_dynamics_param"),
+               "inverse_dynamics_param / exact_inverse_dynamics": ("exact_inverse_dynamics", "inverse_dynamics_param")}
+    result["ratio_quartiles"] = {name: list(quartiles[pair]) for name, pair in sources.items()
+                                 if name in result["ratios"] and pair in quartiles}
+    if "control_cycle / pinocchio_rnea" in result["ratios"]:
+        q1, q3 = quartiles[("control_cycle", "pinocchio_rnea")]
+        result["ratio_quartiles"]["control_cycle / pinocchio_rnea"] = [1.0 / q3, 1.0 / q1]
     result["workspace"] = _bench_workspace(model, quick, progress)
     return result
 
@@ -394,10 +411,12 @@ def format_table(result: dict) -> str:
     if result["pairs"]:
         lines += ["", "  interleaved pairs (alternating batches, median of per-round ratios):"]
         lines += [f"  {p['ours']:<18} {p['ours_ns']:>7.1f} ns  vs {p['pinocchio']:<18} {p['pinocchio_ns']:>7.1f} ns"
-                  f"  {p['ratio']:>6.2f}x" for p in result["pairs"]]
+                  f"  {p['ratio']:>6.2f}x (quartiles {p['ratio_q1']:.2f}-{p['ratio_q3']:.2f})" for p in result["pairs"]]
     if result["ratios"]:
+        spread = result.get("ratio_quartiles", {})
         lines += ["", "  ratios (pinocchio / ours: higher is faster; control_cycle / rnea: lower is faster):"]
-        lines += [f"  {k:<40} {v:>6.2f}x" for k, v in result["ratios"].items()]
+        lines += [f"  {k:<40} {v:>6.2f}x" + (f" (quartiles {spread[k][0]:.2f}-{spread[k][1]:.2f})" if k in spread else "")
+                  for k, v in result["ratios"].items()]
     if result.get("workspace"):
         wsb = result["workspace"]
         lines += ["", f"  workspace sweep (th_workspace_eval, thread CPU time): {wsb['poses_per_s_median']:.3g} poses/s "
@@ -451,13 +470,16 @@ def format_markdown(result: dict) -> str:
         lines += [f"| {k} | {v:.1f} | {peer['instructions'][k]} | {peer['max_rel_error'][k]:.1e} |"
                   for k, v in peer["ns"].items()]
     if result["pairs"]:
-        lines += ["", "| pair (interleaved) | ours ns | peer ns | peer / ours |", "| --- | ---: | ---: | ---: |"]
+        lines += ["", "| pair (interleaved) | ours ns | peer ns | peer / ours | quartiles |",
+                  "| --- | ---: | ---: | ---: | ---: |"]
         lines += [f"| {p['ours']} vs {p['pinocchio']} | {p['ours_ns']:.1f} | {p['pinocchio_ns']:.1f} | "
-                  f"{p['ratio']:.2f} |" for p in result["pairs"]]
-        lines += ["", "| ratio (from the pairs) | measured | target |", "| --- | ---: | --- |"]
+                  f"{p['ratio']:.2f} | {p['ratio_q1']:.2f}-{p['ratio_q3']:.2f} |" for p in result["pairs"]]
+        spread = result.get("ratio_quartiles", {})
+        lines += ["", "| ratio (from the pairs) | measured | quartiles | target |", "| --- | ---: | ---: | --- |"]
         for name, op, bar in TARGETS:
             if name in result["ratios"]:
-                lines.append(f"| {name} | {result['ratios'][name]:.2f} | {op} {bar} |")
+                q = f"{spread[name][0]:.2f}-{spread[name][1]:.2f}" if name in spread else "-"
+                lines.append(f"| {name} | {result['ratios'][name]:.2f} | {q} | {op} {bar} |")
     if result.get("workspace"):
         wsb = result["workspace"]
         lines += ["", f"Workspace sweep (`th_workspace_eval`, thread CPU time, median of {wsb['repeats']} x "
