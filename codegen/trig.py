@@ -17,17 +17,18 @@ beyond (and for infinities; NaN stays NaN). The entries are read in place from t
 scalar stores; each original call becomes a copy from the helper's output arrays.
 Where ``casadi_real`` is float (``TRICEPT_REAL_IS_FLOAT``), the same scheme runs in float on the
 wanted lanes only (a single-precision FPU has no vectors to fill): rounding by 1.5 2^23, pi/2 in
-three parts, msun's float kernels, the quadrant as an integer; within one ulp of the correctly rounded values for
-``|x| < 100`` (every float there was checked once), libm's ``sinf``/``cosf`` beyond. On a
-Cortex-M4F newlib's pair costs about 60 instructions more per angle away from 0: ``N_fk`` went
-from 854 to 547 instructions. With ``-ffast-math`` (which would undo the rounding trick), where
-expressions are evaluated in a wider type (``FLT_EVAL_METHOD`` not 0, e.g. x87), where double or
-float is not IEEE (``DBL_MANT_DIG`` not 53, ``FLT_MANT_DIG`` not 24), or with
-``TRICEPT_LIBM_TRIG`` defined, the helper calls the math functions instead, for the wanted lanes
-only and adjacent so that the compiler can merge each pair; that build is bit-identical to
-CasADi's code. The choice is made by the preprocessor (the header's ``TRICEPT_REAL_IS_FLOAT``
-and ``<float.h>``), so one source serves every case, stays C99 and has no invariant condition
-(MISRA C:2012 rule 14.3); the helper's text is written to MISRA C:2012 as it stands (codegen/misra.py).
+three parts, msun's float kernels, the quadrant as an integer, the reduction skipped below pi/4
+(where k is 0: bit-identical to the full path); within one ulp of the correctly rounded values
+for ``|x| < 100`` (every float there was checked once), libm's ``sinf``/``cosf`` beyond. On a
+Cortex-M4F with newlib this takes ``N_fk`` from 854 to 474 instructions. With ``-ffast-math``
+(which would undo the rounding trick), where expressions are evaluated in a wider type
+(``FLT_EVAL_METHOD`` not 0, e.g. x87), where double or float is not IEEE (``DBL_MANT_DIG`` not
+53, ``FLT_MANT_DIG`` not 24), or with ``TRICEPT_LIBM_TRIG`` defined, the helper calls the math
+functions instead, for the wanted lanes only and adjacent so that the compiler can merge each
+pair; that build is bit-identical to CasADi's code. The choice is made by the preprocessor (the
+header's ``TRICEPT_REAL_IS_FLOAT`` and ``<float.h>``), so one source serves every case, stays
+C99 and has no invariant condition (MISRA C:2012 rule 14.3); the helper's text is written to
+MISRA C:2012 as it stands (codegen/misra.py).
 
 A ``sin`` or ``cos`` of a computed value is left as CasADi wrote it, except that the partner
 call of the same value, if any, is moved right behind the first one (into a fresh variable), so
