@@ -1,6 +1,7 @@
 /* See bench_subjects.h. */
 #include "bench_subjects.h"
 
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -14,6 +15,11 @@ static casadi_real pool[BENCH_POOL][BENCH_STATE_LEN];
  * a desired motion near it, so each timed call does the full work of a real cycle. */
 static th_cldk_state cldk_prepared[2][BENCH_POOL];
 static th_ctrl_state ctrl[BENCH_POOL];
+/* The states the cycle runs on: each one's gains set once from ctrl[]; before each call only what
+ * a step changes is put back (see bench_control_cycle). */
+static th_ctrl_state ctrl_work[BENCH_POOL];
+/* ... which is everything from dp on, the gains coming first. */
+typedef char bench_gains_first[(offsetof(th_ctrl_state, par) == 0) ? 1 : -1];
 static th_frame_motion desired[BENCH_POOL];
 static th_real meas_q[BENCH_POOL][6], meas_qd[BENCH_POOL][6], meas_h[BENCH_POOL][6];
 static long failures;
@@ -53,6 +59,7 @@ static int prepare_harness(void) {
     for (k = 0; k < 3; ++k) desired[i].p[k] += TH_R(1e-3);
     for (k = 0; k < 6; ++k) meas_h[i][k] = pool[i][BENCH_GAMMA + k] * TH_R(0.1);
     if (th_ctrl_init(&ctrl[i], &par, &desired[i])) return 1;
+    ctrl_work[i] = ctrl[i];
   }
   return 0;
 }
@@ -140,15 +147,21 @@ th_real bench_cldk_step(int variant, long it) {
 th_real bench_control_cycle(long it) {
   const long s = it & (BENCH_POOL - 1);
   th_cldk_state cs = cldk_prepared[0][s];
-  th_ctrl_state ct = ctrl[s];
+  th_ctrl_state* ct = &ctrl_work[s];
   th_real x[6], xd[6], tau[6];
   int k;
+  /* Every call starts from the prepared state: what a step changes (everything after the gains:
+   * the impedance state, the compliant frame, the count) is copied back. Copying the whole
+   * structure, its gains too (456 of 612 B in float, twice that here), was 7-9 % of the cycle
+   * as measured, and no controller does it. */
+  memcpy((char*)ct + offsetof(th_ctrl_state, dp), (const char*)&ctrl[s] + offsetof(th_ctrl_state, dp),
+         sizeof(th_ctrl_state) - offsetof(th_ctrl_state, dp));
   failures += th_cldk_step(&cs, meas_q[s], meas_qd[s], x, xd) != TH_OK;
   for (k = 3; k < 6; ++k) {
     x[k] = meas_q[s][k];
     xd[k] = meas_qd[s][k];
   }
-  failures += th_ctrl_step(&ct, x, xd, meas_h[s], &desired[s], tau, 0) != TH_OK;
+  failures += th_ctrl_step(ct, x, xd, meas_h[s], &desired[s], tau, 0) != TH_OK;
   return tau[0];
 }
 
