@@ -23,13 +23,16 @@ def _max(a: SX, b: SX) -> SX:
     return ca.if_else(a >= b, a, b)
 
 
+def _largest(values: list[SX]) -> SX:
+    out = values[0]
+    for v in values[1:]:
+        out = _max(out, v)
+    return out
+
+
 def _norm1(m: SX) -> SX:
     """The 1-norm (largest column sum of absolute values) of a matrix."""
-    out = None
-    for j in range(m.shape[1]):
-        col = ca.sum1(ca.fabs(m[:, j]))
-        out = col if out is None else _max(out, col)
-    return out
+    return _largest([ca.sum1(ca.fabs(m[:, j])) for j in range(m.shape[1])])
 
 
 def cldk_inverse_rate(model: Model, x_p: SX, q_pd: SX, qdot_pd: SX, gain: SX) -> list[SX]:
@@ -82,24 +85,31 @@ def jac_e_inverse(model: Model, x: SX) -> tuple[SX, SX]:
     return inv, rcond
 
 
+def _task_scales(model: Model) -> tuple[list, list, list, list]:
+    """``(row, col, row_inv, col_inv)`` with ``J_s = diag(row) J_e diag(col)`` (:func:`task_scaled`):
+    the linear rows over ``L``, the r column times ``L``; the inverses written with ``L`` and
+    ``1/L`` themselves (``1/(1/L)`` need not round to ``L``)."""
+    length = pose.task_length(model)
+    return [1 / length] * 3 + [1] * 3, [1, 1, length, 1, 1, 1], [length] * 3 + [1] * 3, [1, 1, 1 / length, 1, 1, 1]
+
+
+def _scaled_column_sums(a: SX, row: list, col: list) -> list[SX]:
+    """The column sums of ``diag(row) a diag(col)`` for ``a >= 0`` and positive scales, each row
+    scale applied once to the sum of the rows that share it (a scale of 1 costs nothing)."""
+    scales = list(dict.fromkeys(row))
+    return [col[j] * sum((s * ca.sum1(a[[i for i in range(len(row)) if row[i] == s], j]) for s in scales), SX(0))
+            for j in range(a.shape[1])]
+
+
 def task_scaled_norms(model: Model, j_e: SX, j_e_inv: SX) -> tuple[SX, SX]:
     """``(||J_s||_1, ||J_s^-1||_1)`` of :func:`task_scaled` without forming J_s: the scalings are
-    diagonal and positive, so each column sum of absolute values is the unscaled one's blocks
-    weighted (``(sum_lin |J_e|/L + sum_ang |J_e|) c_j`` and ``(sum_{i!=r} |J_e^-1| + |J_e^-1|_r / L) r_j``):
-    12 products instead of 72 (the same norms up to rounding)."""
-    length = pose.task_length(model)
-    col = [1, 1, length, 1, 1, 1]
-    row_inv = [length] * 3 + [1] * 3
-    a, b = ca.fabs(j_e), ca.fabs(j_e_inv)
-    sums = [(ca.sum1(a[:3, j]) * (1 / length) + ca.sum1(a[3:, j])) * col[j] for j in range(6)]
-    sums_inv = [(ca.sum1(b[[0, 1, 3, 4, 5], j]) + b[2, j] * (1 / length)) * row_inv[j] for j in range(6)]
-    out = []
-    for column_sums in (sums, sums_inv):
-        norm = column_sums[0]
-        for v in column_sums[1:]:
-            norm = _max(norm, v)
-        out.append(norm)
-    return out[0], out[1]
+    diagonal and positive, so each column sum of absolute values is the unscaled one's row groups
+    weighted (:func:`_scaled_column_sums`): 12 products instead of 72 (the same norms up to
+    rounding)."""
+    row, col, row_inv, col_inv = _task_scales(model)
+    # J_s^-1 = diag(col_inv) J_e^-1 diag(row_inv)
+    return (_largest(_scaled_column_sums(ca.fabs(j_e), row, col)),
+            _largest(_scaled_column_sums(ca.fabs(j_e_inv), col_inv, row_inv)))
 
 
 def task_scaled(model: Model, j_e: SX, j_e_inv: SX) -> tuple[SX, SX]:
@@ -107,12 +117,10 @@ def task_scaled(model: Model, j_e: SX, j_e_inv: SX) -> tuple[SX, SX]:
     task_length): ``J_s = diag(I/L, I) J_e diag(1, 1, L, 1, 1, 1)``, its inverse
     ``diag(1, 1, 1/L, 1, 1, 1) J_e^-1 diag(L I, I)``. J_e's columns mix rad and m (r) and its rows
     m/s and rad/s, so its condition number depends on the unit of length; J_s's does not."""
-    length = pose.task_length(model)
-    row = ca.diag(ca.vertcat(*([1 / length] * 3 + [1] * 3)))
-    col = ca.diag(ca.vertcat(1, 1, length, 1, 1, 1))
-    col_inv = ca.diag(ca.vertcat(1, 1, 1 / length, 1, 1, 1))
-    row_inv = ca.diag(ca.vertcat(*([length] * 3 + [1] * 3)))
-    return ca.mtimes([row, j_e, col]), ca.mtimes([col_inv, j_e_inv, row_inv])
+    row, col, row_inv, col_inv = _task_scales(model)
+    def diag(v: list) -> SX:
+        return ca.diag(ca.vertcat(*v))
+    return ca.mtimes([diag(row), j_e, diag(col)]), ca.mtimes([diag(col_inv), j_e_inv, diag(row_inv)])
 
 
 def tool_kinematics(model: Model, x: SX, xdot: SX) -> list[SX]:

@@ -52,7 +52,7 @@ th_status th_ctrl_fused_step(th_ctrl_state* s, const th_real x[6], const th_real
   *taken = 0;
   /* The structures' own arrays are the ports (derive/control.py: DESIRED, STATE, GAINS), in the
    * order of N_control_step's signature (the generated header); the counts are checked at compile
-   * time below. */
+   * time (th_control_step_ports_match, above). */
   arg[0] = x;
   arg[1] = xdot;
   arg[2] = h;

@@ -208,45 +208,35 @@ def run_bench(model_path: str | None, work: Path, with_pinocchio: bool = True, p
             result["pairs"] += anchor_pairs
     result["harness"] = {k: timings[k] for k in ("cldk_step_inverse", "cldk_step_transpose", "control_cycle",
                                                  "dk_all")}
-    pairs = {(p["ours"], p["pinocchio"]): p["ratio"] for p in result["pairs"]}
-    quartiles = {(p["ours"], p["pinocchio"]): (p["ratio_q1"], p["ratio_q3"]) for p in result["pairs"]}
-    if result["pinocchio"]:
-        result["ratios"] = {
-            "pinocchio_rnea / inverse_dynamics": pairs[("inverse_dynamics", "pinocchio_rnea")],
-            "pinocchio_crba / mass_matrix": pairs[("mass_matrix", "pinocchio_crba")],
-            "pinocchio_gravity / gravity": pairs[("gravity", "pinocchio_gravity")],
-            "control_cycle / pinocchio_rnea": 1.0 / pairs[("control_cycle", "pinocchio_rnea")],
-        }
-    for fixed in ("inverse_dynamics", "exact_inverse_dynamics"):
-        if (fixed, "inverse_dynamics_param") in pairs:
-            result["ratios"][f"inverse_dynamics_param / {fixed}"] = pairs[(fixed, "inverse_dynamics_param")]
-    if ("inverse_dynamics", "exact_inverse_dynamics") in pairs:
-        result["ratios"]["exact_inverse_dynamics / inverse_dynamics"] = pairs[("inverse_dynamics",
-                                                                              "exact_inverse_dynamics")]
-    if ("exact_forward_dynamics", "pinocchio_constrained_fd") in pairs:
-        result["ratios"]["pinocchio_constrained_fd / exact_forward_dynamics"] = pairs[
-            ("exact_forward_dynamics", "pinocchio_constrained_fd")]
-    if result["pincg"]:
-        result["ratios"]["pincg_rnea / inverse_dynamics"] = pairs[("inverse_dynamics", "pincg_rnea")]
-        result["ratios"]["pincg_crba / mass_matrix"] = pairs[("mass_matrix", "pincg_crba")]
-    # Each ratio's quartiles over the rounds of its pair (a reciprocal ratio's are swapped).
-    sources = {"pinocchio_rnea / inverse_dynamics": ("inverse_dynamics", "pinocchio_rnea"),
-               "pinocchio_crba / mass_matrix": ("mass_matrix", "pinocchio_crba"),
-               "pinocchio_gravity / gravity": ("gravity", "pinocchio_gravity"),
-               "exact_inverse_dynamics / inverse_dynamics": ("inverse_dynamics", "exact_inverse_dynamics"),
-               "pinocchio_constrained_fd / exact_forward_dynamics": ("exact_forward_dynamics",
-                                                                     "pinocchio_constrained_fd"),
-               "pincg_rnea / inverse_dynamics": ("inverse_dynamics", "pincg_rnea"),
-               "pincg_crba / mass_matrix": ("mass_matrix", "pincg_crba"),
-               "inverse_dynamics_param / inverse_dynamics": ("inverse_dynamics", "inverse_dynamics_param"),
-               "inverse_dynamics_param / exact_inverse_dynamics": ("exact_inverse_dynamics", "inverse_dynamics_param")}
-    result["ratio_quartiles"] = {name: list(quartiles[pair]) for name, pair in sources.items()
-                                 if name in result["ratios"] and pair in quartiles}
-    if "control_cycle / pinocchio_rnea" in result["ratios"]:
-        q1, q3 = quartiles[("control_cycle", "pinocchio_rnea")]
-        result["ratio_quartiles"]["control_cycle / pinocchio_rnea"] = [1.0 / q3, 1.0 / q1]
+    # Each ratio and its quartiles over the rounds of its pair (a reciprocal's swapped), for the
+    # pairs that ran.
+    by_pair = {(p["ours"], p["pinocchio"]): p for p in result["pairs"]}
+    result["ratio_quartiles"] = {}
+    for name, pair, reciprocal in RATIO_PAIRS:
+        if pair in by_pair:
+            p = by_pair[pair]
+            result["ratios"][name] = 1.0 / p["ratio"] if reciprocal else p["ratio"]
+            result["ratio_quartiles"][name] = ([1.0 / p["ratio_q3"], 1.0 / p["ratio_q1"]] if reciprocal
+                                               else [p["ratio_q1"], p["ratio_q3"]])
     result["workspace"] = _bench_workspace(model, quick, progress)
     return result
+
+
+# The ratios the bench reports: (name, the pair (ours, peer) it comes from, whether it is the
+# reciprocal of the pair's peer / ours), in the order the report lists them.
+RATIO_PAIRS = (
+    ("pinocchio_rnea / inverse_dynamics", ("inverse_dynamics", "pinocchio_rnea"), False),
+    ("pinocchio_crba / mass_matrix", ("mass_matrix", "pinocchio_crba"), False),
+    ("pinocchio_gravity / gravity", ("gravity", "pinocchio_gravity"), False),
+    ("control_cycle / pinocchio_rnea", ("control_cycle", "pinocchio_rnea"), True),
+    ("inverse_dynamics_param / inverse_dynamics", ("inverse_dynamics", "inverse_dynamics_param"), False),
+    ("inverse_dynamics_param / exact_inverse_dynamics", ("exact_inverse_dynamics", "inverse_dynamics_param"), False),
+    ("exact_inverse_dynamics / inverse_dynamics", ("inverse_dynamics", "exact_inverse_dynamics"), False),
+    ("pinocchio_constrained_fd / exact_forward_dynamics", ("exact_forward_dynamics", "pinocchio_constrained_fd"),
+     False),
+    ("pincg_rnea / inverse_dynamics", ("inverse_dynamics", "pincg_rnea"), False),
+    ("pincg_crba / mass_matrix", ("mass_matrix", "pincg_crba"), False),
+)
 
 
 def _bench_workspace(model: Model, quick: bool, progress) -> dict:
