@@ -77,8 +77,7 @@ def test_double_code_detector_finds_double_code(tmp_path):
     src.write_text("#include <math.h>\nfloat f(float x) { return (float)sin(x) * 2.5f; }\n"
                    "double g(double a, double b) { return a / b; }\n")
     obj = tmp_path / "promoted.o"
-    subprocess.run(["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
-                    "-Os", "-c", str(src), "-o", str(obj)], check=True)
+    subprocess.run(["arm-none-eabi-gcc", *stack.M4F_FLAGS, "-Os", "-c", str(src), "-o", str(obj)], check=True)
     found = mcu.double_offenders([obj])["promoted"]
     assert {"sin", "__aeabi_f2d", "__aeabi_d2f", "__aeabi_ddiv"} <= set(found), found
 

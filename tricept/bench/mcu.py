@@ -786,11 +786,13 @@ STATE_TYPES = ("th_cldk_state", "th_ctrl_state", "th_ctrl_params", "th_ctrl_diag
 def state_sizes(real: str, work: Path) -> dict[str, int]:
     """``sizeof`` of each of ``STATE_TYPES`` on the Cortex-M4F (Arm EABI) in precision ``real``,
     read from the symbol sizes of an object that defines one of each."""
+    from tricept.bench.stack import M4F_FLAGS
+
     src = Path(work) / f"state_sizes_{real}.c"
     src.write_text('#include "th_cldk.h"\n#include "th_ctrl.h"\n'
                    + "".join(f"{t} tricept_sizeof_{t};\n" for t in STATE_TYPES))
     obj = src.with_suffix(".o")
-    _run(["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16", "-std=c99",
+    _run(["arm-none-eabi-gcc", *M4F_FLAGS, "-std=c99",
           f"-Dcasadi_real={real}", "-fno-common", "-I", str(harness_dir() / "include"), "-c", str(src), "-o", str(obj)])
     sizes = {}
     for line in _run(["arm-none-eabi-nm", "-S", str(obj)]).stdout.splitlines():
